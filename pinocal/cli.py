@@ -1,0 +1,79 @@
+"""The ``pinocal`` command line: thin subcommands over the library.
+
+Exit codes: 0 success, 1 a calibration that did not converge, 2 bad input (message on stderr),
+130 interrupted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from pinocal.exceptions import PinocalError
+
+log = logging.getLogger("pinocal")
+
+
+def _demo(args: argparse.Namespace) -> int:
+    from pinocal import demo, plots
+    from pinocal.io import prepare_output_dir, write_json_atomic, write_text_atomic
+
+    out = prepare_output_dir(args.out, args.force)
+    results, runs = demo.run_demo(seed=args.seed, show_progress=not args.quiet)
+    table = demo.format_table(results)
+    write_json_atomic(out / "results.json", results)
+    write_text_atomic(out / "table.txt", table + "\n")
+    plots.convergence(runs, out / "convergence.png")
+    plots.per_configuration(runs, "calibration", out / "calibration_errors.png")
+    plots.per_configuration(runs, "reference", out / "reference_errors.png")
+    plots.per_configuration(runs, "reference", out / "reference_errors_aligned.png", "aligned")
+    if not args.quiet:
+        for case in results["cases"]:
+            print(
+                f"{case['name']}: identified {len(case['identified'])} parameters; "
+                f"unidentifiable: {', '.join(case['unidentifiable'])}"
+            )
+        print(table)
+        print(f"wrote {out}/results.json, table.txt and plots")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of every subcommand."""
+    parser = argparse.ArgumentParser(prog="pinocal", description=__doc__.splitlines()[0])
+    parser.add_argument("-v", "--verbose", action="store_true", help="log progress details")
+    sub = parser.add_subparsers(dest="command", required=True)
+    demo = sub.add_parser("demo", help="reproduce the paper on the embedded space arm")
+    demo.add_argument("--out", type=Path, default=Path("pinocal-demo"), help="output folder")
+    demo.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    demo.add_argument("--force", action="store_true", help="overwrite a non-empty output folder")
+    demo.add_argument("-q", "--quiet", action="store_true", help="print nothing, no progress bars")
+    demo.set_defaults(run=_demo)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the CLI; returns the exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    logging.basicConfig(
+        level=logging.INFO if args.verbose else logging.WARNING,
+        format="%(levelname)s %(name)s: %(message)s",
+    )
+    try:
+        return int(args.run(args))
+    except PinocalError as exc:
+        print(f"pinocal {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(
+            f"pinocal {args.command}: interrupted; no partial output was written", file=sys.stderr
+        )
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

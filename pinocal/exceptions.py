@@ -1,0 +1,36 @@
+"""The one exception family of pinocal.
+
+Every error that a user can cause derives from :class:`PinocalError` and from the builtin that
+matches it, so ``except LookupError`` and ``except PinocalError`` both work.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+
+
+class PinocalError(Exception):
+    """Base class of every error pinocal raises on purpose."""
+
+
+class InvalidInput(PinocalError, ValueError):
+    """A value passed by the user is malformed or out of range."""
+
+
+class InvalidName(PinocalError, LookupError):
+    """A frame, joint, robot or parameter name does not exist; the message lists the valid ones."""
+
+    def __init__(self, kind: str, name: str, valid: Iterable[str]):
+        self.kind, self.name, self.valid = kind, name, tuple(valid)
+        super().__init__(f"unknown {kind} {name!r}; valid {kind}s: {', '.join(self.valid)}")
+
+    def __str__(self) -> str:  # LookupError would otherwise repr() the message
+        return str(self.args[0])
+
+
+class NotIdentifiable(PinocalError, ValueError):
+    """The calibration configurations cannot identify the requested parameters."""
+
+
+class NotConverged(PinocalError, RuntimeError):
+    """A solver stopped without meeting its convergence criterion."""

@@ -1,0 +1,61 @@
+"""Hand-eye measurements: joint configurations and the plate pose seen by the camera."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+import pinocchio as pin
+
+from pinocal.exceptions import InvalidInput
+
+
+@dataclass(frozen=True)
+class Measurements:
+    """Calibration data, one entry per configuration (repetitions already averaged).
+
+    Attributes:
+        qs: Joint configurations, shape (N, nq) [rad or m].
+        tMc: Measured plate poses in the camera frame, shape (N, 4, 4) [m].
+        repetitions: Number of averaged measurements per configuration, shape (N,).
+        joint_names: Names of the joints, in the column order of ``qs``.
+    """
+
+    qs: np.ndarray
+    tMc: np.ndarray
+    repetitions: np.ndarray
+    joint_names: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        n = len(self.qs)
+        if self.tMc.shape != (n, 4, 4) or self.repetitions.shape != (n,):
+            raise InvalidInput(
+                f"measurements: {n} configurations but tMc {self.tMc.shape}, "
+                f"repetitions {self.repetitions.shape}"
+            )
+
+    def __len__(self) -> int:
+        return len(self.qs)
+
+    def pose(self, k: int) -> pin.SE3:
+        """Measured plate pose tMc of configuration k."""
+        return pin.SE3(self.tMc[k])
+
+    def subset(self, index: npt.ArrayLike) -> Measurements:
+        """The measurements of the configurations ``index`` (in that order)."""
+        index = np.asarray(index, dtype=int)
+        return Measurements(
+            self.qs[index], self.tMc[index], self.repetitions[index], self.joint_names
+        )
+
+
+def average_poses(poses: list[pin.SE3], iterations: int = 20, tol: float = 1e-14) -> pin.SE3:
+    """The Karcher mean of poses on SE(3): the M minimising sum |log6(M^-1 T_i)|^2."""
+    mean = poses[0].copy()
+    for _ in range(iterations):
+        step = np.mean([pin.log6(mean.actInv(T)).vector for T in poses], axis=0)
+        mean = mean * pin.exp6(step)
+        if np.linalg.norm(step) < tol:
+            break
+    return mean

@@ -1,0 +1,113 @@
+"""Accuracy of a model at reference configurations, in the three views of SPEC section 3.
+
+- ``absolute``: camera pose in the base, unidentifiable parameters left at nominal;
+- ``aligned``: the same with the unidentifiable parameters (the gauge) taken from the truth;
+- ``relative``: relative pose between every pair of reference configurations (needs no gauge).
+
+Position error is |p_true - p_model| [mm]; orientation error |log3(R_true^T R_model)| [mrad].
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+import numpy.typing as npt
+import pinocchio as pin
+
+from pinocal.error_models.base import ErrorModel
+from pinocal.kinematics import Kinematics
+
+VIEWS = ("absolute", "aligned", "relative")
+
+
+@dataclass(frozen=True)
+class ErrorStats:
+    """Max / RMS / mean of position [mm] and orientation [mrad] errors."""
+
+    position_max_mm: float
+    position_rms_mm: float
+    position_mean_mm: float
+    orientation_max_mrad: float
+    orientation_rms_mrad: float
+    orientation_mean_mrad: float
+
+    @classmethod
+    def of(cls, position: npt.ArrayLike, orientation: npt.ArrayLike) -> ErrorStats:
+        """Statistics of errors given in [m] and [rad]."""
+        mm, mrad = np.asarray(position) * 1e3, np.asarray(orientation) * 1e3
+        return cls(
+            float(mm.max()),
+            _rms(mm),
+            float(mm.mean()),
+            float(mrad.max()),
+            _rms(mrad),
+            float(mrad.mean()),
+        )
+
+    def as_dict(self) -> dict[str, float]:
+        """The six figures keyed by name."""
+        return asdict(self)
+
+
+def _rms(values: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(values**2)))
+
+
+def pose_errors(true: list[pin.SE3], model: list[pin.SE3]) -> tuple[np.ndarray, np.ndarray]:
+    """Per-pose position [m] and orientation [rad] errors, shapes (N,), (N,)."""
+    position = np.array(
+        [np.linalg.norm(a.translation - b.translation) for a, b in zip(true, model, strict=True)]
+    )
+    orientation = np.array(
+        [
+            np.linalg.norm(pin.log3(a.rotation.T @ b.rotation))
+            for a, b in zip(true, model, strict=True)
+        ]
+    )
+    return position, orientation
+
+
+def relative_poses(poses: list[pin.SE3]) -> list[pin.SE3]:
+    """oMt_k^-1 oMt_l for every pair k < l."""
+    return [poses[k].actInv(poses[l]) for k in range(len(poses)) for l in range(k + 1, len(poses))]
+
+
+def aligned_parameters(
+    p_model: npt.ArrayLike, p_true: npt.ArrayLike, free: tuple[int, ...]
+) -> np.ndarray:
+    """p_model with every parameter outside ``free`` (the unidentifiable gauge) from p_true."""
+    p = np.array(p_true, dtype=float)
+    p[list(free)] = np.asarray(p_model, dtype=float)[list(free)]
+    return p
+
+
+def view_errors(
+    error_model: ErrorModel,
+    p_true: npt.ArrayLike,
+    p_model: npt.ArrayLike,
+    qs: npt.ArrayLike,
+    free: tuple[int, ...],
+) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Per-pose (position [m], orientation [rad]) errors in each view."""
+    kin = Kinematics(error_model)
+    true = kin.poses(p_true, qs)
+    model = kin.poses(p_model, qs)
+    aligned = kin.poses(aligned_parameters(p_model, p_true, free), qs)
+    return {
+        "absolute": pose_errors(true, model),
+        "aligned": pose_errors(true, aligned),
+        "relative": pose_errors(relative_poses(true), relative_poses(model)),
+    }
+
+
+def view_stats(
+    error_model: ErrorModel,
+    p_true: npt.ArrayLike,
+    p_model: npt.ArrayLike,
+    qs: npt.ArrayLike,
+    free: tuple[int, ...],
+) -> dict[str, ErrorStats]:
+    """:class:`ErrorStats` of each view."""
+    errors = view_errors(error_model, p_true, p_model, qs, free)
+    return {view: ErrorStats.of(*errors[view]) for view in VIEWS}

@@ -1,0 +1,1 @@
+"""Robot descriptions shipped with pinocal (installed as ``pinocal.robots``)."""

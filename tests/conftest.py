@@ -1,0 +1,30 @@
+"""Shared fixtures: the space arm scenario and small simulated data sets."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pinocal.scenario import paper_scenario
+from pinocal.simulation import sample_calibration_configurations, simulate_measurements
+
+
+@pytest.fixture(scope="session")
+def scenario():
+    return paper_scenario()
+
+
+@pytest.fixture(scope="session")
+def space_qs(scenario):
+    rng = np.random.default_rng(7)
+    return sample_calibration_configurations(scenario.error_model.robot, scenario.plate, 40, rng)
+
+
+@pytest.fixture(scope="session")
+def noise_free(scenario, space_qs):
+    """Noise-free measurements of the true space arm at 40 visible configurations."""
+    true_robot = scenario.error_model.apply(scenario.p_true)
+    rng = np.random.default_rng(8)
+    return simulate_measurements(
+        true_robot, scenario.plate, space_qs, rng, scenario.noise.scaled(0.0), 1
+    )

@@ -1,0 +1,56 @@
+"""Analytic Jacobians against central finite differences (tolerance 1e-7 relative)."""
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from pinocal.error_models import GenericErrorModel
+from pinocal.kinematics import Kinematics
+from pinocal.problem import Problem
+from pinocal.residuals import FORMULATIONS
+from pinocal.robot import load_robot
+from pinocal.simulation import NoiseModel, simulate_measurements
+
+
+def _models(scenario):
+    return {"dh": scenario.error_model, "generic": GenericErrorModel(load_robot("space_arm"))}
+
+
+@pytest.mark.parametrize("kind", ["dh", "generic"])
+def test_camera_pose_jacobian(scenario, space_qs, kind):
+    model = _models(scenario)[kind]
+    kin = Kinematics(model)
+    rng = np.random.default_rng(0)
+    p = rng.normal(0, 0.01, model.size)
+    qs = space_qs[:4]
+    poses, J = kin.poses_and_jacobians(p, qs)
+    h = 1e-6
+    for i in range(model.size):
+        e = np.zeros(model.size)
+        e[i] = h
+        plus, minus = kin.poses(p + e, qs), kin.poses(p - e, qs)
+        for k, T in enumerate(poses):
+            fd = (pin.log6(T.actInv(plus[k])).vector - pin.log6(T.actInv(minus[k])).vector) / (
+                2 * h
+            )
+            np.testing.assert_allclose(J[k, :, i], fd, atol=1e-7)
+
+
+@pytest.mark.parametrize("formulation", FORMULATIONS)
+@pytest.mark.parametrize("kind", ["dh", "generic"])
+def test_residual_jacobian(scenario, space_qs, formulation, kind):
+    model = _models(scenario)[kind]
+    rng = np.random.default_rng(1)
+    true_robot = model.apply(rng.normal(0, 2e-3, model.size))
+    data = simulate_measurements(true_robot, scenario.plate, space_qs[:8], rng, NoiseModel(), 2)
+    problem = Problem(model, data, formulation)
+    x = rng.normal(0, 1e-3, problem.size)
+    _, J = problem.residuals_and_jacobian(x)
+    h = 1e-6
+    fd = np.array(
+        [
+            (problem.residuals(x + h * e) - problem.residuals(x - h * e)) / (2 * h)
+            for e in np.eye(problem.size)
+        ]
+    ).T
+    assert np.abs(J - fd).max() < 1e-7 * max(1.0, np.abs(fd).max())
