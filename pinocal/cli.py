@@ -52,6 +52,9 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--force", action="store_true", help="overwrite a non-empty output folder")
     demo.add_argument("-q", "--quiet", action="store_true", help="print nothing, no progress bars")
     demo.set_defaults(run=_demo)
+    from pinocal import cli_calibrate
+
+    cli_calibrate.add_parsers(sub)
     return parser
 
 

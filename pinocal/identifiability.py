@@ -94,8 +94,43 @@ def _reason(
     A: np.ndarray, i: int, free: tuple[int, ...], names: tuple[str, ...], zero: bool
 ) -> str:
     if zero:
-        return "has no effect on the residuals (the measurements are invariant to it)"
+        return "has no effect on the residuals: the measurements are invariant to it"
     coef, *_ = np.linalg.lstsq(A[:, list(free)], A[:, i], rcond=None)
     top = [k for k in np.argsort(-np.abs(coef))[:3] if abs(coef[k]) > 1e-6]
     combo = " ".join(f"{coef[k]:+.3g}·{names[free[k]]}" for k in top)
     return f"its effect is a combination of identified parameters (≈ {combo}, normalised columns)"
+
+
+def reference_rank(
+    problem: Problem, rng: np.random.Generator, n: int = 60, tol: float = 1e-6
+) -> int:
+    """Rank the error model reaches with ``n`` random configurations over the joint range.
+
+    The Jacobian of a relative formulation at zero residual depends only on the configurations,
+    so synthetic measurements of the nominal model (plate where the data put it) suffice.
+    """
+    from pinocal.measurements import Measurements
+    from pinocal.simulation import random_configuration
+
+    robot = problem.error_model.robot
+    qs = np.array([random_configuration(robot, rng) for _ in range(n)])
+    poses = problem.kinematics.poses(problem.p0, np.vstack([problem.measurements.qs[:1], qs]))
+    oMc = poses[0] * problem.measurements.pose(0)
+    tMc = np.array([T.actInv(oMc).homogeneous for T in poses[1:]])
+    synthetic = Measurements(qs, tMc, np.ones(n, dtype=int), problem.measurements.joint_names)
+    full = Problem(
+        problem.error_model, synthetic, problem.formulation, None, problem.k_w, problem.p0
+    )
+    return analyse(full, tol).rank
+
+
+def minimum_configurations(rank: int, formulation: str) -> int:
+    """Fewest configurations whose equations can reach ``rank`` (6 per pair or measurement)."""
+    if formulation == "plate":
+        return int(np.ceil((rank + 6) / 6))
+    if formulation == "all-pairs":
+        n = 2
+        while 6 * n * (n - 1) // 2 < rank:
+            n += 1
+        return n
+    return int(np.ceil(rank / 6)) + 1

@@ -111,3 +111,47 @@ def view_stats(
     """:class:`ErrorStats` of each view."""
     errors = view_errors(error_model, p_true, p_model, qs, free)
     return {view: ErrorStats.of(*errors[view]) for view in VIEWS}
+
+
+def equivalent_truth(
+    error_model: ErrorModel, p_true: npt.ArrayLike, free: tuple[int, ...], qs: npt.ArrayLike
+) -> np.ndarray:
+    """The truth expressed with only the ``free`` parameters (the others at zero).
+
+    With a generic error model the dropped parameters are not only gauge but also redundant with
+    kept ones; this fits the kept ones to the true camera poses at ``qs`` (noise-free, base gauge
+    estimated), which reproduces the truth exactly when the dropped set is structurally redundant.
+    For the D-H model (dropped theta1, d1: pure gauge) it returns the true free values.
+    """
+    from pinocal.measurements import Measurements
+    from pinocal.problem import Problem
+    from pinocal.solvers import calibrate
+
+    qs = np.asarray(qs, dtype=float)
+    true = Kinematics(error_model).poses(p_true, qs)
+    tMc = np.array([T.inverse().homogeneous for T in true])  # plate at the base origin
+    data = Measurements(qs, tMc, np.ones(len(qs), dtype=int), error_model.robot.joint_names)
+    problem = Problem(error_model, data, "plate", free, 1.0)
+    return calibrate(problem, "lm").parameters
+
+
+def model_errors(
+    error_model: ErrorModel, p_reference: npt.ArrayLike, p_model: npt.ArrayLike, qs: npt.ArrayLike
+) -> tuple[np.ndarray, np.ndarray]:
+    """Per-pose (position [m], orientation [rad]) errors of p_model against p_reference."""
+    kin = Kinematics(error_model)
+    return pose_errors(kin.poses(p_reference, qs), kin.poses(p_model, qs))
+
+
+def base_aligned_errors(
+    true: list[pin.SE3], model: list[pin.SE3]
+) -> tuple[np.ndarray, np.ndarray, pin.SE3]:
+    """Errors after the best constant base change G (model -> G model), and G.
+
+    Relative-pose and plate calibrations cannot see where the base is: this is the gauge.
+    """
+    from pinocal.measurements import average_poses
+
+    G = average_poses([T * M.inverse() for T, M in zip(true, model, strict=True)])
+    position, orientation = pose_errors(true, [G * M for M in model])
+    return position, orientation, G
