@@ -18,7 +18,7 @@ log = logging.getLogger("pinocal")
 
 
 def _demo(args: argparse.Namespace) -> int:
-    from pinocal import demo, plots
+    from pinocal import demo, plots, report, viewer
     from pinocal.io import prepare_output_dir, write_json_atomic, write_text_atomic
 
     out = prepare_output_dir(args.out, args.force)
@@ -30,6 +30,8 @@ def _demo(args: argparse.Namespace) -> int:
     plots.per_configuration(runs, "calibration", out / "calibration_errors.png")
     plots.per_configuration(runs, "reference", out / "reference_errors.png")
     plots.per_configuration(runs, "reference", out / "reference_errors_aligned.png", "aligned")
+    viewer.export_static(viewer.scene_from_demo(results), out / "scene.html")
+    report.write_demo_report(out, results, runs, scene="scene.html")
     if not args.quiet:
         for case in results["cases"]:
             print(
@@ -37,8 +39,51 @@ def _demo(args: argparse.Namespace) -> int:
                 f"unidentifiable: {', '.join(case['unidentifiable'])}"
             )
         print(table)
-        print(f"wrote {out}/results.json, table.txt and plots")
+        print(f"wrote {out}/results.json, table.txt, plots, scene.html and report.html")
     return 0
+
+
+def _view(args: argparse.Namespace) -> int:
+    """Show a demo or calibrate folder in Meshcat: a static page, or a live server until Ctrl-C."""
+    import time
+
+    from pinocal import viewer
+
+    scene = viewer.load_scene(args.folder, args.case, args.solver)
+    options = viewer.ViewOptions(error_scale=args.error_scale)
+    if args.static is not None:
+        path = viewer.export_static(scene, args.static, options)
+        print(f"wrote {path}")
+        return 0
+    vis = viewer.serve(scene, options)
+    print(f"Meshcat view of {args.folder}: {vis.url()} (Ctrl-C to stop)", flush=True)
+    try:
+        while True:
+            time.sleep(1.0)
+    except KeyboardInterrupt:
+        return 0
+    finally:
+        viewer.stop(vis)
+
+
+def _add_view_parser(sub: argparse._SubParsersAction) -> None:
+    view = sub.add_parser("view", help="Meshcat view of a demo or calibrate output folder")
+    view.add_argument("folder", type=Path, help="folder with results.json or calibration.json")
+    view.add_argument(
+        "--static",
+        type=Path,
+        metavar="FILE.html",
+        help="write a self-contained offline page instead of serving",
+    )
+    view.add_argument("--case", help="demo case to show (default: the last)")
+    view.add_argument("--solver", help="demo solver whose result is shown (default: lm)")
+    view.add_argument(
+        "--error-scale",
+        type=float,
+        default=50.0,
+        help="factor on the drawn position errors (default 50)",
+    )
+    view.set_defaults(run=_view)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -52,6 +97,7 @@ def build_parser() -> argparse.ArgumentParser:
     demo.add_argument("--force", action="store_true", help="overwrite a non-empty output folder")
     demo.add_argument("-q", "--quiet", action="store_true", help="print nothing, no progress bars")
     demo.set_defaults(run=_demo)
+    _add_view_parser(sub)
     from pinocal import cli_calibrate
 
     cli_calibrate.add_parsers(sub)

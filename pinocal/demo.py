@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import inspect
 import logging
 from dataclasses import dataclass, field
 
 import numpy as np
+import pinocchio as pin
 
 from pinocal.identifiability import analyse
 from pinocal.problem import Problem, default_kw
@@ -20,6 +22,8 @@ from pinocal.validation import ErrorStats, view_errors
 
 log = logging.getLogger(__name__)
 METHODS = ("pso", "lm")
+#: Relative rank threshold of :func:`pinocal.identifiability.analyse` as the demo calls it.
+RANK_TOL = inspect.signature(analyse).parameters["tol"].default
 
 
 @dataclass(frozen=True)
@@ -132,6 +136,14 @@ def case_record(scenario: Scenario, run: CaseRun) -> dict:
         "unidentifiable": list(run.unidentifiable),
         "true_errors": model.as_dict(scenario.p_true),
         "solvers": solvers,
+        # What `pinocal view` and the report need: configurations [rad], the plate pose
+        # (x, y, z, qx, qy, qz, qw) [m] and the identification Jacobian's singular values.
+        "calibration_qs": run.problem.measurements.qs.tolist(),
+        "reference_qs": run.reference_qs.tolist(),
+        "plate_pose": pin.SE3ToXYZQUAT(scenario.plate.oMc).tolist(),
+        "singular_values": [float(s) for s in run.singular_values],
+        "rank_tol": RANK_TOL,
+        "dropped_reasons": analyse(run.problem.with_free(range(model.size)), RANK_TOL).reasons,
     }
 
 
