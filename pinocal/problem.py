@@ -17,6 +17,7 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
+from pinocal.batch import BatchCost
 from pinocal.error_models.base import ErrorModel
 from pinocal.exceptions import InvalidInput, InvalidName
 from pinocal.kinematics import Kinematics
@@ -143,9 +144,21 @@ class Problem:
         r = self.residuals(x)
         return float(r @ r)
 
-    def costs(self, xs: npt.ArrayLike) -> np.ndarray:
-        """H for each row of xs, shape (P,)."""
-        return np.array([self.cost(x) for x in np.asarray(xs, dtype=float)])
+    def costs(self, xs: npt.ArrayLike, batched: bool = True) -> np.ndarray:
+        """H [m^2] for each row of xs (P, size), shape (P,).
+
+        Args:
+            xs: Unknown vectors, one per row.
+            batched: Evaluate all rows at once in numpy (:class:`pinocal.batch.BatchCost`, equal
+                to the reference to ~1e-13 relative); False calls :meth:`cost` row by row.
+        """
+        if not batched:
+            return np.array([self.cost(x) for x in np.asarray(xs, dtype=float)])
+        batch = self.__dict__.get("_batch_cost")
+        if batch is None:  # built on first use, then kept: it depends only on the problem
+            batch = BatchCost(self)
+            object.__setattr__(self, "_batch_cost", batch)
+        return batch(xs)
 
     def residuals_and_jacobian(self, x: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """r and dr/dx (analytic, from Pinocchio's kinematic regressor), shape (m,), (m, size)."""

@@ -1,0 +1,468 @@
+"""The cost of many unknown vectors at once: all particles x all configurations in numpy.
+
+:meth:`pinocal.problem.Problem.cost` evaluates one x with Pinocchio, one configuration at a time.
+A PSO iteration needs the cost of every particle, and Pinocchio has no batched forward kinematics,
+so :class:`BatchCost` redoes the same computation with stacked arrays:
+
+1. joint placements of every particle, shape (P, njoints - 1, 4, 4), from the error model;
+2. forward kinematics of every particle at every configuration, shape (P, N, 3, 4), by chaining
+   ``oMt = M_1 X_1(q_1) ... M_n X_n(q_n) C`` with ``numpy.matmul``;
+3. the formulation's errors (relative pairs, or absolute against the plate pose) and their SE(3)
+   logarithm :func:`log6`, a vectorised copy of ``pin.log6`` (same branches, same Taylor terms);
+4. the weighted cost ``H = sum |dp|^2 + k_w |delta|^2`` per particle.
+
+Rigid transforms are stored as arrays ``[R | t]`` of shape (..., 3, 4) (the constant last row is
+dropped) or (..., 4, 4) where they multiply from the right. Joint motions are made cheap by
+turning every joint axis into z: with a rotation Q_j whose third column is the axis u_j,
+``X_j(q) = Q_j Z(q) Q_j^T`` (Z a rotation about, or translation along, z), and the Q's are folded
+into the placements, ``M'_j = Q_{j-1}^T M_j Q_j``. For the axes x, y, z the Q's are signed
+permutations, so nothing is rounded.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+import numpy.typing as npt
+import pinocchio as pin
+
+from pinocal.error_models.base import ErrorModel
+from pinocal.error_models.dh import DHErrorModel
+from pinocal.error_models.generic import GenericErrorModel
+from pinocal.exceptions import InvalidInput
+from pinocal.residuals import pairs
+from pinocal.robot import Robot
+
+if TYPE_CHECKING:
+    from pinocal.problem import Problem
+
+EPS = np.finfo(float).eps
+#: Pinocchio's TaylorSeriesExpansion<double>::precision<2>() and precision<3>().
+PREC2, PREC3 = EPS ** (1 / 3), EPS ** (1 / 4)
+
+
+#: Joint placements (P, njoints - 1, 4, 4) and camera placements (P, 4, 4).
+Placements = tuple[np.ndarray, np.ndarray]
+
+
+# --- SO(3) / SE(3) on stacks -------------------------------------------------------------------
+
+
+def skew(w: np.ndarray) -> np.ndarray:
+    """Cross-product matrices of vectors w, shape (..., 3) -> (..., 3, 3)."""
+    S = np.zeros((*w.shape[:-1], 3, 3))
+    S[..., 0, 1], S[..., 0, 2], S[..., 1, 2] = -w[..., 2], w[..., 1], -w[..., 0]
+    S[..., 1, 0], S[..., 2, 0], S[..., 2, 1] = w[..., 2], -w[..., 1], w[..., 0]
+    return S
+
+
+def exp6(xis: npt.ArrayLike) -> np.ndarray:
+    """Exponential of twists xi = (v [m], w [rad]), shape (..., 6) -> (..., 4, 4), as pin.exp6."""
+    xis = np.asarray(xis, dtype=float)
+    v, w = xis[..., :3], xis[..., 3:]
+    t2 = np.sum(w * w, axis=-1)
+    t = np.sqrt(t2)
+    small = t < PREC3
+    ts = np.where(small, 1.0, t)  # avoids 0/0 in the branch not taken
+    st, ct = np.sin(ts), np.cos(ts)
+    a_v = np.where(small, 1 - t2 / 6, st / ts)  # sin t / t
+    a_wxv = np.where(small, 0.5 - t2 / 24, (1 - ct) / ts**2)  # (1 - cos t) / t^2
+    a_w = np.where(small, 1 / 6 - t2 / 120, (1 - a_v) / ts**2)  # (t - sin t) / t^3
+    diag = np.where(small, 1 - t2 / 2, ct)
+    out = np.zeros((*xis.shape[:-1], 4, 4))
+    out[..., :3, :3] = a_wxv[..., None, None] * w[..., :, None] * w[..., None, :] + skew(
+        a_v[..., None] * w
+    )
+    out[..., [0, 1, 2], [0, 1, 2]] += diag[..., None]
+    wv = np.sum(w * v, axis=-1)
+    out[..., :3, 3] = (
+        a_v[..., None] * v + (a_w * wv)[..., None] * w + a_wxv[..., None] * np.cross(w, v)
+    )
+    out[..., 3, 3] = 1.0
+    return out
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross products of component-first vectors, shape (3, K)."""
+    return np.array(
+        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    )
+
+
+def _unskew(R: np.ndarray) -> np.ndarray:
+    """Pinocchio's unSkew, the vector of (R - R^T) / 2, for R (3, 3, K) -> (3, K)."""
+    return 0.5 * np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+
+
+def _renormalize(R: np.ndarray) -> np.ndarray:
+    """Pinocchio's renormalize_rotation_matrix, R (3, 3, K) -> (3, 3, K)."""
+    c0 = R[:, 0] / np.sqrt(np.einsum("ik,ik->k", R[:, 0], R[:, 0]))
+    c1 = R[:, 1] / np.sqrt(np.einsum("ik,ik->k", R[:, 1], R[:, 1]))
+    c2 = _cross(c0, c1)
+    return np.stack([_cross(c1, c2), c1, c2], axis=1)
+
+
+def _log3(R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`log3` on component-first stacks, R (3, 3, K) -> (3, K), (K,)."""
+    Rn = _renormalize(R)
+    tr = Rn[0, 0] + Rn[1, 1] + Rn[2, 2]
+    cos = (tr - 1) / 2
+    expansion = np.sqrt(2 * (1 - cos) + EPS * EPS)
+    theta = np.where(tr <= 3 - PREC2, np.arccos(np.clip(cos, -1, 1)), expansion)
+    a = _unskew(Rn)
+    n2 = a[0] * a[0] + a[1] * a[1] + a[2] * a[2]
+    big = theta >= PREC2
+    t = np.where(big, theta / np.sin(np.where(big, theta, 1.0)), 1 + n2 / 6 + n2 * n2 * 3 / 40)
+    w = t * a
+    for k in np.flatnonzero(cos < -1 + PREC2):  # within eps^(1/3) of pi: Pinocchio's own code
+        w[:, k] = pin.log3(R[:, :, k])
+        theta[k] = np.linalg.norm(w[:, k])
+    return w, theta
+
+
+def _log6(R: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """:func:`log6` on component-first stacks, R (3, 3, K), p (3, K) -> (6, K)."""
+    a = _unskew(R)
+    t2 = a[0] * a[0] + a[1] * a[1] + a[2] * a[2]  # Pinocchio's Taylor terms use |unSkew(R)|^2
+    tr = R[0, 0] + R[1, 1] + R[2, 2]
+    w, theta = _log3(R)
+    small = tr >= 3 - PREC2
+    ts = np.where(small, 1.0, theta)
+    st, ct = np.sin(ts), np.cos(ts)
+    alpha = np.where(small, 1 - t2 / 12 - t2 * t2 / 720, ts * st / (2 * (1 - ct)))
+    beta = np.where(small, 1 / 12 + t2 / 720, 1 / ts**2 - st / (2 * ts * (1 - ct)))
+    wp = w[0] * p[0] + w[1] * p[1] + w[2] * p[2]
+    v = alpha * p - 0.5 * _cross(w, p) + (beta * wp) * w
+    return np.concatenate([v, w])
+
+
+def log3(R: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+    """Rotation vectors [rad] and angles of rotations R, shape (..., 3, 3) -> (..., 3), (...,).
+
+    Follows ``pin.log3``: the antisymmetric part of the renormalised R scaled by
+    theta / sin(theta), with a Taylor series below theta = eps^(1/3). Rotations within eps^(1/3)
+    of pi (never met as residuals of a calibration) are handed to ``pin.log3`` one by one.
+    """
+    R = np.asarray(R, dtype=float)
+    w, theta = _log3(np.moveaxis(R.reshape(-1, 3, 3), 0, -1))
+    return w.T.reshape(*R.shape[:-2], 3), theta.reshape(R.shape[:-2])
+
+
+def log6(M: npt.ArrayLike) -> np.ndarray:
+    """Twists (v [m], w [rad]) of transforms M, shape (..., 3 or 4, 4) -> (..., 6), as pin.log6.
+
+    The stack is transposed to one contiguous row per matrix entry, so that every step is a
+    vectorised operation over all K transforms.
+    """
+    M = np.asarray(M, dtype=float)
+    C = np.ascontiguousarray(np.moveaxis(M[..., :3, :].reshape(-1, 3, 4), 0, -1))  # (3, 4, K)
+    return _log6(C[:, :3], C[:, 3]).T.reshape(*M.shape[:-2], 6)
+
+
+def inverse(M: np.ndarray) -> np.ndarray:
+    """Inverses of rigid transforms, shape (..., 3 or 4, 4) -> (..., 4, 4)."""
+    out = np.zeros((*M.shape[:-2], 4, 4))
+    Rt = np.swapaxes(M[..., :3, :3], -1, -2)
+    out[..., :3, :3] = Rt
+    out[..., :3, 3] = -np.einsum("...ij,...j->...i", Rt, M[..., :3, 3])
+    out[..., 3, 3] = 1.0
+    return out
+
+
+# --- placements of many parameter vectors ------------------------------------------------------
+
+
+def placements_batch(error_model: ErrorModel, ps: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+    """Joint and camera placements for each row of ps (P, n), as ``error_model.placements``.
+
+    Returns:
+        Joint placements 1..njoints-1 in their parents, shape (P, njoints - 1, 4, 4), and camera
+        placements in their parent joint, shape (P, 4, 4) [m].
+    """
+    return placements_function(error_model)(np.atleast_2d(np.asarray(ps, dtype=float)))
+
+
+def placements_function(error_model: ErrorModel) -> Callable[[np.ndarray], Placements]:
+    """A vectorised ``ps (P, n) -> (joints, camera)`` for the error model (see placements_batch).
+
+    The two models of pinocal have closed forms; any other model falls back on its own
+    ``placements``, one particle at a time.
+    """
+    if isinstance(error_model, DHErrorModel):
+        layout = _dh_layout(error_model)
+        return lambda ps: _dh_placements(layout, ps)
+    if isinstance(error_model, GenericErrorModel):
+        joints, camera = error_model.placements(error_model.zeros())
+        nominal = np.array([M.homogeneous for M in [*joints, camera]])
+        return lambda ps: _generic_placements(nominal, ps)
+    return lambda ps: _placements_loop(error_model, ps)
+
+
+def _placements_loop(error_model: ErrorModel, ps: np.ndarray) -> Placements:
+    out = [error_model.placements(p) for p in ps]
+    joints = np.array([[M.homogeneous for M in joints] for joints, _ in out])
+    return joints, np.array([camera.homogeneous for _, camera in out])
+
+
+def _generic_placements(nominal: np.ndarray, ps: np.ndarray) -> Placements:
+    """``M_j exp6(delta_j)`` for every placement (the joints', then the camera mount's)."""
+    poses = nominal @ exp6(ps.reshape(len(ps), -1, 6))
+    return poses[:, :-1], poses[:, -1]
+
+
+@dataclass(frozen=True)
+class _DHLayout:
+    """Where each D-H parameter of the vector p goes.
+
+    Placement j = 1..n+1 (joints, then the camera) is ``Tz(d) Tx(a) Rx(alpha) Ry(beta) Rz(theta)``
+    with (d, a, alpha, beta) of link j-1 (zero for j = 1) and theta of link j (zero for the camera).
+
+    Attributes:
+        nominal: Nominal values, shape (5, n + 1), rows d, a, alpha, beta, theta.
+        rows, slots, columns: p[:, columns] adds to nominal[rows, slots].
+    """
+
+    nominal: np.ndarray
+    rows: np.ndarray
+    slots: np.ndarray
+    columns: np.ndarray
+
+
+_DH_KINDS = ("d", "a", "alpha", "beta", "theta")
+
+
+def _dh_layout(model: DHErrorModel) -> _DHLayout:
+    table, n = model.table, model.table.n
+    nominal = np.zeros((5, n + 1))
+    for row, kind in enumerate(_DH_KINDS):
+        if kind == "theta":
+            nominal[row, :n] = table.theta0
+        else:
+            nominal[row, 1:] = table.column(kind)
+    rows, slots, columns = [], [], []
+    for column, name in enumerate(model.names):
+        kind = name.rstrip("0123456789")
+        link = int(name[len(kind) :])
+        rows.append(_DH_KINDS.index(kind))
+        slots.append(link - 1 if kind == "theta" else link)
+        columns.append(column)
+    return _DHLayout(nominal, np.array(rows), np.array(slots), np.array(columns))
+
+
+def _dh_placements(layout: _DHLayout, ps: np.ndarray) -> Placements:
+    """Closed form of ``Tz(d) Tx(a) Rx(alpha) Ry(beta) Rz(theta)`` for every placement."""
+    values = np.broadcast_to(layout.nominal, (len(ps), *layout.nominal.shape)).copy()
+    np.add.at(values, (slice(None), layout.rows, layout.slots), ps[:, layout.columns])
+    d, a, alpha, beta, theta = np.moveaxis(values, 1, 0)  # each (P, n + 1)
+    ca, sa, cb, sb = np.cos(alpha), np.sin(alpha), np.cos(beta), np.sin(beta)
+    ct, st = np.cos(theta), np.sin(theta)
+    # Columns of Rx(alpha) Ry(beta); Rz(theta) then mixes the first two.
+    c0 = np.stack([cb, sa * sb, -ca * sb], axis=-1)
+    c1 = np.stack([np.zeros_like(ca), ca, sa], axis=-1)
+    c2 = np.stack([sb, -sa * cb, ca * cb], axis=-1)
+    out = np.zeros((*d.shape, 4, 4))
+    out[..., :3, 0] = ct[..., None] * c0 + st[..., None] * c1
+    out[..., :3, 1] = ct[..., None] * c1 - st[..., None] * c0
+    out[..., :3, 2] = c2
+    out[..., 0, 3], out[..., 2, 3], out[..., 3, 3] = a, d, 1.0
+    return out[:, :-1], out[:, -1]
+
+
+# --- forward kinematics of many placements at many configurations ------------------------------
+
+
+def _align_z(u: np.ndarray) -> np.ndarray:
+    """A rotation Q with Q e_z = u (exactly a signed permutation when u is +-e_x, e_y or e_z)."""
+    u = u / np.linalg.norm(u)
+    a = np.array([1.0, 0, 0]) if abs(u[0]) < 0.9 else np.array([0.0, 1, 0])
+    x = a - (a @ u) * u
+    x /= np.linalg.norm(x)
+    Q = np.eye(4)
+    Q[:3, :3] = np.column_stack([x, np.cross(u, x), u])
+    return Q
+
+
+@dataclass(frozen=True)
+class Chain:
+    """The joints from the base to the camera, each turned into a motion along or about z.
+
+    Attributes:
+        joints: Joint ids of the chain, base first.
+        q_index: Column of each joint in q.
+        revolute: Whether each joint turns (else it slides).
+        Q: Alignment rotation of each joint's axis, shape (len(joints), 4, 4).
+    """
+
+    joints: tuple[int, ...]
+    q_index: tuple[int, ...]
+    revolute: tuple[bool, ...]
+    Q: np.ndarray
+
+    @property
+    def aligned(self) -> bool:
+        """Whether every joint axis already is +z (then the Q's are identities and skipped)."""
+        return bool(np.all(self.Q == np.eye(4)))
+
+    @classmethod
+    def of(cls, robot: Robot) -> Chain:
+        """Read the chain and the joint axes from the robot's Pinocchio model."""
+        model = robot.model
+        parent = model.frames[robot.camera_frame_id].parentJoint
+        joints = tuple(int(j) for j in model.supports[parent][1:])
+        revolute, Q = [], []
+        for j in joints:
+            jmodel = model.joints[j]
+            name = jmodel.shortname()
+            if jmodel.nq != 1 or not name.startswith(("JointModelR", "JointModelP")):
+                raise InvalidInput(f"joint {model.names[j]!r} is {name}; batch needs 1-DoF joints")
+            jdata = jmodel.createData()
+            jmodel.calc(jdata, pin.neutral(model))
+            S = np.asarray(jdata.S).ravel()  # motion subspace (linear, angular)
+            revolute.append(name.startswith("JointModelR"))
+            Q.append(_align_z(S[3:] if revolute[-1] else S[:3]))
+        q_index = tuple(int(model.joints[j].idx_q) for j in joints)
+        return cls(joints, q_index, tuple(revolute), np.array(Q))
+
+
+@dataclass(frozen=True)
+class Motions:
+    """The joint motions of N configurations, computed once (they do not depend on x).
+
+    Attributes:
+        n: Number of configurations N.
+        values: Per chain joint, (cos q, sin q) of a revolute joint or q of a prismatic one,
+            each tiled to shape (3 N,) to match the stack layout of :func:`camera_poses_batch`.
+    """
+
+    n: int
+    values: tuple[tuple[np.ndarray, ...], ...]
+
+    @classmethod
+    def of(cls, chain: Chain, qs: npt.ArrayLike) -> Motions:
+        """Motions of the configurations qs, shape (N, nq) [rad or m]."""
+        qs = np.asarray(qs, dtype=float)
+        values = []
+        for column, revolute in zip(chain.q_index, chain.revolute, strict=True):
+            q = np.tile(qs[:, column], 3)
+            values.append((np.cos(q), np.sin(q)) if revolute else (q,))
+        return cls(len(qs), tuple(values))
+
+
+def camera_poses_batch(
+    chain: Chain, joints: np.ndarray, camera: np.ndarray, qs: npt.ArrayLike | Motions
+) -> np.ndarray:
+    """Camera poses oMt of every particle at every configuration.
+
+    Args:
+        chain: The robot's kinematic chain.
+        joints: Joint placements, shape (P, njoints - 1, 4, 4) [m].
+        camera: Camera placements in the last joint, shape (P, 4, 4) [m].
+        qs: Configurations, shape (N, nq) [rad or m], or their precomputed :class:`Motions`.
+
+    Returns:
+        Poses ``[R | t]``, shape (P, N, 3, 4) [m].
+    """
+    motions = qs if isinstance(qs, Motions) else Motions.of(chain, qs)
+    P, N = len(joints), motions.n
+    placed = joints[:, [j - 1 for j in chain.joints]]
+    if not chain.aligned:
+        Qt = np.swapaxes(chain.Q, -1, -2)
+        placed = placed @ chain.Q  # right factor Q_j
+        placed[:, 1:] = Qt[:-1] @ placed[:, 1:]  # left factor Q_{j-1}^T
+        camera = Qt[-1] @ camera
+    placed = np.swapaxes(placed, -1, -2)  # (T M)^T = M^T T^T: the stack below holds T^T
+    # Column-major stack: Tt[p, j, i * N + k] = oMt(particle p, configuration k)[i, j].
+    Tt = np.repeat(placed[:, 0, :, :3], N, axis=2)
+    for i, values in enumerate(motions.values):
+        if i > 0:
+            Tt = placed[:, i] @ Tt
+        _move_along_z(Tt, values)
+    Tt = np.swapaxes(camera, -1, -2) @ Tt
+    return np.moveaxis(Tt.reshape(P, 4, 3, N), 3, 1).swapaxes(-1, -2)
+
+
+def _move_along_z(Tt: np.ndarray, values: tuple[np.ndarray, ...]) -> None:
+    """T <- T Rz(q) (values cos q, sin q) or T Tz(q) (values q), in place on the stack Tt."""
+    if len(values) == 2:
+        c, s = values
+        x = Tt[:, 0] * c + Tt[:, 1] * s
+        Tt[:, 1] = Tt[:, 1] * c - Tt[:, 0] * s
+        Tt[:, 0] = x
+    else:
+        Tt[:, 3] += values[0] * Tt[:, 2]
+
+
+# --- the cost ----------------------------------------------------------------------------------
+
+
+class BatchCost:
+    """``Problem.cost`` of many unknown vectors at once (a callable, built once per problem).
+
+    It holds what does not depend on x: the chain, the configurations, and the measurements
+    arranged for the formulation (measured relative poses of each pair, or the inverse of each
+    measured plate pose).
+    """
+
+    def __init__(self, problem: Problem):
+        self.problem = problem
+        self.chain = Chain.of(problem.error_model.robot)
+        measurements = problem.measurements
+        self.motions = Motions.of(self.chain, measurements.qs)
+        if problem.formulation == "plate":
+            self.cMt = inverse(measurements.tMc)  # (N, 4, 4)
+        else:
+            index = np.array(pairs(len(measurements), problem.formulation))
+            tMc = measurements.tMc
+            self.measured = tMc[index[:, 0]] @ inverse(tMc[index[:, 1]])  # (M, 4, 4)
+            n = len(measurements)
+            if problem.formulation == "adjacent":  # slices are views: no copies per call
+                self.k, self.l = slice(0, n - 1), slice(1, n)
+            else:
+                self.k, self.l = index[:, 0], index[:, 1]
+        self.k_w = problem.k_w
+        self.placements = placements_function(problem.error_model)
+
+    def __call__(self, xs: npt.ArrayLike) -> np.ndarray:
+        """H [m^2] of each row of xs, shape (P, size) -> (P,)."""
+        e = self.errors(xs)
+        return np.sum(e[..., :3] ** 2, axis=(-2, -1)) + self.k_w * np.sum(
+            e[..., 3:] ** 2, axis=(-2, -1)
+        )
+
+    def errors(self, xs: npt.ArrayLike) -> np.ndarray:
+        """Unweighted errors (dp [m], delta [rad]) of each row of xs, shape (P, n_errors, 6)."""
+        xs = self._check(xs)
+        problem = self.problem
+        free = list(problem.free)
+        ps = np.broadcast_to(problem.p0, (len(xs), len(problem.p0))).copy()
+        ps[:, free] = xs[:, : len(free)]
+        joints, camera = self.placements(ps)
+        T = camera_poses_batch(self.chain, joints, camera, self.motions)
+        if problem.formulation == "plate":
+            oMc = problem._oMc0.homogeneous @ exp6(xs[:, len(free) :])  # (P, 4, 4)
+            return log6(self._plate_errors(T, oMc))
+        return log6(self._relative_errors(T))
+
+    def _check(self, xs: npt.ArrayLike) -> np.ndarray:
+        xs = np.asarray(xs, dtype=float)
+        if xs.ndim != 2 or xs.shape[1] != self.problem.size:
+            raise InvalidInput(f"xs must have shape (P, {self.problem.size}), got {xs.shape}")
+        return xs
+
+    def _relative_errors(self, T: np.ndarray) -> np.ndarray:
+        """``(oMt_k^-1 oMt_l)^-1 dT_meas = oMt_l^-1 oMt_k dT_meas`` per pair, (P, M, 3, 4)."""
+        A = T[:, self.k] @ self.measured  # [R_k R_m | R_k t_m + t_k]
+        A[..., 3] -= T[:, self.l][..., 3]
+        return np.swapaxes(T[:, self.l, :, :3], -1, -2) @ A
+
+    def _plate_errors(self, T: np.ndarray, oMc: np.ndarray) -> np.ndarray:
+        """``tMc_k^-1 oMt_k^-1 oMc`` per configuration, shape (P, N, 3, 4)."""
+        B = np.broadcast_to(oMc[:, None, :3], T.shape).copy()  # [R_c | t_c]
+        B[..., 3] -= T[..., 3]
+        B = np.swapaxes(T[..., :3], -1, -2) @ B  # oMt^-1 oMc
+        E = self.cMt[:, :3, :3] @ B
+        E[..., 3] += self.cMt[:, :3, 3]
+        return E
