@@ -36,6 +36,10 @@ log = logging.getLogger(__name__)
 
 #: Model colours (0xRRGGBB) in the scene.
 COLOURS = {"nominal": 0xD62728, "identified": 0x1F77B4, "true": 0x2CA02C}
+#: Direction of the viewpoint from the scene centre, in units of the scene radius.
+VIEW_DIRECTION = np.array([0.8, -1.4, 0.7])
+#: Vertical field of view of meshcat's default perspective camera [deg].
+CAMERA_FOV_DEG = 75.0
 CSS_COLOURS = {"nominal": "#d62728", "identified": "#1f77b4", "true": "#2ca02c"}
 
 
@@ -406,6 +410,11 @@ def _draw_floor(vis: Any, centre: np.ndarray, radius: float, cell: float = 0.25)
     vis["base"].set_object(mg.triad(0.3))
 
 
+def camera_eye(radius: float) -> np.ndarray:
+    """Viewpoint [m] relative to the scene centre: in front of the arm, right, above."""
+    return radius * VIEW_DIRECTION
+
+
 def _frame_view(vis: Any, scene: CalibrationScene) -> None:
     """Centre the scene at the origin (the orbit target) and set the camera back from it.
 
@@ -419,7 +428,7 @@ def _frame_view(vis: Any, scene: CalibrationScene) -> None:
     vis["/Grid"].set_property("visible", False)
     vis["/Axes"].set_property("visible", False)
     _draw_floor(vis["floor"], centre, radius)
-    eye = radius * np.array([0.8, -1.4, 0.7])
+    eye = camera_eye(radius)
     vis["/Cameras/default/rotated/<object>"].set_property("position", [eye[0], eye[2], -eye[1]])
     vis["/Background"].set_property("top_color", [0.93, 0.94, 0.96])
     vis["/Background"].set_property("bottom_color", [0.80, 0.82, 0.86])
