@@ -1,0 +1,84 @@
+"""report.html and its figures, for a demo and for a calibrate folder."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+from pathlib import Path
+
+import pytest
+
+from pinocal import report
+from pinocal.demo import case_record, run_case
+from pinocal.scenario import Case
+
+PNG = b"\x89PNG\r\n\x1a\n"
+
+
+def _ur5_calibration(folder: Path) -> Path:
+    path = Path(__file__).resolve().parents[1] / "scripts" / "screenshots.py"
+    spec = importlib.util.spec_from_file_location("screenshots", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.ur5_calibration(folder, n=10)
+
+
+def test_table_escapes_and_formats():
+    text = report.table(["a<b", "x"], [["<i>", 1.23456], ["ok", 3]])
+    assert "a&lt;b" in text and "&lt;i&gt;" in text and "1.235" in text and "<td>3</td>" in text
+
+
+def test_demo_report(scenario, tmp_path):
+    run = run_case(scenario, Case("small", 8, 2, 5), seed=2, methods=("lm",))
+    results = {"robot": "space_arm", "seed": 2, "cases": [case_record(scenario, run)]}
+    html = report.write_demo_report(tmp_path, results, [run], scene="scene.html").read_text()
+    for text in (
+        "Identifiability",
+        "theta1",
+        "d1",
+        "has no effect",
+        "aligned",
+        "relative",
+        "pos RMS [mm]",
+        "ori max [mrad]",
+        'href="scene.html"',
+        "22 of 24",
+    ):
+        assert text in html, text
+    for png in ("singular_values.png", "parameters.png"):
+        assert (tmp_path / png).read_bytes()[:8] == PNG
+        assert f'src="{png}"' in html
+
+
+@pytest.fixture(scope="module")
+def ur5_folder(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("ur5")
+    _ur5_calibration(folder)
+    return folder
+
+
+def test_calibration_report_with_truth(ur5_folder):
+    html = report.write_calibration_report(ur5_folder).read_text()
+    record = json.loads((ur5_folder / "calibration.json").read_text())
+    assert f"{len(record['identified'])} of 42 parameters are identifiable" in html
+    assert "random reference configurations (SPEC section 3)" in html
+    for png in (
+        "convergence.png",
+        "singular_values.png",
+        "parameters.png",
+        "reference_errors_absolute.png",
+        "reference_errors_aligned.png",
+    ):
+        assert (ur5_folder / png).read_bytes()[:8] == PNG, png
+        assert f'src="{png}"' in html
+
+
+def test_calibration_report_without_truth(ur5_folder, tmp_path):
+    record = json.loads((ur5_folder / "calibration.json").read_text())
+    record["true_parameters"] = None
+    del record["fit"]
+    (tmp_path / "calibration.json").write_text(json.dumps(record))
+    html = report.write_calibration_report(tmp_path).read_text()
+    assert "SPEC section 3" not in html and "truth" not in html
+    assert not (tmp_path / "convergence.png").exists()
+    assert (tmp_path / "parameters.png").read_bytes()[:8] == PNG
