@@ -16,6 +16,10 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:  # run as a script: import this checkout's pinocal package
+    sys.path.insert(0, str(ROOT))
+
 #: Flags measured to render WebGL headless (STACK.md); --use-gl=swiftshader gives a blank canvas.
 CHROMIUM_FLAGS = (
     "--headless",
