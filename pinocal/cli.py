@@ -19,19 +19,22 @@ log = logging.getLogger("pinocal")
 
 def _demo(args: argparse.Namespace) -> int:
     from pinocal import demo, plots, report, viewer
-    from pinocal.io import prepare_output_dir, write_json_atomic, write_text_atomic
+    from pinocal.io import check_output_dir, staged_output_dir, write_json_atomic, write_text_atomic
 
-    out = prepare_output_dir(args.out, args.force)
+    check_output_dir(args.out, args.force)  # fail before the work, not after
     results, runs = demo.run_demo(seed=args.seed, show_progress=not args.quiet)
     table = demo.format_table(results)
-    write_json_atomic(out / "results.json", results)
-    write_text_atomic(out / "table.txt", table + "\n")
-    plots.convergence(runs, out / "convergence.png")
-    plots.per_configuration(runs, "calibration", out / "calibration_errors.png")
-    plots.per_configuration(runs, "reference", out / "reference_errors.png")
-    plots.per_configuration(runs, "reference", out / "reference_errors_aligned.png", "aligned")
-    viewer.export_static(viewer.scene_from_demo(results), out / "scene.html")
-    report.write_demo_report(out, results, runs, scene="scene.html")
+    with staged_output_dir(args.out, args.force) as staging:
+        write_json_atomic(staging / "results.json", results)
+        write_text_atomic(staging / "table.txt", table + "\n")
+        plots.convergence(runs, staging / "convergence.png")
+        plots.per_configuration(runs, "calibration", staging / "calibration_errors.png")
+        plots.per_configuration(runs, "reference", staging / "reference_errors.png")
+        aligned = staging / "reference_errors_aligned.png"
+        plots.per_configuration(runs, "reference", aligned, "aligned")
+        viewer.export_static(viewer.scene_from_demo(results), staging / "scene.html")
+        report.write_demo_report(staging, results, runs, scene="scene.html")
+    out = args.out
     if not args.quiet:
         for case in results["cases"]:
             print(
@@ -86,10 +89,20 @@ def _add_view_parser(sub: argparse._SubParsersAction) -> None:
     view.set_defaults(run=_view)
 
 
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("pinocal")
+    except PackageNotFoundError:
+        return "unknown"
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
     parser = argparse.ArgumentParser(prog="pinocal", description=__doc__.splitlines()[0])
     parser.add_argument("-v", "--verbose", action="store_true", help="log progress details")
+    parser.add_argument("--version", action="version", version=f"pinocal {_version()}")
     sub = parser.add_subparsers(dest="command", required=True)
     demo = sub.add_parser("demo", help="reproduce the paper on the embedded space arm")
     demo.add_argument("--out", type=Path, default=Path("pinocal-demo"), help="output folder")

@@ -136,6 +136,11 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     )
     _add_noise_arguments(cal, "assumed camera")
     cal.add_argument("--seed", type=int, default=0, help="random seed for PSO (default 0)")
+    cal.add_argument(
+        "--max-iterations",
+        type=int,
+        help="iteration budget of the solver (default: LM 100, PSO 500)",
+    )
     cal.add_argument("--out", type=Path, required=True, help="output folder")
     cal.add_argument("--force", action="store_true", help="overwrite a non-empty output folder")
     cal.add_argument("-q", "--quiet", action="store_true", help="print nothing, no progress bars")
@@ -206,6 +211,7 @@ def run_simulate(args: argparse.Namespace) -> int:
     else:
         plate = place_plate(robot, rng)
     data = simulate_dataset(model, p_true, plate, args.n_poses, args.repetitions, _noise(args), rng)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
     write_text_atomic(args.out, format_measurements(data.qs, data.raw, robot.joint_names))
     if args.holdout:
         held = simulate_dataset(
@@ -248,7 +254,7 @@ def _read_truth(path: Path | None, names: tuple[str, ...]) -> dict | None:
 def run_calibrate(args: argparse.Namespace) -> int:
     """``pinocal calibrate``: identify, write calibration.json and the corrected URDF."""
     from pinocal.datafile import read_measurements
-    from pinocal.io import prepare_output_dir, write_json_atomic, write_text_atomic
+    from pinocal.io import check_output_dir, staged_output_dir, write_json_atomic, write_text_atomic
     from pinocal.pipeline import calibration_record, make_error_model, run_calibration
     from pinocal.urdf_writer import corrected_urdf
 
@@ -257,7 +263,7 @@ def run_calibrate(args: argparse.Namespace) -> int:
     measurements = read_measurements(args.data, robot)
     validation = read_measurements(args.validate, robot) if args.validate else None
     truth = _read_truth(args.truth, model.names)
-    out = prepare_output_dir(args.out, args.force)
+    check_output_dir(args.out, args.force)  # fail before the work, not after
     cal = run_calibration(
         model,
         measurements,
@@ -267,6 +273,7 @@ def run_calibrate(args: argparse.Namespace) -> int:
         np.random.default_rng(args.seed),
         validation,
         not args.quiet,
+        args.max_iterations,
     )
     extra = {
         "data": str(args.data),
@@ -277,12 +284,14 @@ def run_calibrate(args: argparse.Namespace) -> int:
     }
     record = calibration_record(cal, _robot_info(args, robot), extra)
     urdf_name = f"{robot.name}_calibrated.urdf"
-    if cal.result.success:
-        text, camera = corrected_urdf(robot, cal.calibrated)
-        write_text_atomic(out / urdf_name, text)
-        record.update(corrected_urdf=urdf_name, corrected_camera_frame=camera)
-    write_json_atomic(out / "calibration.json", record)
-    write_json_atomic(out / "timing.json", {"time_s": cal.result.time_s, "nit": cal.result.nit})
+    with staged_output_dir(args.out, args.force) as staging:
+        if cal.result.success:
+            text, camera = corrected_urdf(robot, cal.calibrated)
+            write_text_atomic(staging / urdf_name, text)
+            record.update(corrected_urdf=urdf_name, corrected_camera_frame=camera)
+        write_json_atomic(staging / "calibration.json", record)
+        timing = {"time_s": cal.result.time_s, "nit": cal.result.nit}
+        write_json_atomic(staging / "timing.json", timing)
     if not args.quiet:
         print(summary(record))
     if not cal.result.success:

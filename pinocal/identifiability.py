@@ -101,10 +101,10 @@ def _reason(
     return f"its effect is a combination of identified parameters (≈ {combo}, normalised columns)"
 
 
-def reference_rank(
+def reference_identifiability(
     problem: Problem, rng: np.random.Generator, n: int = 60, tol: float = 1e-6
-) -> int:
-    """Rank the error model reaches with ``n`` random configurations over the joint range.
+) -> Identifiability:
+    """What the error model identifies with ``n`` random configurations over the joint range.
 
     The Jacobian of a relative formulation at zero residual depends only on the configurations,
     so synthetic measurements of the nominal model (plate where the data put it) suffice.
@@ -121,7 +121,7 @@ def reference_rank(
     full = Problem(
         problem.error_model, synthetic, problem.formulation, None, problem.k_w, problem.p0
     )
-    return analyse(full, tol).rank
+    return analyse(full, tol)
 
 
 def minimum_configurations(rank: int, formulation: str) -> int:

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
+import shutil
 import tempfile
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -55,3 +58,45 @@ def save_figure_atomic(figure: Any, path: str | Path, dpi: int = 110) -> Path:
     buffer = io.BytesIO()
     figure.savefig(buffer, format="png", dpi=dpi, metadata={"Software": None})
     return write_bytes_atomic(path, buffer.getvalue())
+
+
+@contextlib.contextmanager
+def staged_output_dir(path: str | Path, force: bool = False) -> Iterator[Path]:
+    """Write a whole output folder or nothing.
+
+    Yields a hidden temporary folder beside ``path``; when the block ends normally its files are
+    moved into ``path`` (created, or, with ``force``, files replaced one by one). On any exception,
+    Ctrl-C included, the temporary folder is removed and ``path`` is left as it was.
+    """
+    path = Path(path)
+    check_output_dir(path, force)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".partial", dir=path.parent))
+    try:
+        yield staging
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise
+    if not path.exists():
+        os.replace(staging, path)
+        return
+    for item in staging.iterdir():
+        target = path / item.name
+        if target.is_dir() and not item.is_dir():
+            raise InvalidInput(f"{target}: is a folder; cannot replace it with a file")
+        if target.is_dir():
+            shutil.rmtree(target)
+        os.replace(item, target)
+    staging.rmdir()
+
+
+def check_output_dir(path: str | Path, force: bool = False) -> Path:
+    """Raise unless ``path`` is absent, an empty folder, or ``force`` is given for a folder."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise InvalidInput(f"{path}: exists and is not a folder")
+    if path.is_dir() and any(path.iterdir()) and not force:
+        raise InvalidInput(
+            f"{path}: output folder exists and is not empty; use --force to overwrite"
+        )
+    return path

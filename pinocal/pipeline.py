@@ -11,7 +11,12 @@ import pinocchio as pin
 from pinocal.error_models import GenericErrorModel, space_arm_error_model
 from pinocal.error_models.base import ErrorModel
 from pinocal.exceptions import InvalidInput, InvalidName, NotIdentifiable
-from pinocal.identifiability import Identifiability, analyse, minimum_configurations, reference_rank
+from pinocal.identifiability import (
+    Identifiability,
+    analyse,
+    minimum_configurations,
+    reference_identifiability,
+)
 from pinocal.kinematics import Kinematics
 from pinocal.measurements import Measurements
 from pinocal.problem import Problem, default_kw
@@ -115,15 +120,20 @@ class Calibration:
 
 def check_identifiable(problem: Problem, ident: Identifiability, rng: np.random.Generator) -> None:
     """Raise NotIdentifiable if the configurations identify less than the arm allows."""
-    best = reference_rank(problem, rng)
-    if ident.rank >= best:
+    best = reference_identifiability(problem, rng)
+    if ident.rank >= best.rank:
         return
-    need = minimum_configurations(best, problem.formulation)
+    n, need = len(problem.measurements), minimum_configurations(best.rank, problem.formulation)
+    lost = [name for name in ident.dropped if name not in best.dropped] or list(ident.dropped)
+    advice = (
+        f"at least {need} well-spread configurations are needed"
+        if n < need
+        else "spread the configurations over the workspace, moving every joint"
+    )
     raise NotIdentifiable(
-        f"the {len(problem.measurements)} calibration configurations identify only {ident.rank} "
-        f"of the {best} parameters this arm allows with the {problem.formulation!r} formulation; "
-        f"at least {need} well-spread configurations are needed. Not identifiable here: "
-        + ", ".join(ident.dropped)
+        f"the {n} calibration configurations identify only {ident.rank} of the {best.rank} "
+        f"parameters this arm allows with the {problem.formulation!r} formulation; {advice}. "
+        f"Not identifiable here (beyond the structural {len(best.dropped)}): " + ", ".join(lost)
     )
 
 
@@ -136,15 +146,20 @@ def run_calibration(
     rng: np.random.Generator,
     validation: Measurements | None = None,
     show_progress: bool = False,
+    max_iterations: int | None = None,
 ) -> Calibration:
-    """Identify, fit, and assess a calibration from measurements."""
+    """Identify, fit, and assess a calibration from measurements.
+
+    Raises:
+        NotIdentifiable: The configurations identify fewer parameters than the arm allows.
+    """
     full = Problem(model, measurements, formulation, k_w=default_kw(noise))
     ident = analyse(full)
     check_identifiable(full, ident, rng)
     problem = full.with_free(ident.free)
-    result = calibrate(
-        problem, method, rng=rng, lm=LMOptions(), pso=PSOOptions(), show_progress=show_progress
-    )
+    budget = {} if max_iterations is None else {"max_iterations": max_iterations}
+    lm, pso = LMOptions(**budget), PSOOptions(**budget)
+    result = calibrate(problem, method, rng=rng, lm=lm, pso=pso, show_progress=show_progress)
     uncertainty = covariance(problem, result.x, noise)
     fit = {
         "nominal": _stats(problem.errors(problem.x0())),

@@ -13,6 +13,7 @@ import argparse
 import sys
 
 import numpy as np
+from tqdm import tqdm
 
 from pinocal.demo import run_case
 from pinocal.scenario import paper_scenario
@@ -40,7 +41,7 @@ def main(argv: list[str] | None = None) -> int:
     case = next(c for c in scenario.cases if c.name == args.case)
     rows: dict[str, list[ErrorStats]] = {"lm": [], "nominal": []}
     rows.update({label: [] for label in VARIANTS})
-    for seed in range(args.first_seed, args.first_seed + args.seeds):
+    for seed in tqdm(range(args.first_seed, args.first_seed + args.seeds), desc="seeds"):
         run = run_case(scenario, case, seed, methods=("lm",))
         rows["lm"].append(ErrorStats.of(*run.reference_errors["lm"]["aligned"]))
         rows["nominal"].append(ErrorStats.of(*run.reference_errors["nominal"]["aligned"]))

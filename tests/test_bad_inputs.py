@@ -1,0 +1,143 @@
+"""Every bad input gets its exit code and a one-line message naming what is wrong."""
+
+import json
+import logging
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from pinocal.cli import main
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
+from bad_inputs import CASES, run  # noqa: E402
+
+
+@pytest.mark.parametrize("case", CASES, ids=[c.name for c in CASES])
+def test_bad_input(tmp_path, case):
+    code, text = run(case, tmp_path)
+    assert code == case.code, text
+    message = text.splitlines()[-1]
+    assert message.startswith("pinocal calibrate: ")
+    assert __import__("re").search(case.pattern, message), message
+    assert not (tmp_path / "out" / "ur5_calibrated.urdf").exists()
+
+
+def test_small_quaternion_error_is_normalised_with_a_warning(tmp_path, caplog):
+    data = tmp_path / "d.csv"
+    assert (
+        main(
+            [
+                "simulate",
+                "--robot",
+                "space_arm",
+                "--n-poses",
+                "12",
+                "--repetitions",
+                "1",
+                "--out",
+                str(data),
+            ]
+        )
+        == 0
+    )
+    rows = [line.split(",") for line in data.read_text().splitlines()]
+    rows[1][-4:] = [repr(float(v) * (1 + 1e-4)) for v in rows[1][-4:]]  # |q| = 1.0001
+    data.write_text("\n".join(",".join(r) for r in rows) + "\n")
+    with caplog.at_level(logging.WARNING):
+        assert (
+            main(
+                [
+                    "calibrate",
+                    "--robot",
+                    "space_arm",
+                    "--data",
+                    str(data),
+                    "--out",
+                    str(tmp_path / "out"),
+                    "--quiet",
+                ]
+            )
+            == 0
+        )
+    assert "line 2: quaternion norm" in caplog.text and "normalised" in caplog.text
+
+
+def test_same_seed_gives_identical_files(tmp_path):
+    data, out = tmp_path / "d.csv", tmp_path / "cal"
+    names = ("d.csv", "d.truth.json", "cal/calibration.json", "cal/ur5_calibrated.urdf")
+    runs = []
+    for _ in range(2):
+        assert (
+            main(
+                [
+                    "simulate",
+                    "--robot",
+                    "ur5",
+                    "--n-poses",
+                    "15",
+                    "--seed",
+                    "4",
+                    "--force",
+                    "--out",
+                    str(data),
+                ]
+            )
+            == 0
+        )
+        assert (
+            main(
+                [
+                    "calibrate",
+                    "--robot",
+                    "ur5",
+                    "--data",
+                    str(data),
+                    "--method",
+                    "pso+lm",
+                    "--max-iterations",
+                    "50",
+                    "--force",
+                    "--out",
+                    str(out),
+                    "--quiet",
+                ]
+            )
+            == 0
+        )
+        runs.append({name: (tmp_path / name).read_bytes() for name in names})
+    assert runs[0] == runs[1]
+
+
+def test_demo_is_deterministic_apart_from_timings(tmp_path):
+    for out in ("a", "b"):
+        assert main(["demo", "--out", str(tmp_path / out), "--seed", "5", "--quiet"]) == 0
+
+    def strip(obj):
+        if isinstance(obj, dict):
+            return {k: strip(v) for k, v in obj.items() if k != "time_s"}
+        return [strip(v) for v in obj] if isinstance(obj, list) else obj
+
+    a, b = (json.loads((tmp_path / o / "results.json").read_text()) for o in ("a", "b"))
+    assert strip(a) == strip(b)
+
+
+def test_ctrl_c_stops_cleanly_and_writes_nothing(tmp_path):
+    out = tmp_path / "demo"
+    env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "pinocal.cli", "demo", "--out", str(out)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        env=env,
+    )
+    time.sleep(4.0)  # past the imports, inside the first case
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130
+    assert "interrupted" in err.decode()
+    assert not out.exists() and not list(tmp_path.glob(".demo*"))
