@@ -48,9 +48,11 @@ class Kinematics:
         self.error_model.write(self.model, p)
         G = self.error_model.placement_jacobian(p)
         G_joints, G_camera = G[:-6], G[-6:]
-        poses, jacobians = [], []
-        for q in np.asarray(qs, dtype=float):
+        qs = np.asarray(qs, dtype=float)
+        poses, regressors = [], np.empty((len(qs), 6, G_joints.shape[0]))
+        for k, q in enumerate(qs):
             poses.append(self._pose(q))
-            R = pin.computeFrameKinematicRegressor(self.model, self.data, self.frame_id, pin.LOCAL)
-            jacobians.append(R @ G_joints + G_camera)
-        return poses, np.array(jacobians).reshape(len(poses), 6, -1)
+            regressors[k] = pin.computeFrameKinematicRegressor(
+                self.model, self.data, self.frame_id, pin.LOCAL
+            )
+        return poses, regressors @ G_joints + G_camera  # one stacked product for all N

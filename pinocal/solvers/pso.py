@@ -37,6 +37,9 @@ class PSOOptions:
         v_max: Velocity clamp per component [scaled units per iteration].
         length_unit, angle_unit: Scale of lengths [m] and angles [rad] (1e-3: mm and mrad).
         search_range: Half-width of the initial positions [scaled units].
+        batched: Evaluate the whole swarm at once with the vectorised cost
+            (:class:`pinocal.batch.BatchCost`); False evaluates one particle at a time with
+            Pinocchio (the reference: same costs to ~1e-13, about 10x slower).
     """
 
     n_particles: int = 23
@@ -49,6 +52,7 @@ class PSOOptions:
     length_unit: float = 1e-3
     angle_unit: float = 1e-3
     search_range: float = 10.0
+    batched: bool = True
 
 
 def unit_scale(problem: Problem, options: PSOOptions) -> np.ndarray:
@@ -74,7 +78,7 @@ def solve_pso(
     V = rng.uniform(-options.v_max, options.v_max, shape)
 
     def costs(X: np.ndarray) -> np.ndarray:
-        return problem.costs(centre + X * scale)
+        return problem.costs(centre + X * scale, batched=options.batched)
 
     initial = problem.cost(centre)
     H = costs(X)

@@ -39,6 +39,11 @@ class CalibrationResult:
     cost_history: np.ndarray
     time_s: float
 
+    @property
+    def time_per_iteration_s(self) -> float:
+        """Mean wall time of one iteration [s] (time_s / nit)."""
+        return self.time_s / max(self.nit, 1)
+
     def as_dict(self) -> dict[str, float]:
         """{name: value} of the full parameter vector."""
         return {n: float(v) for n, v in zip(self.names, self.parameters, strict=True)}

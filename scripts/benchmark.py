@@ -1,0 +1,561 @@
+"""Benchmark pinocal's solvers against the tools people would use instead.
+
+One process, the same simulated data for every contender, median wall time of ``--runs`` runs
+(time.perf_counter), and next to each time the accuracy it bought: the ``aligned`` reference error
+(SPEC section 3) at 20 independent reference configurations, max position [mm] / max orientation
+[mrad]. Rows:
+
+- the paper's PSO (23 particles x 500 iterations) on paper case 2, evaluated by pinocal's batched
+  numpy cost, by the per-particle Pinocchio reference, and by pyswarms' GlobalBestPSO;
+- Levenberg-Marquardt with pinocal's analytic Jacobian vs scipy ``least_squares`` with a
+  finite-difference Jacobian, and vs FIGAROH (absolute poses with an estimated base);
+- scaling with the number of calibration configurations and with 6 vs 7 joints.
+
+Usage::
+
+    python scripts/benchmark.py [--runs 5] [--markdown scripts/benchmark_results.md]
+        [--readme README.md]
+
+pyswarms and FIGAROH are optional (``pip install pinocal[bench]``, ``pip install figaroh``); a
+missing one is reported as such.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import io
+import logging
+import os
+import platform
+import statistics
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+from scipy.optimize import least_squares
+
+from pinocal.error_models import GenericErrorModel
+from pinocal.identifiability import analyse
+from pinocal.kinematics import Kinematics
+from pinocal.measurements import average_poses
+from pinocal.problem import Problem, default_kw
+from pinocal.robot import load_robot
+from pinocal.scenario import paper_scenario
+from pinocal.simulation import (
+    sample_calibration_configurations,
+    sample_reference_configurations,
+    simulate_measurements,
+)
+from pinocal.solvers import PSOOptions, calibrate
+from pinocal.solvers.pso import unit_scale
+from pinocal.validation import equivalent_truth, pose_errors, relative_poses, view_stats
+
+START, END = "<!-- benchmark:start -->", "<!-- benchmark:end -->"
+
+
+@dataclass(frozen=True)
+class Case:
+    """Simulated data for one benchmark case.
+
+    Attributes:
+        label: Short description.
+        problem: The adjacent-pair problem on the identifiable set.
+        plate_problem: The same data in the ``plate`` formulation (estimated plate pose).
+        p_true: Truth to compare with (for generic models, expressed on the identifiable set).
+        reference_qs: Validation configurations, shape (20, nq).
+    """
+
+    label: str
+    problem: Problem
+    plate_problem: Problem
+    p_true: np.ndarray
+    reference_qs: np.ndarray
+
+
+@dataclass(frozen=True)
+class Row:
+    """One line of the table."""
+
+    group: str
+    name: str
+    times: list[float]
+    position_mm: float
+    orientation_mrad: float
+    relative_position_mm: float
+    relative_orientation_mrad: float
+    note: str = ""
+
+    @property
+    def median(self) -> float:
+        return statistics.median(self.times)
+
+
+def space_arm_case(n: int, seed: int = 2) -> Case:
+    """The paper's scenario with n calibration configurations x 10 repetitions."""
+    scenario = paper_scenario()
+    model = scenario.error_model
+    rng = [np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(3)]
+    qs = sample_calibration_configurations(model.robot, scenario.plate, n, rng[0])
+    reference_qs = sample_reference_configurations(model.robot, 20, rng[1])
+    true_robot = model.apply(scenario.p_true)
+    data = simulate_measurements(true_robot, scenario.plate, qs, rng[2], scenario.noise, 10)
+    return _case(f"space arm (6 joints, D-H), N={n}", model, data, scenario.p_true, reference_qs)
+
+
+def generic_case(robot_name: str, n: int, seed: int = 3) -> Case:
+    """A generic-model arm from example-robot-data with random injected errors (1 mm, 1 mrad)."""
+    scenario = paper_scenario()
+    model = GenericErrorModel(load_robot(robot_name))
+    rng = [np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(4)]
+    robot_model = model.robot.model
+    qs = np.array([pin.randomConfiguration(robot_model) for _ in range(n)])
+    reference_qs = np.array([pin.randomConfiguration(robot_model) for _ in range(20)])
+    p_true = rng[0].normal(0, 1e-3, model.size)
+    data = simulate_measurements(
+        model.apply(p_true), scenario.plate, qs, rng[2], scenario.noise, 10
+    )
+    joints = robot_model.njoints - 1
+    return _case(
+        f"{robot_name} ({joints} joints, generic), N={n}", model, data, p_true, reference_qs
+    )
+
+
+def _case(label, model, data, p_true, reference_qs) -> Case:
+    k_w = default_kw(paper_scenario().noise)
+    full = Problem(model, data, "adjacent", k_w=k_w)
+    free = analyse(full).free
+    problem = full.with_free(free)
+    plate = Problem(model, data, "plate", k_w=k_w).with_free(
+        analyse(Problem(model, data, "plate", k_w=k_w)).free
+    )
+    if isinstance(model, GenericErrorModel):
+        p_true = equivalent_truth(model, p_true, free, reference_qs)
+    return Case(label, problem, plate, p_true, reference_qs)
+
+
+def accuracy(case: Case, parameters: np.ndarray, free: tuple[int, ...]) -> tuple[float, ...]:
+    """Max position [mm] and orientation [mrad] reference errors, aligned then relative view."""
+    model = case.problem.error_model
+    stats = view_stats(model, case.p_true, parameters, case.reference_qs, free)
+    a, r = stats["aligned"], stats["relative"]
+    return a.position_max_mm, a.orientation_max_mrad, r.position_max_mm, r.orientation_max_mrad
+
+
+def timed(run: Callable[[int], np.ndarray], runs: int) -> tuple[list[float], np.ndarray]:
+    """Wall times of ``runs`` calls run(seed) after an untimed warm-up, and the last result."""
+    times, result = [], run(0)
+    for seed in range(runs):
+        start = time.perf_counter()
+        result = run(seed)
+        times.append(time.perf_counter() - start)
+    return times, result
+
+
+# --- PSO -----------------------------------------------------------------------------------------
+
+
+def pso_rows(case: Case, runs: int, reference_runs: int) -> list[Row]:
+    problem, free = case.problem, case.problem.free
+    rows = []
+
+    def pinocal_pso(batched: bool) -> Callable[[int], np.ndarray]:
+        def run(seed: int) -> np.ndarray:
+            options = PSOOptions(batched=batched)
+            return calibrate(
+                problem, "pso", rng=np.random.default_rng(seed), pso=options
+            ).parameters
+
+        return run
+
+    times, p = timed(pinocal_pso(True), runs)
+    rows.append(Row("PSO", "pinocal PSO, batched numpy cost", times, *accuracy(case, p, free)))
+    times, p = timed(pinocal_pso(False), reference_runs)
+    rows.append(
+        Row("PSO", "same PSO, per-particle Pinocchio cost", times, *accuracy(case, p, free))
+    )
+    rows += pyswarms_rows(case, runs, reference_runs)
+    return rows
+
+
+def pyswarms_rows(case: Case, runs: int, reference_runs: int) -> list[Row]:
+    try:
+        import pyswarms
+    except ImportError as exc:
+        return [Row("PSO", "pyswarms GlobalBestPSO", [float("nan")], *[np.nan] * 4, f"{exc}")]
+    logging.getLogger("pyswarms").setLevel(logging.ERROR)
+    problem, free = case.problem, case.problem.free
+    options = PSOOptions()
+    scale, centre = unit_scale(problem, options), problem.x0()
+
+    def run_with(cost: Callable[[np.ndarray], np.ndarray]) -> Callable[[int], np.ndarray]:
+        def run(seed: int) -> np.ndarray:
+            np.random.seed(seed)  # pyswarms draws from the global generator
+            init = np.random.uniform(
+                -options.search_range, options.search_range, (options.n_particles, problem.size)
+            )
+            optimizer = pyswarms.single.GlobalBestPSO(
+                n_particles=options.n_particles,
+                dimensions=problem.size,
+                options={"c1": options.c1, "c2": options.c2, "w": options.inertia},
+                velocity_clamp=(-options.v_max, options.v_max),
+                init_pos=init,
+            )
+            with (
+                contextlib.redirect_stdout(io.StringIO()),
+                contextlib.redirect_stderr(io.StringIO()),
+            ):
+                _, best = optimizer.optimize(cost, iters=options.max_iterations, verbose=False)
+            return problem.parameters(centre + best * scale)
+
+        return run
+
+    def per_particle(X: np.ndarray) -> np.ndarray:
+        return problem.costs(centre + X * scale, batched=False)
+
+    def batched(X: np.ndarray) -> np.ndarray:
+        return problem.costs(centre + X * scale)
+
+    version = getattr(pyswarms, "__version__", "?")
+    times, p = timed(run_with(per_particle), reference_runs)
+    rows = [
+        Row(
+            "PSO",
+            f"pyswarms {version} GlobalBestPSO, per-particle cost",
+            times,
+            *accuracy(case, p, free),
+        )
+    ]
+    times, p = timed(run_with(batched), runs)
+    rows.append(
+        Row(
+            "PSO",
+            f"pyswarms {version} GlobalBestPSO, pinocal batched cost",
+            times,
+            *accuracy(case, p, free),
+            "isolates pyswarms' own overhead",
+        )
+    )
+    return rows
+
+
+# --- least squares -------------------------------------------------------------------------------
+
+
+def lm_rows(case: Case, runs: int) -> list[Row]:
+    problem, free = case.problem, case.problem.free
+    result = calibrate(problem, "lm")
+    times, p = timed(lambda seed: calibrate(problem, "lm").parameters, runs)
+    per_it = statistics.median(times) / max(result.nit, 1)
+    rows = [
+        Row(
+            "LM",
+            "pinocal LM, analytic Jacobian (adjacent pairs)",
+            times,
+            *accuracy(case, p, free),
+            f"{result.nit} it, {per_it * 1e3:.2f} ms/it, {result.message}",
+        )
+    ]
+
+    calls = [0]
+
+    def residuals(x: np.ndarray) -> np.ndarray:
+        calls[0] += 1
+        return problem.residuals(x)
+
+    def scipy_fd(seed: int) -> np.ndarray:
+        calls[0] = 0
+        fit = least_squares(residuals, problem.x0(), jac="2-point", method="lm")
+        return problem.parameters(fit.x)
+
+    times, p = timed(scipy_fd, runs)
+    rows.append(
+        Row(
+            "LM",
+            "scipy least_squares(method='lm'), finite-difference Jacobian",
+            times,
+            *accuracy(case, p, free),
+            f"{calls[0]} residual evaluations (Jacobian columns included)",
+        )
+    )
+    plate, plate_free = case.plate_problem, case.plate_problem.free
+    result = calibrate(plate, "lm")
+    times, p = timed(lambda seed: calibrate(plate, "lm").parameters, runs)
+    rows.append(
+        Row(
+            "LM",
+            "pinocal LM, analytic Jacobian (absolute poses, estimated plate)",
+            times,
+            *accuracy(case, p, plate_free),
+            f"{result.nit} it, {statistics.median(times) / max(result.nit, 1) * 1e3:.2f} ms/it",
+        )
+    )
+    rows.append(figaroh_row(case, runs))
+    return rows
+
+
+def figaroh_row(case: Case, runs: int) -> Row:
+    """FIGAROH's geometric calibration on the same measurements, if FIGAROH is installed."""
+    name = "FIGAROH, scipy LM (absolute poses, estimated base and tool)"
+    try:
+        import figaroh  # noqa: F401
+    except ImportError as exc:
+        return Row("LM", name, [float("nan")], *[np.nan] * 4, f"not run: {exc}")
+    try:
+        with tempfile.TemporaryDirectory() as folder:
+            return _figaroh(case, runs, Path(folder), name)
+    except Exception as exc:  # an external tool: report whatever stops it, plainly
+        return Row(
+            "LM", name, [float("nan")], *[np.nan] * 4, f"failed: {type(exc).__name__}: {exc}"
+        )
+
+
+def _figaroh(case: Case, runs: int, folder: Path, name: str) -> Row:
+    """Write FIGAROH's CSV + unified YAML, calibrate, and score its model like pinocal's.
+
+    FIGAROH measures a marker pose in a world frame: here the world is the plate and the marker
+    is the camera, so each sample is ``cMt = tMc^-1`` as (x, y, z, roll, pitch, yaw). Its
+    ``full_params`` model estimates the world-to-base pose, 6 placement errors per joint and the
+    tool-to-marker pose, reduced by its own QR; the residual is its SE(3) log map with the same
+    weights as pinocal (position 1, orientation sqrt(k_w)).
+    """
+    import pandas as pd
+    from figaroh.calibration.base_calibration import BaseCalibration
+    from figaroh.calibration.calibration_tools import calc_updated_fkm
+
+    problem = case.plate_problem
+    robot, measurements = problem.error_model.robot, problem.measurements
+    joints = list(robot.model.names[1:])
+    rows = []
+    for q, tMc in zip(measurements.qs, measurements.tMc, strict=True):
+        cMt = pin.SE3(tMc).inverse()
+        rows.append([*cMt.translation, *pin.rpy.matrixToRpy(cMt.rotation), *q])
+    columns = ["x1", "y1", "z1", "phix1", "phiy1", "phiz1", *joints]
+    pd.DataFrame(rows, columns=columns).to_csv(folder / "data.csv", index=False)
+    (folder / "config.yaml").write_text(
+        _FIGAROH_CONFIG.format(
+            joints=joints,
+            tool=robot.camera_frame,
+            last=joints[-1],
+            data=folder / "data.csv",
+            n=len(measurements),
+        )
+    )
+    weight = float(np.sqrt(problem.k_w))
+
+    calls = [0]
+
+    class Calibration(BaseCalibration):
+        def cost_function(self, var: np.ndarray) -> np.ndarray:
+            calls[0] += 1
+            poses = calc_updated_fkm(self.model, self.data, var, self.q_measured, self.calib_config)
+            residuals = self._compute_logmap_residuals(self.PEE_measured, poses)
+            return self.apply_measurement_weighting(residuals, pos_weight=1.0, orient_weight=weight)
+
+    quiet = logging.getLogger("figaroh")
+    quiet.setLevel(logging.ERROR)
+    times, result, calibration, setup = [], None, None, []
+    for _ in range(runs):
+        sink = io.StringIO()
+        with contextlib.redirect_stdout(sink), contextlib.redirect_stderr(sink):
+            start = time.perf_counter()
+            calibration = Calibration(
+                pin.RobotWrapper(robot.model.copy()), str(folder / "config.yaml")
+            )
+            calibration.calib_config.setdefault("known_baseframe", False)
+            calibration.calib_config.setdefault("known_tipframe", False)
+            calibration.initialize()
+            setup.append(time.perf_counter() - start)
+            start, calls[0] = time.perf_counter(), 0
+            result, _ = calibration.solve_optimisation(max_iterations=1)
+            times.append(time.perf_counter() - start)
+    scores = _figaroh_scores(case, calibration, result.x)
+    note = (
+        f"{len(result.x)} parameters, {calls[0]} residual evaluations, FIGAROH "
+        f"{_version('figaroh')}; its parameter selection (initialize) takes another "
+        f"{statistics.median(setup):.2f} s; aligned = best rigid fit of its base (see text)"
+    )
+    return Row("LM", name, times, *scores, note)
+
+
+_FIGAROH_CONFIG = """\
+robot:
+  name: space_arm
+  properties:
+    joints:
+      active_joints: {joints}
+tasks:
+  calibration:
+    enabled: true
+    type: kinematic_calibration
+    parameters:
+      calibration_level: full_params
+      include_non_geometric: false
+      outlier_threshold: 1.0
+    kinematics:
+      base_frame: universe
+      tool_frame: {tool}
+    measurements:
+      markers:
+        - name: camera
+          reference_joint: {last}
+          measurable_dof: [true, true, true, true, true, true]
+    data:
+      source_file: {data}
+      number_of_samples: {n}
+"""
+
+
+def _figaroh_scores(case: Case, calibration, x: np.ndarray) -> tuple[float, ...]:
+    """FIGAROH's predicted camera poses at the reference configurations against the truth.
+
+    Its poses are in the plate frame (through its estimated base), so the absolute comparison
+    takes the best rigid transform between its frame and the robot base (Karcher mean of
+    ``oMt_true oMt_model^-1``): at least as generous as pinocal's aligned view. The relative view
+    needs no such choice.
+    """
+    from figaroh.calibration.calibration_tools import calc_updated_fkm
+
+    config = dict(calibration.calib_config, NbSample=len(case.reference_qs))
+    flat = calc_updated_fkm(calibration.model, calibration.data, x, case.reference_qs, config)
+    values = flat.reshape(6, -1).T
+    model = [pin.SE3(pin.rpy.rpyToMatrix(*v[3:]), v[:3]) for v in values]
+    true = Kinematics(case.problem.error_model).poses(case.p_true, case.reference_qs)
+    gauge = average_poses([t * m.inverse() for t, m in zip(true, model, strict=True)])
+    aligned = pose_errors(true, [gauge * m for m in model])
+    relative = pose_errors(relative_poses(true), relative_poses(model))
+    return (
+        float(aligned[0].max() * 1e3),
+        float(aligned[1].max() * 1e3),
+        float(relative[0].max() * 1e3),
+        float(relative[1].max() * 1e3),
+    )
+
+
+def _version(package: str) -> str:
+    from importlib.metadata import version
+
+    return version(package)
+
+
+# --- scaling -------------------------------------------------------------------------------------
+
+
+def scaling_rows(runs: int) -> list[Row]:
+    rows = []
+    cases = [space_arm_case(n) for n in (16, 40, 100, 400)]
+    cases += [generic_case("ur5", 40), generic_case("panda", 40)]
+    for case in cases:
+        problem, free = case.problem, case.problem.free
+        times, p = timed(
+            lambda seed, problem=problem: (
+                calibrate(problem, "pso", rng=np.random.default_rng(seed)).parameters
+            ),
+            runs,
+        )
+        n = len(problem.measurements)
+        rows.append(
+            Row(
+                "scaling",
+                f"PSO, {case.label}",
+                times,
+                *accuracy(case, p, free),
+                f"{problem.size} unknowns, {statistics.median(times) / n * 1e3:.2f} ms per config",
+            )
+        )
+        result = calibrate(problem, "lm")
+        times, p = timed(lambda seed, problem=problem: calibrate(problem, "lm").parameters, runs)
+        rows.append(
+            Row(
+                "scaling",
+                f"LM,  {case.label}",
+                times,
+                *accuracy(case, p, free),
+                f"{result.nit} it, {statistics.median(times) / max(result.nit, 1) * 1e3:.2f} ms/it",
+            )
+        )
+    return rows
+
+
+# --- report --------------------------------------------------------------------------------------
+
+
+def table(rows: list[Row]) -> str:
+    """A markdown table: median time, ratio to the group's first row, accuracy."""
+    lines = [
+        "| group | contender | median time [s] | runs | ratio | aligned pos / ori max "
+        "[mm / mrad] | relative pos / ori max [mm / mrad] | note |",
+        "|---|---|---:|---:|---:|---:|---:|---|",
+    ]
+    base: dict[str, float] = {}
+    for row in rows:
+        base.setdefault(row.group, row.median)
+        ratio = row.median / base[row.group]
+        lines.append(
+            f"| {row.group} | {row.name} | {_fmt(row.median)} | {len(row.times)} | "
+            f"{'' if np.isnan(ratio) else f'{ratio:.1f}x'} | {row.position_mm:.3f} / "
+            f"{row.orientation_mrad:.3f} | {row.relative_position_mm:.3f} / "
+            f"{row.relative_orientation_mrad:.3f} | {row.note} |"
+        )
+    return "\n".join(lines)
+
+
+def _fmt(t: float) -> str:
+    return "n/a" if np.isnan(t) else f"{t:.4f}" if t < 1 else f"{t:.2f}"
+
+
+def header(runs: int) -> str:
+    return (
+        f"Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
+        f"Python {platform.python_version()}, numpy {np.__version__}, pin {pin.__version__}, "
+        f"load average at start {os.getloadavg()[0]:.1f}. "
+        f"Median of {runs} runs (the per-particle and pyswarms-per-particle rows: see `runs`). "
+        "Ratio: time / time of the first row of its group. Accuracy: aligned reference error "
+        "at 20 reference configurations (SPEC section 3)."
+    )
+
+
+def write_readme(path: Path, text: str) -> None:
+    """Replace the benchmark section of the README between the markers (append it if absent)."""
+    block = f"{START}\n## Benchmark\n\n{text}\n{END}"
+    old = path.read_text() if path.exists() else ""
+    if START in old and END in old:
+        new = old[: old.index(START)] + block + old[old.index(END) + len(END) :]
+    else:
+        new = old.rstrip() + "\n\n" + block + "\n"
+    path.write_text(new)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--runs", type=int, default=5, help="runs per contender (median)")
+    parser.add_argument("--reference-runs", type=int, default=5, help="runs of the slow rows")
+    parser.add_argument("--markdown", type=Path, help="also write the table to this file")
+    parser.add_argument("--readme", type=Path, help="replace the README's benchmark section")
+    parser.add_argument("--skip-scaling", action="store_true")
+    args = parser.parse_args(argv)
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    started = time.perf_counter()
+    case = space_arm_case(40)
+    rows = pso_rows(case, args.runs, args.reference_runs)
+    rows += lm_rows(case, max(args.runs, 20))
+    if not args.skip_scaling:
+        rows += scaling_rows(args.runs)
+    text = header(args.runs) + "\n\n" + table(rows)
+    text += f"\n\nCommand: `python scripts/benchmark.py {' '.join(argv or sys.argv[1:])}`"
+    text += f" (total {time.perf_counter() - started:.0f} s)."
+    print(text)
+    if args.markdown:
+        args.markdown.write_text(text + "\n")
+    if args.readme:
+        write_readme(args.readme, text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
