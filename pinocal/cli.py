@@ -48,6 +48,7 @@ def _demo(args: argparse.Namespace) -> int:
 
 def _view(args: argparse.Namespace) -> int:
     """Show a demo or calibrate folder in Meshcat: a static page, or a live server until Ctrl-C."""
+    import signal
     import time
 
     from pinocal import viewer
@@ -60,6 +61,8 @@ def _view(args: argparse.Namespace) -> int:
         return 0
     vis = viewer.serve(scene, options)
     print(f"Meshcat view of {args.folder}: {vis.url()} (Ctrl-C to stop)", flush=True)
+    # A SIGTERM would otherwise leave meshcat's server running on its ports (STACK.md).
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))
     try:
         while True:
             time.sleep(1.0)
