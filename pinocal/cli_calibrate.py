@@ -256,6 +256,7 @@ def run_calibrate(args: argparse.Namespace) -> int:
     from pinocal.datafile import read_measurements
     from pinocal.io import check_output_dir, staged_output_dir, write_json_atomic, write_text_atomic
     from pinocal.pipeline import calibration_record, make_error_model, run_calibration
+    from pinocal.report import write_calibration_report
     from pinocal.urdf_writer import corrected_urdf
 
     robot = _robot(args)
@@ -292,6 +293,7 @@ def run_calibrate(args: argparse.Namespace) -> int:
         write_json_atomic(staging / "calibration.json", record)
         timing = {"time_s": cal.result.time_s, "nit": cal.result.nit}
         write_json_atomic(staging / "timing.json", timing)
+        write_calibration_report(staging)
     if not args.quiet:
         print(summary(record))
     if not cal.result.success:

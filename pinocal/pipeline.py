@@ -209,6 +209,7 @@ def calibration_record(calibration: Calibration, robot_info: dict, extra: dict) 
     return {
         "robot": robot_info,
         **extra,
+        "error_model": robot_info.get("error_model", "generic"),
         "formulation": cal.problem.formulation,
         "method": result.method,
         "k_w": cal.problem.k_w,

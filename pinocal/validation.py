@@ -1,7 +1,10 @@
 """Accuracy of a model at reference configurations, in the three views of SPEC section 3.
 
 - ``absolute``: camera pose in the base, unidentifiable parameters left at nominal;
-- ``aligned``: the same with the unidentifiable parameters (the gauge) taken from the truth;
+- ``aligned``: the same with the unidentifiable parameters (the gauge) taken from the truth: the
+  model is compared with the truth expressed in its identifiable parameters
+  (:func:`equivalent_truth`); for the D-H model (dropped theta1, d1, a pure base motion) this is
+  exactly "theta1 and d1 from the truth";
 - ``relative``: relative pose between every pair of reference configurations (needs no gauge).
 
 Position error is |p_true - p_model| [mm]; orientation error |log3(R_true^T R_model)| [mrad].
@@ -93,10 +96,10 @@ def view_errors(
     kin = Kinematics(error_model)
     true = kin.poses(p_true, qs)
     model = kin.poses(p_model, qs)
-    aligned = kin.poses(aligned_parameters(p_model, p_true, free), qs)
+    equivalent = kin.poses(equivalent_truth(error_model, p_true, free, qs), qs)
     return {
         "absolute": pose_errors(true, model),
-        "aligned": pose_errors(true, aligned),
+        "aligned": pose_errors(equivalent, model),
         "relative": pose_errors(relative_poses(true), relative_poses(model)),
     }
 
