@@ -97,22 +97,23 @@ def _unskew(R: np.ndarray) -> np.ndarray:
     return 0.5 * np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
 
 
-def _renormalize(R: np.ndarray) -> np.ndarray:
-    """Pinocchio's renormalize_rotation_matrix, R (3, 3, K) -> (3, 3, K)."""
-    c0 = R[:, 0] / np.sqrt(np.einsum("ik,ik->k", R[:, 0], R[:, 0]))
-    c1 = R[:, 1] / np.sqrt(np.einsum("ik,ik->k", R[:, 1], R[:, 1]))
-    c2 = _cross(c0, c1)
-    return np.stack([_cross(c1, c2), c1, c2], axis=1)
+def _norm(v: np.ndarray) -> np.ndarray:
+    """Euclidean norms of component-first vectors, shape (3, K) -> (K,)."""
+    return np.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
 
 
 def _log3(R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """:func:`log3` on component-first stacks, R (3, 3, K) -> (3, K), (K,)."""
-    Rn = _renormalize(R)
-    tr = Rn[0, 0] + Rn[1, 1] + Rn[2, 2]
+    # Pinocchio's renormalize_rotation_matrix: columns c0, c1 normalised, c2 = c0 x c1, then
+    # c0 = c1 x c2. Only the trace and the antisymmetric part of the result are needed.
+    c1 = R[:, 1] / _norm(R[:, 1])
+    c2 = _cross(R[:, 0] / _norm(R[:, 0]), c1)
+    c0 = _cross(c1, c2)
+    tr = c0[0] + c1[1] + c2[2]
     cos = (tr - 1) / 2
     expansion = np.sqrt(2 * (1 - cos) + EPS * EPS)
     theta = np.where(tr <= 3 - PREC2, np.arccos(np.clip(cos, -1, 1)), expansion)
-    a = _unskew(Rn)
+    a = 0.5 * np.array([c1[2] - c2[1], c2[0] - c0[2], c0[1] - c1[0]])  # unSkew of the result
     n2 = a[0] * a[0] + a[1] * a[1] + a[2] * a[2]
     big = theta >= PREC2
     t = np.where(big, theta / np.sin(np.where(big, theta, 1.0)), 1 + n2 / 6 + n2 * n2 * 3 / 40)
@@ -255,7 +256,7 @@ def _dh_layout(model: DHErrorModel) -> _DHLayout:
 def _dh_placements(layout: _DHLayout, ps: np.ndarray) -> Placements:
     """Closed form of ``Tz(d) Tx(a) Rx(alpha) Ry(beta) Rz(theta)`` for every placement."""
     values = np.broadcast_to(layout.nominal, (len(ps), *layout.nominal.shape)).copy()
-    np.add.at(values, (slice(None), layout.rows, layout.slots), ps[:, layout.columns])
+    values[:, layout.rows, layout.slots] += ps[:, layout.columns]  # each slot at most once
     d, a, alpha, beta, theta = np.moveaxis(values, 1, 0)  # each (P, n + 1)
     ca, sa, cb, sb = np.cos(alpha), np.sin(alpha), np.cos(beta), np.sin(beta)
     ct, st = np.cos(theta), np.sin(theta)
@@ -333,12 +334,13 @@ class Motions:
 
     Attributes:
         n: Number of configurations N.
-        values: Per chain joint, (cos q, sin q) of a revolute joint or q of a prismatic one,
-            each tiled to shape (3 N,) to match the stack layout of :func:`camera_poses_batch`.
+        values: Per chain joint, ``cos q - i sin q`` of a revolute joint (complex) or q of a
+            prismatic one, each repeated to shape (3 N,): one value per row of the stack of
+            :func:`camera_poses_batch`.
     """
 
     n: int
-    values: tuple[tuple[np.ndarray, ...], ...]
+    values: tuple[np.ndarray, ...]
 
     @classmethod
     def of(cls, chain: Chain, qs: npt.ArrayLike) -> Motions:
@@ -346,8 +348,8 @@ class Motions:
         qs = np.asarray(qs, dtype=float)
         values = []
         for column, revolute in zip(chain.q_index, chain.revolute, strict=True):
-            q = np.tile(qs[:, column], 3)
-            values.append((np.cos(q), np.sin(q)) if revolute else (q,))
+            q = np.repeat(qs[:, column], 3)
+            values.append(np.cos(q) - 1j * np.sin(q) if revolute else q)
         return cls(len(qs), tuple(values))
 
 
@@ -373,26 +375,26 @@ def camera_poses_batch(
         placed = placed @ chain.Q  # right factor Q_j
         placed[:, 1:] = Qt[:-1] @ placed[:, 1:]  # left factor Q_{j-1}^T
         camera = Qt[-1] @ camera
-    placed = np.swapaxes(placed, -1, -2)  # (T M)^T = M^T T^T: the stack below holds T^T
-    # Column-major stack: Tt[p, j, i * N + k] = oMt(particle p, configuration k)[i, j].
-    Tt = np.repeat(placed[:, 0, :, :3], N, axis=2)
+    # The stack T holds the rows of every pose: T[p, 3 k + i] is row i of oMt(p, k), so that
+    # right-multiplying all poses of particle p by a 4x4 placement is one (3N x 4)(4 x 4) product.
+    T = np.repeat(placed[:, 0, :3], N, axis=0).reshape(P, 3 * N, 4)
     for i, values in enumerate(motions.values):
         if i > 0:
-            Tt = placed[:, i] @ Tt
-        _move_along_z(Tt, values)
-    Tt = np.swapaxes(camera, -1, -2) @ Tt
-    return np.moveaxis(Tt.reshape(P, 4, 3, N), 3, 1).swapaxes(-1, -2)
+            T = T @ placed[:, i]
+        _move_along_z(T, values)
+    return (T @ camera).reshape(P, N, 3, 4)
 
 
-def _move_along_z(Tt: np.ndarray, values: tuple[np.ndarray, ...]) -> None:
-    """T <- T Rz(q) (values cos q, sin q) or T Tz(q) (values q), in place on the stack Tt."""
-    if len(values) == 2:
-        c, s = values
-        x = Tt[:, 0] * c + Tt[:, 1] * s
-        Tt[:, 1] = Tt[:, 1] * c - Tt[:, 0] * s
-        Tt[:, 0] = x
+def _move_along_z(T: np.ndarray, values: np.ndarray) -> None:
+    """T <- T Rz(q) or T Tz(q) in place, on the row stack T (P, 3 N, 4) (C-contiguous).
+
+    About z, the first two columns turn: ``(c0 + i c1) <- (c0 + i c1)(cos q - i sin q)``,
+    which is one complex product on the columns viewed as complex numbers.
+    """
+    if np.iscomplexobj(values):
+        T.view(np.complex128)[..., 0] *= values
     else:
-        Tt[:, 3] += values[0] * Tt[:, 2]
+        T[..., 3] += values * T[..., 2]
 
 
 # --- the cost ----------------------------------------------------------------------------------

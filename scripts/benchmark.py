@@ -139,22 +139,29 @@ def _case(label, model, data, p_true, reference_qs) -> Case:
     return Case(label, problem, plate, p_true, reference_qs)
 
 
-def accuracy(case: Case, parameters: np.ndarray, free: tuple[int, ...]) -> tuple[float, ...]:
-    """Max position [mm] and orientation [mrad] reference errors, aligned then relative view."""
+def accuracy(case: Case, parameters: list[np.ndarray], free: tuple[int, ...]) -> tuple[float, ...]:
+    """Median over runs of the max position [mm] and orientation [mrad] reference errors, in the
+    aligned and then the relative view."""
     model = case.problem.error_model
-    stats = view_stats(model, case.p_true, parameters, case.reference_qs, free)
-    a, r = stats["aligned"], stats["relative"]
-    return a.position_max_mm, a.orientation_max_mrad, r.position_max_mm, r.orientation_max_mrad
+    values = []
+    for p in parameters:
+        stats = view_stats(model, case.p_true, p, case.reference_qs, free)
+        a, r = stats["aligned"], stats["relative"]
+        values.append(
+            (a.position_max_mm, a.orientation_max_mrad, r.position_max_mm, r.orientation_max_mrad)
+        )
+    return tuple(float(v) for v in np.median(values, axis=0))
 
 
-def timed(run: Callable[[int], np.ndarray], runs: int) -> tuple[list[float], np.ndarray]:
-    """Wall times of ``runs`` calls run(seed) after an untimed warm-up, and the last result."""
-    times, result = [], run(0)
+def timed(run: Callable[[int], np.ndarray], runs: int) -> tuple[list[float], list[np.ndarray]]:
+    """Wall times and results of ``runs`` calls run(seed), after an untimed warm-up call."""
+    run(0)
+    times, results = [], []
     for seed in range(runs):
         start = time.perf_counter()
-        result = run(seed)
+        results.append(run(seed))
         times.append(time.perf_counter() - start)
-    return times, result
+    return times, results
 
 
 # --- PSO -----------------------------------------------------------------------------------------
@@ -247,7 +254,7 @@ def pyswarms_rows(case: Case, runs: int, reference_runs: int) -> list[Row]:
 # --- least squares -------------------------------------------------------------------------------
 
 
-def lm_rows(case: Case, runs: int) -> list[Row]:
+def lm_rows(case: Case, runs: int, figaroh_runs: int) -> list[Row]:
     problem, free = case.problem, case.problem.free
     result = calibrate(problem, "lm")
     times, p = timed(lambda seed: calibrate(problem, "lm").parameters, runs)
@@ -295,7 +302,7 @@ def lm_rows(case: Case, runs: int) -> list[Row]:
             f"{result.nit} it, {statistics.median(times) / max(result.nit, 1) * 1e3:.2f} ms/it",
         )
     )
-    rows.append(figaroh_row(case, runs))
+    rows.append(figaroh_row(case, figaroh_runs))
     return rows
 
 
@@ -447,7 +454,7 @@ def _version(package: str) -> str:
 
 
 def scaling_rows(runs: int) -> list[Row]:
-    rows = []
+    pso, lm = [], []
     cases = [space_arm_case(n) for n in (16, 40, 100, 400)]
     cases += [generic_case("ur5", 40), generic_case("panda", 40)]
     for case in cases:
@@ -458,28 +465,29 @@ def scaling_rows(runs: int) -> list[Row]:
             ),
             runs,
         )
-        n = len(problem.measurements)
-        rows.append(
+        n, iterations = len(problem.measurements), PSOOptions().max_iterations
+        per = statistics.median(times) / (n * iterations) * 1e6
+        pso.append(
             Row(
-                "scaling",
-                f"PSO, {case.label}",
+                "PSO scaling",
+                case.label,
                 times,
                 *accuracy(case, p, free),
-                f"{problem.size} unknowns, {statistics.median(times) / n * 1e3:.2f} ms per config",
+                f"{problem.size} unknowns, {per:.1f} us per configuration and iteration",
             )
         )
         result = calibrate(problem, "lm")
         times, p = timed(lambda seed, problem=problem: calibrate(problem, "lm").parameters, runs)
-        rows.append(
+        lm.append(
             Row(
-                "scaling",
-                f"LM,  {case.label}",
+                "LM scaling",
+                case.label,
                 times,
                 *accuracy(case, p, free),
                 f"{result.nit} it, {statistics.median(times) / max(result.nit, 1) * 1e3:.2f} ms/it",
             )
         )
-    return rows
+    return pso + lm
 
 
 # --- report --------------------------------------------------------------------------------------
@@ -539,11 +547,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--readme", type=Path, help="replace the README's benchmark section")
     parser.add_argument("--skip-scaling", action="store_true")
     args = parser.parse_args(argv)
+    logging.disable(logging.INFO)  # FIGAROH logs every config parse at INFO
     sys.path.insert(0, str(Path(__file__).resolve().parent))
     started = time.perf_counter()
     case = space_arm_case(40)
     rows = pso_rows(case, args.runs, args.reference_runs)
-    rows += lm_rows(case, max(args.runs, 20))
+    rows += lm_rows(case, max(args.runs, 20), args.runs)
     if not args.skip_scaling:
         rows += scaling_rows(args.runs)
     text = header(args.runs) + "\n\n" + table(rows)
