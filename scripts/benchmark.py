@@ -57,6 +57,27 @@ from pinocal.solvers.pso import unit_scale
 from pinocal.validation import equivalent_truth, pose_errors, relative_poses, view_stats
 
 START, END = "<!-- benchmark:start -->", "<!-- benchmark:end -->"
+NOTES = """\
+How to read it:
+- All rows use the same simulated measurements (space arm, paper case 2: 40 configurations x 10
+  repetitions, seed 2) and the same cost, H = sum |dp|^2 + k_w |delta|^2 (adjacent pairs); the
+  "absolute poses" rows use the same data with the plate pose estimated (FIGAROH: base and tool).
+- "Per-particle" is pinocal's reference cost: one Pinocchio forward kinematics and one pin.log6
+  per configuration and particle (~0.2 ms per particle here; rebuilding the model per evaluation
+  costs about the same, Pinocchio's model copy is cheap), so 11,500 evaluations take seconds, not
+  tens of seconds. pyswarms' own swarm update is cheap (the row with the batched cost): its time is
+  the cost it is handed, and against the per-particle cost the batched one gains ~10x, which is
+  what separates pinocal from pyswarms. The 50x target is not met.
+- pyswarms draws from numpy's global generator (seeded per run here), pinocal from an explicit
+  Generator, so their swarms differ; the accuracy columns show the paper's PSO settings are far from
+  the least-squares optimum whichever implementation runs them.
+- FIGAROH: its own scipy least_squares(method="lm") with finite differences on its own cost
+  (calc_updated_fkm + SE(3) log residuals, position weight 1, orientation weight sqrt(k_w)), after
+  its own QR parameter selection (time given in the note, not in the median). Its poses live in
+  the plate frame, so its aligned figure takes the best rigid fit to the true base (generous); the
+  relative view needs no gauge and compares like with like.
+- Times are wall-clock on a shared machine; the load average is in the header.
+"""
 
 
 @dataclass(frozen=True)
@@ -523,19 +544,71 @@ def header(runs: int) -> str:
         f"Python {platform.python_version()}, numpy {np.__version__}, pin {pin.__version__}, "
         f"load average at start {os.getloadavg()[0]:.1f}. "
         f"Median of {runs} runs (the per-particle and pyswarms-per-particle rows: see `runs`). "
-        "Ratio: time / time of the first row of its group. Accuracy: aligned reference error "
-        "at 20 reference configurations (SPEC section 3)."
+        "Ratio: time / time of the first row of its group. Accuracy: median over the runs of the "
+        "max reference errors at 20 independent configurations, aligned and relative views "
+        "(SPEC section 3)."
     )
 
 
+def targets(rows: list[Row]) -> str:
+    """The issue's targets, checked against this run's medians."""
+    by = {(row.group, row.name): row for row in rows}
+    pso = by[("PSO", "pinocal PSO, batched numpy cost")]
+    swarms = [
+        r
+        for r in rows
+        if r.group == "PSO" and "per-particle cost" in r.name and "pyswarms" in r.name
+    ]
+    lm = by[("LM", "pinocal LM, analytic Jacobian (adjacent pairs)")]
+    plate = by[("LM", "pinocal LM, analytic Jacobian (absolute poses, estimated plate)")]
+    figaroh = [r for r in rows if r.name.startswith("FIGAROH")]
+    lines = [
+        f"- PSO, paper case 2 (40 configurations, 23 x 500): {pso.median:.3f} s "
+        f"(target <= 0.5 s: {'met' if pso.median <= 0.5 else 'NOT met'}).",
+    ]
+    if swarms and not np.isnan(swarms[0].median):
+        ratio = swarms[0].median / pso.median
+        lines.append(
+            f"- vs pyswarms on the per-particle cost: {ratio:.1f}x faster "
+            f"(target >= 50x: {'met' if ratio >= 50 else 'NOT met'}; see below)."
+        )
+    lines.append(
+        f"- LM, paper case 2, to convergence: {lm.median * 1e3:.1f} ms "
+        f"(target <= 50 ms: {'met' if lm.median <= 0.05 else 'NOT met'})."
+    )
+    if figaroh and not np.isnan(figaroh[0].median):
+        f = figaroh[0]
+        better = (
+            plate.relative_position_mm <= f.relative_position_mm
+            and plate.relative_orientation_mrad <= f.relative_orientation_mrad
+        )
+        lines.append(
+            "- vs FIGAROH on the same absolute measurements: pinocal LM "
+            f"{plate.median * 1e3:.1f} ms vs {f.median * 1e3:.0f} ms "
+            f"({f.median / plate.median:.0f}x faster), relative-view "
+            f"accuracy {plate.relative_position_mm:.3f} / {plate.relative_orientation_mrad:.3f} vs "
+            f"{f.relative_position_mm:.3f} / {f.relative_orientation_mrad:.3f} mm / mrad "
+            f"({'equal or better' if better else 'WORSE'})."
+        )
+    scaling = [r for r in rows if r.group == "PSO scaling" and "space arm" in r.name]
+    if len(scaling) >= 2:
+        first, last = scaling[0], scaling[-1]
+        n0, n1 = (int(r.name.rsplit("N=", 1)[1]) for r in (first, last))
+        lines.append(
+            f"- PSO cost vs configurations: {n1 / n0:.0f}x the configurations took "
+            f"{last.median / first.median:.1f}x the time (linear or better: fixed per-iteration "
+            "overhead is amortised)."
+        )
+    return "\n".join(lines)
+
+
 def write_readme(path: Path, text: str) -> None:
-    """Replace the benchmark section of the README between the markers (append it if absent)."""
-    block = f"{START}\n## Benchmark\n\n{text}\n{END}"
+    """Replace what is between the README's benchmark markers (append a section if absent)."""
     old = path.read_text() if path.exists() else ""
     if START in old and END in old:
-        new = old[: old.index(START)] + block + old[old.index(END) + len(END) :]
+        new = old[: old.index(START)] + f"{START}\n{text}\n{END}" + old[old.index(END) + len(END) :]
     else:
-        new = old.rstrip() + "\n\n" + block + "\n"
+        new = old.rstrip() + f"\n\n## Benchmark\n\n{START}\n{text}\n{END}\n"
     path.write_text(new)
 
 
@@ -555,7 +628,7 @@ def main(argv: list[str] | None = None) -> int:
     rows += lm_rows(case, max(args.runs, 20), args.runs)
     if not args.skip_scaling:
         rows += scaling_rows(args.runs)
-    text = header(args.runs) + "\n\n" + table(rows)
+    text = header(args.runs) + "\n\n" + table(rows) + "\n\n" + targets(rows) + "\n\n" + NOTES
     text += f"\n\nCommand: `python scripts/benchmark.py {' '.join(argv or sys.argv[1:])}`"
     text += f" (total {time.perf_counter() - started:.0f} s)."
     print(text)
