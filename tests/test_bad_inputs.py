@@ -129,15 +129,18 @@ def test_demo_is_deterministic_apart_from_timings(tmp_path):
 def test_ctrl_c_stops_cleanly_and_writes_nothing(tmp_path):
     out = tmp_path / "demo"
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "pinocal.cli", "demo", "--out", str(out)],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
-        env=env,
-    )
-    time.sleep(4.0)  # past the imports, inside the first case
+    proc = subprocess.Popen([sys.executable, "-m", "pinocal.cli", "demo", "--out", str(out)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env)
+    seen = b""
+    deadline = time.monotonic() + 120
+    while b"PSO" not in seen and time.monotonic() < deadline:  # wait for the work to start
+        chunk = proc.stderr.read1(4096)
+        if not chunk:
+            break
+        seen += chunk
+    assert b"PSO" in seen, seen.decode(errors="replace")
     proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
+    _, rest = proc.communicate(timeout=60)
     assert proc.returncode == 130
-    assert "interrupted" in err.decode()
+    assert "interrupted" in (seen + rest).decode(errors="replace")
     assert not out.exists() and not list(tmp_path.glob(".demo*"))
