@@ -14,19 +14,6 @@ from typing import Any
 from pinocal.exceptions import InvalidInput
 
 
-def prepare_output_dir(path: str | Path, force: bool = False) -> Path:
-    """Create the output folder; refuse a non-empty existing one unless ``force``."""
-    path = Path(path)
-    if path.exists() and not path.is_dir():
-        raise InvalidInput(f"{path}: exists and is not a folder")
-    if path.is_dir() and any(path.iterdir()) and not force:
-        raise InvalidInput(
-            f"{path}: output folder exists and is not empty; use --force to overwrite"
-        )
-    path.mkdir(parents=True, exist_ok=True)
-    return path
-
-
 def write_bytes_atomic(path: str | Path, data: bytes) -> Path:
     """Write ``data`` to a temporary file beside ``path`` and rename it into place."""
     path = Path(path)

@@ -28,6 +28,15 @@ VARIANTS = {
         PSOOptions(inertia=0.9, inertia_end=0.4, max_iterations=2000),
     ),
     "pso+lm (paper PSO, then LM)": ("pso+lm", PSOOptions()),
+    # What the mm / mrad scaling does: the same PSO in SI units (Vmax 2.1 m or rad per step).
+    "pso in SI units (m, rad)": (
+        "pso",
+        PSOOptions(length_unit=1.0, angle_unit=1.0, search_range=0.01),
+    ),
+    "pso in 0.1 mm / 0.1 mrad units": (
+        "pso",
+        PSOOptions(length_unit=1e-4, angle_unit=1e-4, search_range=100.0),
+    ),
 }
 
 
