@@ -11,6 +11,10 @@ so :class:`BatchCost` redoes the same computation with stacked arrays:
    logarithm :func:`log6`, a vectorised copy of ``pin.log6`` (same branches, same Taylor terms);
 4. the weighted cost ``H = sum |dp|^2 + k_w |delta|^2`` per particle.
 
+Steps 2-4 are call-overhead-bound in numpy (a few dozen small arrays per call), so when numba is
+importable :class:`BatchCost` runs them as one compiled loop, :mod:`pinocal.batch_numba` (same
+formulas, same branches); the numpy code stays the fallback and the vectorised reference.
+
 Rigid transforms are stored as arrays ``[R | t]`` of shape (..., 3, 4) (the constant last row is
 dropped) or (..., 4, 4) where they multiply from the right. Joint motions are made cheap by
 turning every joint axis into z: with a rotation Q_j whose third column is the axis u_j,
@@ -21,8 +25,10 @@ permutations, so nothing is rounded.
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Callable
 from dataclasses import dataclass
+from types import ModuleType
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -38,6 +44,8 @@ from pinocal.robot import Robot
 
 if TYPE_CHECKING:
     from pinocal.problem import Problem
+
+logger = logging.getLogger(__name__)
 
 EPS = np.finfo(float).eps
 #: Pinocchio's TaylorSeriesExpansion<double>::precision<2>() and precision<3>().
@@ -369,12 +377,7 @@ def camera_poses_batch(
     """
     motions = qs if isinstance(qs, Motions) else Motions.of(chain, qs)
     P, N = len(joints), motions.n
-    placed = joints[:, [j - 1 for j in chain.joints]]
-    if not chain.aligned:
-        Qt = np.swapaxes(chain.Q, -1, -2)
-        placed = placed @ chain.Q  # right factor Q_j
-        placed[:, 1:] = Qt[:-1] @ placed[:, 1:]  # left factor Q_{j-1}^T
-        camera = Qt[-1] @ camera
+    placed, camera = aligned_placements(chain, joints, camera)
     # The stack T holds the rows of every pose: T[p, 3 k + i] is row i of oMt(p, k), so that
     # right-multiplying all poses of particle p by a 4x4 placement is one (3N x 4)(4 x 4) product.
     T = np.repeat(placed[:, 0, :3], N, axis=0).reshape(P, 3 * N, 4)
@@ -383,6 +386,29 @@ def camera_poses_batch(
             T = T @ placed[:, i]
         _move_along_z(T, values)
     return (T @ camera).reshape(P, N, 3, 4)
+
+
+def aligned_placements(
+    chain: Chain, joints: np.ndarray, camera: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The chain's placements with the axis rotations folded in, ``M'_j = Q_{j-1}^T M_j Q_j``.
+
+    Args:
+        chain: The robot's kinematic chain.
+        joints: Joint placements, shape (P, njoints - 1, 4, 4) [m].
+        camera: Camera placements in the last joint, shape (P, 4, 4) [m].
+
+    Returns:
+        Placements of the chain's joints, shape (P, len(chain.joints), 4, 4) (a new array), and
+        of the camera, shape (P, 4, 4) [m].
+    """
+    placed = joints[:, [j - 1 for j in chain.joints]]
+    if not chain.aligned:
+        Qt = np.swapaxes(chain.Q, -1, -2)
+        placed = placed @ chain.Q  # right factor Q_j
+        placed[:, 1:] = Qt[:-1] @ placed[:, 1:]  # left factor Q_{j-1}^T
+        camera = Qt[-1] @ camera
+    return placed, camera
 
 
 def _move_along_z(T: np.ndarray, values: np.ndarray) -> None:
@@ -399,6 +425,115 @@ def _move_along_z(T: np.ndarray, values: np.ndarray) -> None:
 
 # --- the cost ----------------------------------------------------------------------------------
 
+ENGINES = ("auto", "numba", "numpy")
+
+
+def numba_kernels() -> ModuleType | None:
+    """:mod:`pinocal.batch_numba`, or None when numba is not importable (logged at debug level)."""
+    try:
+        from pinocal import batch_numba
+    except ImportError as exc:
+        logger.debug("numba not importable (%s): the batched cost runs in numpy", exc)
+        return None
+    return batch_numba
+
+
+@dataclass(frozen=True)
+class _Compiled:
+    """What the numba kernels need of a problem, in their layout (see :mod:`pinocal.batch_numba`).
+
+    Attributes:
+        kernels: The :mod:`pinocal.batch_numba` module.
+        p0, free: The problem's fixed parameter values and estimated indices.
+        placements: ``ps (P, size) -> (P, njoints, 3 or 4, 4)``, joint placements then the camera's.
+        select, Q: Index of each chain joint in those placements, and its axis rotation (n, 3, 3);
+            None when the chain is every joint in order with its axis along z (nothing to do).
+        motion, revolute: :func:`pinocal.batch_numba.motion_table` of the configurations.
+        oMc0: Initial plate pose (plate formulation), shape (4, 4) [m].
+    """
+
+    kernels: ModuleType
+    p0: np.ndarray
+    free: np.ndarray
+    placements: Callable[[np.ndarray], np.ndarray]
+    select: np.ndarray | None
+    Q: np.ndarray | None
+    motion: np.ndarray
+    revolute: np.ndarray
+    oMc0: np.ndarray | None
+
+    @classmethod
+    def of(cls, kernels: ModuleType, problem: Problem, chain: Chain) -> _Compiled:
+        model = problem.error_model
+        njoints = model.robot.model.njoints
+        select = np.array([j - 1 for j in chain.joints])
+        trivial = chain.aligned and np.array_equal(select, np.arange(njoints - 1))
+        motion, revolute = kernels.motion_table(
+            problem.measurements.qs, chain.q_index, chain.revolute
+        )
+        plate = problem.formulation == "plate"
+        return cls(
+            kernels,
+            np.ascontiguousarray(problem.p0, dtype=float),
+            np.array(problem.free, dtype=np.int64),
+            _compiled_placements(kernels, model),
+            None if trivial else select,
+            None if trivial else np.ascontiguousarray(chain.Q[:, :3, :3]),
+            motion,
+            revolute,
+            np.ascontiguousarray(problem._oMc0.homogeneous) if plate else None,
+        )
+
+    def parameters(self, xs: np.ndarray) -> np.ndarray:
+        """The error-model vector of each row of xs, shape (P, size)."""
+        ps = np.empty((len(xs), len(self.p0)))
+        self.kernels.full_parameters(self.p0, self.free, xs, ps)
+        return ps
+
+    def chain_placements(self, placements: np.ndarray) -> np.ndarray:
+        """The chain's axis-aligned placements then the camera's, shape (P, n + 1, 3, 4) [m]."""
+        if self.select is None:
+            return placements
+        out = np.empty((len(placements), len(self.select) + 1, 3, 4))
+        self.kernels.align_axes(placements, self.select, self.Q, out)
+        return out
+
+
+def _compiled_placements(
+    kernels: ModuleType, error_model: ErrorModel
+) -> Callable[[np.ndarray], np.ndarray]:
+    """``ps (P, size) -> (P, njoints, 3 or 4, 4)``: joint placements then the camera's [m].
+
+    The two models of pinocal have kernels; any other goes through :func:`placements_function`.
+    """
+    if isinstance(error_model, DHErrorModel):
+        layout = _dh_layout(error_model)
+        nominal = np.ascontiguousarray(layout.nominal)
+
+        def dh(ps: np.ndarray) -> np.ndarray:
+            out = np.empty((len(ps), nominal.shape[1], 3, 4))
+            kernels.dh_placements(nominal, layout.rows, layout.slots, layout.columns, ps, out)
+            return out
+
+        return dh
+    if isinstance(error_model, GenericErrorModel):
+        joints, camera = error_model.placements(error_model.zeros())
+        poses = np.array([M.homogeneous for M in [*joints, camera]])
+
+        def generic(ps: np.ndarray) -> np.ndarray:
+            out = np.empty((len(ps), len(poses), 3, 4))
+            kernels.exp6_placements(poses, ps.reshape(len(ps), len(poses), 6), out)
+            return out
+
+        return generic
+    numpy_placements = placements_function(error_model)
+
+    def other(ps: np.ndarray) -> np.ndarray:
+        joints, camera = numpy_placements(ps)
+        return np.ascontiguousarray(np.concatenate([joints, camera[:, None]], axis=1))
+
+    return other
+
 
 class BatchCost:
     """``Problem.cost`` of many unknown vectors at once (a callable, built once per problem).
@@ -406,47 +541,98 @@ class BatchCost:
     It holds what does not depend on x: the chain, the configurations, and the measurements
     arranged for the formulation (measured relative poses of each pair, or the inverse of each
     measured plate pose).
+
+    Args:
+        problem: The calibration problem.
+        engine: ``numba`` (the compiled kernels; InvalidInput without numba), ``numpy`` (the
+            vectorised code), or ``auto``: numba when importable, else numpy.
+
+    Attributes:
+        engine: The engine in use, ``numba`` or ``numpy``.
     """
 
-    def __init__(self, problem: Problem):
+    def __init__(self, problem: Problem, engine: str = "auto"):
+        if engine not in ENGINES:
+            raise InvalidInput(f"engine must be one of {ENGINES}, got {engine!r}")
         self.problem = problem
         self.chain = Chain.of(problem.error_model.robot)
         measurements = problem.measurements
         self.motions = Motions.of(self.chain, measurements.qs)
+        n = len(measurements)
         if problem.formulation == "plate":
             self.cMt = inverse(measurements.tMc)  # (N, 4, 4)
         else:
-            index = np.array(pairs(len(measurements), problem.formulation))
+            index = np.array(pairs(n, problem.formulation))
             tMc = measurements.tMc
             self.measured = tMc[index[:, 0]] @ inverse(tMc[index[:, 1]])  # (M, 4, 4)
-            n = len(measurements)
+            self.pairs = np.ascontiguousarray(index[:, 0]), np.ascontiguousarray(index[:, 1])
             if problem.formulation == "adjacent":  # slices are views: no copies per call
                 self.k, self.l = slice(0, n - 1), slice(1, n)
             else:
                 self.k, self.l = index[:, 0], index[:, 1]
         self.k_w = problem.k_w
         self.placements = placements_function(problem.error_model)
+        self._kernels = None if engine == "numpy" else numba_kernels()
+        if engine == "numba" and self._kernels is None:
+            raise InvalidInput("engine 'numba' asked for, but numba is not importable")
+        self.engine = "numpy" if self._kernels is None else "numba"
+        if self._kernels is not None:
+            self._compiled = _Compiled.of(self._kernels, problem, self.chain)
 
     def __call__(self, xs: npt.ArrayLike) -> np.ndarray:
         """H [m^2] of each row of xs, shape (P, size) -> (P,)."""
+        xs = self._check(xs)
+        if self._kernels is None:
+            return self._numpy_costs(xs)
+        return self._compiled_costs(xs)
+
+    def _numpy_costs(self, xs: np.ndarray) -> np.ndarray:
         e = self.errors(xs)
         return np.sum(e[..., :3] ** 2, axis=(-2, -1)) + self.k_w * np.sum(
             e[..., 3:] ** 2, axis=(-2, -1)
         )
 
+    def _compiled_costs(self, xs: np.ndarray) -> np.ndarray:
+        """Steps 1-4 in :mod:`pinocal.batch_numba`; particles whose errors turn by ~pi (which
+        ``pin.log3`` handles, not the kernels) are recomputed in numpy."""
+        c, kernels = self._compiled, self._kernels
+        placed = c.chain_placements(c.placements(c.parameters(xs)))
+        out, near_pi = np.empty(len(xs)), np.zeros(len(xs), dtype=np.bool_)
+        if self.problem.formulation == "plate":
+            oMc = np.empty((len(xs), 3, 4))
+            kernels.plate_poses(c.oMc0, xs, len(self.problem.free), oMc)
+            kernels.plate_costs(
+                placed, c.revolute, c.motion, oMc, self.cMt, self.k_w, out, near_pi
+            )
+        else:
+            k, l = self.pairs
+            kernels.relative_costs(
+                placed, c.revolute, c.motion, k, l, self.measured, self.k_w, out, near_pi
+            )
+        if near_pi.any():
+            out[near_pi] = self._numpy_costs(xs[near_pi])
+        return out
+
     def errors(self, xs: npt.ArrayLike) -> np.ndarray:
         """Unweighted errors (dp [m], delta [rad]) of each row of xs, shape (P, n_errors, 6)."""
         xs = self._check(xs)
+        joints, camera = self.placements(self._parameters(xs))
+        T = camera_poses_batch(self.chain, joints, camera, self.motions)
+        if self.problem.formulation == "plate":
+            return log6(self._plate_errors(T, self._plate_poses(xs)))
+        return log6(self._relative_errors(T))
+
+    def _parameters(self, xs: np.ndarray) -> np.ndarray:
+        """The full error-model vectors p of each row of xs, shape (P, error_model.size)."""
         problem = self.problem
         free = list(problem.free)
         ps = np.broadcast_to(problem.p0, (len(xs), len(problem.p0))).copy()
         ps[:, free] = xs[:, : len(free)]
-        joints, camera = self.placements(ps)
-        T = camera_poses_batch(self.chain, joints, camera, self.motions)
-        if problem.formulation == "plate":
-            oMc = problem._oMc0.homogeneous @ exp6(xs[:, len(free) :])  # (P, 4, 4)
-            return log6(self._plate_errors(T, oMc))
-        return log6(self._relative_errors(T))
+        return ps
+
+    def _plate_poses(self, xs: np.ndarray) -> np.ndarray:
+        """Plate poses ``oMc0 exp6(xi)`` of each row of xs (plate formulation), (P, 4, 4) [m]."""
+        return self.problem._oMc0.homogeneous @ exp6(xs[:, len(self.problem.free) :])
 
     def _check(self, xs: npt.ArrayLike) -> np.ndarray:
         xs = np.asarray(xs, dtype=float)
