@@ -29,6 +29,7 @@ POSE_COLUMNS = ("x", "y", "z", "qx", "qy", "qz", "qw")
 QUATERNION_WARN = 1e-6  # |norm - 1| above this: normalised with a warning
 QUATERNION_FAIL = 1e-2  # |norm - 1| above this: rejected
 LIMIT_TOLERANCE = 1e-9  # [rad or m] beyond the URDF limits
+MAX_DISTANCE = 100.0  # [m] a larger camera-to-plate translation is a unit error, not a measurement
 
 
 def read_measurements(path: str | Path, robot: Robot) -> Measurements:
@@ -116,8 +117,15 @@ def _pose_id(value: float, line: int, source: str) -> int:
 
 
 def _pose(values: dict[str, float], line: int, source: str) -> pin.SE3:
+    xyz = np.array([values[c] for c in ("x", "y", "z")])
+    if np.abs(xyz).max() > MAX_DISTANCE:
+        raise InvalidInput(
+            f"{source}: line {line}: plate position (x, y, z) = {xyz.tolist()} is farther than "
+            f"{MAX_DISTANCE:g} m; x, y, z must be in metres"
+        )
     q = np.array([values[c] for c in ("qx", "qy", "qz", "qw")])
-    norm = float(np.linalg.norm(q))
+    with np.errstate(over="ignore"):
+        norm = float(np.linalg.norm(q))
     if abs(norm - 1.0) > QUATERNION_FAIL:
         raise InvalidInput(
             f"{source}: line {line}: quaternion (qx, qy, qz, qw) has norm {norm:.6g}; "
@@ -125,7 +133,6 @@ def _pose(values: dict[str, float], line: int, source: str) -> pin.SE3:
         )
     if abs(norm - 1.0) > QUATERNION_WARN:
         log.warning("%s: line %d: quaternion norm %.9g normalised to 1", source, line, norm)
-    xyz = np.array([values[c] for c in ("x", "y", "z")])
     return pin.XYZQUATToSE3(np.concatenate([xyz, q / norm]))
 
 
@@ -157,7 +164,12 @@ def _group(
                 f"{source}: pose {pose_id}: repeated rows have different joint values"
             )
         q_out.append(q)
-        T_out.append(average_poses([poses[r] for r in rows]).homogeneous)
+        mean = average_poses([poses[r] for r in rows]).homogeneous
+        if not np.isfinite(mean).all():
+            raise InvalidInput(
+                f"{source}: pose {pose_id}: the repeated measurements cannot be averaged"
+            )
+        T_out.append(mean)
         counts.append(len(rows))
     return Measurements(np.array(q_out), np.array(T_out), np.array(counts), robot.joint_names)
 

@@ -261,12 +261,6 @@ HUGE_REPEAT = (
 )
 
 
-@pytest.mark.xfail(
-    reason="library bug: every cell is finite, but the SE(3) mean of the two repetitions of "
-    "pose 0 overflows (x = 1e308) and parse_measurements returns tMc full of NaN instead of "
-    "raising InvalidInput",
-    strict=True,
-)
 def test_parsed_measurements_are_finite():
     """A file that parses gives finite configurations and poses (found by the fuzz tests)."""
     try:
