@@ -182,6 +182,12 @@ CASES = (
         "line 3: quaternion .* has norm",
     ),
     Case(
+        "plate position in millimetres",
+        lambda f: _calibrate(_edited(f, _set(5, 9, "850.0"))),
+        2,
+        "line 6: plate position .* is farther than 100 m; x, y, z must be in metres",
+    ),
+    Case(
         "joint outside limits",
         lambda f: _calibrate(_edited(f, _set(6, 2, "2.5"))),
         2,
