@@ -450,6 +450,8 @@ class _Compiled:
             None when the chain is every joint in order with its axis along z (nothing to do).
         motion, revolute: :func:`pinocal.batch_numba.motion_table` of the configurations.
         oMc0: Initial plate pose (plate formulation), shape (4, 4) [m].
+        measured: The measured poses the errors compare with, component-first, shape (3, 4, M)
+            [m]: relative poses of the pairs, or the inverses cMt of the plate poses.
     """
 
     kernels: ModuleType
@@ -461,9 +463,13 @@ class _Compiled:
     motion: np.ndarray
     revolute: np.ndarray
     oMc0: np.ndarray | None
+    measured: np.ndarray
 
     @classmethod
-    def of(cls, kernels: ModuleType, problem: Problem, chain: Chain) -> _Compiled:
+    def of(
+        cls, kernels: ModuleType, problem: Problem, chain: Chain, measured: np.ndarray
+    ) -> _Compiled:
+        """Arrange the problem for the kernels; measured: (M, 4, 4) poses (see Attributes)."""
         model = problem.error_model
         njoints = model.robot.model.njoints
         select = np.array([j - 1 for j in chain.joints])
@@ -482,6 +488,7 @@ class _Compiled:
             motion,
             revolute,
             np.ascontiguousarray(problem._oMc0.homogeneous) if plate else None,
+            np.ascontiguousarray(np.moveaxis(measured[:, :3], 0, -1)),
         )
 
     def parameters(self, xs: np.ndarray) -> np.ndarray:
@@ -577,7 +584,8 @@ class BatchCost:
             raise InvalidInput("engine 'numba' asked for, but numba is not importable")
         self.engine = "numpy" if self._kernels is None else "numba"
         if self._kernels is not None:
-            self._compiled = _Compiled.of(self._kernels, problem, self.chain)
+            measured = self.cMt if problem.formulation == "plate" else self.measured
+            self._compiled = _Compiled.of(self._kernels, problem, self.chain, measured)
 
     def __call__(self, xs: npt.ArrayLike) -> np.ndarray:
         """H [m^2] of each row of xs, shape (P, size) -> (P,)."""
@@ -602,12 +610,12 @@ class BatchCost:
             oMc = np.empty((len(xs), 3, 4))
             kernels.plate_poses(c.oMc0, xs, len(self.problem.free), oMc)
             kernels.plate_costs(
-                placed, c.revolute, c.motion, oMc, self.cMt, self.k_w, out, near_pi
+                placed, c.revolute, c.motion, oMc, c.measured, self.k_w, out, near_pi
             )
         else:
             k, l = self.pairs
             kernels.relative_costs(
-                placed, c.revolute, c.motion, k, l, self.measured, self.k_w, out, near_pi
+                placed, c.revolute, c.motion, k, l, c.measured, self.k_w, out, near_pi
             )
         if near_pi.any():
             out[near_pi] = self._numpy_costs(xs[near_pi])

@@ -63,7 +63,8 @@ def full_parameters(p0, free, xs, out):
         out: Parameter vectors, shape (P, n), written.
     """
     for p in range(xs.shape[0]):
-        out[p, :] = p0
+        for i in range(p0.shape[0]):
+            out[p, i] = p0[i]
         for i in range(free.shape[0]):
             out[p, free[i]] = xs[p, i]
 
@@ -78,9 +79,11 @@ def dh_placements(nominal, rows, slots, columns, ps, out):
         ps: Parameter vectors, shape (P, size) [m, rad].
         out: Placements (joints, then the camera), shape (P, n + 1, 3, 4) [m], written.
     """
-    values = np.empty_like(nominal)
+    values = np.empty((5, nominal.shape[1]))
     for p in range(ps.shape[0]):
-        values[:, :] = nominal
+        for i in range(5):
+            for j in range(nominal.shape[1]):
+                values[i, j] = nominal[i, j]
         for c in range(columns.shape[0]):
             values[rows[c], slots[c]] += ps[p, columns[c]]
         for j in range(nominal.shape[1]):
@@ -170,13 +173,17 @@ def align_axes(placements, select, Q, out):
     for p in range(placements.shape[0]):
         for j in range(n + 1):
             M = placements[p, select[j]] if j < n else placements[p, placements.shape[1] - 1]
-            X[:, :] = M[:3]
+            for i in range(3):
+                for c in range(4):
+                    X[i, c] = M[i, c]
             if j < n:  # X = M Q_j
                 for i in range(3):
                     for c in range(3):
                         X[i, c] = M[i, 0] * Q[j, 0, c] + M[i, 1] * Q[j, 1, c] + M[i, 2] * Q[j, 2, c]
             Y = out[p, j]
-            Y[:, :] = X
+            for i in range(3):
+                for c in range(4):
+                    Y[i, c] = X[i, c]
             if j > 0:  # Y = Q_{j-1}^T X
                 for i in range(3):
                     for c in range(4):
@@ -218,23 +225,23 @@ def _camera_poses(placed, revolute, motion, T):
         motion: Joint motions, shape (n, 2, N) (see :func:`motion_table`).
         T: Output poses, T[i, j, k] = oMt(k)[i, j], shape (3, 4, N) [m].
     """
-    N = T.shape[2]
+    N, n = T.shape[2], revolute.shape[0]
     for i in range(3):
         for j in range(4):
-            T[i, j, :] = placed[0, i, j]
-    n = revolute.shape[0]
-    for joint in range(n + 1):
+            for k in range(N):
+                T[i, j, k] = placed[0, i, j]
+    for joint in range(n):
         if joint > 0:
-            _compose_right(T, placed[joint], N)
-        if joint < n:
-            if revolute[joint]:
-                _turn(T, motion[joint, 0], motion[joint, 1], N)
-            else:
-                _slide(T, motion[joint, 0], N)
+            _compose_all(T, placed[joint], N)
+        if revolute[joint]:
+            _turn(T, motion[joint, 0], motion[joint, 1], N)
+        else:
+            _slide(T, motion[joint, 0], N)
+    _compose_all(T, placed[n], N)
 
 
 @njit(cache=True, fastmath=False)
-def _compose_right(T, M, N):
+def _compose_all(T, M, N):
     """T <- T M on component-first poses T (3, 4, N), for one rigid transform M (3 or 4, 4)."""
     m00, m01, m02, m03 = M[0, 0], M[0, 1], M[0, 2], M[0, 3]
     m10, m11, m12, m13 = M[1, 0], M[1, 1], M[1, 2], M[1, 3]
@@ -269,112 +276,177 @@ def _slide(T, q, N):
             r3[k] += q[k] * r2[k]
 
 
-@njit(cache=True, fastmath=False)
-def _log6_squares(E):
-    """|v|^2 [m^2] and |w|^2 [rad^2] of ``(v, w) = log6(E)``, and whether E turns by ~pi.
+# --- SE(3) log of many errors, in stages ---------------------------------------------------------
+#
+# One log is a long chain of dependent sqrt, div, acos, sin, cos. Done one error at a time it
+# waits on latencies; done in stages over all M errors of a particle (component-first rows of a
+# work array W, shape (NW, M)), each stage's iterations are independent and the arithmetic ones
+# run on SIMD lanes. The math, Pinocchio's: log3 of the renormalised R (columns c0, c1
+# normalised, c2 = c0 x c1, then c0 = c1 x c2) is ``w = theta / sin(theta) unSkew(R)``, with a
+# Taylor series of theta / sin(theta) below theta = eps^(1/3); log6 adds
+# ``v = alpha p - w x p / 2 + beta (w . p) w``, with alpha, beta in closed form or, when
+# tr R >= 3 - eps^(1/3), their Taylor series in |unSkew(R)|^2 of the raw R.
 
-    The rotation log is Pinocchio's ``log3`` of the renormalised R (columns c0, c1 normalised,
-    c2 = c0 x c1, then c0 = c1 x c2): ``w = theta / sin(theta) unSkew(R)``, with a Taylor series
-    of theta / sin(theta) below theta = eps^(1/3). The translation part is
-    ``v = alpha p - w x p / 2 + beta (w . p) w``, with alpha, beta in closed form or, when
-    tr R >= 3 - eps^(1/3), their Taylor series in |unSkew(R)|^2 (Pinocchio's ``log6``).
+#: Rows of W: the errors E (row 4 i + j is E[i, j]), then the stages' intermediate values.
+_T2, _TR, _COS, _TRN, _B0, _N2 = 12, 13, 14, 15, 16, 19  # _B0 .. _B0 + 2: unSkew
+_THETA, _ST, _CT, _VV, _WW = 20, 21, 22, 23, 24
+NW = 25
+
+
+@njit(cache=True, fastmath=False, error_model="numpy")
+def _log6_rotation_terms(W, M):
+    """Stage 1: trace and |unSkew|^2 of the raw R, trace, cos and unSkew of the renormalised R."""
+    for m in range(M):
+        e00, e01, e02 = W[0, m], W[1, m], W[2, m]
+        e10, e11, e12 = W[4, m], W[5, m], W[6, m]
+        e20, e21, e22 = W[8, m], W[9, m], W[10, m]
+        a0, a1, a2 = 0.5 * (e21 - e12), 0.5 * (e02 - e20), 0.5 * (e10 - e01)
+        W[_T2, m] = a0 * a0 + a1 * a1 + a2 * a2
+        W[_TR, m] = e00 + e11 + e22
+        n1 = math.sqrt(e01 * e01 + e11 * e11 + e21 * e21)
+        y0, y1, y2 = e01 / n1, e11 / n1, e21 / n1
+        n0 = math.sqrt(e00 * e00 + e10 * e10 + e20 * e20)
+        x0, x1, x2 = e00 / n0, e10 / n0, e20 / n0
+        z0, z1, z2 = x1 * y2 - x2 * y1, x2 * y0 - x0 * y2, x0 * y1 - x1 * y0  # c2 = c0 x c1
+        x0, x1, x2 = y1 * z2 - y2 * z1, y2 * z0 - y0 * z2, y0 * z1 - y1 * z0  # c0 = c1 x c2
+        trn = x0 + y1 + z2
+        W[_TRN, m] = trn
+        W[_COS, m] = (trn - 1) / 2
+        b0, b1, b2 = 0.5 * (y2 - z1), 0.5 * (z0 - x2), 0.5 * (x1 - y0)
+        W[_B0, m], W[_B0 + 1, m], W[_B0 + 2, m] = b0, b1, b2
+        W[_N2, m] = b0 * b0 + b1 * b1 + b2 * b2
+
+
+@njit(cache=True, fastmath=False, error_model="numpy")
+def _log6_angles(W, M):
+    """Stage 2: theta, and sin theta, cos theta where a closed form needs them (else 0)."""
+    for m in range(M):
+        cos, tr = W[_COS, m], W[_TR, m]
+        if W[_TRN, m] <= 3 - PREC2:
+            theta = math.acos(min(max(cos, -1.0), 1.0))
+        else:
+            theta = math.sqrt(2 * (1 - cos) + EPS * EPS)
+        W[_THETA, m] = theta
+        if tr < 3 - PREC2:  # both (one sincos)
+            W[_ST, m], W[_CT, m] = math.sin(theta), math.cos(theta)
+        else:
+            W[_ST, m], W[_CT, m] = math.sin(theta) if theta >= PREC2 else 0.0, 0.0
+
+
+@njit(cache=True, fastmath=False, error_model="numpy")
+def _log6_twists(W, M):
+    """Stage 3: |v|^2 [m^2] and |w|^2 [rad^2] of each log (the unused branch gets safe inputs)."""
+    for m in range(M):
+        theta, st, ct, n2, t2 = W[_THETA, m], W[_ST, m], W[_CT, m], W[_N2, m], W[_T2, m]
+        big = theta >= PREC2
+        scale = theta / (st if big else 1.0) if big else 1 + n2 / 6 + n2 * n2 * 3 / 40
+        w0, w1, w2 = scale * W[_B0, m], scale * W[_B0 + 1, m], scale * W[_B0 + 2, m]
+        small = W[_TR, m] >= 3 - PREC2
+        ts = 1.0 if small else theta
+        one_c = 1.0 if small else 1 - ct
+        alpha = 1 - t2 / 12 - t2 * t2 / 720 if small else ts * st / (2 * one_c)
+        beta = 1 / 12 + t2 / 720 if small else 1 / (ts * ts) - st / (2 * ts * one_c)
+        p0, p1, p2 = W[3, m], W[7, m], W[11, m]
+        bwp = beta * (w0 * p0 + w1 * p1 + w2 * p2)
+        v0 = alpha * p0 - 0.5 * (w1 * p2 - w2 * p1) + bwp * w0
+        v1 = alpha * p1 - 0.5 * (w2 * p0 - w0 * p2) + bwp * w1
+        v2 = alpha * p2 - 0.5 * (w0 * p1 - w1 * p0) + bwp * w2
+        W[_VV, m] = v0 * v0 + v1 * v1 + v2 * v2
+        W[_WW, m] = w0 * w0 + w1 * w1 + w2 * w2
+
+
+@njit(cache=True, fastmath=False)
+def _weighted_sum(W, M, k_w):
+    """H = sum |v|^2 + k_w sum |w|^2 over the M logs in W, in order; and whether one of the
+    rotations was within eps^(1/3) of pi (pin.log3's own branch, not copied here)."""
+    pos, ori, near_pi = 0.0, 0.0, False
+    for m in range(M):
+        pos += W[_VV, m]
+        ori += W[_WW, m]
+        near_pi = near_pi or W[_COS, m] < -1 + PREC2
+    return pos + k_w * ori, near_pi
+
+
+@njit(cache=True, fastmath=False)
+def _log6_cost(W, M, k_w):
+    """H of the M errors E in rows 0-11 of W (see the stages above), and the near-pi flag."""
+    _log6_rotation_terms(W, M)
+    _log6_angles(W, M)
+    _log6_twists(W, M)
+    return _weighted_sum(W, M, k_w)
+
+
+@njit(cache=True, fastmath=False)
+def log6_squares(E):
+    """|v|^2 [m^2], |w|^2 [rad^2] of ``(v, w) = log6(E)`` and the near-pi flag, for E (M, 3, 4).
+
+    The stages on their own (for tests); the cost kernels run them on their work arrays.
     """
-    # Raw R: unSkew and trace drive log6's Taylor branch.
-    a0 = 0.5 * (E[2, 1] - E[1, 2])
-    a1 = 0.5 * (E[0, 2] - E[2, 0])
-    a2 = 0.5 * (E[1, 0] - E[0, 1])
-    t2 = a0 * a0 + a1 * a1 + a2 * a2
-    tr = E[0, 0] + E[1, 1] + E[2, 2]
-    # Renormalised R (only its trace and antisymmetric part are needed).
-    n1 = math.sqrt(E[0, 1] * E[0, 1] + E[1, 1] * E[1, 1] + E[2, 1] * E[2, 1])
-    y0, y1, y2 = E[0, 1] / n1, E[1, 1] / n1, E[2, 1] / n1
-    n0 = math.sqrt(E[0, 0] * E[0, 0] + E[1, 0] * E[1, 0] + E[2, 0] * E[2, 0])
-    x0, x1, x2 = E[0, 0] / n0, E[1, 0] / n0, E[2, 0] / n0
-    z0, z1, z2 = x1 * y2 - x2 * y1, x2 * y0 - x0 * y2, x0 * y1 - x1 * y0  # c2 = c0 x c1
-    x0, x1, x2 = y1 * z2 - y2 * z1, y2 * z0 - y0 * z2, y0 * z1 - y1 * z0  # c0 = c1 x c2
-    trn = x0 + y1 + z2
-    cos = (trn - 1) / 2
-    if trn <= 3 - PREC2:
-        theta = math.acos(min(max(cos, -1.0), 1.0))
-    else:
-        theta = math.sqrt(2 * (1 - cos) + EPS * EPS)
-    b0, b1, b2 = 0.5 * (y2 - z1), 0.5 * (z0 - x2), 0.5 * (x1 - y0)
-    n2 = b0 * b0 + b1 * b1 + b2 * b2
-    if theta >= PREC2:
-        scale = theta / math.sin(theta)
-    else:
-        scale = 1 + n2 / 6 + n2 * n2 * 3 / 40
-    w0, w1, w2 = scale * b0, scale * b1, scale * b2
-    if tr >= 3 - PREC2:
-        alpha = 1 - t2 / 12 - t2 * t2 / 720
-        beta = 1 / 12 + t2 / 720
-    else:
-        st, ct = math.sin(theta), math.cos(theta)
-        alpha = theta * st / (2 * (1 - ct))
-        beta = 1 / (theta * theta) - st / (2 * theta * (1 - ct))
-    p0, p1, p2 = E[0, 3], E[1, 3], E[2, 3]
-    bwp = beta * (w0 * p0 + w1 * p1 + w2 * p2)
-    v0 = alpha * p0 - 0.5 * (w1 * p2 - w2 * p1) + bwp * w0
-    v1 = alpha * p1 - 0.5 * (w2 * p0 - w0 * p2) + bwp * w1
-    v2 = alpha * p2 - 0.5 * (w0 * p1 - w1 * p0) + bwp * w2
-    near_pi = cos < -1 + PREC2
-    return v0 * v0 + v1 * v1 + v2 * v2, w0 * w0 + w1 * w1 + w2 * w2, near_pi
+    M = E.shape[0]
+    W = np.empty((NW, M))
+    for m in range(M):
+        for i in range(3):
+            for j in range(4):
+                W[4 * i + j, m] = E[m, i, j]
+    _log6_cost(W, M, 1.0)
+    vv, ww, near_pi = np.empty(M), np.empty(M), np.empty(M, dtype=np.bool_)
+    for m in range(M):
+        vv[m], ww[m], near_pi[m] = W[_VV, m], W[_WW, m], W[_COS, m] < -1 + PREC2
+    return vv, ww, near_pi
 
 
 # --- the formulations ---------------------------------------------------------------------------
 
 
 @njit(cache=True, fastmath=False)
-def _relative_cost(T, k, l, measured, k_w, E):
-    """H of one particle over the pairs: E_m = oMt_l^-1 oMt_k dT_m, as BatchCost._relative_errors.
+def _relative_errors(Ta, Tb, measured, W):
+    """Rows 0-11 of W <- E_m = oMt_b^-1 oMt_a dT_m, as BatchCost._relative_errors.
+
+    The poses of pair m are Ta[..., m] and Tb[..., m + 1], so that the loop runs on SIMD lanes:
+    adjacent pairs read T itself twice, other pairs copies gathered into that layout.
 
     Args:
-        T: Camera poses, component-first, shape (3, 4, N) [m].
-        k, l: Pair indices, shape (M,).
-        measured: Measured relative poses dT_m, shape (M, 3 or 4, 4) [m].
-        k_w: Orientation weight [m^2/rad^2].
-        E: Work space, shape (3, 4).
-
-    Returns:
-        H [m^2], and whether some error turned by ~pi (H then is not Pinocchio's).
+        Ta, Tb: Camera poses, component-first, shape (3, 4, >= M + 1) [m].
+        measured: Measured relative poses dT_m, component-first, shape (3, 4, M) [m].
+        W: Work array, shape (NW, >= M).
     """
-    pos, ori, near_pi = 0.0, 0.0, False
-    for m in range(k.shape[0]):
-        a, b, D = k[m], l[m], measured[m]
-        for j in range(4):  # column j of A = oMt_a dT_m - [0 | t_b], then E = R_b^T A
-            x0 = T[0, 0, a] * D[0, j] + T[0, 1, a] * D[1, j] + T[0, 2, a] * D[2, j]
-            x1 = T[1, 0, a] * D[0, j] + T[1, 1, a] * D[1, j] + T[1, 2, a] * D[2, j]
-            x2 = T[2, 0, a] * D[0, j] + T[2, 1, a] * D[1, j] + T[2, 2, a] * D[2, j]
-            if j == 3:
-                x0 = x0 + T[0, 3, a] - T[0, 3, b]
-                x1 = x1 + T[1, 3, a] - T[1, 3, b]
-                x2 = x2 + T[2, 3, a] - T[2, 3, b]
-            for i in range(3):
-                E[i, j] = T[0, i, b] * x0 + T[1, i, b] * x1 + T[2, i, b] * x2
-        vv, ww, flag = _log6_squares(E)
-        pos += vv
-        ori += ww
-        near_pi = near_pi or flag
-    return pos + k_w * ori, near_pi
+    M = measured.shape[2]
+    for j in range(4):  # column j of A = oMt_a dT_m - [0 | t_b], then E = R_b^T A
+        translation = j == 3
+        for m in range(M):
+            d0, d1, d2 = measured[0, j, m], measured[1, j, m], measured[2, j, m]
+            x0 = Ta[0, 0, m] * d0 + Ta[0, 1, m] * d1 + Ta[0, 2, m] * d2
+            x1 = Ta[1, 0, m] * d0 + Ta[1, 1, m] * d1 + Ta[1, 2, m] * d2
+            x2 = Ta[2, 0, m] * d0 + Ta[2, 1, m] * d1 + Ta[2, 2, m] * d2
+            if translation:
+                x0 = x0 + Ta[0, 3, m] - Tb[0, 3, m + 1]
+                x1 = x1 + Ta[1, 3, m] - Tb[1, 3, m + 1]
+                x2 = x2 + Ta[2, 3, m] - Tb[2, 3, m + 1]
+            W[j, m] = Tb[0, 0, m + 1] * x0 + Tb[1, 0, m + 1] * x1 + Tb[2, 0, m + 1] * x2
+            W[4 + j, m] = Tb[0, 1, m + 1] * x0 + Tb[1, 1, m + 1] * x1 + Tb[2, 1, m + 1] * x2
+            W[8 + j, m] = Tb[0, 2, m + 1] * x0 + Tb[1, 2, m + 1] * x1 + Tb[2, 2, m + 1] * x2
 
 
 @njit(cache=True, fastmath=False)
-def _plate_cost(T, oMc, cMt, k_w, E):
-    """H of one particle against the plate: E_k = tMc_k^-1 oMt_k^-1 oMc, as _plate_errors.
+def _gather(T, index, shift, out):
+    """out[..., m + shift] <- T[..., index[m]] for poses T (3, 4, N), out (3, 4, >= M + shift)."""
+    for i in range(3):
+        for j in range(4):
+            for m in range(index.shape[0]):
+                out[i, j, m + shift] = T[i, j, index[m]]
+
+
+@njit(cache=True, fastmath=False)
+def _plate_errors(T, oMc, cMt, W):
+    """Rows 0-11 of W <- E_n = tMc_n^-1 oMt_n^-1 oMc, as BatchCost._plate_errors.
 
     Args:
         T: Camera poses, component-first, shape (3, 4, N) [m].
         oMc: The particle's plate pose, shape (3 or 4, 4) [m].
-        cMt: Inverses of the measured poses tMc_k, shape (N, 3 or 4, 4) [m].
-        k_w: Orientation weight [m^2/rad^2].
-        E: Work space, shape (3, 4).
-
-    Returns:
-        H [m^2], and whether some error turned by ~pi.
+        cMt: Inverses of the measured poses tMc_n, component-first, shape (3, 4, N) [m].
+        W: Work array, shape (NW, >= N).
     """
-    pos, ori, near_pi = 0.0, 0.0, False
     for n in range(T.shape[2]):
-        C = cMt[n]
         for j in range(4):  # column j of B = R_n^T (oMc - [0 | t_n]), then E = cMt_n B
             y0, y1, y2 = oMc[0, j], oMc[1, j], oMc[2, j]
             if j == 3:
@@ -383,14 +455,8 @@ def _plate_cost(T, oMc, cMt, k_w, E):
             x1 = T[0, 1, n] * y0 + T[1, 1, n] * y1 + T[2, 1, n] * y2
             x2 = T[0, 2, n] * y0 + T[1, 2, n] * y1 + T[2, 2, n] * y2
             for i in range(3):
-                E[i, j] = C[i, 0] * x0 + C[i, 1] * x1 + C[i, 2] * x2
-                if j == 3:
-                    E[i, j] += C[i, 3]
-        vv, ww, flag = _log6_squares(E)
-        pos += vv
-        ori += ww
-        near_pi = near_pi or flag
-    return pos + k_w * ori, near_pi
+                e = cMt[i, 0, n] * x0 + cMt[i, 1, n] * x1 + cMt[i, 2, n] * x2
+                W[4 * i + j, n] = e + cMt[i, 3, n] if j == 3 else e
 
 
 @njit(cache=True, fastmath=False)
@@ -401,16 +467,26 @@ def relative_costs(placed, revolute, motion, k, l, measured, k_w, out, near_pi):
         placed: Axis-aligned chain placements then the camera's, shape (P, n + 1, 3, 4) [m]
             (:func:`align_axes`).
         revolute, motion: See :func:`motion_table`; motion has shape (n, 2, N).
-        k, l: Pair indices, shape (M,); measured: dT of each pair, shape (M, 3 or 4, 4) [m].
+        k, l: Pair indices, shape (M,); measured: dT of each pair, component-first, shape
+            (3, 4, M) [m].
         k_w: Orientation weight [m^2/rad^2].
         out: Costs H [m^2], shape (P,), written.
         near_pi: Per particle, whether an error turned by ~pi, shape (P,), written.
     """
+    M = k.shape[0]
+    adjacent = M == motion.shape[2] - 1
+    for m in range(M):
+        adjacent = adjacent and k[m] == m and l[m] == m + 1
     T = np.empty((3, 4, motion.shape[2]))
-    E = np.empty((3, 4))
+    Ta, Tb = (T, T) if adjacent else (np.empty((3, 4, M + 1)), np.empty((3, 4, M + 1)))
+    W = np.empty((NW, M))
     for p in range(placed.shape[0]):
         _camera_poses(placed[p], revolute, motion, T)
-        out[p], near_pi[p] = _relative_cost(T, k, l, measured, k_w, E)
+        if not adjacent:
+            _gather(T, k, 0, Ta)
+            _gather(T, l, 1, Tb)
+        _relative_errors(Ta, Tb, measured, W)
+        out[p], near_pi[p] = _log6_cost(W, M, k_w)
 
 
 @njit(cache=True, fastmath=False)
@@ -420,10 +496,11 @@ def plate_costs(placed, revolute, motion, oMc, cMt, k_w, out, near_pi):
     Args:
         placed, revolute, motion, k_w, out, near_pi: As :func:`relative_costs`.
         oMc: Plate pose of each particle, shape (P, 3 or 4, 4) [m].
-        cMt: Inverses of the measured poses, shape (N, 3 or 4, 4) [m].
+        cMt: Inverses of the measured poses, component-first, shape (3, 4, N) [m].
     """
     T = np.empty((3, 4, motion.shape[2]))
-    E = np.empty((3, 4))
+    W = np.empty((NW, motion.shape[2]))
     for p in range(placed.shape[0]):
         _camera_poses(placed[p], revolute, motion, T)
-        out[p], near_pi[p] = _plate_cost(T, oMc[p], cMt, k_w, E)
+        _plate_errors(T, oMc[p], cMt, W)
+        out[p], near_pi[p] = _log6_cost(W, motion.shape[2], k_w)
