@@ -25,6 +25,7 @@ permutations, so nothing is rounded.
 
 from __future__ import annotations
 
+import importlib
 import logging
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -431,11 +432,10 @@ ENGINES = ("auto", "numba", "numpy")
 def numba_kernels() -> ModuleType | None:
     """:mod:`pinocal.batch_numba`, or None when numba is not importable (logged at debug level)."""
     try:
-        from pinocal import batch_numba
+        return importlib.import_module("pinocal.batch_numba")
     except ImportError as exc:
         logger.debug("numba not importable (%s): the batched cost runs in numpy", exc)
         return None
-    return batch_numba
 
 
 @dataclass(frozen=True)

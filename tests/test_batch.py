@@ -1,11 +1,21 @@
-"""The batched cost against the per-particle reference (Pinocchio), to 1e-12 relative."""
+"""The batched cost against the per-particle reference (Pinocchio), to 1e-12 relative.
+
+Both engines are checked: the numba kernels (what ``Problem.costs`` uses when numba is
+importable) and the vectorised numpy code (the fallback).
+"""
+
+import dataclasses
+import logging
+import sys
 
 import numpy as np
 import pinocchio as pin
 import pytest
 
+from pinocal import batch
 from pinocal.batch import BatchCost, Chain, camera_poses_batch, exp6, log3, log6, placements_batch
 from pinocal.error_models import GenericErrorModel
+from pinocal.error_models.base import ErrorModel
 from pinocal.exceptions import InvalidInput
 from pinocal.identifiability import analyse
 from pinocal.kinematics import Kinematics
@@ -15,6 +25,12 @@ from pinocal.robot import Robot, load_robot
 from pinocal.simulation import simulate_measurements
 
 RTOL = 1e-12
+ENGINES = [
+    pytest.param(
+        "numba", marks=pytest.mark.skipif(batch.numba_kernels() is None, reason="no numba")
+    ),
+    "numpy",
+]
 
 
 def _twists(rng):
@@ -113,18 +129,22 @@ def noisy_space(scenario, space_qs):
     return simulate_measurements(true_robot, scenario.plate, space_qs[:20], rng, scenario.noise, 3)
 
 
+@pytest.mark.parametrize("engine", ENGINES)
 @pytest.mark.parametrize("formulation", FORMULATIONS)
-def test_space_arm_cost_matches_reference(scenario, noisy_space, formulation):
+def test_space_arm_cost_matches_reference(scenario, noisy_space, formulation, engine):
     full = Problem(scenario.error_model, noisy_space, formulation)
     problem = full.with_free(analyse(full).free)
     xs = _swarm(problem, np.random.default_rng(5))
     xs[0] = problem.x0()
-    np.testing.assert_allclose(problem.costs(xs), problem.costs(xs, batched=False), rtol=RTOL)
+    cost = BatchCost(problem, engine)
+    assert cost.engine == engine
+    np.testing.assert_allclose(cost(xs), problem.costs(xs, batched=False), rtol=RTOL)
 
 
+@pytest.mark.parametrize("engine", ENGINES)
 @pytest.mark.parametrize("formulation", ["adjacent", "plate"])
 @pytest.mark.parametrize("name", ["ur5", "panda"])
-def test_generic_cost_matches_reference(scenario, name, formulation):
+def test_generic_cost_matches_reference(scenario, name, formulation, engine):
     model = GenericErrorModel(load_robot(name))
     rng = np.random.default_rng(6)
     qs = np.array([pin.randomConfiguration(model.robot.model) for _ in range(12)])
@@ -132,7 +152,103 @@ def test_generic_cost_matches_reference(scenario, name, formulation):
     data = simulate_measurements(true_robot, scenario.plate, qs, rng, scenario.noise, 1)
     problem = Problem(model, data, formulation)
     xs = _swarm(problem, rng)
-    np.testing.assert_allclose(problem.costs(xs), problem.costs(xs, batched=False), rtol=RTOL)
+    want = problem.costs(xs, batched=False)
+    np.testing.assert_allclose(BatchCost(problem, engine)(xs), want, rtol=RTOL)
+
+
+class _Delegate(ErrorModel):
+    """An error model pinocal has no closed form for (the placements go one particle at a time)."""
+
+    def __init__(self, inner: ErrorModel):
+        self.inner, self.robot, self.parameters = inner, inner.robot, inner.parameters
+
+    def placements(self, p):
+        return self.inner.placements(p)
+
+    def placement_jacobian(self, p):
+        return self.inner.placement_jacobian(p)
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+@pytest.mark.parametrize("formulation", ["all-pairs", "plate"])
+@pytest.mark.parametrize("wrap", [False, True])
+def test_every_joint_kind_cost_matches_reference(scenario, formulation, wrap, engine):
+    """Unaligned and prismatic axes (the kernels' axis folding and slides), any error model."""
+    robot = _sliding_arm()
+    model = _Delegate(GenericErrorModel(robot)) if wrap else GenericErrorModel(robot)
+    rng = np.random.default_rng(8)
+    qs = np.array([pin.randomConfiguration(robot.model, -np.ones(8), np.ones(8)) for _ in range(9)])
+    data = simulate_measurements(
+        model.apply(rng.normal(0, 1e-3, model.size)), scenario.plate, qs, rng, scenario.noise, 1
+    )
+    problem = Problem(model, data, formulation)
+    xs = _swarm(problem, rng, 5)
+    want = problem.costs(xs, batched=False)
+    np.testing.assert_allclose(BatchCost(problem, engine)(xs), want, rtol=RTOL)
+
+
+def test_problem_costs_use_numba_when_importable(scenario, noisy_space):
+    problem = Problem(scenario.error_model, noisy_space)
+    problem.costs(problem.x0()[None])
+    want = "numpy" if batch.numba_kernels() is None else "numba"
+    assert problem.__dict__["_batch_cost"].engine == want
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_costs_are_deterministic_per_particle(scenario, noisy_space, engine):
+    """A particle's H is bit-identical run to run and whatever the other particles are."""
+    problem = Problem(scenario.error_model, noisy_space, "all-pairs")
+    xs = _swarm(problem, np.random.default_rng(9))
+    cost = BatchCost(problem, engine)
+    H = cost(xs)
+    assert np.array_equal(H, cost(xs))
+    if engine == "numba":
+        assert np.array_equal(H[3:7], cost(xs[3:7]))
+
+
+def test_numba_missing_falls_back_on_numpy(scenario, noisy_space, monkeypatch, caplog):
+    monkeypatch.setitem(sys.modules, "pinocal.batch_numba", None)  # import raises ImportError
+    with caplog.at_level(logging.DEBUG, logger="pinocal.batch"):
+        cost = BatchCost(Problem(scenario.error_model, noisy_space))
+    assert cost.engine == "numpy"
+    assert "numba not importable" in caplog.text
+    with pytest.raises(InvalidInput, match="numba is not importable"):
+        BatchCost(Problem(scenario.error_model, noisy_space), "numba")
+
+
+def test_rejects_unknown_engine(scenario, noisy_space):
+    with pytest.raises(InvalidInput, match="engine must be one of"):
+        BatchCost(Problem(scenario.error_model, noisy_space), "cuda")
+
+
+@pytest.mark.skipif(batch.numba_kernels() is None, reason="no numba")
+def test_numba_log6_matches_pinocchio():
+    """Every branch of the kernels' log: tiny, small, ordinary and large rotation angles."""
+    from pinocal.batch_numba import log6_squares
+
+    Ms = exp6(_twists(np.random.default_rng(10)))
+    vv, ww, near_pi = log6_squares(np.ascontiguousarray(Ms[:, :3]))
+    want = np.array([pin.log6(pin.SE3(M)).vector for M in Ms])
+    np.testing.assert_allclose(vv, np.sum(want[:, :3] ** 2, axis=1), rtol=1e-13, atol=1e-28)
+    np.testing.assert_allclose(ww, np.sum(want[:, 3:] ** 2, axis=1), rtol=1e-13, atol=1e-28)
+    assert not near_pi.any()
+
+
+@pytest.mark.parametrize("engine", ENGINES)
+def test_errors_near_pi_match_reference(scenario, noisy_space, engine, monkeypatch):
+    """A measurement turned by pi: errors within eps^(1/3) of pi take pin.log3's own branch (the
+    numba engine recomputes the particles it flags in numpy). Near pi the log is ill-conditioned
+    (d theta ~ eps / sin theta), hence the looser tolerance, for both engines."""
+    tMc = noisy_space.tMc.copy()
+    tMc[5] = tMc[5] @ pin.SE3(pin.exp3(np.array([np.pi, 0.0, 0.0])), np.zeros(3)).homogeneous
+    problem = Problem(scenario.error_model, dataclasses.replace(noisy_space, tMc=tMc))
+    xs = problem.x0() + np.random.default_rng(11).uniform(-1e-3, 1e-3, (6, problem.size))
+    cost = BatchCost(problem, engine)
+    recomputed = []
+    numpy_costs = cost._numpy_costs
+    monkeypatch.setattr(cost, "_numpy_costs", lambda x: recomputed.append(len(x)) or numpy_costs(x))
+    np.testing.assert_allclose(cost(xs), problem.costs(xs, batched=False), rtol=1e-10)
+    assert recomputed == ([6] if engine == "numpy" else [4])  # numba: 4 of 6 flagged
 
 
 def test_batch_errors_match_problem_errors(scenario, noisy_space):
