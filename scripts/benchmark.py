@@ -6,7 +6,8 @@ One process, the same simulated data for every contender, median wall time of ``
 [mrad]. Rows:
 
 - the paper's PSO (23 particles x 500 iterations) on paper case 2, evaluated by pinocal's batched
-  numpy cost, by the per-particle Pinocchio reference, and by pyswarms' GlobalBestPSO;
+  cost (numba kernels, and the numpy fallback), by the per-particle Pinocchio reference, and by
+  pyswarms' GlobalBestPSO;
 - Levenberg-Marquardt with pinocal's analytic Jacobian vs scipy ``least_squares`` with a
   finite-difference Jacobian, and vs FIGAROH (absolute poses with an estimated base);
 - scaling with the number of calibration configurations and with 6 vs 7 joints.
@@ -40,6 +41,7 @@ import numpy as np
 import pinocchio as pin
 from scipy.optimize import least_squares
 
+from pinocal.batch import BatchCost, numba_kernels
 from pinocal.error_models import GenericErrorModel
 from pinocal.identifiability import analyse
 from pinocal.kinematics import Kinematics
@@ -66,8 +68,11 @@ How to read it:
   per configuration and particle (~0.2 ms per particle here; rebuilding the model per evaluation
   costs about the same, Pinocchio's model copy is cheap), so 11,500 evaluations take seconds, not
   tens of seconds. pyswarms' own swarm update is cheap (the row with the batched cost): its time is
-  the cost it is handed, and against the per-particle cost the batched one gains ~10x, which is
-  what separates pinocal from pyswarms. The 50x target is not met.
+  mostly the cost it is handed, which is what separates pinocal from pyswarms.
+- The batched cost runs as numba kernels (pinocal.batch_numba: placements, forward kinematics,
+  SE(3) logs and the weighted sum in one compiled pass, serial); they are compiled on first use
+  and cached on disk, and every row's untimed warm-up run absorbs that. The numpy row is the
+  vectorised fallback used when numba is missing.
 - pyswarms draws from numpy's global generator (seeded per run here), pinocal from an explicit
   Generator, so their swarms differ; the accuracy columns show the paper's PSO settings are far from
   the least-squares optimum whichever implementation runs them.
@@ -201,14 +206,32 @@ def pso_rows(case: Case, runs: int, reference_runs: int) -> list[Row]:
 
         return run
 
+    engine = BatchCost(problem).engine
     times, p = timed(pinocal_pso(True), runs)
-    rows.append(Row("PSO", "pinocal PSO, batched numpy cost", times, *accuracy(case, p, free)))
+    rows.append(
+        Row("PSO", f"pinocal PSO, batched cost ({engine})", times, *accuracy(case, p, free))
+    )
+    if engine != "numpy":
+        rows.append(numpy_pso_row(case, runs))
     times, p = timed(pinocal_pso(False), reference_runs)
     rows.append(
         Row("PSO", "same PSO, per-particle Pinocchio cost", times, *accuracy(case, p, free))
     )
     rows += pyswarms_rows(case, runs, reference_runs)
     return rows
+
+
+def numpy_pso_row(case: Case, runs: int) -> Row:
+    """The same PSO with the batched cost forced onto its numpy fallback."""
+    problem = case.problem.with_free(case.problem.free)  # a fresh problem: its own cost cache
+    # Problem.costs keeps its BatchCost in the instance dict; seed it with the numpy engine.
+    object.__setattr__(problem, "_batch_cost", BatchCost(problem, engine="numpy"))
+    times, p = timed(
+        lambda seed: calibrate(problem, "pso", rng=np.random.default_rng(seed)).parameters, runs
+    )
+    return Row(
+        "PSO", "same PSO, batched cost (numpy fallback)", times, *accuracy(case, p, problem.free)
+    )
 
 
 def pyswarms_rows(case: Case, runs: int, reference_runs: int) -> list[Row]:
@@ -263,7 +286,7 @@ def pyswarms_rows(case: Case, runs: int, reference_runs: int) -> list[Row]:
     rows.append(
         Row(
             "PSO",
-            f"pyswarms {version} GlobalBestPSO, pinocal batched cost",
+            f"pyswarms {version} GlobalBestPSO, pinocal batched cost ({BatchCost(problem).engine})",
             times,
             *accuracy(case, p, free),
             "isolates pyswarms' own overhead",
@@ -465,6 +488,12 @@ def _figaroh_scores(case: Case, calibration, x: np.ndarray) -> tuple[float, ...]
     )
 
 
+def _numba_version() -> str:
+    if numba_kernels() is None:
+        return "not importable (numpy fallback)"
+    return _version("numba")
+
+
 def _version(package: str) -> str:
     from importlib.metadata import version
 
@@ -542,6 +571,7 @@ def header(runs: int) -> str:
     return (
         f"Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
         f"Python {platform.python_version()}, numpy {np.__version__}, pin {pin.__version__}, "
+        f"numba {_numba_version()}, "
         f"load average at start {os.getloadavg()[0]:.1f}. "
         f"Median of {runs} runs (the per-particle and pyswarms-per-particle rows: see `runs`). "
         "Ratio: time / time of the first row of its group. Accuracy: median over the runs of the "
@@ -553,7 +583,7 @@ def header(runs: int) -> str:
 def targets(rows: list[Row]) -> str:
     """The issue's targets, checked against this run's medians."""
     by = {(row.group, row.name): row for row in rows}
-    pso = by[("PSO", "pinocal PSO, batched numpy cost")]
+    pso = next(row for row in rows if row.group == "PSO")  # pinocal's batched cost
     swarms = [
         r
         for r in rows
