@@ -1,4 +1,4 @@
-"""The cost of many unknown vectors at once: all particles x all configurations in numpy.
+"""The cost of many unknown vectors at once: all particles x all configurations, batched.
 
 :meth:`pinocal.problem.Problem.cost` evaluates one x with Pinocchio, one configuration at a time.
 A PSO iteration needs the cost of every particle, and Pinocchio has no batched forward kinematics,
@@ -11,9 +11,10 @@ so :class:`BatchCost` redoes the same computation with stacked arrays:
    logarithm :func:`log6`, a vectorised copy of ``pin.log6`` (same branches, same Taylor terms);
 4. the weighted cost ``H = sum |dp|^2 + k_w |delta|^2`` per particle.
 
-Steps 2-4 are call-overhead-bound in numpy (a few dozen small arrays per call), so when numba is
-importable :class:`BatchCost` runs them as one compiled loop, :mod:`pinocal.batch_numba` (same
-formulas, same branches); the numpy code stays the fallback and the vectorised reference.
+In numpy these steps are call-overhead-bound (a few dozen small arrays per call), so when numba is
+importable :class:`BatchCost` runs them as compiled loops, :mod:`pinocal.batch_numba` (same
+formulas, same branches; steps 2-4 in one pass per particle, and step 1 too for pinocal's two
+error models); the numpy code stays the fallback and the vectorised reference.
 
 Rigid transforms are stored as arrays ``[R | t]`` of shape (..., 3, 4) (the constant last row is
 dropped) or (..., 4, 4) where they multiply from the right. Joint motions are made cheap by

@@ -14,6 +14,14 @@ Rigid transforms are (3, 4) arrays ``[R | t]`` [m]; a (4, 4) placement is read t
 three rows. Rotations within eps^(1/3) of pi are not handled here (``pin.log3`` is): the kernels
 flag their particle and the caller recomputes it with the numpy path.
 
+The kernels are serial: on the 2-core benchmark machine ``prange`` over the particles gave PSO
+medians only 1-14 % below the serial kernel's, with a spread several times larger, so it is not
+used. No fastmath: the costs
+equal the per-particle Pinocchio reference to ~1e-14 relative. ``error_model="numpy"`` (no
+ZeroDivisionError checks, a division by zero gives inf as in numpy) lets the log stages run on
+SIMD lanes; their unused branches get safe inputs. Compiled on first use (a few seconds) and
+cached on disk (``cache=True``).
+
 Importing this module needs numba; :mod:`pinocal.batch` falls back on numpy without it.
 """
 
@@ -29,7 +37,9 @@ EPS = float(np.finfo(float).eps)
 PREC2, PREC3 = EPS ** (1 / 3), EPS ** (1 / 4)
 
 
-def motion_table(qs: np.ndarray, q_index: tuple[int, ...], revolute: tuple[bool, ...]):
+def motion_table(
+    qs: np.ndarray, q_index: tuple[int, ...], revolute: tuple[bool, ...]
+) -> tuple[np.ndarray, np.ndarray]:
     """Joint motions of N configurations in the kernels' layout.
 
     Args:
