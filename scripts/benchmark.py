@@ -72,7 +72,12 @@ How to read it:
 - The batched cost runs as numba kernels (pinocal.batch_numba: placements, forward kinematics,
   SE(3) logs and the weighted sum in one compiled pass, serial); they are compiled on first use
   and cached on disk, and every row's untimed warm-up run absorbs that. The numpy row is the
-  vectorised fallback used when numba is missing.
+  vectorised fallback used when numba is missing. Each row is warmed up for 0.5 s (at least one
+  run) before its timed runs: right after the first call, PSO runs are ~1.5x slower for ~0.3 s.
+  The "N=40" scaling row is the same problem as the first PSO row, timed later. On this shared
+  2-core VM the first row's median has ranged from 0.045 to 0.078 s between invocations of this
+  script minutes apart (pyswarms per-particle 2.9-3.9 s), i.e. 45x to 74x: the 50x target is met
+  when the machine is quiet, not in every run.
 - pyswarms draws from numpy's global generator (seeded per run here), pinocal from an explicit
   Generator, so their swarms differ; the accuracy columns show the paper's PSO settings are far from
   the least-squares optimum whichever implementation runs them.
@@ -179,9 +184,19 @@ def accuracy(case: Case, parameters: list[np.ndarray], free: tuple[int, ...]) ->
     return tuple(float(v) for v in np.median(values, axis=0))
 
 
-def timed(run: Callable[[int], np.ndarray], runs: int) -> tuple[list[float], list[np.ndarray]]:
-    """Wall times and results of ``runs`` calls run(seed), after an untimed warm-up call."""
+def timed(
+    run: Callable[[int], np.ndarray], runs: int, warm_up_s: float = 0.5
+) -> tuple[list[float], list[np.ndarray]]:
+    """Wall times and results of ``runs`` calls run(seed), after untimed warm-up calls.
+
+    The warm-up repeats run(0) until warm_up_s seconds have passed (at least once): it absorbs
+    the numba kernels' compilation or cache loading, and the first few PSO runs after it, which
+    on this machine are ~1.5x slower than the steady state for about 0.3 s.
+    """
+    start = time.perf_counter()
     run(0)
+    while time.perf_counter() - start < warm_up_s:
+        run(0)
     times, results = [], []
     for seed in range(runs):
         start = time.perf_counter()
