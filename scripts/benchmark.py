@@ -374,7 +374,12 @@ def figaroh_row(case: Case, runs: int) -> Row:
         return Row("LM", name, [float("nan")], *[np.nan] * 4, f"not run: {exc}")
     try:
         with tempfile.TemporaryDirectory() as folder:
-            return _figaroh(case, runs, Path(folder), name)
+            here = os.getcwd()
+            os.chdir(folder)  # FIGAROH writes report.log into the working directory
+            try:
+                return _figaroh(case, runs, Path(folder), name)
+            finally:
+                os.chdir(here)
     except Exception as exc:  # an external tool: report whatever stops it, plainly
         return Row(
             "LM", name, [float("nan")], *[np.nan] * 4, f"failed: {type(exc).__name__}: {exc}"
