@@ -103,7 +103,11 @@ def _version() -> str:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
-    parser = argparse.ArgumentParser(prog="pinocal", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog="pinocal",
+        description="Geometric calibration of URDF robot arms from hand-eye camera measurements.",
+        epilog="Exit codes: 0 success, 1 fit did not converge, 2 bad input, 130 interrupted.",
+    )
     parser.add_argument("-v", "--verbose", action="store_true", help="log progress details")
     parser.add_argument("--version", action="version", version=f"pinocal {_version()}")
     sub = parser.add_subparsers(dest="command", required=True)
