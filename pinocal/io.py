@@ -19,6 +19,7 @@ def write_bytes_atomic(path: str | Path, data: bytes) -> Path:
     path = Path(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; outputs get the usual mode
         with os.fdopen(fd, "wb") as handle:
             handle.write(data)
         os.replace(tmp, path)
@@ -59,6 +60,7 @@ def staged_output_dir(path: str | Path, force: bool = False) -> Iterator[Path]:
     check_output_dir(path, force)
     path.parent.mkdir(parents=True, exist_ok=True)
     staging = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".partial", dir=path.parent))
+    staging.chmod(0o777 & ~_umask())  # mkdtemp makes 0700
     try:
         yield staging
     except BaseException:
@@ -75,6 +77,12 @@ def staged_output_dir(path: str | Path, force: bool = False) -> Iterator[Path]:
             shutil.rmtree(target)
         os.replace(item, target)
     staging.rmdir()
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
 
 
 def check_output_dir(path: str | Path, force: bool = False) -> Path:

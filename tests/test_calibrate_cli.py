@@ -149,3 +149,16 @@ def test_calibrate_with_holdout_and_noise(tmp_path, capsys):
     assert held["calibrated"]["position_rms_mm"] < held["nominal"]["position_rms_mm"] / 3
     assert 0.7 < record["fit"]["residual_scale"] < 1.3
     assert "held-out relative pose RMS" in capsys.readouterr().out
+
+
+def test_outputs_get_the_usual_file_mode(tmp_path):
+    from pinocal.io import staged_output_dir, write_text_atomic
+
+    reference = tmp_path / "plain.txt"
+    reference.write_text("x")
+    with staged_output_dir(tmp_path / "out") as staging:
+        write_text_atomic(staging / "a.txt", "x")
+    assert (tmp_path / "out" / "a.txt").stat().st_mode == reference.stat().st_mode
+    plain_dir = tmp_path / "plain"
+    plain_dir.mkdir()
+    assert (tmp_path / "out").stat().st_mode == plain_dir.stat().st_mode
