@@ -34,6 +34,7 @@ def table(head: list[str], rows: list[list[Any]]) -> str:
         return html.escape(text)
 
     lines = ["<table>", "<tr>" + "".join(f"<th>{html.escape(h)}</th>" for h in head) + "</tr>"]
+
     def td(value: Any) -> str:
         numeric = isinstance(value, (int, float)) and not isinstance(value, bool)
         return f"<td>{cell(value)}</td>" if numeric else f'<td class="t">{cell(value)}</td>'
@@ -73,10 +74,12 @@ code {{ background: #f3f3f3; padding: 0 3px; }}
 """
 
 
-def stats_rows(label: str, reference: dict[str, dict[str, dict[str, float]]]) -> list[list[Any]]:
+def stats_rows(
+    label: str, reference: dict[str, dict[str, dict[str, float]]], views: tuple[str, ...] = VIEWS
+) -> list[list[Any]]:
     """Rows (view, model, 6 figures) of {model: {view: ErrorStats dict}}."""
     rows = []
-    for view in VIEWS:
+    for view in views:
         for model, by_view in reference.items():
             if view not in by_view:
                 continue
@@ -391,7 +394,12 @@ def calibration_report(record: dict, figures: list[tuple[str, str]], stats: dict
         sections += [
             "<h2>Fit residuals at the calibration configurations</h2>",
             table(
-                STATS_HEAD, stats_rows("fit", {k: {"residuals": v} for k, v in residuals.items()})
+                STATS_HEAD,
+                stats_rows(
+                    record.get("method", "fit"),
+                    {k: {"residuals": v} for k, v in residuals.items()},
+                    ("residuals",),
+                ),
             ),
         ]
     if record.get("validation"):

@@ -13,9 +13,6 @@ import sys
 import tempfile
 from pathlib import Path
 
-import numpy as np
-import pinocchio as pin
-
 ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:  # run as a script: import this checkout's pinocal package
     sys.path.insert(0, str(ROOT))
@@ -60,62 +57,68 @@ def screenshot(page: Path, png: Path, size: tuple[int, int] = (1024, 768), timeo
         ]
         # Output to DEVNULL: capturing chromium's pipes hung once (STACK.md).
         subprocess.run(
-            command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=timeout,
+            command,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+            timeout=timeout,
             check=True,
         )
     return png
 
 
-def ur5_calibration(
-    folder: Path, n: int = 12, seed: int = 0, formulation: str = "plate"
-) -> Path:
-    """Simulate and calibrate a UR5 with the library API; write ``folder/calibration.json``.
+def ur5_calibration(folder: Path, n: int = 12, seed: int = 0, formulation: str = "plate") -> Path:
+    """Simulate and calibrate a UR5 with the CLI (``pinocal simulate`` then ``pinocal calibrate``).
 
-    The record has the keys of ``pinocal calibrate``'s calibration.json that the viewer and the
-    report read (robot, error_model, parameters, identified, dropped, calibration_qs, plate_pose,
-    true_parameters, fit, singular_values, rank_tol).
+    Writes ``folder`` (calibration.json, report.html, the corrected URDF) and returns
+    ``folder/calibration.json``; the measurement files go beside ``folder``.
     """
-    from pinocal import GenericErrorModel, Plate, Problem, analyse, calibrate, load_robot
-    from pinocal.io import write_json_atomic
-    from pinocal.simulation import (
-        NoiseModel,
-        sample_calibration_configurations,
-        simulate_measurements,
-    )
+    from pinocal.cli import main as pinocal
 
-    rng = np.random.default_rng(seed)
-    robot = load_robot("ur5")
-    model = GenericErrorModel(robot)
-    sigma = np.where(np.array(model.units) == "m", 1e-3, np.deg2rad(0.2))
-    p_true = rng.normal(0.0, sigma)
-    plate = Plate(pin.SE3(np.eye(3), np.array([0.5, 0.0, 0.0])))
-    qs = sample_calibration_configurations(robot, plate, n, rng)
-    measurements = simulate_measurements(model.apply(p_true), plate, qs, rng, NoiseModel(), 5)
-    full = Problem(model, measurements, formulation)
-    ident = analyse(full)
-    problem = full.with_free(ident.free)
-    result = calibrate(problem, "lm")
-    oMc = problem.plate_pose(result.x) or plate.oMc
-    record = {
-        "robot": {"name": "ur5", "urdf": str(robot.urdf), "camera_frame": robot.camera_frame,
-                  "camera_offset": None},
-        "error_model": "generic",
-        "formulation": formulation,
-        "method": "lm",
-        "success": result.success,
-        "message": result.message,
-        "parameters": result.as_dict(),
-        "identified": list(ident.identified),
-        "dropped": {name: ident.reasons[name] for name in ident.dropped},
-        "rank_tol": ident.tol,
-        "singular_values": [float(s) for s in ident.singular_values],
-        "calibration_qs": qs.tolist(),
-        "plate_pose": [float(v) for v in pin.SE3ToXYZQUAT(oMc)],
-        "true_parameters": model.as_dict(p_true),
-        "fit": {"cost_history": [float(c) for c in result.cost_history], "cost": result.cost},
-    }
-    folder.mkdir(parents=True, exist_ok=True)
-    return write_json_atomic(folder / "calibration.json", record)
+    data = folder.parent / f"{folder.name}.csv"
+    common = ["--robot", "ur5", "--quiet"]
+    if (
+        pinocal(
+            [
+                "simulate",
+                "--robot",
+                "ur5",
+                "--n-poses",
+                str(n),
+                "--repetitions",
+                "5",
+                "--plate",
+                "0.5,0,0,0,0,0",
+                "--seed",
+                str(seed),
+                "--force",
+                "--out",
+                str(data),
+            ]
+        )
+        != 0
+    ):
+        raise RuntimeError("pinocal simulate failed")
+    truth = data.with_name(f"{data.stem}.truth.json")
+    if (
+        pinocal(
+            [
+                "calibrate",
+                *common,
+                "--data",
+                str(data),
+                "--truth",
+                str(truth),
+                "--formulation",
+                formulation,
+                "--force",
+                "--out",
+                str(folder),
+            ]
+        )
+        != 0
+    ):
+        raise RuntimeError("pinocal calibrate failed")
+    return folder / "calibration.json"
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -62,6 +62,7 @@ def test_calibration_report_with_truth(ur5_folder):
     record = json.loads((ur5_folder / "calibration.json").read_text())
     assert f"{len(record['identified'])} of 42 parameters are identifiable" in html
     assert "random reference configurations (SPEC section 3)" in html
+    assert '<td class="t">residuals</td><td class="t">calibrated</td>' in html
     for png in (
         "convergence.png",
         "singular_values.png",
