@@ -366,20 +366,27 @@ def lm_rows(case: Case, runs: int, figaroh_runs: int) -> list[Row]:
 
 
 def figaroh_row(case: Case, runs: int) -> Row:
-    """FIGAROH's geometric calibration on the same measurements, if FIGAROH is installed."""
+    """FIGAROH's geometric calibration on the same measurements, if FIGAROH is installed.
+
+    Runs in a temporary working directory: importing FIGAROH opens ``report.log`` there.
+    """
+    here = os.getcwd()
+    with tempfile.TemporaryDirectory() as folder:
+        os.chdir(folder)
+        try:
+            return _figaroh_row(case, runs, Path(folder))
+        finally:
+            os.chdir(here)
+
+
+def _figaroh_row(case: Case, runs: int, folder: Path) -> Row:
     name = "FIGAROH, scipy LM (absolute poses, estimated base and tool)"
     try:
         import figaroh  # noqa: F401
     except ImportError as exc:
         return Row("LM", name, [float("nan")], *[np.nan] * 4, f"not run: {exc}")
     try:
-        with tempfile.TemporaryDirectory() as folder:
-            here = os.getcwd()
-            os.chdir(folder)  # FIGAROH writes report.log into the working directory
-            try:
-                return _figaroh(case, runs, Path(folder), name)
-            finally:
-                os.chdir(here)
+        return _figaroh(case, runs, folder, name)
     except Exception as exc:  # an external tool: report whatever stops it, plainly
         return Row(
             "LM", name, [float("nan")], *[np.nan] * 4, f"failed: {type(exc).__name__}: {exc}"
