@@ -669,6 +669,16 @@ def write_readme(path: Path, text: str) -> None:
     path.write_text(new)
 
 
+def all_rows(args: argparse.Namespace) -> list[Row]:
+    """Every row of the table, in order."""
+    case = space_arm_case(40)
+    rows = pso_rows(case, args.runs, args.reference_runs)
+    rows += lm_rows(case, max(args.runs, 20), args.runs)
+    if not args.skip_scaling:
+        rows += scaling_rows(args.runs)
+    return rows
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=5, help="runs per contender (median)")
@@ -680,11 +690,13 @@ def main(argv: list[str] | None = None) -> int:
     logging.disable(logging.INFO)  # FIGAROH logs every config parse at INFO
     sys.path.insert(0, str(Path(__file__).resolve().parent))
     started = time.perf_counter()
-    case = space_arm_case(40)
-    rows = pso_rows(case, args.runs, args.reference_runs)
-    rows += lm_rows(case, max(args.runs, 20), args.runs)
-    if not args.skip_scaling:
-        rows += scaling_rows(args.runs)
+    here = os.getcwd()
+    with tempfile.TemporaryDirectory() as scratch:
+        os.chdir(scratch)  # pyswarms and FIGAROH write report.log into the working directory
+        try:
+            rows = all_rows(args)
+        finally:
+            os.chdir(here)
     text = header(args.runs) + "\n\n" + table(rows) + "\n\n" + targets(rows) + "\n\n" + NOTES
     text += f"\n\nCommand: `python scripts/benchmark.py {' '.join(argv or sys.argv[1:])}`"
     text += f" (total {time.perf_counter() - started:.0f} s)."
