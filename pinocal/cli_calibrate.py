@@ -319,6 +319,12 @@ def summary(record: dict) -> str:
         f"{fit['nominal']['orientation_rms_mrad']:.3f} -> "
         f"{fit['calibrated']['orientation_rms_mrad']:.3f} mrad",
     ]
+    predicted = record.get("predicted_error", {}).get("workspace")
+    if predicted:
+        lines.append(
+            f"predicted RMS camera-pose error from the parameter covariance (workspace): "
+            f"{predicted['position_rms_mm']:.3f} mm, {predicted['orientation_rms_mrad']:.3f} mrad"
+        )
     if record["validation"]:
         v = record["validation"]
         lines.append(

@@ -116,6 +116,7 @@ class Calibration:
     fit: dict
     validation: dict | None
     calibrated: Robot
+    predicted: dict
 
 
 def check_identifiable(problem: Problem, ident: Identifiability, rng: np.random.Generator) -> None:
@@ -161,6 +162,9 @@ def run_calibration(
     lm, pso = LMOptions(**budget), PSOOptions(**budget)
     result = calibrate(problem, method, rng=rng, lm=lm, pso=pso, show_progress=show_progress)
     uncertainty = covariance(problem, result.x, noise)
+    predicted = predicted_errors(
+        problem, result.x, uncertainty, np.random.default_rng(PREDICT_SEED)
+    )
     fit = {
         "nominal": _stats(problem.errors(problem.x0())),
         "calibrated": _stats(problem.errors(result.x)),
@@ -172,7 +176,42 @@ def run_calibration(
             "nominal": relative_errors(model, model.zeros(), validation),
             "calibrated": relative_errors(model, result.parameters, validation),
         }
-    return Calibration(problem, ident, result, uncertainty, fit, held_out, calibrated)
+    return Calibration(problem, ident, result, uncertainty, fit, held_out, calibrated, predicted)
+
+
+PREDICT_SEED = 20111087  # fixed: the same random workspace configurations on every run
+
+
+def predicted_errors(
+    problem: Problem,
+    x: np.ndarray,
+    uncertainty: Uncertainty,
+    rng: np.random.Generator,
+    n: int = 100,
+) -> dict:
+    """RMS camera-pose error the parameter covariance predicts, over random configurations.
+
+    It is the error of the identified parameters only (the ``aligned`` view): what the noise of
+    the measurements leaves, not what the unidentifiable gauge adds.
+    """
+    from pinocal.simulation import random_configuration
+    from pinocal.uncertainty import predicted_pose_rms
+
+    robot = problem.error_model.robot
+    qs = np.array([random_configuration(robot, rng) for _ in range(n)])
+    position, orientation = predicted_pose_rms(problem, x, uncertainty.covariance, qs)
+    at_data = predicted_pose_rms(problem, x, uncertainty.covariance, problem.measurements.qs)
+    return {
+        "workspace": {
+            "position_rms_mm": position * 1e3,
+            "orientation_rms_mrad": orientation * 1e3,
+            "n_configurations": n,
+        },
+        "calibration_configurations": {
+            "position_rms_mm": at_data[0] * 1e3,
+            "orientation_rms_mrad": at_data[1] * 1e3,
+        },
+    }
 
 
 def _stats(errors: np.ndarray) -> dict[str, float]:
@@ -235,6 +274,7 @@ def calibration_record(calibration: Calibration, robot_info: dict, extra: dict) 
             "residuals": cal.fit,
         },
         "validation": cal.validation,
+        "predicted_error": cal.predicted,
         "calibration_qs": cal.problem.measurements.qs.tolist(),
         "plate_pose": [float(v) for v in pin.SE3ToXYZQUAT(estimated_plate_pose(cal))],
     }

@@ -148,6 +148,8 @@ def test_calibrate_with_holdout_and_noise(tmp_path, capsys):
     held = record["validation"]
     assert held["calibrated"]["position_rms_mm"] < held["nominal"]["position_rms_mm"] / 3
     assert 0.7 < record["fit"]["residual_scale"] < 1.3
+    predicted = record["predicted_error"]["workspace"]
+    assert 0.01 < predicted["position_rms_mm"] < 5 and predicted["n_configurations"] == 100
     assert "held-out relative pose RMS" in capsys.readouterr().out
 
 
