@@ -49,10 +49,38 @@ def convergence(runs: list, path: str | Path) -> Path:
         )
         ax.grid(True, which="both", alpha=0.3)
         ax.legend()
-    fig.tight_layout()
-    out = save_figure_atomic(fig, path)
-    plt.close(fig)
-    return out
+    return _save(plt, fig, path)
+
+
+def _identified_label(label: str) -> str:
+    return label if label == "nominal" else f"identified ({label})"
+
+
+def _error_axes(axes, errors: dict[str, tuple], title: str, xlabel: str, label_of) -> None:  # noqa: ANN001
+    """Draw position [mm] and orientation [mrad] errors per configuration on two log axes.
+
+    Args:
+        axes: The two matplotlib axes.
+        errors: {label: (position errors [m], orientation errors [rad])}.
+        title, xlabel: Axis texts.
+        label_of: Legend text of a label.
+    """
+    units = ("position error [mm]", "orientation error [mrad]")
+    for ax, component, unit in zip(axes, (0, 1), units, strict=True):
+        for label, pair in errors.items():
+            values = np.asarray(pair[component]) * 1e3
+            ax.plot(
+                np.arange(1, len(values) + 1),
+                values,
+                marker="o",
+                ms=3,
+                label=label_of(label),
+                color=COLOURS.get(label),
+            )
+        ax.set(title=title, xlabel=xlabel, ylabel=unit)
+        ax.set_yscale("log")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=8)
 
 
 def per_configuration(runs: list, which: str, path: str | Path, view: str = "absolute") -> Path:
@@ -73,32 +101,12 @@ def per_configuration(runs: list, which: str, path: str | Path, view: str = "abs
             if which == "calibration"
             else {k: v[view] for k, v in run.reference_errors.items()}
         )
-        for ax, component, unit in zip(
-            row, (0, 1), ("position error [mm]", "orientation error [mrad]"), strict=True
-        ):
-            for label, pair in errors.items():
-                values = np.asarray(pair[component]) * 1e3
-                ax.plot(
-                    np.arange(1, len(values) + 1),
-                    values,
-                    marker="o",
-                    ms=3,
-                    label=label if label == "nominal" else f"identified ({label})",
-                    color=COLOURS.get(label),
-                )
-            ax.set(
-                title=f"{run.case.name}, {which} configurations"
-                + ("" if which == "calibration" else f" ({view})"),
-                xlabel="pair k, k+1" if which == "calibration" else "reference configuration",
-                ylabel=unit,
-            )
-            ax.set_yscale("log")
-            ax.grid(True, which="both", alpha=0.3)
-            ax.legend(fontsize=8)
-    fig.tight_layout()
-    out = save_figure_atomic(fig, path)
-    plt.close(fig)
-    return out
+        title = f"{run.case.name}, {which} configurations" + (
+            "" if which == "calibration" else f" ({view})"
+        )
+        xlabel = "pair k, k+1" if which == "calibration" else "reference configuration"
+        _error_axes(row, errors, title, xlabel, _identified_label)
+    return _save(plt, fig, path)
 
 
 def convergence_histories(histories: dict[str, np.ndarray], title: str, path: str | Path) -> Path:
@@ -217,21 +225,5 @@ def pose_errors(errors: dict[str, tuple], title: str, xlabel: str, path: str | P
     """
     plt = _pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(11, 3.6))
-    for ax, component, unit in zip(
-        axes, (0, 1), ("position error [mm]", "orientation error [mrad]"), strict=True
-    ):
-        for label, pair in errors.items():
-            values = np.asarray(pair[component]) * 1e3
-            ax.plot(
-                np.arange(1, len(values) + 1),
-                values,
-                marker="o",
-                ms=3,
-                label=label,
-                color=COLOURS.get(label),
-            )
-        ax.set(title=title, xlabel=xlabel, ylabel=unit)
-        ax.set_yscale("log")
-        ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=8)
+    _error_axes(axes, errors, title, xlabel, str)
     return _save(plt, fig, path)
