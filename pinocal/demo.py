@@ -18,7 +18,7 @@ from pinocal.simulation import (
     simulate_measurements,
 )
 from pinocal.solvers import LMOptions, PSOOptions, calibrate
-from pinocal.validation import ErrorStats, view_errors
+from pinocal.validation import ErrorStats, models_view_errors
 
 log = logging.getLogger(__name__)
 METHODS = ("pso", "lm")
@@ -72,14 +72,9 @@ def run_case(
         for m in methods
     }
     calibration = {"nominal": _pair_errors(problem, problem.x0())}
-    reference = {
-        "nominal": view_errors(model, scenario.p_true, model.zeros(), reference_qs, ident.free)
-    }
-    for m, result in results.items():
-        calibration[m] = _pair_errors(problem, result.x)
-        reference[m] = view_errors(
-            model, scenario.p_true, result.parameters, reference_qs, ident.free
-        )
+    calibration.update({m: _pair_errors(problem, r.x) for m, r in results.items()})
+    models = {"nominal": model.zeros(), **{m: r.parameters for m, r in results.items()}}
+    reference = models_view_errors(model, scenario.p_true, models, reference_qs, ident.free)
     return CaseRun(
         case,
         seed,

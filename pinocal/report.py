@@ -289,7 +289,7 @@ def reference_errors(record: dict) -> tuple[dict, dict] | None:
     without ``true_parameters``.
     """
     from pinocal.simulation import sample_reference_configurations
-    from pinocal.validation import ErrorStats, view_errors
+    from pinocal.validation import ErrorStats, models_view_errors
     from pinocal.viewer import error_model_of
 
     if not record.get("true_parameters"):
@@ -300,10 +300,9 @@ def reference_errors(record: dict) -> tuple[dict, dict] | None:
     free = tuple(model.names.index(n) for n in record["identified"])
     rng = np.random.default_rng(REFERENCE_SEED)
     qs = sample_reference_configurations(model.robot, N_REFERENCE, rng)
-    errors = {
-        "nominal": view_errors(model, p_true, model.zeros(), qs, free),
-        "identified": view_errors(model, p_true, p, qs, free),
-    }
+    errors = models_view_errors(
+        model, p_true, {"nominal": model.zeros(), "identified": p}, qs, free
+    )
     stats = {
         label: {view: ErrorStats.of(*pair).as_dict() for view, pair in by_view.items()}
         for label, by_view in errors.items()

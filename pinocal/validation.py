@@ -76,15 +76,6 @@ def relative_poses(poses: list[pin.SE3]) -> list[pin.SE3]:
     return [poses[k].actInv(poses[l]) for k in range(len(poses)) for l in range(k + 1, len(poses))]
 
 
-def aligned_parameters(
-    p_model: npt.ArrayLike, p_true: npt.ArrayLike, free: tuple[int, ...]
-) -> np.ndarray:
-    """p_model with every parameter outside ``free`` (the unidentifiable gauge) from p_true."""
-    p = np.array(p_true, dtype=float)
-    p[list(free)] = np.asarray(p_model, dtype=float)[list(free)]
-    return p
-
-
 def view_errors(
     error_model: ErrorModel,
     p_true: npt.ArrayLike,
@@ -93,15 +84,30 @@ def view_errors(
     free: tuple[int, ...],
 ) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """Per-pose (position [m], orientation [rad]) errors in each view."""
+    return models_view_errors(error_model, p_true, {"model": p_model}, qs, free)["model"]
+
+
+def models_view_errors(
+    error_model: ErrorModel,
+    p_true: npt.ArrayLike,
+    models: dict[str, npt.ArrayLike],
+    qs: npt.ArrayLike,
+    free: tuple[int, ...],
+) -> dict[str, dict[str, tuple[np.ndarray, np.ndarray]]]:
+    """:func:`view_errors` of several parameter vectors {label: p}, the truth computed once."""
     kin = Kinematics(error_model)
     true = kin.poses(p_true, qs)
-    model = kin.poses(p_model, qs)
+    true_relative = relative_poses(true)
     equivalent = kin.poses(equivalent_truth(error_model, p_true, free, qs), qs)
-    return {
-        "absolute": pose_errors(true, model),
-        "aligned": pose_errors(equivalent, model),
-        "relative": pose_errors(relative_poses(true), relative_poses(model)),
-    }
+    out = {}
+    for label, p_model in models.items():
+        model = kin.poses(p_model, qs)
+        out[label] = {
+            "absolute": pose_errors(true, model),
+            "aligned": pose_errors(equivalent, model),
+            "relative": pose_errors(true_relative, relative_poses(model)),
+        }
+    return out
 
 
 def view_stats(
