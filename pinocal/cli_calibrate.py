@@ -155,7 +155,7 @@ def _robot(args: argparse.Namespace):  # noqa: ANN202
 
 def _robot_info(args: argparse.Namespace, robot) -> dict:  # noqa: ANN001
     offset = None if args.camera_offset is None else [float(v) for v in args.camera_offset]
-    frame = args.camera_frame or (robot.camera_frame if offset is None else None)
+    frame = robot.camera_frame  # with an offset, the frame that carries the added camera frame
     if offset is not None:
         frame = robot.model.frames[robot.model.frames[robot.camera_frame_id].parentFrame].name
     return {

@@ -105,12 +105,11 @@ def cramer_rao(problem: Problem, x: npt.ArrayLike, noise: NoiseModel) -> np.ndar
     """The Cramér-Rao bound of the unknowns of a ``plate``-formulation problem at x."""
     if problem.formulation != "plate":
         raise ValueError("the Cramér-Rao bound is computed on the plate formulation")
+    # k_w = 1: all weights are 1, so this Jacobian is that of the unweighted errors.
     e_problem = Problem(
         problem.error_model, problem.measurements, "plate", problem.free, 1.0, problem.p0
     )
     _, J = e_problem.residuals_and_jacobian(x)
-    w = e_problem._weights(len(J) // 6)  # noqa: SLF001
-    J = J / w[:, None]  # unweighted
     D = noise_jacobian(e_problem, x)
     S = D @ noise_covariance(e_problem, noise) @ D.T
     return np.linalg.inv(J.T @ np.linalg.solve(S, J))
