@@ -28,3 +28,23 @@ def noise_free(scenario, space_qs):
     return simulate_measurements(
         true_robot, scenario.plate, space_qs, rng, scenario.noise.scaled(0.0), 1
     )
+
+
+@pytest.fixture
+def check_example_counts(record_property):
+    """Check and record that every hypothesis test of a module that ran reached max_examples.
+
+    Returns a function ``check(examples, max_examples, what)`` of two {test name: count} dicts.
+    """
+
+    def check(examples: dict, max_examples: dict, what: str) -> None:
+        ran = {name: examples[name] for name in max_examples if examples[name]}
+        if not ran:
+            pytest.skip(f"no {what} test ran in this session")
+        for name, count in ran.items():
+            record_property(f"examples.{name}", count)
+            print(f"{name}: {count} examples (max_examples={max_examples[name]})")
+        short = {name: n for name, n in ran.items() if n < max_examples[name]}
+        assert not short, f"too few examples ran: {short}; expected {max_examples}"
+
+    return check

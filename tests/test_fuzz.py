@@ -270,14 +270,7 @@ def test_parsed_measurements_are_finite():
     assert np.isfinite(data.qs).all() and np.isfinite(data.tMc).all()
 
 
-def test_example_counts(record_property):
+def test_example_counts(check_example_counts):
     """Each fuzz test that ran in this session ran exactly its max_examples examples."""
-    ran = {name: EXAMPLES[name] for name in MAX_EXAMPLES if EXAMPLES[name]}
-    if not ran:
-        pytest.skip("no fuzz test ran in this session")
-    for name, count in ran.items():
-        record_property(f"examples.{name}", count)
-        print(f"{name}: {count} examples (max_examples={MAX_EXAMPLES[name]})")
     print(f"outcomes: {dict(OUTCOMES)}")
-    short = {name: n for name, n in ran.items() if n < MAX_EXAMPLES[name]}
-    assert not short, f"too few examples ran: {short}; expected {MAX_EXAMPLES}"
+    check_example_counts(EXAMPLES, MAX_EXAMPLES, "fuzz")

@@ -24,7 +24,6 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
-import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
@@ -221,13 +220,6 @@ def test_lm_recovers_identifiable_errors(scenario, formulation):
         assert position.max() < 1e-9 and orientation.max() < 1e-9
 
 
-def test_example_counts(record_property):
+def test_example_counts(check_example_counts):
     """Each property test that ran in this session ran its max_examples examples."""
-    ran = {name: EXAMPLES[name] for name in MAX_EXAMPLES if EXAMPLES[name]}
-    if not ran:
-        pytest.skip("no property test ran in this session")
-    for name, count in ran.items():
-        record_property(f"examples.{name}", count)
-        print(f"{name}: {count} examples (max_examples={MAX_EXAMPLES[name]})")
-    short = {name: n for name, n in ran.items() if n < MAX_EXAMPLES[name]}
-    assert not short, f"too few examples ran: {short}; expected {MAX_EXAMPLES}"
+    check_example_counts(EXAMPLES, MAX_EXAMPLES, "property")
