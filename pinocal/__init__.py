@@ -1,6 +1,5 @@
 """pinocal: geometric calibration of URDF robot arms from hand-eye measurements, on Pinocchio."""
 
-from pinocal.error_models import DHErrorModel, ErrorModel, GenericErrorModel, Parameter
 from pinocal.exceptions import (
     InvalidInput,
     InvalidName,
@@ -8,13 +7,14 @@ from pinocal.exceptions import (
     NotIdentifiable,
     PinocalError,
 )
-from pinocal.identifiability import Identifiability, analyse
-from pinocal.kinematics import Kinematics
-from pinocal.measurements import Measurements
-from pinocal.problem import Problem
-from pinocal.robot import Robot, load_robot
-from pinocal.simulation import NoiseModel, Plate, Visibility
-from pinocal.solvers import CalibrationResult, LMOptions, PSOOptions, calibrate
+from pinocal.fit.identifiability import Identifiability, analyse
+from pinocal.fit.problem import Problem
+from pinocal.fit.solvers import CalibrationResult, LMOptions, PSOOptions, calibrate
+from pinocal.model.error_models import DHErrorModel, ErrorModel, GenericErrorModel, Parameter
+from pinocal.model.kinematics import Kinematics
+from pinocal.model.robot import Robot, load_robot
+from pinocal.observations.measurements import Measurements
+from pinocal.simulation.camera import NoiseModel, Plate, Visibility
 
 __version__ = "0.1.0"
 

@@ -20,9 +20,9 @@ from pathlib import Path
 import numpy as np
 
 from pinocal.cli import main as pinocal
-from pinocal.datafile import format_measurements
-from pinocal.robot import load_robot
-from pinocal.simulation import NoiseModel, Plate, simulate_raw
+from pinocal.model.robot import load_robot
+from pinocal.observations.datafile import format_measurements
+from pinocal.simulation.camera import NoiseModel, Plate, simulate_raw
 
 
 @dataclass(frozen=True)

@@ -41,22 +41,22 @@ import numpy as np
 import pinocchio as pin
 from scipy.optimize import least_squares
 
-from pinocal.batch import BatchCost, numba_kernels
-from pinocal.error_models import GenericErrorModel
-from pinocal.identifiability import analyse
-from pinocal.kinematics import Kinematics
-from pinocal.measurements import average_poses
-from pinocal.problem import Problem, default_kw
-from pinocal.robot import load_robot
-from pinocal.scenario import paper_scenario
-from pinocal.simulation import (
+from pinocal.fit.identifiability import analyse
+from pinocal.fit.problem import Problem, default_kw
+from pinocal.fit.solvers import PSOOptions, calibrate
+from pinocal.fit.solvers.pso import unit_scale
+from pinocal.model.batch import BatchCost, numba_kernels
+from pinocal.model.error_models import GenericErrorModel
+from pinocal.model.kinematics import Kinematics
+from pinocal.model.robot import load_robot
+from pinocal.observations.measurements import average_poses
+from pinocal.report.validation import equivalent_truth, pose_errors, relative_poses, view_stats
+from pinocal.simulation.camera import (
     sample_calibration_configurations,
     sample_reference_configurations,
     simulate_measurements,
 )
-from pinocal.solvers import PSOOptions, calibrate
-from pinocal.solvers.pso import unit_scale
-from pinocal.validation import equivalent_truth, pose_errors, relative_poses, view_stats
+from pinocal.simulation.scenario import paper_scenario
 
 START, END = "<!-- benchmark:start -->", "<!-- benchmark:end -->"
 NOTES = """\
@@ -69,7 +69,7 @@ How to read it:
   costs about the same, Pinocchio's model copy is cheap), so 11,500 evaluations take seconds, not
   tens of seconds. pyswarms' own swarm update is cheap (the row with the batched cost): its time is
   mostly the cost it is handed, which is what separates pinocal from pyswarms.
-- The batched cost runs as numba kernels (pinocal.batch_numba: placements, forward kinematics,
+- The batched cost runs as numba kernels (pinocal.model.batch_numba: placements, forward kinematics,
   SE(3) logs and the weighted sum in one compiled pass, serial); they are compiled on first use
   and cached on disk, and every row's untimed warm-up run absorbs that. The numpy row is the
   vectorised fallback used when numba is missing. Each row is warmed up for 0.5 s (at least one

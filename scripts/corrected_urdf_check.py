@@ -18,9 +18,9 @@ from pathlib import Path
 import numpy as np
 
 from pinocal.cli import main as pinocal
-from pinocal.error_models import GenericErrorModel
-from pinocal.robot import camera_pose, load_robot
-from pinocal.validation import base_aligned_errors, pose_errors, relative_poses
+from pinocal.model.error_models import GenericErrorModel
+from pinocal.model.robot import camera_pose, load_robot
+from pinocal.report.validation import base_aligned_errors, pose_errors, relative_poses
 
 
 def check(robot: str, formulation: str, folder: Path) -> str:

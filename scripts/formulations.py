@@ -17,22 +17,22 @@ import sys
 import numpy as np
 from tqdm import tqdm
 
-from pinocal.error_models import GenericErrorModel
-from pinocal.identifiability import analyse
-from pinocal.kinematics import Kinematics
-from pinocal.pipeline import place_plate, random_errors
-from pinocal.problem import Problem, default_kw
-from pinocal.residuals import FORMULATIONS
-from pinocal.robot import load_robot
-from pinocal.scenario import paper_scenario
-from pinocal.simulation import (
+from pinocal.fit.identifiability import analyse
+from pinocal.fit.problem import Problem, default_kw
+from pinocal.fit.solvers import calibrate
+from pinocal.model.error_models import GenericErrorModel
+from pinocal.model.kinematics import Kinematics
+from pinocal.model.robot import load_robot
+from pinocal.observations.target_in_camera import FORMULATIONS
+from pinocal.report.validation import equivalent_truth, model_errors, pose_errors, relative_poses
+from pinocal.simulation.camera import (
     NoiseModel,
     sample_calibration_configurations,
     sample_reference_configurations,
     simulate_measurements,
 )
-from pinocal.solvers import calibrate
-from pinocal.validation import equivalent_truth, model_errors, pose_errors, relative_poses
+from pinocal.simulation.scenario import paper_scenario
+from pinocal.workflows.pipeline import place_plate, random_errors
 
 
 def setup(robot: str, rng: np.random.Generator):

@@ -10,8 +10,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from pinocal.dh import load_dh_table
-from pinocal.dh_urdf import urdf_from_dh
+from pinocal.model.dh import load_dh_table
+from pinocal.model.dh_urdf import urdf_from_dh
 
 FOLDER = Path(__file__).resolve().parents[1] / "robots" / "space_arm"
 

@@ -10,16 +10,16 @@ import sys
 
 import numpy as np
 
-from pinocal.identifiability import analyse
-from pinocal.problem import Problem
-from pinocal.scenario import paper_scenario
-from pinocal.simulation import (
+from pinocal.fit.identifiability import analyse
+from pinocal.fit.problem import Problem
+from pinocal.fit.solvers import calibrate
+from pinocal.report.validation import view_stats
+from pinocal.simulation.camera import (
     sample_calibration_configurations,
     sample_reference_configurations,
     simulate_measurements,
 )
-from pinocal.solvers import calibrate
-from pinocal.validation import view_stats
+from pinocal.simulation.scenario import paper_scenario
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -15,10 +15,10 @@ import sys
 import numpy as np
 from tqdm import tqdm
 
-from pinocal.demo import run_case
-from pinocal.scenario import paper_scenario
-from pinocal.solvers import PSOOptions
-from pinocal.validation import ErrorStats
+from pinocal.fit.solvers import PSOOptions
+from pinocal.report.validation import ErrorStats
+from pinocal.simulation.scenario import paper_scenario
+from pinocal.workflows.demo import run_case
 
 PAPER = {"case1": None, "case2": (2.744, 2.255)}
 VARIANTS = {

@@ -123,8 +123,8 @@ def ur5_calibration(folder: Path, n: int = 12, seed: int = 0, formulation: str =
 
 def main(argv: list[str] | None = None) -> int:
     """Write demo.png and ur5.png into --out."""
-    from pinocal import viewer
     from pinocal.cli import main as pinocal
+    from pinocal.report import viewer
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("docs/screenshots"))

@@ -16,18 +16,18 @@ import sys
 import numpy as np
 from tqdm import tqdm
 
-from pinocal.identifiability import analyse
-from pinocal.problem import Problem, default_kw
-from pinocal.residuals import FORMULATIONS
-from pinocal.simulation import (
+from pinocal.fit.identifiability import analyse
+from pinocal.fit.problem import Problem, default_kw
+from pinocal.fit.solvers import calibrate
+from pinocal.fit.uncertainty import covariance, cramer_rao, predicted_pose_rms
+from pinocal.observations.target_in_camera import FORMULATIONS
+from pinocal.report.validation import equivalent_truth, model_errors
+from pinocal.simulation.camera import (
     NoiseModel,
     sample_calibration_configurations,
     sample_reference_configurations,
     simulate_measurements,
 )
-from pinocal.solvers import calibrate
-from pinocal.uncertainty import covariance, cramer_rao, predicted_pose_rms
-from pinocal.validation import equivalent_truth, model_errors
 
 sys.path.insert(0, __file__.rsplit("/", 1)[0])
 from formulations import setup  # noqa: E402

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pinocal.scenario import paper_scenario
-from pinocal.simulation import sample_calibration_configurations, simulate_measurements
+from pinocal.simulation.camera import sample_calibration_configurations, simulate_measurements
+from pinocal.simulation.scenario import paper_scenario
 
 
 @pytest.fixture(scope="session")

@@ -12,17 +12,25 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from pinocal import batch
-from pinocal.batch import BatchCost, Chain, camera_poses_batch, exp6, log3, log6, placements_batch
-from pinocal.error_models import GenericErrorModel
-from pinocal.error_models.base import ErrorModel
 from pinocal.exceptions import InvalidInput
-from pinocal.identifiability import analyse
-from pinocal.kinematics import Kinematics
-from pinocal.problem import Problem
-from pinocal.residuals import FORMULATIONS
-from pinocal.robot import Robot, load_robot
-from pinocal.simulation import simulate_measurements
+from pinocal.fit.identifiability import analyse
+from pinocal.fit.problem import Problem
+from pinocal.model import batch
+from pinocal.model.batch import (
+    BatchCost,
+    Chain,
+    camera_poses_batch,
+    exp6,
+    log3,
+    log6,
+    placements_batch,
+)
+from pinocal.model.error_models import GenericErrorModel
+from pinocal.model.error_models.base import ErrorModel
+from pinocal.model.kinematics import Kinematics
+from pinocal.model.robot import Robot, load_robot
+from pinocal.observations.target_in_camera import FORMULATIONS
+from pinocal.simulation.camera import simulate_measurements
 
 RTOL = 1e-12
 ENGINES = [
@@ -207,8 +215,8 @@ def test_costs_are_deterministic_per_particle(scenario, noisy_space, engine):
 
 
 def test_numba_missing_falls_back_on_numpy(scenario, noisy_space, monkeypatch, caplog):
-    monkeypatch.setitem(sys.modules, "pinocal.batch_numba", None)  # import raises ImportError
-    with caplog.at_level(logging.DEBUG, logger="pinocal.batch"):
+    monkeypatch.setitem(sys.modules, "pinocal.model.batch_numba", None)  # import raises ImportError
+    with caplog.at_level(logging.DEBUG, logger="pinocal.model.batch"):
         cost = BatchCost(Problem(scenario.error_model, noisy_space))
     assert cost.engine == "numpy"
     assert "numba not importable" in caplog.text
@@ -224,7 +232,7 @@ def test_rejects_unknown_engine(scenario, noisy_space):
 @pytest.mark.skipif(batch.numba_kernels() is None, reason="no numba")
 def test_numba_log6_matches_pinocchio():
     """Every branch of the kernels' log: tiny, small, ordinary and large rotation angles."""
-    from pinocal.batch_numba import log6_squares
+    from pinocal.model.batch_numba import log6_squares
 
     Ms = exp6(_twists(np.random.default_rng(10)))
     vv, ww, near_pi = log6_squares(np.ascontiguousarray(Ms[:, :3]))

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pinocal import viewer
+from pinocal.report import viewer
 
 ROOT = Path(__file__).resolve().parents[1]
 SIZE = (1024, 768)
@@ -75,7 +75,7 @@ def changed(a: np.ndarray, b: np.ndarray, uv: np.ndarray, half: int = 5) -> np.n
 
 @pytest.fixture(scope="module")
 def space_arm_scene(scenario):
-    from pinocal.simulation import (
+    from pinocal.simulation.camera import (
         sample_calibration_configurations,
         sample_reference_configurations,
     )

@@ -8,9 +8,9 @@ import pinocchio as pin
 import pytest
 
 from pinocal.cli import main
-from pinocal.error_models import GenericErrorModel
-from pinocal.robot import camera_pose, load_robot
-from pinocal.validation import base_aligned_errors
+from pinocal.model.error_models import GenericErrorModel
+from pinocal.model.robot import camera_pose, load_robot
+from pinocal.report.validation import base_aligned_errors
 
 
 def _digest(path):
@@ -84,7 +84,7 @@ def test_noise_free_corrected_urdf_matches_truth(tmp_path, robot, formulation):
 
 
 def test_corrected_urdf_reproduces_calibrated_model(tmp_path):
-    from pinocal.urdf_writer import corrected_urdf
+    from pinocal.model.urdf_writer import corrected_urdf
 
     nominal = load_robot("ur5", camera_offset=[0.0, 0.05, 0.1, 0.1, 0.0, 0.2])
     model = GenericErrorModel(nominal)

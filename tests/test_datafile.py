@@ -4,9 +4,9 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from pinocal.datafile import format_measurements, parse_measurements
 from pinocal.exceptions import InvalidInput
-from pinocal.robot import load_robot
+from pinocal.model.robot import load_robot
+from pinocal.observations.datafile import format_measurements, parse_measurements
 
 
 @pytest.fixture(scope="module")

@@ -8,8 +8,8 @@ import numpy as np
 import pinocchio as pin
 import yourdfpy
 
-from pinocal.dh import forward_kinematics, load_dh_table
-from pinocal.robot import camera_pose, embedded_path, load_robot
+from pinocal.model.dh import forward_kinematics, load_dh_table
+from pinocal.model.robot import camera_pose, embedded_path, load_robot
 
 ROOT = Path(__file__).resolve().parents[1]
 

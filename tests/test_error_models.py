@@ -4,10 +4,10 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from pinocal.dh import forward_kinematics
-from pinocal.error_models import GenericErrorModel
 from pinocal.exceptions import InvalidName
-from pinocal.robot import camera_pose, load_robot
+from pinocal.model.dh import forward_kinematics
+from pinocal.model.error_models import GenericErrorModel
+from pinocal.model.robot import camera_pose, load_robot
 
 
 def test_dh_parameter_names(scenario):

@@ -1,8 +1,9 @@
 """Fuzz tests of the measurement-file reader (hypothesis).
 
-Whatever the file holds, :func:`~pinocal.datafile.read_measurements` and
-:func:`~pinocal.datafile.parse_measurements` either return
-:class:`~pinocal.measurements.Measurements` or raise :class:`~pinocal.exceptions.PinocalError`:
+Whatever the file holds, :func:`~pinocal.observations.datafile.read_measurements` and
+:func:`~pinocal.observations.datafile.parse_measurements` either return
+:class:`~pinocal.observations.measurements.Measurements` or raise
+:class:`~pinocal.exceptions.PinocalError`:
 never another exception, never a crash.
 
 Inputs: random bytes (raw, after a UTF-8 BOM, and a valid file with random byte edits), and a valid
@@ -30,15 +31,15 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from pinocal.datafile import (
+from pinocal.exceptions import PinocalError
+from pinocal.model.robot import load_robot
+from pinocal.observations.datafile import (
     POSE_COLUMNS,
     format_measurements,
     parse_measurements,
     read_measurements,
 )
-from pinocal.exceptions import PinocalError
-from pinocal.measurements import Measurements
-from pinocal.robot import load_robot
+from pinocal.observations.measurements import Measurements
 
 ROBOT = load_robot("space_arm")
 MAX_EXAMPLES = {"random_bytes": 1000, "corrupted_bytes": 1000, "corrupted_text": 3000}

@@ -2,8 +2,8 @@
 
 import pytest
 
-from pinocal.identifiability import analyse
-from pinocal.problem import Problem
+from pinocal.fit.identifiability import analyse
+from pinocal.fit.problem import Problem
 
 
 @pytest.mark.parametrize("formulation", ["adjacent", "all-pairs", "plate"])

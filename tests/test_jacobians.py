@@ -4,12 +4,12 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from pinocal.error_models import GenericErrorModel
-from pinocal.kinematics import Kinematics
-from pinocal.problem import Problem
-from pinocal.residuals import FORMULATIONS
-from pinocal.robot import load_robot
-from pinocal.simulation import NoiseModel, simulate_measurements
+from pinocal.fit.problem import Problem
+from pinocal.model.error_models import GenericErrorModel
+from pinocal.model.kinematics import Kinematics
+from pinocal.model.robot import load_robot
+from pinocal.observations.target_in_camera import FORMULATIONS
+from pinocal.simulation.camera import NoiseModel, simulate_measurements
 
 
 def _models(scenario):

@@ -2,7 +2,8 @@
 
 Each example draws a random D-H arm of 3 to 7 revolute joints (twists from {0, +-90 deg} or any
 angle, a and d in [-0.5, 0.5] m, limits +-(90..180) deg), random errors of about 1 mm / 0.2 deg on
-every parameter of :class:`~pinocal.error_models.dh.DHErrorModel`, 8 to 20 random configurations
+every parameter of :class:`~pinocal.model.error_models.dh.DHErrorModel`, 8 to 20 random
+configurations
 within the limits and a random plate pose (it need not be visible: the maths does not care).
 Measurements are noise-free. The properties:
 
@@ -27,15 +28,15 @@ import pinocchio as pin
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-from pinocal.dh import DHTable
-from pinocal.dh_urdf import urdf_from_dh
-from pinocal.error_models.dh import DHErrorModel
-from pinocal.identifiability import analyse
-from pinocal.problem import Problem
-from pinocal.robot import load_robot
-from pinocal.simulation import NoiseModel, Plate, simulate_measurements
-from pinocal.solvers import calibrate
-from pinocal.validation import view_errors
+from pinocal.fit.identifiability import analyse
+from pinocal.fit.problem import Problem
+from pinocal.fit.solvers import calibrate
+from pinocal.model.dh import DHTable
+from pinocal.model.dh_urdf import urdf_from_dh
+from pinocal.model.error_models.dh import DHErrorModel
+from pinocal.model.robot import load_robot
+from pinocal.report.validation import view_errors
+from pinocal.simulation.camera import NoiseModel, Plate, simulate_measurements
 
 RELATIVE = ("adjacent", "all-pairs")
 FORMULATIONS = (*RELATIVE, "plate")
@@ -185,7 +186,8 @@ def test_lm_recovers_identifiable_errors(scenario, formulation):
     i's frame turned by pi: a_i, alpha_i, beta_i change sign, theta_i and theta_{i+1} gain pi,
     which the arm cannot see when those axes coincide), and LM may converge to either.
 
-    Examples whose identified columns (normalised, as in :func:`~pinocal.identifiability.analyse`)
+    Examples whose identified columns (normalised, as in
+    :func:`~pinocal.fit.identifiability.analyse`)
     have a condition number above MAX_CONDITION = 1e6 are skipped with ``assume``: random arms can
     be nearly singular (e.g. a twist of 1.5 deg makes d nearly redundant with the next joint's d)
     and no tolerance is meaningful there.

@@ -8,9 +8,9 @@ from pathlib import Path
 
 import pytest
 
-from pinocal import report
-from pinocal.demo import case_record, run_case
-from pinocal.scenario import Case
+from pinocal.report import html as report
+from pinocal.simulation.scenario import Case
+from pinocal.workflows.demo import case_record, run_case
 
 PNG = b"\x89PNG\r\n\x1a\n"
 

@@ -6,7 +6,7 @@ import pytest
 
 import pinocal
 from pinocal.exceptions import InvalidInput, InvalidName, PinocalError
-from pinocal.robot import load_robot
+from pinocal.model.robot import load_robot
 
 
 def test_all_names_import():

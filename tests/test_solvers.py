@@ -3,11 +3,11 @@
 import numpy as np
 import pytest
 
-from pinocal.identifiability import analyse
-from pinocal.problem import Problem
-from pinocal.simulation import simulate_measurements
-from pinocal.solvers import METHODS, PSOOptions, calibrate
-from pinocal.validation import view_stats
+from pinocal.fit.identifiability import analyse
+from pinocal.fit.problem import Problem
+from pinocal.fit.solvers import METHODS, PSOOptions, calibrate
+from pinocal.report.validation import view_stats
+from pinocal.simulation.camera import simulate_measurements
 
 
 @pytest.fixture(scope="module")

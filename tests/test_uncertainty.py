@@ -3,12 +3,12 @@
 import numpy as np
 import pytest
 
-from pinocal.identifiability import analyse
-from pinocal.problem import Problem
-from pinocal.simulation import sample_reference_configurations, simulate_measurements
-from pinocal.solvers import calibrate
-from pinocal.uncertainty import covariance, cramer_rao, predicted_pose_rms
-from pinocal.validation import view_errors
+from pinocal.fit.identifiability import analyse
+from pinocal.fit.problem import Problem
+from pinocal.fit.solvers import calibrate
+from pinocal.fit.uncertainty import covariance, cramer_rao, predicted_pose_rms
+from pinocal.report.validation import view_errors
+from pinocal.simulation.camera import sample_reference_configurations, simulate_measurements
 
 
 @pytest.mark.parametrize("formulation", ["adjacent", "plate"])

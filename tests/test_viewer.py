@@ -8,12 +8,12 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from pinocal import viewer
 from pinocal.cli import main
-from pinocal.demo import case_record, run_case
 from pinocal.exceptions import InvalidInput, InvalidName
 from pinocal.io import write_json_atomic
-from pinocal.scenario import Case
+from pinocal.report import viewer
+from pinocal.simulation.scenario import Case
+from pinocal.workflows.demo import case_record, run_case
 
 
 @pytest.fixture(scope="module")

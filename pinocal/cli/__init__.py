@@ -1,0 +1,147 @@
+"""The ``pinocal`` command line: thin subcommands over the library.
+
+Exit codes: 0 success, 1 a calibration that did not converge, 2 bad input (message on stderr),
+130 interrupted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+from pinocal.exceptions import PinocalError
+
+log = logging.getLogger("pinocal")
+
+
+def _demo(args: argparse.Namespace) -> int:
+    from pinocal.io import check_output_dir, staged_output_dir, write_json_atomic, write_text_atomic
+    from pinocal.report import html as report
+    from pinocal.report import plots, viewer
+    from pinocal.workflows import demo
+
+    check_output_dir(args.out, args.force)  # fail before the work, not after
+    results, runs = demo.run_demo(seed=args.seed, show_progress=not args.quiet)
+    table = demo.format_table(results)
+    with staged_output_dir(args.out, args.force) as staging:
+        write_json_atomic(staging / "results.json", results)
+        write_text_atomic(staging / "table.txt", table + "\n")
+        plots.convergence(runs, staging / "convergence.png")
+        plots.per_configuration(runs, "calibration", staging / "calibration_errors.png")
+        plots.per_configuration(runs, "reference", staging / "reference_errors.png")
+        aligned = staging / "reference_errors_aligned.png"
+        plots.per_configuration(runs, "reference", aligned, "aligned")
+        viewer.export_static(viewer.scene_from_demo(results), staging / "scene.html")
+        report.write_demo_report(staging, results, runs, scene="scene.html")
+    out = args.out
+    if not args.quiet:
+        for case in results["cases"]:
+            print(
+                f"{case['name']}: identified {len(case['identified'])} parameters; "
+                f"unidentifiable: {', '.join(case['unidentifiable'])}"
+            )
+        print(table)
+        print(f"wrote {out}/results.json, table.txt, plots, scene.html and report.html")
+    return 0
+
+
+def _view(args: argparse.Namespace) -> int:
+    """Show a demo or calibrate folder in Meshcat: a static page, or a live server until Ctrl-C."""
+    import signal
+    import time
+
+    from pinocal.report import viewer
+
+    scene = viewer.load_scene(args.folder, args.case, args.solver)
+    options = viewer.ViewOptions(error_scale=args.error_scale)
+    if args.static is not None:
+        path = viewer.export_static(scene, args.static, options)
+        print(f"wrote {path}")
+        return 0
+    vis = viewer.serve(scene, options)
+    print(f"Meshcat view of {args.folder}: {vis.url()} (Ctrl-C to stop)", flush=True)
+    # A SIGTERM would otherwise leave meshcat's server running on its ports (STACK.md).
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))
+    try:
+        while True:
+            time.sleep(1.0)
+    except KeyboardInterrupt:
+        return 0
+    finally:
+        viewer.stop(vis)
+
+
+def _add_view_parser(sub: argparse._SubParsersAction) -> None:
+    view = sub.add_parser("view", help="Meshcat view of a demo or calibrate output folder")
+    view.add_argument("folder", type=Path, help="folder with results.json or calibration.json")
+    view.add_argument(
+        "--static",
+        type=Path,
+        metavar="FILE.html",
+        help="write a self-contained offline page instead of serving",
+    )
+    view.add_argument("--case", help="demo case to show (default: the last)")
+    view.add_argument("--solver", help="demo solver whose result is shown (default: lm)")
+    view.add_argument(
+        "--error-scale",
+        type=float,
+        default=50.0,
+        help="factor on the drawn position errors (default 50)",
+    )
+    view.set_defaults(run=_view)
+
+
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("pinocal")
+    except PackageNotFoundError:
+        return "unknown"
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of every subcommand."""
+    parser = argparse.ArgumentParser(
+        prog="pinocal",
+        description="Geometric calibration of URDF robot arms from hand-eye camera measurements.",
+        epilog="Exit codes: 0 success, 1 fit did not converge, 2 bad input, 130 interrupted.",
+    )
+    parser.add_argument("-v", "--verbose", action="store_true", help="log progress details")
+    parser.add_argument("--version", action="version", version=f"pinocal {_version()}")
+    sub = parser.add_subparsers(dest="command", required=True)
+    demo = sub.add_parser("demo", help="reproduce the paper on the embedded space arm")
+    demo.add_argument("--out", type=Path, default=Path("pinocal-demo"), help="output folder")
+    demo.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    demo.add_argument("--force", action="store_true", help="overwrite a non-empty output folder")
+    demo.add_argument("-q", "--quiet", action="store_true", help="print nothing, no progress bars")
+    demo.set_defaults(run=_demo)
+    _add_view_parser(sub)
+    from pinocal.cli import calibrate
+
+    calibrate.add_parsers(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the CLI; returns the exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    logging.basicConfig(
+        level=logging.INFO if args.verbose else logging.WARNING,
+        format="%(levelname)s %(name)s: %(message)s",
+    )
+    try:
+        return int(args.run(args))
+    except PinocalError as exc:
+        print(f"pinocal {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(
+            f"pinocal {args.command}: interrupted; no partial output was written", file=sys.stderr
+        )
+        return 130
+

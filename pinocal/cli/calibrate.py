@@ -1,0 +1,346 @@
+"""The ``simulate`` and ``calibrate`` subcommands of the CLI."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from pinocal.exceptions import InvalidInput
+
+log = logging.getLogger("pinocal")
+
+
+def vector6(text: str) -> np.ndarray:
+    """Parse ``x,y,z,roll,pitch,yaw`` [m, rad]."""
+    try:
+        values = np.array([float(v) for v in text.split(",")])
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"expected 6 numbers x,y,z,roll,pitch,yaw, got {text!r}"
+        ) from None
+    if values.shape != (6,) or not np.all(np.isfinite(values)):
+        raise argparse.ArgumentTypeError(
+            f"expected 6 finite numbers x,y,z,roll,pitch,yaw, got {text!r}"
+        )
+    return values
+
+
+def _add_robot_arguments(parser: argparse.ArgumentParser) -> None:
+    which = parser.add_mutually_exclusive_group(required=True)
+    which.add_argument(
+        "--robot", help="robot name: space_arm or an example-robot-data name (ur5, panda, ...)"
+    )
+    which.add_argument("--urdf", type=Path, help="path of a URDF file")
+    parser.add_argument(
+        "--camera-frame", help="frame that carries the camera (default: the robot's tool frame)"
+    )
+    parser.add_argument(
+        "--camera-offset",
+        type=vector6,
+        metavar="X,Y,Z,R,P,Y",
+        help="nominal camera mount relative to --camera-frame [m, rad, URDF rpy]",
+    )
+    parser.add_argument(
+        "--error-model",
+        default="generic",
+        choices=("generic", "dh"),
+        help="generic: 6-D error per joint placement (any arm); "
+        "dh: the space arm's D-H/Hayati model",
+    )
+
+
+def _add_noise_arguments(parser: argparse.ArgumentParser, what: str) -> None:
+    parser.add_argument(
+        "--noise-mm",
+        type=float,
+        default=0.8,
+        help=f"{what} position noise sigma per axis [mm] (default 0.8)",
+    )
+    parser.add_argument(
+        "--noise-deg",
+        type=float,
+        default=0.1,
+        help=f"{what} angle noise sigma per rpy angle [deg] (default 0.1)",
+    )
+
+
+def add_parsers(sub: argparse._SubParsersAction) -> None:
+    """Register ``simulate`` and ``calibrate``."""
+    sim = sub.add_parser("simulate", help="write a simulated measurement file (and its truth)")
+    _add_robot_arguments(sim)
+    sim.add_argument(
+        "--n-poses", type=int, default=40, help="calibration configurations (default 40)"
+    )
+    sim.add_argument(
+        "--repetitions", type=int, default=10, help="measurements per configuration (default 10)"
+    )
+    _add_noise_arguments(sim, "camera")
+    sim.add_argument(
+        "--error-mm",
+        type=float,
+        default=1.0,
+        help="sigma of the injected length errors [mm] (default 1)",
+    )
+    sim.add_argument(
+        "--error-deg",
+        type=float,
+        default=0.2,
+        help="sigma of the injected angle errors [deg] (default 0.2)",
+    )
+    sim.add_argument(
+        "--plate",
+        type=vector6,
+        metavar="X,Y,Z,R,P,Y",
+        help="plate pose in the base (default: chosen automatically)",
+    )
+    sim.add_argument(
+        "--holdout",
+        type=int,
+        default=0,
+        metavar="N",
+        help="also write N held-out configurations of the same robot to <stem>.holdout.csv",
+    )
+    sim.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    sim.add_argument(
+        "--out",
+        type=Path,
+        required=True,
+        help="measurement CSV to write; the truth goes to <stem>.truth.json",
+    )
+    sim.add_argument("--force", action="store_true", help="overwrite existing files")
+    sim.set_defaults(run=run_simulate)
+
+    cal = sub.add_parser("calibrate", help="identify the geometric errors from a measurement file")
+    _add_robot_arguments(cal)
+    cal.add_argument(
+        "--data", type=Path, required=True, help="measurement CSV (pose, joints, x,y,z,qx,qy,qz,qw)"
+    )
+    cal.add_argument(
+        "--method", default="lm", choices=("lm", "pso", "pso+lm"), help="solver (default lm)"
+    )
+    cal.add_argument(
+        "--formulation",
+        default="plate",
+        choices=("adjacent", "all-pairs", "plate"),
+        help="residuals: the paper's adjacent relative poses, all pairs, or absolute with "
+        "the plate pose estimated (default plate)",
+    )
+    cal.add_argument("--validate", type=Path, help="held-out measurement CSV to validate on")
+    cal.add_argument(
+        "--truth", type=Path, help="truth file written by 'pinocal simulate' (for reports)"
+    )
+    _add_noise_arguments(cal, "assumed camera")
+    cal.add_argument("--seed", type=int, default=0, help="random seed for PSO (default 0)")
+    cal.add_argument(
+        "--max-iterations",
+        type=int,
+        help="iteration budget of the solver (default: LM 100, PSO 500)",
+    )
+    cal.add_argument("--out", type=Path, required=True, help="output folder")
+    cal.add_argument("--force", action="store_true", help="overwrite a non-empty output folder")
+    cal.add_argument("-q", "--quiet", action="store_true", help="print nothing, no progress bars")
+    cal.set_defaults(run=run_calibrate)
+
+
+def _robot(args: argparse.Namespace):  # noqa: ANN202
+    from pinocal.model.robot import load_robot
+
+    return load_robot(args.robot or args.urdf, args.camera_frame, args.camera_offset)
+
+
+def _robot_info(args: argparse.Namespace, robot) -> dict:  # noqa: ANN001
+    offset = None if args.camera_offset is None else [float(v) for v in args.camera_offset]
+    frame = robot.camera_frame  # with an offset, the frame that carries the added camera frame
+    if offset is not None:
+        frame = robot.model.frames[robot.model.frames[robot.camera_frame_id].parentFrame].name
+    return {
+        "name": robot.name,
+        "urdf": str(robot.urdf),
+        "camera_frame": frame,
+        "camera_offset": offset,
+        "error_model": args.error_model,
+    }
+
+
+def _noise(args: argparse.Namespace):  # noqa: ANN202
+    from pinocal.simulation.camera import NoiseModel
+
+    if args.noise_mm < 0 or args.noise_deg < 0:
+        raise InvalidInput("--noise-mm and --noise-deg must be >= 0")
+    return NoiseModel(args.noise_mm * 1e-3, float(np.deg2rad(args.noise_deg)))
+
+
+def truth_path(data: Path) -> Path:
+    """Where ``simulate`` puts the truth of a data file: ``<stem>.truth.json`` beside it."""
+    return data.with_name(data.stem + ".truth.json")
+
+
+def holdout_path(data: Path) -> Path:
+    """Where ``simulate --holdout`` puts held-out measurements: ``<stem>.holdout.csv``."""
+    return data.with_name(data.stem + ".holdout.csv")
+
+
+def run_simulate(args: argparse.Namespace) -> int:
+    """``pinocal simulate``: a measurement file of a robot with random (or the paper's) errors."""
+    from pinocal.io import write_json_atomic, write_text_atomic
+    from pinocal.observations.datafile import format_measurements
+    from pinocal.simulation.camera import Plate
+    from pinocal.simulation.scenario import paper_scenario
+    from pinocal.workflows.pipeline import (
+        make_error_model,
+        place_plate,
+        random_errors,
+        simulate_dataset,
+    )
+
+    truth, holdout = truth_path(args.out), holdout_path(args.out)
+    for path in (args.out, truth, holdout) if args.holdout else (args.out, truth):
+        if path.exists() and not args.force:
+            raise InvalidInput(f"{path}: exists; use --force to overwrite")
+    if args.repetitions < 1:
+        raise InvalidInput(f"--repetitions must be at least 1, got {args.repetitions}")
+    robot = _robot(args)
+    model = make_error_model(robot, args.error_model)
+    rng = np.random.default_rng(args.seed)
+    if args.error_model == "dh":
+        p_true = paper_scenario().p_true
+    else:
+        p_true = random_errors(model, rng, args.error_mm * 1e-3, np.deg2rad(args.error_deg))
+    if args.plate is not None:
+        plate = Plate(pin.SE3(pin.rpy.rpyToMatrix(*args.plate[3:]), args.plate[:3]))
+    else:
+        plate = place_plate(robot, rng)
+    data = simulate_dataset(model, p_true, plate, args.n_poses, args.repetitions, _noise(args), rng)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    write_text_atomic(args.out, format_measurements(data.qs, data.raw, robot.joint_names))
+    if args.holdout:
+        held = simulate_dataset(
+            model, p_true, plate, args.holdout, args.repetitions, _noise(args), rng
+        )
+        write_text_atomic(holdout, format_measurements(held.qs, held.raw, robot.joint_names))
+        print(f"wrote {args.holdout} held-out configurations to {holdout}")
+    write_json_atomic(
+        truth,
+        {
+            "robot": _robot_info(args, robot),
+            "true_parameters": model.as_dict(p_true),
+            "plate_pose": [float(v) for v in pin.SE3ToXYZQUAT(plate.oMc)],
+            "noise": {"sigma_position_mm": args.noise_mm, "sigma_angle_deg": args.noise_deg},
+            "n_poses": args.n_poses,
+            "repetitions": args.repetitions,
+            "seed": args.seed,
+        },
+    )
+    log.info("wrote %s and %s", args.out, truth)
+    print(f"wrote {args.n_poses} x {args.repetitions} measurements to {args.out}; truth in {truth}")
+    return 0
+
+
+def _read_truth(path: Path | None, names: tuple[str, ...]) -> dict | None:
+    if path is None:
+        return None
+    try:
+        truth = json.loads(path.read_text())["true_parameters"]
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise InvalidInput(f"{path}: not a truth file of 'pinocal simulate' ({exc})") from exc
+    unknown = sorted(set(truth) - set(names))
+    if unknown:
+        raise InvalidInput(
+            f"{path}: parameters {', '.join(unknown[:5])} are not in this error model"
+        )
+    return {k: float(v) for k, v in truth.items()}
+
+
+def run_calibrate(args: argparse.Namespace) -> int:
+    """``pinocal calibrate``: identify, write calibration.json and the corrected URDF."""
+    from pinocal.io import check_output_dir, staged_output_dir, write_json_atomic, write_text_atomic
+    from pinocal.model.urdf_writer import corrected_urdf
+    from pinocal.observations.datafile import read_measurements
+    from pinocal.report.html import write_calibration_report
+    from pinocal.workflows.pipeline import calibration_record, make_error_model, run_calibration
+
+    robot = _robot(args)
+    model = make_error_model(robot, args.error_model)
+    measurements = read_measurements(args.data, robot)
+    validation = read_measurements(args.validate, robot) if args.validate else None
+    truth = _read_truth(args.truth, model.names)
+    check_output_dir(args.out, args.force)  # fail before the work, not after
+    cal = run_calibration(
+        model,
+        measurements,
+        args.formulation,
+        args.method,
+        _noise(args),
+        np.random.default_rng(args.seed),
+        validation,
+        not args.quiet,
+        args.max_iterations,
+    )
+    extra = {
+        "data": str(args.data),
+        "validate": str(args.validate) if args.validate else None,
+        "noise": {"sigma_position_mm": args.noise_mm, "sigma_angle_deg": args.noise_deg},
+        "seed": args.seed,
+        "true_parameters": truth,
+    }
+    record = calibration_record(cal, _robot_info(args, robot), extra)
+    urdf_name = f"{robot.name}_calibrated.urdf"
+    with staged_output_dir(args.out, args.force) as staging:
+        if cal.result.success:
+            text, camera = corrected_urdf(robot, cal.calibrated)
+            write_text_atomic(staging / urdf_name, text)
+            record.update(corrected_urdf=urdf_name, corrected_camera_frame=camera)
+        write_json_atomic(staging / "calibration.json", record)
+        timing = {"time_s": cal.result.time_s, "nit": cal.result.nit}
+        write_json_atomic(staging / "timing.json", timing)
+        write_calibration_report(staging)
+    if not args.quiet:
+        print(summary(record))
+    if not cal.result.success:
+        print(
+            f"pinocal calibrate: the fit did not converge ({cal.result.message}); "
+            "no corrected URDF written"
+        )
+        return 1
+    return 0
+
+
+def summary(record: dict) -> str:
+    """A short human-readable account of a calibration.json record."""
+    fit = record["fit"]["residuals"]
+    lines = [
+        f"{record['robot']['name']}: {record['n_configurations']} configurations "
+        f"({record['n_measurements']} measurements), {record['formulation']} / {record['method']}: "
+        f"{'converged' if record['success'] else 'NOT converged'} ({record['message']})",
+        f"identified {len(record['identified'])} parameters; dropped {len(record['dropped'])}: "
+        + ", ".join(record["dropped"]),
+        f"fit residual RMS: position {fit['nominal']['position_rms_mm']:.3f} -> "
+        f"{fit['calibrated']['position_rms_mm']:.3f} mm, orientation "
+        f"{fit['nominal']['orientation_rms_mrad']:.3f} -> "
+        f"{fit['calibrated']['orientation_rms_mrad']:.3f} mrad",
+    ]
+    predicted = record.get("predicted_error", {}).get("workspace")
+    if predicted:
+        lines.append(
+            f"predicted RMS camera-pose error from the parameter covariance (workspace): "
+            f"{predicted['position_rms_mm']:.3f} mm, {predicted['orientation_rms_mrad']:.3f} mrad"
+        )
+    if record["validation"]:
+        v = record["validation"]
+        lines.append(
+            f"held-out relative pose RMS: position {v['nominal']['position_rms_mm']:.3f} -> "
+            f"{v['calibrated']['position_rms_mm']:.3f} mm, orientation "
+            f"{v['nominal']['orientation_rms_mrad']:.3f} -> "
+            f"{v['calibrated']['orientation_rms_mrad']:.3f} mrad"
+        )
+    if "corrected_urdf" in record:
+        lines.append(
+            f"corrected URDF: {record['corrected_urdf']} (camera frame "
+            f"{record['corrected_camera_frame']})"
+        )
+    return "\n".join(lines)

@@ -1,7 +1,0 @@
-"""Error models: how parameter errors move the joint placements of a copied model."""
-
-from pinocal.error_models.base import ErrorModel, Parameter
-from pinocal.error_models.dh import DHErrorModel, space_arm_error_model
-from pinocal.error_models.generic import GenericErrorModel
-
-__all__ = ["DHErrorModel", "ErrorModel", "GenericErrorModel", "Parameter", "space_arm_error_model"]

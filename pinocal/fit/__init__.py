@@ -1,0 +1,1 @@
+"""Fitting: the calibration problem, solvers, identifiability and uncertainty."""

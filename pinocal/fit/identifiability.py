@@ -1,0 +1,136 @@
+"""Which parameters the calibration data can identify, found numerically.
+
+The residual Jacobian at the nominal parameters is column-normalised (so metres and radians
+compare), the plate nuisance columns (if any) are projected out, and a QR decomposition with column
+pivoting picks the best-conditioned columns first. Columns whose pivot falls below ``tol`` times the
+largest are dropped: each is either without effect on the residuals or a combination of kept ones.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+
+from pinocal.fit.problem import Problem
+
+
+@dataclass(frozen=True)
+class Identifiability:
+    """The identifiable set of a problem's parameters.
+
+    Attributes:
+        names: All parameter names of the error model.
+        identified: Identified names, in error-model order.
+        dropped: Names not identifiable, in error-model order.
+        reasons: For each dropped name, why.
+        free: Indices of the identified parameters in the error model.
+        rank: Numerical rank of the parameter columns.
+        singular_values: Of the column-normalised parameter Jacobian, descending.
+        tol: Relative pivot threshold used.
+    """
+
+    names: tuple[str, ...]
+    identified: tuple[str, ...]
+    dropped: tuple[str, ...]
+    reasons: dict[str, str]
+    free: tuple[int, ...]
+    rank: int
+    singular_values: np.ndarray
+    tol: float
+
+    def summary(self) -> str:
+        """One line per dropped parameter, after a count."""
+        lines = [
+            f"{len(self.identified)} of {len(self.names)} parameters identifiable "
+            f"(rank {self.rank})"
+        ]
+        lines += [f"  dropped {name}: {self.reasons[name]}" for name in self.dropped]
+        return "\n".join(lines)
+
+
+def parameter_jacobian(problem: Problem) -> np.ndarray:
+    """Residual Jacobian w.r.t. all error-model parameters at p0, nuisance projected out."""
+    full = problem.with_free(range(problem.error_model.size))
+    _, J = full.residuals_and_jacobian(full.x0())
+    n = problem.error_model.size
+    A, N = J[:, :n], J[:, n:]
+    if N.shape[1]:
+        Q, _ = np.linalg.qr(N)
+        A = A - Q @ (Q.T @ A)
+    return A
+
+
+def analyse(problem: Problem, tol: float = 1e-6) -> Identifiability:
+    """Identifiable parameters of ``problem`` at its starting point p0."""
+    A = parameter_jacobian(problem)
+    names = problem.error_model.names
+    norms = np.linalg.norm(A, axis=0)
+    scale = np.where(norms > tol * norms.max(), norms, 1.0)
+    An = A / scale
+    An[:, norms <= tol * norms.max()] = 0.0
+    _, R, perm = scipy.linalg.qr(An, mode="economic", pivoting=True)
+    pivots = np.abs(np.diag(R))
+    rank = int(np.sum(pivots > tol * pivots[0]))
+    free = tuple(sorted(int(i) for i in perm[:rank]))
+    dropped = sorted(int(i) for i in perm[rank:])
+    reasons = {
+        names[i]: _reason(An, i, free, names, norms[i] <= tol * norms.max()) for i in dropped
+    }
+    return Identifiability(
+        names=names,
+        identified=tuple(names[i] for i in free),
+        dropped=tuple(names[i] for i in dropped),
+        reasons=reasons,
+        free=free,
+        rank=rank,
+        singular_values=np.linalg.svd(An, compute_uv=False),
+        tol=tol,
+    )
+
+
+def _reason(
+    A: np.ndarray, i: int, free: tuple[int, ...], names: tuple[str, ...], zero: bool
+) -> str:
+    if zero:
+        return "has no effect on the residuals: the measurements are invariant to it"
+    coef, *_ = np.linalg.lstsq(A[:, list(free)], A[:, i], rcond=None)
+    top = [k for k in np.argsort(-np.abs(coef))[:3] if abs(coef[k]) > 1e-6]
+    combo = " ".join(f"{coef[k]:+.3g}·{names[free[k]]}" for k in top)
+    return f"its effect is a combination of identified parameters (≈ {combo}, normalised columns)"
+
+
+def reference_identifiability(
+    problem: Problem, rng: np.random.Generator, n: int = 60, tol: float = 1e-6
+) -> Identifiability:
+    """What the error model identifies with ``n`` random configurations over the joint range.
+
+    The Jacobian of a relative formulation at zero residual depends only on the configurations,
+    so synthetic measurements of the nominal model (plate where the data put it) suffice.
+    """
+    from pinocal.observations.measurements import Measurements
+    from pinocal.simulation.camera import random_configuration
+
+    robot = problem.error_model.robot
+    qs = np.array([random_configuration(robot, rng) for _ in range(n)])
+    poses = problem.kinematics.poses(problem.p0, np.vstack([problem.measurements.qs[:1], qs]))
+    oMc = poses[0] * problem.measurements.pose(0)
+    tMc = np.array([T.actInv(oMc).homogeneous for T in poses[1:]])
+    synthetic = Measurements(qs, tMc, np.ones(n, dtype=int), problem.measurements.joint_names)
+    full = Problem(
+        problem.error_model, synthetic, problem.formulation, None, problem.k_w, problem.p0
+    )
+    return analyse(full, tol)
+
+
+def minimum_configurations(rank: int, formulation: str) -> int:
+    """Fewest configurations whose equations can reach ``rank`` (6 per pair or measurement)."""
+    if formulation == "plate":
+        return int(np.ceil((rank + 6) / 6))
+    if formulation == "all-pairs":
+        n = 2
+        while 6 * n * (n - 1) // 2 < rank:
+            n += 1
+        return n
+    return int(np.ceil(rank / 6)) + 1

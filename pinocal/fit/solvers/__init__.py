@@ -1,0 +1,63 @@
+"""Solvers behind one front door: :func:`calibrate`."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from pinocal.exceptions import InvalidName
+from pinocal.fit.problem import Problem
+from pinocal.fit.solvers.lm import LMOptions, solve_lm
+from pinocal.fit.solvers.pso import PSOOptions, solve_pso
+from pinocal.fit.solvers.result import CalibrationResult
+from pinocal.progress import Progress
+
+METHODS = ("lm", "pso", "pso+lm")
+
+__all__ = ["METHODS", "CalibrationResult", "LMOptions", "PSOOptions", "calibrate"]
+
+
+def calibrate(
+    problem: Problem,
+    method: str = "lm",
+    *,
+    rng: np.random.Generator | None = None,
+    lm: LMOptions = LMOptions(),
+    pso: PSOOptions = PSOOptions(),
+    show_progress: bool = False,
+) -> CalibrationResult:
+    """Identify the problem's free parameters.
+
+    Args:
+        problem: What to fit.
+        method: ``lm`` (Levenberg-Marquardt, analytic Jacobian), ``pso`` (the paper's particle
+            swarm) or ``pso+lm`` (PSO, then LM from its best particle).
+        rng: Random generator, required by the PSO methods.
+        lm, pso: Solver settings.
+        show_progress: Show a progress bar.
+
+    Returns:
+        The result of the last solver run; for ``pso+lm`` its history and counts include PSO's.
+    """
+    if method not in METHODS:
+        raise InvalidName("method", method, METHODS)
+    if method.startswith("pso") and rng is None:
+        raise ValueError("method 'pso' needs rng=np.random.default_rng(seed)")
+    if method == "lm":
+        with Progress(lm.max_iterations, "LM", show_progress) as bar:
+            return solve_lm(problem, options=lm, progress=bar)
+    with Progress(pso.max_iterations, "PSO", show_progress) as bar:
+        first = solve_pso(problem, rng, pso, progress=bar)
+    if method == "pso":
+        return first
+    second = solve_lm(problem, first.x, lm)
+    return dataclasses.replace(
+        second,
+        method="pso+lm",
+        initial_cost=first.initial_cost,
+        nfev=first.nfev + second.nfev,
+        nit=first.nit + second.nit,
+        time_s=first.time_s + second.time_s,
+        cost_history=np.concatenate([first.cost_history, second.cost_history[1:]]),
+    )

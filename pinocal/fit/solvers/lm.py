@@ -1,0 +1,98 @@
+"""Levenberg-Marquardt with the analytic Jacobian (Marquardt's diagonal scaling)."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from pinocal.fit.problem import Problem
+from pinocal.fit.solvers.result import CalibrationResult
+from pinocal.progress import Progress
+
+
+@dataclass(frozen=True)
+class LMOptions:
+    """Settings of :func:`solve_lm`.
+
+    Attributes:
+        max_iterations: Iteration budget.
+        xtol: Stop when |dx| <= xtol (|x| + xtol).
+        ftol: Stop when the relative cost decrease of an accepted step is below ftol.
+        gtol: Stop when the largest gradient component |J^T r| is below gtol times the cost.
+        damping: Initial damping lambda.
+    """
+
+    max_iterations: int = 100
+    xtol: float = 1e-12
+    ftol: float = 1e-14
+    gtol: float = 1e-14
+    damping: float = 1e-3
+
+
+def solve_lm(
+    problem: Problem,
+    x0: npt.ArrayLike | None = None,
+    options: LMOptions = LMOptions(),
+    progress: Progress | None = None,
+) -> CalibrationResult:
+    """Minimise the problem's cost H = |r|^2 by Levenberg-Marquardt."""
+    start = time.perf_counter()
+    x = problem.x0() if x0 is None else np.asarray(x0, dtype=float).copy()
+    r, J = problem.residuals_and_jacobian(x)
+    cost = initial = float(r @ r)
+    history, lam, nfev, njev = [cost], options.damping, 1, 1
+    success, message, it = False, "maximum number of iterations reached", 0
+    for it in range(1, options.max_iterations + 1):  # noqa: B007 (used after the loop)
+        A, g = J.T @ J, J.T @ r
+        if np.max(np.abs(g)) <= options.gtol * max(cost, 1e-300) or cost == 0.0:
+            success, message = True, "gradient below gtol"
+            break
+        dx, x_new, cost_new = _damped_step(problem, x, A, g, lam)
+        nfev += 1
+        if cost_new < cost:
+            decrease = (cost - cost_new) / cost
+            x, cost, lam = x_new, cost_new, max(lam / 10, 1e-12)
+            r, J = problem.residuals_and_jacobian(x)
+            njev += 1
+            if decrease < options.ftol:
+                success, message = True, "relative cost decrease below ftol"
+                break
+        else:
+            lam *= 10
+            if lam > 1e16:
+                success, message = False, "damping diverged: no step lowers the cost"
+                break
+        history.append(cost)
+        if progress:
+            progress.update(1, cost=cost)
+        if np.linalg.norm(dx) <= options.xtol * (np.linalg.norm(x) + options.xtol):
+            success, message = True, "step below xtol"
+            break
+    history.append(cost)
+    return CalibrationResult(
+        method="lm",
+        x=x,
+        parameters=problem.parameters(x),
+        names=problem.error_model.names,
+        cost=cost,
+        initial_cost=initial,
+        success=success,
+        message=message,
+        nfev=nfev,
+        njev=njev,
+        nit=it,
+        cost_history=np.array(history),
+        time_s=time.perf_counter() - start,
+    )
+
+
+def _damped_step(
+    problem: Problem, x: np.ndarray, A: np.ndarray, g: np.ndarray, lam: float
+) -> tuple[np.ndarray, np.ndarray, float]:
+    D = np.diag(np.maximum(np.diag(A), 1e-300))
+    dx = -np.linalg.solve(A + lam * D, g)
+    x_new = x + dx
+    return dx, x_new, problem.cost(x_new)

@@ -1,0 +1,668 @@
+"""The cost of many unknown vectors at once: all particles x all configurations, batched.
+
+:meth:`pinocal.fit.problem.Problem.cost` evaluates one x with Pinocchio, one configuration at a
+time.
+A PSO iteration needs the cost of every particle, and Pinocchio has no batched forward kinematics,
+so :class:`BatchCost` redoes the same computation with stacked arrays:
+
+1. joint placements of every particle, shape (P, njoints - 1, 4, 4), from the error model;
+2. forward kinematics of every particle at every configuration, shape (P, N, 3, 4), by chaining
+   ``oMt = M_1 X_1(q_1) ... M_n X_n(q_n) C`` with ``numpy.matmul``;
+3. the formulation's errors (relative pairs, or absolute against the plate pose) and their SE(3)
+   logarithm :func:`log6`, a vectorised copy of ``pin.log6`` (same branches, same Taylor terms);
+4. the weighted cost ``H = sum |dp|^2 + k_w |delta|^2`` per particle.
+
+In numpy these steps are call-overhead-bound (a few dozen small arrays per call), so when numba is
+importable :class:`BatchCost` runs them as compiled loops, :mod:`pinocal.model.batch_numba` (same
+formulas, same branches; steps 2-4 in one pass per particle, and step 1 too for pinocal's two
+error models); the numpy code stays the fallback and the vectorised reference.
+
+Rigid transforms are stored as arrays ``[R | t]`` of shape (..., 3, 4) (the constant last row is
+dropped) or (..., 4, 4) where they multiply from the right. Joint motions are made cheap by
+turning every joint axis into z: with a rotation Q_j whose third column is the axis u_j,
+``X_j(q) = Q_j Z(q) Q_j^T`` (Z a rotation about, or translation along, z), and the Q's are folded
+into the placements, ``M'_j = Q_{j-1}^T M_j Q_j``. For the axes x, y, z the Q's are signed
+permutations, so nothing is rounded.
+"""
+
+from __future__ import annotations
+
+import importlib
+import logging
+from collections.abc import Callable
+from dataclasses import dataclass
+from types import ModuleType
+from typing import TYPE_CHECKING
+
+import numpy as np
+import numpy.typing as npt
+import pinocchio as pin
+
+from pinocal.exceptions import InvalidInput
+from pinocal.model.error_models.base import ErrorModel
+from pinocal.model.error_models.dh import DHErrorModel
+from pinocal.model.error_models.generic import GenericErrorModel
+from pinocal.model.robot import Robot
+from pinocal.observations.target_in_camera import pairs
+
+if TYPE_CHECKING:
+    from pinocal.fit.problem import Problem
+
+logger = logging.getLogger(__name__)
+
+EPS = np.finfo(float).eps
+#: Pinocchio's TaylorSeriesExpansion<double>::precision<2>() and precision<3>().
+PREC2, PREC3 = EPS ** (1 / 3), EPS ** (1 / 4)
+
+
+#: Joint placements (P, njoints - 1, 4, 4) and camera placements (P, 4, 4).
+Placements = tuple[np.ndarray, np.ndarray]
+
+
+# --- SO(3) / SE(3) on stacks -------------------------------------------------------------------
+
+
+def skew(w: np.ndarray) -> np.ndarray:
+    """Cross-product matrices of vectors w, shape (..., 3) -> (..., 3, 3)."""
+    S = np.zeros((*w.shape[:-1], 3, 3))
+    S[..., 0, 1], S[..., 0, 2], S[..., 1, 2] = -w[..., 2], w[..., 1], -w[..., 0]
+    S[..., 1, 0], S[..., 2, 0], S[..., 2, 1] = w[..., 2], -w[..., 1], w[..., 0]
+    return S
+
+
+def exp6(xis: npt.ArrayLike) -> np.ndarray:
+    """Exponential of twists xi = (v [m], w [rad]), shape (..., 6) -> (..., 4, 4), as pin.exp6."""
+    xis = np.asarray(xis, dtype=float)
+    v, w = xis[..., :3], xis[..., 3:]
+    t2 = np.sum(w * w, axis=-1)
+    t = np.sqrt(t2)
+    small = t < PREC3
+    ts = np.where(small, 1.0, t)  # avoids 0/0 in the branch not taken
+    st, ct = np.sin(ts), np.cos(ts)
+    a_v = np.where(small, 1 - t2 / 6, st / ts)  # sin t / t
+    a_wxv = np.where(small, 0.5 - t2 / 24, (1 - ct) / ts**2)  # (1 - cos t) / t^2
+    a_w = np.where(small, 1 / 6 - t2 / 120, (1 - a_v) / ts**2)  # (t - sin t) / t^3
+    diag = np.where(small, 1 - t2 / 2, ct)
+    out = np.zeros((*xis.shape[:-1], 4, 4))
+    out[..., :3, :3] = a_wxv[..., None, None] * w[..., :, None] * w[..., None, :] + skew(
+        a_v[..., None] * w
+    )
+    out[..., [0, 1, 2], [0, 1, 2]] += diag[..., None]
+    wv = np.sum(w * v, axis=-1)
+    out[..., :3, 3] = (
+        a_v[..., None] * v + (a_w * wv)[..., None] * w + a_wxv[..., None] * np.cross(w, v)
+    )
+    out[..., 3, 3] = 1.0
+    return out
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross products of component-first vectors, shape (3, K)."""
+    return np.array(
+        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    )
+
+
+def _unskew(R: np.ndarray) -> np.ndarray:
+    """Pinocchio's unSkew, the vector of (R - R^T) / 2, for R (3, 3, K) -> (3, K)."""
+    return 0.5 * np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+
+
+def _norm(v: np.ndarray) -> np.ndarray:
+    """Euclidean norms of component-first vectors, shape (3, K) -> (K,)."""
+    return np.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+
+
+def _log3(R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`log3` on component-first stacks, R (3, 3, K) -> (3, K), (K,)."""
+    # Pinocchio's renormalize_rotation_matrix: columns c0, c1 normalised, c2 = c0 x c1, then
+    # c0 = c1 x c2. Only the trace and the antisymmetric part of the result are needed.
+    c1 = R[:, 1] / _norm(R[:, 1])
+    c2 = _cross(R[:, 0] / _norm(R[:, 0]), c1)
+    c0 = _cross(c1, c2)
+    tr = c0[0] + c1[1] + c2[2]
+    cos = (tr - 1) / 2
+    expansion = np.sqrt(2 * (1 - cos) + EPS * EPS)
+    theta = np.where(tr <= 3 - PREC2, np.arccos(np.clip(cos, -1, 1)), expansion)
+    a = 0.5 * np.array([c1[2] - c2[1], c2[0] - c0[2], c0[1] - c1[0]])  # unSkew of the result
+    n2 = a[0] * a[0] + a[1] * a[1] + a[2] * a[2]
+    big = theta >= PREC2
+    t = np.where(big, theta / np.sin(np.where(big, theta, 1.0)), 1 + n2 / 6 + n2 * n2 * 3 / 40)
+    w = t * a
+    for k in np.flatnonzero(cos < -1 + PREC2):  # within eps^(1/3) of pi: Pinocchio's own code
+        w[:, k] = pin.log3(R[:, :, k])
+        theta[k] = np.linalg.norm(w[:, k])
+    return w, theta
+
+
+def _log6(R: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """:func:`log6` on component-first stacks, R (3, 3, K), p (3, K) -> (6, K)."""
+    a = _unskew(R)
+    t2 = a[0] * a[0] + a[1] * a[1] + a[2] * a[2]  # Pinocchio's Taylor terms use |unSkew(R)|^2
+    tr = R[0, 0] + R[1, 1] + R[2, 2]
+    w, theta = _log3(R)
+    small = tr >= 3 - PREC2
+    ts = np.where(small, 1.0, theta)
+    st, ct = np.sin(ts), np.cos(ts)
+    alpha = np.where(small, 1 - t2 / 12 - t2 * t2 / 720, ts * st / (2 * (1 - ct)))
+    beta = np.where(small, 1 / 12 + t2 / 720, 1 / ts**2 - st / (2 * ts * (1 - ct)))
+    wp = w[0] * p[0] + w[1] * p[1] + w[2] * p[2]
+    v = alpha * p - 0.5 * _cross(w, p) + (beta * wp) * w
+    return np.concatenate([v, w])
+
+
+def log3(R: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+    """Rotation vectors [rad] and angles of rotations R, shape (..., 3, 3) -> (..., 3), (...,).
+
+    Follows ``pin.log3``: the antisymmetric part of the renormalised R scaled by
+    theta / sin(theta), with a Taylor series below theta = eps^(1/3). Rotations within eps^(1/3)
+    of pi (never met as residuals of a calibration) are handed to ``pin.log3`` one by one.
+    """
+    R = np.asarray(R, dtype=float)
+    w, theta = _log3(np.moveaxis(R.reshape(-1, 3, 3), 0, -1))
+    return w.T.reshape(*R.shape[:-2], 3), theta.reshape(R.shape[:-2])
+
+
+def log6(M: npt.ArrayLike) -> np.ndarray:
+    """Twists (v [m], w [rad]) of transforms M, shape (..., 3 or 4, 4) -> (..., 6), as pin.log6.
+
+    The stack is transposed to one contiguous row per matrix entry, so that every step is a
+    vectorised operation over all K transforms.
+    """
+    M = np.asarray(M, dtype=float)
+    C = np.ascontiguousarray(np.moveaxis(M[..., :3, :].reshape(-1, 3, 4), 0, -1))  # (3, 4, K)
+    return _log6(C[:, :3], C[:, 3]).T.reshape(*M.shape[:-2], 6)
+
+
+def inverse(M: np.ndarray) -> np.ndarray:
+    """Inverses of rigid transforms, shape (..., 3 or 4, 4) -> (..., 4, 4)."""
+    out = np.zeros((*M.shape[:-2], 4, 4))
+    Rt = np.swapaxes(M[..., :3, :3], -1, -2)
+    out[..., :3, :3] = Rt
+    out[..., :3, 3] = -np.einsum("...ij,...j->...i", Rt, M[..., :3, 3])
+    out[..., 3, 3] = 1.0
+    return out
+
+
+# --- placements of many parameter vectors ------------------------------------------------------
+
+
+def placements_batch(error_model: ErrorModel, ps: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+    """Joint and camera placements for each row of ps (P, n), as ``error_model.placements``.
+
+    Returns:
+        Joint placements 1..njoints-1 in their parents, shape (P, njoints - 1, 4, 4), and camera
+        placements in their parent joint, shape (P, 4, 4) [m].
+    """
+    return placements_function(error_model)(np.atleast_2d(np.asarray(ps, dtype=float)))
+
+
+def placements_function(error_model: ErrorModel) -> Callable[[np.ndarray], Placements]:
+    """A vectorised ``ps (P, n) -> (joints, camera)`` for the error model (see placements_batch).
+
+    The two models of pinocal have closed forms; any other model falls back on its own
+    ``placements``, one particle at a time.
+    """
+    if isinstance(error_model, DHErrorModel):
+        layout = _dh_layout(error_model)
+        return lambda ps: _dh_placements(layout, ps)
+    if isinstance(error_model, GenericErrorModel):
+        joints, camera = error_model.placements(error_model.zeros())
+        nominal = np.array([M.homogeneous for M in [*joints, camera]])
+        return lambda ps: _generic_placements(nominal, ps)
+    return lambda ps: _placements_loop(error_model, ps)
+
+
+def _placements_loop(error_model: ErrorModel, ps: np.ndarray) -> Placements:
+    out = [error_model.placements(p) for p in ps]
+    joints = np.array([[M.homogeneous for M in joints] for joints, _ in out])
+    return joints, np.array([camera.homogeneous for _, camera in out])
+
+
+def _generic_placements(nominal: np.ndarray, ps: np.ndarray) -> Placements:
+    """``M_j exp6(delta_j)`` for every placement (the joints', then the camera mount's)."""
+    poses = nominal @ exp6(ps.reshape(len(ps), -1, 6))
+    return poses[:, :-1], poses[:, -1]
+
+
+@dataclass(frozen=True)
+class _DHLayout:
+    """Where each D-H parameter of the vector p goes.
+
+    Placement j = 1..n+1 (joints, then the camera) is ``Tz(d) Tx(a) Rx(alpha) Ry(beta) Rz(theta)``
+    with (d, a, alpha, beta) of link j-1 (zero for j = 1) and theta of link j (zero for the camera).
+
+    Attributes:
+        nominal: Nominal values, shape (5, n + 1), rows d, a, alpha, beta, theta.
+        rows, slots, columns: p[:, columns] adds to nominal[rows, slots].
+    """
+
+    nominal: np.ndarray
+    rows: np.ndarray
+    slots: np.ndarray
+    columns: np.ndarray
+
+
+_DH_KINDS = ("d", "a", "alpha", "beta", "theta")
+
+
+def _dh_layout(model: DHErrorModel) -> _DHLayout:
+    table, n = model.table, model.table.n
+    nominal = np.zeros((5, n + 1))
+    for row, kind in enumerate(_DH_KINDS):
+        if kind == "theta":
+            nominal[row, :n] = table.theta0
+        else:
+            nominal[row, 1:] = table.column(kind)
+    rows, slots, columns = [], [], []
+    for column, name in enumerate(model.names):
+        kind = name.rstrip("0123456789")
+        link = int(name[len(kind) :])
+        rows.append(_DH_KINDS.index(kind))
+        slots.append(link - 1 if kind == "theta" else link)
+        columns.append(column)
+    return _DHLayout(nominal, np.array(rows), np.array(slots), np.array(columns))
+
+
+def _dh_placements(layout: _DHLayout, ps: np.ndarray) -> Placements:
+    """Closed form of ``Tz(d) Tx(a) Rx(alpha) Ry(beta) Rz(theta)`` for every placement."""
+    values = np.broadcast_to(layout.nominal, (len(ps), *layout.nominal.shape)).copy()
+    values[:, layout.rows, layout.slots] += ps[:, layout.columns]  # each slot at most once
+    d, a, alpha, beta, theta = np.moveaxis(values, 1, 0)  # each (P, n + 1)
+    ca, sa, cb, sb = np.cos(alpha), np.sin(alpha), np.cos(beta), np.sin(beta)
+    ct, st = np.cos(theta), np.sin(theta)
+    # Columns of Rx(alpha) Ry(beta); Rz(theta) then mixes the first two.
+    c0 = np.stack([cb, sa * sb, -ca * sb], axis=-1)
+    c1 = np.stack([np.zeros_like(ca), ca, sa], axis=-1)
+    c2 = np.stack([sb, -sa * cb, ca * cb], axis=-1)
+    out = np.zeros((*d.shape, 4, 4))
+    out[..., :3, 0] = ct[..., None] * c0 + st[..., None] * c1
+    out[..., :3, 1] = ct[..., None] * c1 - st[..., None] * c0
+    out[..., :3, 2] = c2
+    out[..., 0, 3], out[..., 2, 3], out[..., 3, 3] = a, d, 1.0
+    return out[:, :-1], out[:, -1]
+
+
+# --- forward kinematics of many placements at many configurations ------------------------------
+
+
+def _align_z(u: np.ndarray) -> np.ndarray:
+    """A rotation Q with Q e_z = u (exactly a signed permutation when u is +-e_x, e_y or e_z)."""
+    u = u / np.linalg.norm(u)
+    a = np.array([1.0, 0, 0]) if abs(u[0]) < 0.9 else np.array([0.0, 1, 0])
+    x = a - (a @ u) * u
+    x /= np.linalg.norm(x)
+    Q = np.eye(4)
+    Q[:3, :3] = np.column_stack([x, np.cross(u, x), u])
+    return Q
+
+
+@dataclass(frozen=True)
+class Chain:
+    """The joints from the base to the camera, each turned into a motion along or about z.
+
+    Attributes:
+        joints: Joint ids of the chain, base first.
+        q_index: Column of each joint in q.
+        revolute: Whether each joint turns (else it slides).
+        Q: Alignment rotation of each joint's axis, shape (len(joints), 4, 4).
+    """
+
+    joints: tuple[int, ...]
+    q_index: tuple[int, ...]
+    revolute: tuple[bool, ...]
+    Q: np.ndarray
+
+    @property
+    def aligned(self) -> bool:
+        """Whether every joint axis already is +z (then the Q's are identities and skipped)."""
+        return bool(np.all(self.Q == np.eye(4)))
+
+    @classmethod
+    def of(cls, robot: Robot) -> Chain:
+        """Read the chain and the joint axes from the robot's Pinocchio model."""
+        model = robot.model
+        parent = model.frames[robot.camera_frame_id].parentJoint
+        joints = tuple(int(j) for j in model.supports[parent][1:])
+        revolute, Q = [], []
+        for j in joints:
+            jmodel = model.joints[j]
+            name = jmodel.shortname()
+            if jmodel.nq != 1 or not name.startswith(("JointModelR", "JointModelP")):
+                raise InvalidInput(f"joint {model.names[j]!r} is {name}; batch needs 1-DoF joints")
+            jdata = jmodel.createData()
+            jmodel.calc(jdata, pin.neutral(model))
+            S = np.asarray(jdata.S).ravel()  # motion subspace (linear, angular)
+            revolute.append(name.startswith("JointModelR"))
+            Q.append(_align_z(S[3:] if revolute[-1] else S[:3]))
+        q_index = tuple(int(model.joints[j].idx_q) for j in joints)
+        return cls(joints, q_index, tuple(revolute), np.array(Q))
+
+
+@dataclass(frozen=True)
+class Motions:
+    """The joint motions of N configurations, computed once (they do not depend on x).
+
+    Attributes:
+        n: Number of configurations N.
+        values: Per chain joint, ``cos q - i sin q`` of a revolute joint (complex) or q of a
+            prismatic one, each repeated to shape (3 N,): one value per row of the stack of
+            :func:`camera_poses_batch`.
+    """
+
+    n: int
+    values: tuple[np.ndarray, ...]
+
+    @classmethod
+    def of(cls, chain: Chain, qs: npt.ArrayLike) -> Motions:
+        """Motions of the configurations qs, shape (N, nq) [rad or m]."""
+        qs = np.asarray(qs, dtype=float)
+        values = []
+        for column, revolute in zip(chain.q_index, chain.revolute, strict=True):
+            q = np.repeat(qs[:, column], 3)
+            values.append(np.cos(q) - 1j * np.sin(q) if revolute else q)
+        return cls(len(qs), tuple(values))
+
+
+def camera_poses_batch(
+    chain: Chain, joints: np.ndarray, camera: np.ndarray, qs: npt.ArrayLike | Motions
+) -> np.ndarray:
+    """Camera poses oMt of every particle at every configuration.
+
+    Args:
+        chain: The robot's kinematic chain.
+        joints: Joint placements, shape (P, njoints - 1, 4, 4) [m].
+        camera: Camera placements in the last joint, shape (P, 4, 4) [m].
+        qs: Configurations, shape (N, nq) [rad or m], or their precomputed :class:`Motions`.
+
+    Returns:
+        Poses ``[R | t]``, shape (P, N, 3, 4) [m].
+    """
+    motions = qs if isinstance(qs, Motions) else Motions.of(chain, qs)
+    P, N = len(joints), motions.n
+    placed, camera = aligned_placements(chain, joints, camera)
+    # The stack T holds the rows of every pose: T[p, 3 k + i] is row i of oMt(p, k), so that
+    # right-multiplying all poses of particle p by a 4x4 placement is one (3N x 4)(4 x 4) product.
+    T = np.repeat(placed[:, 0, :3], N, axis=0).reshape(P, 3 * N, 4)
+    for i, values in enumerate(motions.values):
+        if i > 0:
+            T = T @ placed[:, i]
+        _move_along_z(T, values)
+    return (T @ camera).reshape(P, N, 3, 4)
+
+
+def aligned_placements(
+    chain: Chain, joints: np.ndarray, camera: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """The chain's placements with the axis rotations folded in, ``M'_j = Q_{j-1}^T M_j Q_j``.
+
+    Args:
+        chain: The robot's kinematic chain.
+        joints: Joint placements, shape (P, njoints - 1, 4, 4) [m].
+        camera: Camera placements in the last joint, shape (P, 4, 4) [m].
+
+    Returns:
+        Placements of the chain's joints, shape (P, len(chain.joints), 4, 4) (a new array), and
+        of the camera, shape (P, 4, 4) [m].
+    """
+    placed = joints[:, [j - 1 for j in chain.joints]]
+    if not chain.aligned:
+        Qt = np.swapaxes(chain.Q, -1, -2)
+        placed = placed @ chain.Q  # right factor Q_j
+        placed[:, 1:] = Qt[:-1] @ placed[:, 1:]  # left factor Q_{j-1}^T
+        camera = Qt[-1] @ camera
+    return placed, camera
+
+
+def _move_along_z(T: np.ndarray, values: np.ndarray) -> None:
+    """T <- T Rz(q) or T Tz(q) in place, on the row stack T (P, 3 N, 4) (C-contiguous).
+
+    About z, the first two columns turn: ``(c0 + i c1) <- (c0 + i c1)(cos q - i sin q)``,
+    which is one complex product on the columns viewed as complex numbers.
+    """
+    if np.iscomplexobj(values):
+        T.view(np.complex128)[..., 0] *= values
+    else:
+        T[..., 3] += values * T[..., 2]
+
+
+# --- the cost ----------------------------------------------------------------------------------
+
+ENGINES = ("auto", "numba", "numpy")
+
+
+def numba_kernels() -> ModuleType | None:
+    """:mod:`pinocal.model.batch_numba`, or None when numba is not importable (logged at debug
+    level)."""
+    try:
+        return importlib.import_module("pinocal.model.batch_numba")
+    except ImportError as exc:
+        logger.debug("numba not importable (%s): the batched cost runs in numpy", exc)
+        return None
+
+
+@dataclass(frozen=True)
+class _Compiled:
+    """What the numba kernels need of a problem, in their layout (see
+    :mod:`pinocal.model.batch_numba`).
+
+    Attributes:
+        kernels: The :mod:`pinocal.model.batch_numba` module.
+        p0, free: The problem's fixed parameter values and estimated indices.
+        placements: ``ps (P, size) -> (P, njoints, 3 or 4, 4)``, joint placements then the camera's.
+        select, Q: Index of each chain joint in those placements, and its axis rotation (n, 3, 3);
+            None when the chain is every joint in order with its axis along z (nothing to do).
+        motion, revolute: :func:`pinocal.model.batch_numba.motion_table` of the configurations.
+        oMc0: Initial plate pose (plate formulation), shape (4, 4) [m].
+        measured: The measured poses the errors compare with, component-first, shape (3, 4, M)
+            [m]: relative poses of the pairs, or the inverses cMt of the plate poses.
+    """
+
+    kernels: ModuleType
+    p0: np.ndarray
+    free: np.ndarray
+    placements: Callable[[np.ndarray], np.ndarray]
+    select: np.ndarray | None
+    Q: np.ndarray | None
+    motion: np.ndarray
+    revolute: np.ndarray
+    oMc0: np.ndarray | None
+    measured: np.ndarray
+
+    @classmethod
+    def of(
+        cls, kernels: ModuleType, problem: Problem, chain: Chain, measured: np.ndarray
+    ) -> _Compiled:
+        """Arrange the problem for the kernels; measured: (M, 4, 4) poses (see Attributes)."""
+        model = problem.error_model
+        njoints = model.robot.model.njoints
+        select = np.array([j - 1 for j in chain.joints])
+        trivial = chain.aligned and np.array_equal(select, np.arange(njoints - 1))
+        motion, revolute = kernels.motion_table(
+            problem.measurements.qs, chain.q_index, chain.revolute
+        )
+        plate = problem.formulation == "plate"
+        return cls(
+            kernels,
+            np.ascontiguousarray(problem.p0, dtype=float),
+            np.array(problem.free, dtype=np.int64),
+            _compiled_placements(kernels, model),
+            None if trivial else select,
+            None if trivial else np.ascontiguousarray(chain.Q[:, :3, :3]),
+            motion,
+            revolute,
+            np.ascontiguousarray(problem._oMc0.homogeneous) if plate else None,
+            np.ascontiguousarray(np.moveaxis(measured[:, :3], 0, -1)),
+        )
+
+    def parameters(self, xs: np.ndarray) -> np.ndarray:
+        """The error-model vector of each row of xs, shape (P, size)."""
+        ps = np.empty((len(xs), len(self.p0)))
+        self.kernels.full_parameters(self.p0, self.free, xs, ps)
+        return ps
+
+    def chain_placements(self, placements: np.ndarray) -> np.ndarray:
+        """The chain's axis-aligned placements then the camera's, shape (P, n + 1, 3, 4) [m]."""
+        if self.select is None:
+            return placements
+        out = np.empty((len(placements), len(self.select) + 1, 3, 4))
+        self.kernels.align_axes(placements, self.select, self.Q, out)
+        return out
+
+
+def _compiled_placements(
+    kernels: ModuleType, error_model: ErrorModel
+) -> Callable[[np.ndarray], np.ndarray]:
+    """``ps (P, size) -> (P, njoints, 3 or 4, 4)``: joint placements then the camera's [m].
+
+    The two models of pinocal have kernels; any other goes through :func:`placements_function`.
+    """
+    if isinstance(error_model, DHErrorModel):
+        layout = _dh_layout(error_model)
+        nominal = np.ascontiguousarray(layout.nominal)
+
+        def dh(ps: np.ndarray) -> np.ndarray:
+            out = np.empty((len(ps), nominal.shape[1], 3, 4))
+            kernels.dh_placements(nominal, layout.rows, layout.slots, layout.columns, ps, out)
+            return out
+
+        return dh
+    if isinstance(error_model, GenericErrorModel):
+        joints, camera = error_model.placements(error_model.zeros())
+        poses = np.array([M.homogeneous for M in [*joints, camera]])
+
+        def generic(ps: np.ndarray) -> np.ndarray:
+            out = np.empty((len(ps), len(poses), 3, 4))
+            kernels.exp6_placements(poses, ps.reshape(len(ps), len(poses), 6), out)
+            return out
+
+        return generic
+    numpy_placements = placements_function(error_model)
+
+    def other(ps: np.ndarray) -> np.ndarray:
+        joints, camera = numpy_placements(ps)
+        return np.ascontiguousarray(np.concatenate([joints, camera[:, None]], axis=1))
+
+    return other
+
+
+class BatchCost:
+    """``Problem.cost`` of many unknown vectors at once (a callable, built once per problem).
+
+    It holds what does not depend on x: the chain, the configurations, and the measurements
+    arranged for the formulation (measured relative poses of each pair, or the inverse of each
+    measured plate pose).
+
+    Args:
+        problem: The calibration problem.
+        engine: ``numba`` (the compiled kernels; InvalidInput without numba), ``numpy`` (the
+            vectorised code), or ``auto``: numba when importable, else numpy.
+
+    Attributes:
+        engine: The engine in use, ``numba`` or ``numpy``.
+    """
+
+    def __init__(self, problem: Problem, engine: str = "auto"):
+        if engine not in ENGINES:
+            raise InvalidInput(f"engine must be one of {ENGINES}, got {engine!r}")
+        self.problem = problem
+        self.chain = Chain.of(problem.error_model.robot)
+        measurements = problem.measurements
+        self.motions = Motions.of(self.chain, measurements.qs)
+        n = len(measurements)
+        if problem.formulation == "plate":
+            self.cMt = inverse(measurements.tMc)  # (N, 4, 4)
+        else:
+            index = np.array(pairs(n, problem.formulation))
+            tMc = measurements.tMc
+            self.measured = tMc[index[:, 0]] @ inverse(tMc[index[:, 1]])  # (M, 4, 4)
+            self.pairs = np.ascontiguousarray(index[:, 0]), np.ascontiguousarray(index[:, 1])
+            if problem.formulation == "adjacent":  # slices are views: no copies per call
+                self.k, self.l = slice(0, n - 1), slice(1, n)
+            else:
+                self.k, self.l = index[:, 0], index[:, 1]
+        self.k_w = problem.k_w
+        self.placements = placements_function(problem.error_model)
+        self._kernels = None if engine == "numpy" else numba_kernels()
+        if engine == "numba" and self._kernels is None:
+            raise InvalidInput("engine 'numba' asked for, but numba is not importable")
+        self.engine = "numpy" if self._kernels is None else "numba"
+        if self._kernels is not None:
+            measured = self.cMt if problem.formulation == "plate" else self.measured
+            self._compiled = _Compiled.of(self._kernels, problem, self.chain, measured)
+
+    def __call__(self, xs: npt.ArrayLike) -> np.ndarray:
+        """H [m^2] of each row of xs, shape (P, size) -> (P,)."""
+        xs = self._check(xs)
+        if self._kernels is None:
+            return self._numpy_costs(xs)
+        return self._compiled_costs(xs)
+
+    def _numpy_costs(self, xs: np.ndarray) -> np.ndarray:
+        e = self.errors(xs)
+        return np.sum(e[..., :3] ** 2, axis=(-2, -1)) + self.k_w * np.sum(
+            e[..., 3:] ** 2, axis=(-2, -1)
+        )
+
+    def _compiled_costs(self, xs: np.ndarray) -> np.ndarray:
+        """Steps 1-4 in :mod:`pinocal.model.batch_numba`; particles whose errors turn by ~pi (which
+        ``pin.log3`` handles, not the kernels) are recomputed in numpy."""
+        c, kernels = self._compiled, self._kernels
+        placed = c.chain_placements(c.placements(c.parameters(xs)))
+        out, near_pi = np.empty(len(xs)), np.zeros(len(xs), dtype=np.bool_)
+        if self.problem.formulation == "plate":
+            oMc = np.empty((len(xs), 3, 4))
+            kernels.plate_poses(c.oMc0, xs, len(self.problem.free), oMc)
+            kernels.plate_costs(
+                placed, c.revolute, c.motion, oMc, c.measured, self.k_w, out, near_pi
+            )
+        else:
+            k, l = self.pairs
+            kernels.relative_costs(
+                placed, c.revolute, c.motion, k, l, c.measured, self.k_w, out, near_pi
+            )
+        if near_pi.any():
+            out[near_pi] = self._numpy_costs(xs[near_pi])
+        return out
+
+    def errors(self, xs: npt.ArrayLike) -> np.ndarray:
+        """Unweighted errors (dp [m], delta [rad]) of each row of xs, shape (P, n_errors, 6)."""
+        xs = self._check(xs)
+        joints, camera = self.placements(self._parameters(xs))
+        T = camera_poses_batch(self.chain, joints, camera, self.motions)
+        if self.problem.formulation == "plate":
+            return log6(self._plate_errors(T, self._plate_poses(xs)))
+        return log6(self._relative_errors(T))
+
+    def _parameters(self, xs: np.ndarray) -> np.ndarray:
+        """The full error-model vectors p of each row of xs, shape (P, error_model.size)."""
+        problem = self.problem
+        free = list(problem.free)
+        ps = np.broadcast_to(problem.p0, (len(xs), len(problem.p0))).copy()
+        ps[:, free] = xs[:, : len(free)]
+        return ps
+
+    def _plate_poses(self, xs: np.ndarray) -> np.ndarray:
+        """Plate poses ``oMc0 exp6(xi)`` of each row of xs (plate formulation), (P, 4, 4) [m]."""
+        return self.problem._oMc0.homogeneous @ exp6(xs[:, len(self.problem.free) :])
+
+    def _check(self, xs: npt.ArrayLike) -> np.ndarray:
+        xs = np.asarray(xs, dtype=float)
+        if xs.ndim != 2 or xs.shape[1] != self.problem.size:
+            raise InvalidInput(f"xs must have shape (P, {self.problem.size}), got {xs.shape}")
+        return xs
+
+    def _relative_errors(self, T: np.ndarray) -> np.ndarray:
+        """``(oMt_k^-1 oMt_l)^-1 dT_meas = oMt_l^-1 oMt_k dT_meas`` per pair, (P, M, 3, 4)."""
+        A = T[:, self.k] @ self.measured  # [R_k R_m | R_k t_m + t_k]
+        A[..., 3] -= T[:, self.l][..., 3]
+        return np.swapaxes(T[:, self.l, :, :3], -1, -2) @ A
+
+    def _plate_errors(self, T: np.ndarray, oMc: np.ndarray) -> np.ndarray:
+        """``tMc_k^-1 oMt_k^-1 oMc`` per configuration, shape (P, N, 3, 4)."""
+        B = np.broadcast_to(oMc[:, None, :3], T.shape).copy()  # [R_c | t_c]
+        B[..., 3] -= T[..., 3]
+        B = np.swapaxes(T[..., :3], -1, -2) @ B  # oMt^-1 oMc
+        E = self.cMt[:, :3, :3] @ B
+        E[..., 3] += self.cMt[:, :3, 3]
+        return E

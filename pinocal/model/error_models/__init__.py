@@ -1,0 +1,7 @@
+"""Error models: how parameter errors move the joint placements of a copied model."""
+
+from pinocal.model.error_models.base import ErrorModel, Parameter
+from pinocal.model.error_models.dh import DHErrorModel, space_arm_error_model
+from pinocal.model.error_models.generic import GenericErrorModel
+
+__all__ = ["DHErrorModel", "ErrorModel", "GenericErrorModel", "Parameter", "space_arm_error_model"]

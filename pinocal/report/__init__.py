@@ -1,0 +1,1 @@
+"""Looking at results: validation views, plots, the Meshcat scene and the HTML report."""

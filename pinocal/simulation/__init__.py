@@ -1,0 +1,1 @@
+"""Simulated data: sensors, visible configurations, noise, and the paper's scenario."""

@@ -1,0 +1,172 @@
+"""Simulated hand-eye calibration: the plate, visible configurations, and the camera's noise."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+import pinocchio as pin
+
+from pinocal.exceptions import InvalidInput
+from pinocal.model.robot import Robot, camera_pose
+from pinocal.observations.measurements import Measurements, average_poses
+
+
+def _holes() -> np.ndarray:
+    return np.array([[0.1, 0.1, 0], [-0.1, 0.1, 0], [-0.1, -0.1, 0], [0.1, -0.1, 0]])
+
+
+@dataclass(frozen=True)
+class Plate:
+    """The calibration plate.
+
+    Attributes:
+        oMc: Plate pose in the robot base [m] (unknown to the solvers).
+        holes: Hole centres in the plate frame, shape (4, 3) [m].
+        size: Edge length of the square plate [m].
+    """
+
+    oMc: pin.SE3 = field(default_factory=lambda: pin.SE3(np.eye(3), np.array([1.6, 0, 0])))
+    holes: np.ndarray = field(default_factory=_holes)
+    size: float = 0.3
+
+
+@dataclass(frozen=True)
+class Visibility:
+    """When the camera sees the plate, and how far from singular a configuration must be.
+
+    Attributes:
+        min_distance, max_distance: Camera-to-plate distance range [m].
+        max_view_angle: Plate centre's angle from the optical axis z_t [rad].
+        max_tilt: Angle between the plate normal and -z_t [rad].
+        min_singular_value: Smallest singular value of the camera's 6 x nq Jacobian.
+    """
+
+    min_distance: float = 0.3
+    max_distance: float = 1.5
+    max_view_angle: float = np.deg2rad(25.0)
+    max_tilt: float = np.deg2rad(60.0)
+    min_singular_value: float = 0.05
+
+
+@dataclass(frozen=True)
+class NoiseModel:
+    """Zero-mean Gaussian noise on tMc as (x, y, z, roll, pitch, yaw).
+
+    Defaults are the paper's camera: 2.4 mm and 0.3 deg at 3 sigma.
+    """
+
+    sigma_position: float = 0.8e-3  # [m]
+    sigma_angle: float = np.deg2rad(0.1)  # [rad]
+
+    def scaled(self, factor: float) -> NoiseModel:
+        """The same noise times ``factor`` (0 gives noise-free data)."""
+        return NoiseModel(self.sigma_position * factor, self.sigma_angle * factor)
+
+
+def sees_plate(oMt: pin.SE3, plate: Plate, visibility: Visibility) -> bool:
+    """Whether the camera at oMt sees the plate within the visibility limits."""
+    tMc = oMt.actInv(plate.oMc)
+    centre = tMc.translation
+    distance = np.linalg.norm(centre)
+    if not visibility.min_distance <= distance <= visibility.max_distance:
+        return False
+    view = np.arccos(np.clip(centre[2] / distance, -1, 1))
+    tilt = np.arccos(np.clip(-tMc.rotation[2, 2], -1, 1))  # plate normal vs -z_t
+    return bool(view <= visibility.max_view_angle and tilt <= visibility.max_tilt)
+
+
+def far_from_singular(robot: Robot, data: pin.Data, q: np.ndarray, threshold: float) -> bool:
+    """Whether the smallest singular value of the camera Jacobian exceeds ``threshold``."""
+    J = pin.computeFrameJacobian(robot.model, data, q, robot.camera_frame_id, pin.LOCAL)
+    return bool(np.linalg.svd(J, compute_uv=False)[-1] > threshold)
+
+
+def random_configuration(robot: Robot, rng: np.random.Generator) -> np.ndarray:
+    """A uniform configuration within the joint limits."""
+    return rng.uniform(robot.model.lowerPositionLimit, robot.model.upperPositionLimit)
+
+
+def sample_calibration_configurations(
+    robot: Robot,
+    plate: Plate,
+    n: int,
+    rng: np.random.Generator,
+    visibility: Visibility = Visibility(),
+    max_tries: int = 2_000_000,
+) -> np.ndarray:
+    """n random configurations from which the camera sees the plate, shape (n, nq).
+
+    Raises:
+        InvalidInput: If fewer than n were found in ``max_tries`` samples.
+    """
+    data = robot.model.createData()
+    found: list[np.ndarray] = []
+    for _ in range(max_tries):
+        q = random_configuration(robot, rng)
+        if sees_plate(camera_pose(robot, data, q), plate, visibility) and far_from_singular(
+            robot, data, q, visibility.min_singular_value
+        ):
+            found.append(q)
+            if len(found) == n:
+                return np.array(found)
+    raise InvalidInput(
+        f"found only {len(found)} of {n} configurations that see the plate in {max_tries} tries; "
+        "move the plate or relax the visibility limits"
+    )
+
+
+def sample_reference_configurations(
+    robot: Robot, n: int, rng: np.random.Generator, min_singular_value: float = 0.05
+) -> np.ndarray:
+    """n random non-singular configurations over the whole joint range, shape (n, nq)."""
+    data = robot.model.createData()
+    found: list[np.ndarray] = []
+    while len(found) < n:
+        q = random_configuration(robot, rng)
+        if far_from_singular(robot, data, q, min_singular_value):
+            found.append(q)
+    return np.array(found)
+
+
+def noisy(tMc: pin.SE3, noise: NoiseModel, rng: np.random.Generator) -> pin.SE3:
+    """tMc with Gaussian noise added to its (x, y, z, roll, pitch, yaw)."""
+    xyz = tMc.translation + rng.normal(0.0, noise.sigma_position, 3)
+    rpy = pin.rpy.matrixToRpy(tMc.rotation) + rng.normal(0.0, noise.sigma_angle, 3)
+    return pin.SE3(pin.rpy.rpyToMatrix(*rpy), xyz)
+
+
+def simulate_raw(
+    true_robot: Robot,
+    plate: Plate,
+    qs: npt.ArrayLike,
+    rng: np.random.Generator,
+    noise: NoiseModel = NoiseModel(),
+    repetitions: int = 1,
+) -> list[list[pin.SE3]]:
+    """Every noisy measurement of tMc: ``repetitions`` per configuration of the true robot."""
+    if repetitions < 1:
+        raise InvalidInput(f"repetitions must be at least 1, got {repetitions}")
+    data = true_robot.model.createData()
+    out = []
+    for q in np.asarray(qs, dtype=float):
+        tMc = camera_pose(true_robot, data, q).actInv(plate.oMc)
+        out.append([noisy(tMc, noise, rng) for _ in range(repetitions)])
+    return out
+
+
+def simulate_measurements(
+    true_robot: Robot,
+    plate: Plate,
+    qs: npt.ArrayLike,
+    rng: np.random.Generator,
+    noise: NoiseModel = NoiseModel(),
+    repetitions: int = 1,
+) -> Measurements:
+    """Measurements of the true robot, each the SE(3) mean of ``repetitions`` noisy ones."""
+    qs = np.asarray(qs, dtype=float)
+    raw = simulate_raw(true_robot, plate, qs, rng, noise, repetitions)
+    tMc = np.array([average_poses(group).homogeneous for group in raw])
+    counts = np.full(len(qs), repetitions)
+    return Measurements(qs, tMc, counts, true_robot.joint_names)

@@ -1,0 +1,1 @@
+"""The user workflows behind the CLI: simulate, calibrate, demo."""
