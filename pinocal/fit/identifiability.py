@@ -106,22 +106,36 @@ def reference_identifiability(
 ) -> Identifiability:
     """What the error model identifies with ``n`` random configurations over the joint range.
 
-    The Jacobian of a relative formulation at zero residual depends only on the configurations,
-    so synthetic measurements of the nominal model (plate where the data put it) suffice.
+    At zero residual the Jacobian depends only on the configurations, so synthetic measurements
+    of the nominal model (fixed frame where the data put it) suffice.
     """
-    from pinocal.observations.measurements import Measurements
     from pinocal.simulation.camera import random_configuration
 
     robot = problem.error_model.robot
     qs = np.array([random_configuration(robot, rng) for _ in range(n)])
-    poses = problem.kinematics.poses(problem.p0, np.vstack([problem.measurements.qs[:1], qs]))
-    oMc = poses[0] * problem.measurements.pose(0)
-    tMc = np.array([T.actInv(oMc).homogeneous for T in poses[1:]])
-    synthetic = Measurements(qs, tMc, np.ones(n, dtype=int), problem.measurements.joint_names)
-    full = Problem(
-        problem.error_model, synthetic, problem.formulation, None, problem.k_w, problem.p0
+    return analyse(consistent_problem(problem, qs), tol)
+
+
+def consistent_problem(problem: Problem, qs: np.ndarray | None = None) -> Problem:
+    """The problem with measurements the model at p0 reproduces exactly (zero residual).
+
+    Args:
+        problem: The calibration problem (its fixed frame is placed where its data put it).
+        qs: Configurations of the synthetic measurements; None for the data's own.
+    """
+    reference = problem.nuisance(problem.x0())
+    at = problem.measurements.qs if qs is None else qs
+    poses = problem.kinematics.poses(problem.p0, at)
+    synthetic = problem.kind.measure(qs, poses, reference)
+    return Problem(
+        problem.error_model,
+        synthetic,
+        problem.formulation,
+        None,
+        problem.k_w,
+        problem.p0,
+        problem.observation,
     )
-    return analyse(full, tol)
 
 
 def minimum_configurations(rank: int, formulation: str) -> int:

@@ -1,7 +1,9 @@
-"""A calibration problem: error model + measurements + formulation + weights.
+"""A calibration problem: error model + observation kind + measurements + formulation + weights.
 
-The unknowns ``x`` are the identified parameter errors (the error model's ``free`` subset) followed,
-in the ``plate`` formulation, by the 6-D plate pose correction xi. The cost is the paper's Eq. 20,
+The unknowns ``x`` are the identified parameter errors (the error model's ``free`` subset) followed
+by the observation kind's nuisance corrections xi (the 6-D plate or tracker pose correction, then
+marker positions; none in the relative formulations). The kind (:mod:`pinocal.observations`) gives
+the errors and their Jacobians; this class only assembles them. The cost is the paper's Eq. 20,
 
     H = sum_k |dp_k|^2 + k_w |delta_k|^2      [m^2],
 
@@ -21,16 +23,11 @@ from pinocal.exceptions import InvalidInput, InvalidName
 from pinocal.model.batch import BatchCost
 from pinocal.model.error_models.base import ErrorModel
 from pinocal.model.kinematics import Kinematics
-from pinocal.observations.measurements import Measurements
+from pinocal.observations import KINDS, Nuisance, ObservationKind
+from pinocal.observations.measurements import Measurements, PointMeasurements
 from pinocal.observations.target_in_camera import (
-    FORMULATIONS,
-    initial_plate_pose,
-    pairs,
-    plate_jacobian,
-    plate_residuals,
-    relative_jacobian,
-    relative_measurements,
-    relative_residuals,
+    TargetInCamera,
+    check_formulation,
 )
 from pinocal.simulation.camera import NoiseModel
 
@@ -40,36 +37,55 @@ def default_kw(noise: NoiseModel = NoiseModel()) -> float:
     return (noise.sigma_position / noise.sigma_angle) ** 2
 
 
-def check_formulation(formulation: str) -> str:
-    """Return ``formulation`` if it is one of :data:`FORMULATIONS`."""
-    if formulation not in FORMULATIONS:
-        raise InvalidName("formulation", formulation, FORMULATIONS)
-    return formulation
+def make_kind(observation: str, measurements: object, formulation: str) -> ObservationKind:
+    """The observation kind ``observation`` over ``measurements``.
+
+    Raises:
+        InvalidName: Unknown kind (the message lists the valid ones).
+        InvalidInput: A relative formulation asked for a kind it does not apply to.
+    """
+    if observation not in KINDS:
+        raise InvalidName("observation kind", observation, KINDS)
+    check_formulation(formulation)
+    if observation == TargetInCamera.name:
+        return TargetInCamera(measurements, formulation)
+    if formulation != "plate":
+        raise InvalidInput(
+            f"the {formulation!r} formulation applies to target-in-camera data only; "
+            f"{observation} is fitted with its fixed frame estimated (formulation 'plate')"
+        )
+    return KINDS[observation](measurements)
 
 
 @dataclass(frozen=True)
 class Problem:
-    """Everything a solver needs; ``x`` is (identified errors, plate correction if any).
+    """Everything a solver needs; ``x`` is (identified errors, nuisance corrections if any).
 
     Attributes:
         error_model: Maps parameter errors to the model.
-        measurements: The calibration data.
-        formulation: ``adjacent``, ``all-pairs`` or ``plate``.
+        measurements: The calibration data (:class:`Measurements` of poses, or
+            :class:`PointMeasurements` of markers).
+        formulation: ``adjacent``, ``all-pairs`` or ``plate`` (absolute, fixed frame estimated;
+            the only one for kinds other than target-in-camera).
         free: Indices of the estimated parameters in the error model (default: all).
         k_w: Orientation weight of the cost [m^2/rad^2].
         p0: Values of the parameters that are not estimated, and the starting point (default 0).
     """
 
     error_model: ErrorModel
-    measurements: Measurements
+    measurements: Measurements | PointMeasurements
     formulation: str = "adjacent"
     free: tuple[int, ...] | None = None
     k_w: float = field(default_factory=default_kw)
     p0: np.ndarray | None = None
+    observation: str = TargetInCamera.name
     kinematics: Kinematics = field(init=False, repr=False, compare=False)
+    kind: ObservationKind = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        check_formulation(self.formulation)
+        object.__setattr__(
+            self, "kind", make_kind(self.observation, self.measurements, self.formulation)
+        )
         if len(self.measurements) < 2:
             raise InvalidInput(
                 f"need at least 2 calibration configurations, got {len(self.measurements)}"
@@ -79,18 +95,14 @@ class Problem:
         p0 = self.error_model.zeros() if self.p0 is None else self.error_model.check(self.p0)
         object.__setattr__(self, "p0", p0)
         object.__setattr__(self, "kinematics", Kinematics(self.error_model))
-        if self.formulation != "plate":
-            index = pairs(len(self.measurements), self.formulation)
-            object.__setattr__(self, "_pairs", index)
-            object.__setattr__(self, "_measured", relative_measurements(self.measurements, index))
-        else:
-            poses = self.kinematics.poses(p0, self.measurements.qs)
-            object.__setattr__(self, "_oMc0", initial_plate_pose(poses, self.measurements))
+        poses = self.kinematics.poses(p0, self.measurements.qs)
+        object.__setattr__(self, "_reference", self.kind.reference(poses))
+        object.__setattr__(self, "_oMc0", self._reference.frame)  # the batched plate cost
 
     @property
     def n_nuisance(self) -> int:
-        """Number of nuisance unknowns (6 for the plate pose, else 0)."""
-        return 6 if self.formulation == "plate" else 0
+        """Number of nuisance unknowns (the fixed frame and markers; 0 if relative)."""
+        return self.kind.n_nuisance
 
     @property
     def size(self) -> int:
@@ -100,11 +112,10 @@ class Problem:
     @property
     def names(self) -> tuple[str, ...]:
         """Names of the unknowns in x."""
-        plate = tuple(f"plate.{c}" for c in ("tx", "ty", "tz", "rx", "ry", "rz"))
-        return tuple(self.error_model.names[i] for i in self.free) + plate[: self.n_nuisance]
+        return tuple(self.error_model.names[i] for i in self.free) + self.kind.nuisance_names
 
     def x0(self) -> np.ndarray:
-        """Starting point: free parameters at p0, plate correction 0."""
+        """Starting point: free parameters at p0, nuisance correction 0."""
         return np.concatenate([self.p0[list(self.free)], np.zeros(self.n_nuisance)])
 
     def parameters(self, x: npt.ArrayLike) -> np.ndarray:
@@ -116,23 +127,23 @@ class Problem:
         p[list(self.free)] = x[: len(self.free)]
         return p
 
+    def nuisance(self, x: npt.ArrayLike) -> Nuisance:
+        """The nuisance frames (fixed frame, markers) for unknowns x."""
+        xi = np.asarray(x, dtype=float)[len(self.free) :]
+        return self.kind.nuisance(xi, self._reference)
+
     def plate_pose(self, x: npt.ArrayLike) -> pin.SE3 | None:
-        """Estimated plate pose oMc in the ``plate`` formulation, else None."""
-        if self.formulation != "plate":
-            return None
-        return self._oMc0 * pin.exp6(np.asarray(x, dtype=float)[len(self.free) :])
+        """The estimated fixed frame (target or tracker pose in the base), None if relative."""
+        return self.nuisance(x).frame
 
     def _weights(self, rows: int) -> np.ndarray:
-        w = np.array([1.0, 1.0, 1.0, *[np.sqrt(self.k_w)] * 3])
-        return np.tile(w, rows)
+        return np.tile(self.kind.weights(self.k_w), rows)
 
     def errors(self, x: npt.ArrayLike) -> np.ndarray:
-        """Unweighted 6-D errors (dp [m], delta [rad]), shape (n_errors, 6)."""
+        """Unweighted errors (lengths [m], then angles [rad]), shape (n_errors, kind.dim)."""
         p = self.parameters(x)
         poses = self.kinematics.poses(p, self.measurements.qs)
-        if self.formulation == "plate":
-            return plate_residuals(poses, self.measurements, self.plate_pose(x))
-        return relative_residuals(poses, self._measured, self._pairs)
+        return self.kind.errors(poses, self.nuisance(x))
 
     def residuals(self, x: npt.ArrayLike) -> np.ndarray:
         """Weighted residual vector r with cost H = r @ r, shape (6 n_errors,)."""
@@ -153,7 +164,7 @@ class Problem:
             equal
                 to the reference to ~1e-13 relative); False calls :meth:`cost` row by row.
         """
-        if not batched:
+        if not batched or self.observation != TargetInCamera.name:
             return np.array([self.cost(x) for x in np.asarray(xs, dtype=float)])
         batch = self.__dict__.get("_batch_cost")
         if batch is None:  # built on first use, then kept: it depends only on the problem
@@ -165,16 +176,9 @@ class Problem:
         """r and dr/dx (analytic, from Pinocchio's kinematic regressor), shape (m,), (m, size)."""
         p = self.parameters(x)
         poses, J = self.kinematics.poses_and_jacobians(p, self.measurements.qs)
-        free = list(self.free)
-        if self.formulation == "plate":
-            oMc = self.plate_pose(x)
-            e = plate_residuals(poses, self.measurements, oMc)
-            dp, dxi = plate_jacobian(poses, J, self.measurements, oMc)
-            xi = np.asarray(x, dtype=float)[len(free) :]
-            D = np.concatenate([dp[:, :, free], dxi @ pin.Jexp6(xi)], axis=2)
-        else:
-            e = relative_residuals(poses, self._measured, self._pairs)
-            D = relative_jacobian(poses, J, self._measured, self._pairs)[:, :, free]
+        xi = np.asarray(x, dtype=float)[len(self.free) :]
+        e, dp, dxi = self.kind.linearise(poses, J, xi, self._reference)
+        D = np.concatenate([dp[:, :, list(self.free)], dxi], axis=2)
         w = self._weights(len(e))
         return e.ravel() * w, D.reshape(-1, self.size) * w[:, None]
 
@@ -187,4 +191,5 @@ class Problem:
             tuple(int(i) for i in free),
             self.k_w,
             self.p0,
+            self.observation,
         )

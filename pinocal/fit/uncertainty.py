@@ -18,7 +18,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
-import pinocchio as pin
 
 from pinocal.fit.problem import Problem
 from pinocal.model.kinematics import Kinematics
@@ -45,46 +44,19 @@ class Uncertainty:
         return np.sqrt(np.clip(np.diag(self.covariance), 0, None))
 
 
-def _local_noise_map(T: pin.SE3) -> np.ndarray:
-    """d(local twist of T) / d(x, y, z, roll, pitch, yaw), shape (6, 6)."""
-    rpy = pin.rpy.matrixToRpy(T.rotation)
-    out = np.zeros((6, 6))
-    out[:3, :3] = T.rotation.T
-    out[3:, 3:] = pin.rpy.computeRpyJacobian(rpy, pin.LOCAL)
-    return out
-
-
 def noise_jacobian(problem: Problem, x: npt.ArrayLike) -> np.ndarray:
-    """d(unweighted errors) / d(measurement noise), shape (6 n_errors, 6 N)."""
-    meas = problem.measurements
-    p = problem.parameters(x)
-    poses = problem.kinematics.poses(p, meas.qs)
-    N = len(meas)
-    maps = [_local_noise_map(meas.pose(k)) for k in range(N)]
-    if problem.formulation == "plate":
-        oMc = problem.plate_pose(x)
-        D = np.zeros((6 * N, 6 * N))
-        for k, T in enumerate(poses):
-            X = meas.pose(k).actInv(T.actInv(oMc))
-            block = -pin.Jlog6(X) @ X.toActionMatrixInverse() @ maps[k]
-            D[6 * k : 6 * k + 6, 6 * k : 6 * k + 6] = block
-        return D
-    index = problem._pairs  # noqa: SLF001 (same package)
-    D = np.zeros((6 * len(index), 6 * N))
-    for i, (k, l) in enumerate(index):
-        M = meas.pose(k) * meas.pose(l).inverse()
-        dT = poses[k].actInv(poses[l])
-        Jl = pin.Jlog6(dT.actInv(M)) @ meas.pose(l).toActionMatrix()
-        D[6 * i : 6 * i + 6, 6 * k : 6 * k + 6] = Jl @ maps[k]
-        D[6 * i : 6 * i + 6, 6 * l : 6 * l + 6] = -Jl @ maps[l]
-    return D
+    """d(unweighted errors) / d(measurement noise), shape (n_errors * dim, n_noise).
+
+    The noise is the sensor's own (x, y, z, roll, pitch, yaw) of each pose, or (x, y, z) of each
+    marker position, in its own frame (see :meth:`ObservationKind.noise_jacobian`).
+    """
+    poses = problem.kinematics.poses(problem.parameters(x), problem.measurements.qs)
+    return problem.kind.noise_jacobian(poses, problem.nuisance(x))
 
 
 def noise_covariance(problem: Problem, noise: NoiseModel) -> np.ndarray:
-    """Covariance of the averaged measurement noise, shape (6 N, 6 N)."""
-    diag = np.array([noise.sigma_position] * 3 + [noise.sigma_angle] * 3) ** 2
-    reps = problem.measurements.repetitions
-    return np.diag(np.concatenate([diag / r for r in reps]))
+    """Covariance of the averaged measurement noise, shape (n_noise, n_noise)."""
+    return np.diag(problem.kind.noise_variances(noise.sigma_position, noise.sigma_angle))
 
 
 def covariance(problem: Problem, x: npt.ArrayLike, noise: NoiseModel) -> Uncertainty:
@@ -107,7 +79,13 @@ def cramer_rao(problem: Problem, x: npt.ArrayLike, noise: NoiseModel) -> np.ndar
         raise ValueError("the Cramér-Rao bound is computed on the plate formulation")
     # k_w = 1: all weights are 1, so this Jacobian is that of the unweighted errors.
     e_problem = Problem(
-        problem.error_model, problem.measurements, "plate", problem.free, 1.0, problem.p0
+        problem.error_model,
+        problem.measurements,
+        "plate",
+        problem.free,
+        1.0,
+        problem.p0,
+        problem.observation,
     )
     _, J = e_problem.residuals_and_jacobian(x)
     D = noise_jacobian(e_problem, x)

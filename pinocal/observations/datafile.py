@@ -1,8 +1,9 @@
 """The measurement file: CSV with a header, SI units, one row per camera measurement.
 
 Columns (any order after ``pose``): ``pose`` (integer id of the calibration configuration), one
-column per actuated joint named as in the URDF [rad or m], and ``x, y, z, qx, qy, qz, qw``: the
-plate pose in the camera frame (camera-to-plate transform, tMc). Rows sharing a ``pose`` id are
+column per actuated joint named as in the URDF [rad or m] (an angle for a ``continuous`` joint
+too), and ``x, y, z, qx, qy, qz, qw``: the plate pose in the camera frame (camera-to-plate
+transform, tMc). Rows sharing a ``pose`` id are
 repeated measurements of one configuration; they are averaged on SE(3). Configurations keep the
 order of their first row (the ``adjacent`` formulation pairs neighbours in that order).
 """
@@ -21,7 +22,12 @@ import pinocchio as pin
 
 from pinocal.exceptions import InvalidInput
 from pinocal.io import write_text_atomic
-from pinocal.model.robot import Robot
+from pinocal.model.robot import (
+    Robot,
+    angles_from_configuration,
+    configuration_from_angles,
+    joint_limits,
+)
 from pinocal.observations.measurements import Measurements, average_poses
 
 log = logging.getLogger(__name__)
@@ -69,6 +75,7 @@ def parse_measurements(text: str, robot: Robot, source: str = "<text>") -> Measu
     if not ids:
         raise InvalidInput(f"{source}: header only, no measurements")
     _check_limits(qs, [line for line, _ in rows[1:]], robot, source)
+    qs = list(configuration_from_angles(robot, np.array(qs)))
     return _group(ids, qs, poses, robot, source)
 
 
@@ -137,16 +144,16 @@ def _pose(values: dict[str, float], line: int, source: str) -> pin.SE3:
 
 
 def _check_limits(qs: list[np.ndarray], lines: list[int], robot: Robot, source: str) -> None:
-    lower = robot.model.lowerPositionLimit - LIMIT_TOLERANCE
-    upper = robot.model.upperPositionLimit + LIMIT_TOLERANCE
+    """Joint values (one per joint, continuous ones unlimited) within the URDF limits."""
+    low, high = joint_limits(robot)
+    lower, upper = low - LIMIT_TOLERANCE, high + LIMIT_TOLERANCE
     for line, q in zip(lines, qs, strict=True):
         bad = np.flatnonzero((q < lower) | (q > upper))
         if bad.size:
             j = int(bad[0])
             raise InvalidInput(
                 f"{source}: line {line}, column {robot.joint_names[j]!r}: {q[j]:.6g} is outside "
-                f"the URDF limits [{robot.model.lowerPositionLimit[j]:.6g}, "
-                f"{robot.model.upperPositionLimit[j]:.6g}]"
+                f"the URDF limits [{low[j]:.6g}, {high[j]:.6g}]"
             )
 
 
@@ -175,9 +182,23 @@ def _group(
 
 
 def format_measurements(
-    qs: np.ndarray, raw: Sequence[Sequence[pin.SE3]], joint_names: Sequence[str]
+    qs: np.ndarray, raw: Sequence[Sequence[pin.SE3]], joint_names: Sequence[str] | Robot
 ) -> str:
-    """CSV text of measurements: one row per repetition, ``raw[k]`` measured at ``qs[k]``."""
+    """CSV text of measurements: one row per repetition, ``raw[k]`` measured at ``qs[k]``.
+
+    Args:
+        qs: Configurations, shape (N, nq) [rad or m]; joint values (N, n_joints) with names.
+        raw: The measured tMc of each configuration.
+        joint_names: The robot (its configurations are written one value per joint, a continuous
+            joint's (cos, sin) as its angle [rad]), or the column names of ``qs``.
+    """
+    if isinstance(joint_names, Robot):
+        qs, joint_names = angles_from_configuration(joint_names, qs), joint_names.joint_names
+    elif np.shape(qs)[-1] != len(joint_names):
+        raise InvalidInput(
+            f"{np.shape(qs)[-1]} values per configuration for {len(joint_names)} joint names; "
+            "pass the robot to write continuous joints as angles"
+        )
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
     writer.writerow(["pose", *joint_names, *POSE_COLUMNS])
@@ -189,7 +210,10 @@ def format_measurements(
 
 
 def write_measurements(
-    path: str | Path, qs: np.ndarray, raw: Sequence[Sequence[pin.SE3]], joint_names: Sequence[str]
+    path: str | Path,
+    qs: np.ndarray,
+    raw: Sequence[Sequence[pin.SE3]],
+    joint_names: Sequence[str] | Robot,
 ) -> Path:
-    """Write a measurement file atomically."""
+    """Write a measurement file atomically (arguments as :func:`format_measurements`)."""
     return write_text_atomic(path, format_measurements(qs, raw, joint_names))

@@ -59,3 +59,58 @@ def average_poses(poses: list[pin.SE3], iterations: int = 20, tol: float = 1e-14
         if np.linalg.norm(step) < tol:
             break
     return mean
+
+
+@dataclass(frozen=True)
+class PointMeasurements:
+    """Marker positions measured by a tracker, one entry per (configuration, marker).
+
+    Attributes:
+        qs: Joint configurations, shape (N, nq) [rad or m].
+        config: Configuration index of each entry, shape (M,).
+        point: Marker index (0..K-1) of each entry, shape (M,).
+        xyz: Measured marker positions in the tracker frame, shape (M, 3) [m] (repetitions
+            averaged).
+        repetitions: Number of averaged measurements of each entry, shape (M,).
+        joint_names: Names of the joints, in the column order of ``qs``.
+        point_ids: The marker id of each marker index, as written in the file.
+    """
+
+    qs: np.ndarray
+    config: np.ndarray
+    point: np.ndarray
+    xyz: np.ndarray
+    repetitions: np.ndarray
+    joint_names: tuple[str, ...] = ()
+    point_ids: tuple[int, ...] = (0,)
+
+    def __post_init__(self) -> None:
+        m = len(self.config)
+        if self.point.shape != (m,) or self.xyz.shape != (m, 3) or self.repetitions.shape != (m,):
+            raise InvalidInput(
+                f"point measurements: {m} entries but point {self.point.shape}, xyz "
+                f"{self.xyz.shape}, repetitions {self.repetitions.shape}"
+            )
+
+    def __len__(self) -> int:
+        return len(self.qs)
+
+    @property
+    def n_points(self) -> int:
+        """Number of markers K."""
+        return len(self.point_ids)
+
+    def subset(self, index: npt.ArrayLike) -> PointMeasurements:
+        """The entries of the configurations ``index``, renumbered in that order."""
+        index = np.asarray(index, dtype=int)
+        new = {int(k): i for i, k in enumerate(index)}
+        rows = [r for k in index for r in np.flatnonzero(self.config == k)]
+        return PointMeasurements(
+            self.qs[index],
+            np.array([new[int(self.config[r])] for r in rows], dtype=int),
+            self.point[rows],
+            self.xyz[rows],
+            self.repetitions[rows],
+            self.joint_names,
+            self.point_ids,
+        )

@@ -1,5 +1,6 @@
-"""Residuals of hand-eye calibration and their Jacobians.
+"""The ``target-in-camera`` kind: an eye-in-hand camera reports the target pose ``tMc``.
 
+The measured frame is the camera; the target (plate) pose in the base ``oMc`` is the nuisance.
 Three formulations, each giving 6-D errors (position dp [m], orientation delta [rad]):
 
 - ``adjacent`` (the paper): for k = 1..N-1, model ``dT_k = oMt_k^-1 oMt_{k+1}``, measured
@@ -14,9 +15,23 @@ Writing ``E = M^-1 dT`` (M the measurement), the relative error is ``-log6(E)`` 
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import ClassVar
+
 import numpy as np
+import numpy.typing as npt
 import pinocchio as pin
 
+from pinocal.exceptions import InvalidName
+from pinocal.observations.base import (
+    AXES,
+    Nuisance,
+    ObservationKind,
+    frame_correction,
+    local_noise_map,
+    pose_noise_block,
+)
 from pinocal.observations.measurements import Measurements
 
 FORMULATIONS = ("adjacent", "all-pairs", "plate")
@@ -87,3 +102,107 @@ def plate_jacobian(
 def initial_plate_pose(poses: list[pin.SE3], measurements: Measurements) -> pin.SE3:
     """The plate pose seen from the first configuration: oMt_0 tMc_0."""
     return poses[0] * measurements.pose(0)
+
+
+def check_formulation(formulation: str) -> str:
+    """Return ``formulation`` if it is one of :data:`FORMULATIONS`."""
+    if formulation not in FORMULATIONS:
+        raise InvalidName("formulation", formulation, FORMULATIONS)
+    return formulation
+
+
+@dataclass(frozen=True)
+class TargetInCamera(ObservationKind):
+    """Target poses ``tMc`` seen by a camera on the arm (CSV ``x y z qx qy qz qw``).
+
+    Attributes:
+        measurements: The measured target poses.
+        formulation: ``plate`` (absolute, target pose estimated), ``adjacent`` or ``all-pairs``
+            (relative poses of pairs: the target pose cancels).
+    """
+
+    name: ClassVar[str] = "target-in-camera"
+    dim: ClassVar[int] = 6
+    angular: ClassVar[tuple[bool, ...]] = (False,) * 3 + (True,) * 3
+    measurements: Measurements
+    formulation: str = "plate"
+    _pairs: list[tuple[int, int]] = field(init=False, repr=False, compare=False)
+    _measured: list[pin.SE3] = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        check_formulation(self.formulation)
+        index = [] if self.formulation == "plate" else pairs(len(self), self.formulation)
+        object.__setattr__(self, "_pairs", index)
+        object.__setattr__(self, "_measured", relative_measurements(self.measurements, index))
+
+    @property
+    def nuisance_names(self) -> tuple[str, ...]:
+        return tuple(f"plate.{c}" for c in AXES) if self.formulation == "plate" else ()
+
+    def reference(self, poses: Sequence[pin.SE3]) -> Nuisance:
+        if self.formulation != "plate":
+            return Nuisance(None)
+        return Nuisance(initial_plate_pose(list(poses), self.measurements))
+
+    def nuisance(self, xi: npt.ArrayLike, reference: Nuisance) -> Nuisance:
+        if reference.frame is None:
+            return reference
+        return Nuisance(frame_correction(reference.frame, np.asarray(xi, dtype=float)))
+
+    def errors(self, poses: Sequence[pin.SE3], nuisance: Nuisance) -> np.ndarray:
+        if self.formulation == "plate":
+            return plate_residuals(list(poses), self.measurements, nuisance.frame)
+        return relative_residuals(list(poses), self._measured, self._pairs)
+
+    def linearise(
+        self, poses: Sequence[pin.SE3], jacobians: np.ndarray, xi: np.ndarray, reference: Nuisance
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        poses = list(poses)
+        if self.formulation != "plate":
+            e = relative_residuals(poses, self._measured, self._pairs)
+            D = relative_jacobian(poses, jacobians, self._measured, self._pairs)
+            return e, D, np.zeros((len(e), 6, 0))
+        oMc = self.nuisance(xi, reference).frame
+        e = plate_residuals(poses, self.measurements, oMc)
+        dp, dxi = plate_jacobian(poses, jacobians, self.measurements, oMc)
+        return e, dp, dxi @ pin.Jexp6(np.asarray(xi, dtype=float))
+
+    def measure(
+        self, qs: np.ndarray | None, poses: Sequence[pin.SE3], nuisance: Nuisance
+    ) -> Measurements:
+        oMc = nuisance.frame if nuisance.frame is not None else pin.SE3.Identity()
+        tMc = np.array([T.actInv(oMc).homogeneous for T in poses])
+        qs = self.qs if qs is None else np.asarray(qs, dtype=float)
+        return Measurements(qs, tMc, np.ones(len(tMc), dtype=int), self.measurements.joint_names)
+
+    def noise_jacobian(self, poses: Sequence[pin.SE3], nuisance: Nuisance) -> np.ndarray:
+        meas, N = self.measurements, len(self)
+        if self.formulation == "plate":
+            D = np.zeros((6 * N, 6 * N))
+            for k, T in enumerate(poses):
+                M = meas.pose(k)
+                D[6 * k : 6 * k + 6, 6 * k : 6 * k + 6] = pose_noise_block(
+                    M.actInv(T.actInv(nuisance.frame)), M
+                )
+            return D
+        maps = [local_noise_map(meas.pose(k)) for k in range(N)]
+        D = np.zeros((6 * len(self._pairs), 6 * N))
+        for i, (k, l) in enumerate(self._pairs):
+            M = meas.pose(k) * meas.pose(l).inverse()
+            dT = poses[k].actInv(poses[l])
+            Jl = pin.Jlog6(dT.actInv(M)) @ meas.pose(l).toActionMatrix()
+            D[6 * i : 6 * i + 6, 6 * k : 6 * k + 6] = Jl @ maps[k]
+            D[6 * i : 6 * i + 6, 6 * l : 6 * l + 6] = -Jl @ maps[l]
+        return D
+
+    def noise_variances(self, sigma_position: float, sigma_angle: float) -> np.ndarray:
+        diag = np.array([sigma_position] * 3 + [sigma_angle] * 3) ** 2
+        return np.concatenate([diag / r for r in self.measurements.repetitions])
+
+    def subset(self, index: npt.ArrayLike) -> TargetInCamera:
+        return TargetInCamera(self.measurements.subset(index), self.formulation)
+
+    def row_configurations(self) -> np.ndarray:
+        if self.formulation == "plate":
+            return np.arange(len(self))
+        return np.array([k for k, _ in self._pairs], dtype=int)

@@ -1,0 +1,103 @@
+"""The ``tool-in-tracker`` kind: a fixed tracker reports the pose of the measured frame, ``wMf``.
+
+Motion-capture rigid bodies, laser-tracker 6-DOF probes and a camera fixed in the cell that looks at
+a target on the flange (eye-to-hand) all report the measured frame f in a fixed tracker frame w.
+The tracker pose in the base ``oMw`` is the nuisance. The error of configuration k is
+
+    e_k = log6(wMf_k^-1 · oMw^-1 · oMf(q_k)),
+
+whose linear part is the position error in the measured frame's axes (for small errors, the
+tracker-frame position error rotated: the same norm) and whose angular part is the orientation
+error, so it is whitened by the tracker's own (x, y, z, roll, pitch, yaw) noise.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+import numpy.typing as npt
+import pinocchio as pin
+
+from pinocal.observations.base import (
+    AXES,
+    Nuisance,
+    ObservationKind,
+    frame_correction,
+    pose_noise_block,
+)
+from pinocal.observations.measurements import Measurements
+
+
+@dataclass(frozen=True)
+class ToolInTracker(ObservationKind):
+    """Measured-frame poses ``wMf`` in a fixed tracker frame (CSV ``x y z qx qy qz qw``).
+
+    Attributes:
+        measurements: The measured poses (``Measurements.tMc`` holds wMf here).
+    """
+
+    name: ClassVar[str] = "tool-in-tracker"
+    dim: ClassVar[int] = 6
+    angular: ClassVar[tuple[bool, ...]] = (False,) * 3 + (True,) * 3
+    measurements: Measurements
+
+    @property
+    def nuisance_names(self) -> tuple[str, ...]:
+        return tuple(f"tracker.{c}" for c in AXES)
+
+    def reference(self, poses: Sequence[pin.SE3]) -> Nuisance:
+        return Nuisance(poses[0] * self.measurements.pose(0).inverse())
+
+    def nuisance(self, xi: npt.ArrayLike, reference: Nuisance) -> Nuisance:
+        return Nuisance(frame_correction(reference.frame, np.asarray(xi, dtype=float)))
+
+    def errors(self, poses: Sequence[pin.SE3], nuisance: Nuisance) -> np.ndarray:
+        oMw = nuisance.frame
+        return np.array(
+            [
+                pin.log6(self.measurements.pose(k).actInv(oMw.actInv(T))).vector
+                for k, T in enumerate(poses)
+            ]
+        )
+
+    def linearise(
+        self, poses: Sequence[pin.SE3], jacobians: np.ndarray, xi: np.ndarray, reference: Nuisance
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        xi = np.asarray(xi, dtype=float)
+        oMw = self.nuisance(xi, reference).frame
+        N = len(poses)
+        e, dp, dw = np.empty((N, 6)), np.empty_like(jacobians), np.empty((N, 6, 6))
+        for k, T in enumerate(poses):
+            X = oMw.actInv(T)  # wMf of the model
+            E = self.measurements.pose(k).actInv(X)
+            Jlog = pin.Jlog6(E)
+            e[k] = pin.log6(E).vector
+            dp[k] = Jlog @ jacobians[k]
+            dw[k] = -Jlog @ X.toActionMatrixInverse()
+        return e, dp, dw @ pin.Jexp6(xi)
+
+    def measure(
+        self, qs: np.ndarray | None, poses: Sequence[pin.SE3], nuisance: Nuisance
+    ) -> Measurements:
+        wMf = np.array([nuisance.frame.actInv(T).homogeneous for T in poses])
+        qs = self.qs if qs is None else np.asarray(qs, dtype=float)
+        return Measurements(qs, wMf, np.ones(len(wMf), dtype=int), self.measurements.joint_names)
+
+    def noise_jacobian(self, poses: Sequence[pin.SE3], nuisance: Nuisance) -> np.ndarray:
+        N = len(self)
+        D = np.zeros((6 * N, 6 * N))
+        for k, T in enumerate(poses):
+            M = self.measurements.pose(k)
+            E = M.actInv(nuisance.frame.actInv(T))
+            D[6 * k : 6 * k + 6, 6 * k : 6 * k + 6] = pose_noise_block(E, M)
+        return D
+
+    def noise_variances(self, sigma_position: float, sigma_angle: float) -> np.ndarray:
+        diag = np.array([sigma_position] * 3 + [sigma_angle] * 3) ** 2
+        return np.concatenate([diag / r for r in self.measurements.repetitions])
+
+    def subset(self, index: npt.ArrayLike) -> ToolInTracker:
+        return ToolInTracker(self.measurements.subset(index))
