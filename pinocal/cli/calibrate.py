@@ -13,6 +13,7 @@ import pinocchio as pin
 from pinocal.exceptions import InvalidInput
 
 log = logging.getLogger("pinocal")
+OBSERVATIONS = ("target-in-camera", "tool-in-tracker", "point-in-tracker")
 
 
 def vector6(text: str) -> np.ndarray:
@@ -37,13 +38,28 @@ def _add_robot_arguments(parser: argparse.ArgumentParser) -> None:
     )
     which.add_argument("--urdf", type=Path, help="path of a URDF file")
     parser.add_argument(
-        "--camera-frame", help="frame that carries the camera (default: the robot's tool frame)"
+        "--frame",
+        "--camera-frame",
+        dest="camera_frame",
+        help="the measured frame: camera, flange or marker body (default: the robot's tool "
+        "frame); --camera-frame is an alias",
     )
     parser.add_argument(
+        "--offset",
         "--camera-offset",
+        dest="camera_offset",
         type=vector6,
         metavar="X,Y,Z,R,P,Y",
-        help="nominal camera mount relative to --camera-frame [m, rad, URDF rpy]",
+        help="nominal mount of the measured frame relative to --frame [m, rad, URDF rpy]; "
+        "--camera-offset is an alias",
+    )
+    parser.add_argument(
+        "--observation",
+        default="target-in-camera",
+        choices=OBSERVATIONS,
+        help="what a row measures: target-in-camera (target pose seen by a camera on the arm, "
+        "default), tool-in-tracker (measured frame's pose in a fixed tracker), point-in-tracker "
+        "(marker positions in a fixed tracker; columns point, x, y, z)",
     )
     parser.add_argument(
         "--error-model",
@@ -94,9 +110,26 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     )
     sim.add_argument(
         "--plate",
+        "--fixed-frame",
+        dest="plate",
         type=vector6,
         metavar="X,Y,Z,R,P,Y",
-        help="plate pose in the base (default: chosen automatically)",
+        help="target (camera kinds) or tracker (tracker kinds) pose in the base "
+        "(default: chosen automatically)",
+    )
+    sim.add_argument(
+        "--markers",
+        type=int,
+        default=3,
+        help="point-in-tracker: markers on the measured frame (default 3)",
+    )
+    sim.add_argument(
+        "--mount-error-deg",
+        type=float,
+        default=None,
+        metavar="DEG",
+        help="rotate the true mount of the measured frame by DEG about its x axis (a mount known "
+        "only roughly)",
     )
     sim.add_argument(
         "--holdout",
@@ -118,7 +151,18 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     cal = sub.add_parser("calibrate", help="identify the geometric errors from a measurement file")
     _add_robot_arguments(cal)
     cal.add_argument(
-        "--data", type=Path, required=True, help="measurement CSV (pose, joints, x,y,z,qx,qy,qz,qw)"
+        "--data",
+        type=Path,
+        required=True,
+        help="measurement CSV (pose, joints, x,y,z,qx,qy,qz,qw; point-in-tracker: pose, joints, "
+        "point, x,y,z)",
+    )
+    cal.add_argument(
+        "--start",
+        default="hand-eye",
+        choices=("hand-eye", "nominal"),
+        help="starting mount: from a closed-form hand-eye solution of the data (default) or the "
+        "nominal one",
     )
     cal.add_argument(
         "--method", default="lm", choices=("lm", "pso", "pso+lm"), help="solver (default lm)"
@@ -188,9 +232,10 @@ def holdout_path(data: Path) -> Path:
 def run_simulate(args: argparse.Namespace) -> int:
     """``pinocal simulate``: a measurement file of a robot with random (or the paper's) errors."""
     from pinocal.io import write_json_atomic, write_text_atomic
-    from pinocal.observations.datafile import format_measurements
+    from pinocal.observations.datafile import format_measurements, format_points
     from pinocal.simulation.camera import Plate
     from pinocal.simulation.scenario import paper_scenario
+    from pinocal.simulation.sensors import default_tracker, random_markers
     from pinocal.workflows.pipeline import (
         make_error_model,
         place_plate,
@@ -211,25 +256,42 @@ def run_simulate(args: argparse.Namespace) -> int:
         p_true = paper_scenario().p_true
     else:
         p_true = random_errors(model, rng, args.error_mm * 1e-3, np.deg2rad(args.error_deg))
+    p_true = _with_mount_error(model, p_true, args.mount_error_deg)
+    kind = args.observation
     if args.plate is not None:
         plate = Plate(pin.SE3(pin.rpy.rpyToMatrix(*args.plate[3:]), args.plate[:3]))
-    else:
+    elif kind == "target-in-camera":
         plate = place_plate(robot, rng)
-    data = simulate_dataset(model, p_true, plate, args.n_poses, args.repetitions, _noise(args), rng)
-    args.out.parent.mkdir(parents=True, exist_ok=True)
-    write_text_atomic(args.out, format_measurements(data.qs, data.raw, robot.joint_names))
-    if args.holdout:
-        held = simulate_dataset(
-            model, p_true, plate, args.holdout, args.repetitions, _noise(args), rng
+    else:
+        plate = Plate(default_tracker(robot, rng))
+    markers = random_markers(args.markers, rng) if kind == "point-in-tracker" else None
+    noise = _noise(args)
+
+    def dataset(n: int):  # noqa: ANN202
+        return simulate_dataset(
+            model, p_true, plate, n, args.repetitions, noise, rng, kind, markers
         )
-        write_text_atomic(holdout, format_measurements(held.qs, held.raw, robot.joint_names))
+
+    def text(data) -> str:  # noqa: ANN001
+        if kind == "point-in-tracker":
+            return format_points(data.qs, data.raw, robot)
+        return format_measurements(data.qs, data.raw, robot)
+
+    data = dataset(args.n_poses)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    write_text_atomic(args.out, text(data))
+    if args.holdout:
+        write_text_atomic(holdout, text(dataset(args.holdout)))
         print(f"wrote {args.holdout} held-out configurations to {holdout}")
     write_json_atomic(
         truth,
         {
             "robot": _robot_info(args, robot),
             "true_parameters": model.as_dict(p_true),
+            "observation": kind,
             "plate_pose": [float(v) for v in pin.SE3ToXYZQUAT(plate.oMc)],
+            "fixed_frame_pose": _labelled_pose(plate.oMc),
+            "markers": None if markers is None else markers.tolist(),
             "noise": {"sigma_position_mm": args.noise_mm, "sigma_angle_deg": args.noise_deg},
             "n_poses": args.n_poses,
             "repetitions": args.repetitions,
@@ -239,6 +301,26 @@ def run_simulate(args: argparse.Namespace) -> int:
     log.info("wrote %s and %s", args.out, truth)
     print(f"wrote {args.n_poses} x {args.repetitions} measurements to {args.out}; truth in {truth}")
     return 0
+
+
+def _with_mount_error(model, p_true: np.ndarray, degrees: float | None) -> np.ndarray:  # noqa: ANN001
+    """p_true with the measured frame's mount turned by ``degrees`` about its x axis."""
+    from pinocal.workflows.pipeline import mount_columns
+
+    if degrees is None:
+        return p_true
+    columns = mount_columns(model)
+    if columns is None:
+        raise InvalidInput("--mount-error-deg needs the generic error model")
+    p = p_true.copy()
+    turn = pin.SE3(pin.rpy.rpyToMatrix(np.deg2rad(degrees), 0.0, 0.0), np.zeros(3))
+    p[columns] = pin.log6(turn * pin.exp6(p[columns])).vector
+    return p
+
+
+def _labelled_pose(T: pin.SE3) -> dict:
+    xyzquat = pin.SE3ToXYZQUAT(T)
+    return {"xyz": [float(v) for v in xyzquat[:3]], "quat_xyzw": [float(v) for v in xyzquat[3:]]}
 
 
 def _read_truth(path: Path | None, names: tuple[str, ...]) -> dict | None:
@@ -266,8 +348,9 @@ def run_calibrate(args: argparse.Namespace) -> int:
 
     robot = _robot(args)
     model = make_error_model(robot, args.error_model)
-    measurements = read_measurements(args.data, robot)
-    validation = read_measurements(args.validate, robot) if args.validate else None
+    kind = args.observation
+    measurements = read_measurements(args.data, robot, kind)
+    validation = read_measurements(args.validate, robot, kind) if args.validate else None
     truth = _read_truth(args.truth, model.names)
     check_output_dir(args.out, args.force)  # fail before the work, not after
     cal = run_calibration(
@@ -280,6 +363,8 @@ def run_calibrate(args: argparse.Namespace) -> int:
         validation,
         not args.quiet,
         args.max_iterations,
+        kind,
+        args.start,
     )
     extra = {
         "data": str(args.data),
@@ -310,6 +395,18 @@ def run_calibrate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _errors_text(nominal: dict, calibrated: dict) -> str:
+    text = (
+        f"position {nominal['position_rms_mm']:.3f} -> {calibrated['position_rms_mm']:.3f} mm"
+    )
+    if "orientation_rms_mrad" in calibrated:
+        text += (
+            f", orientation {nominal['orientation_rms_mrad']:.3f} -> "
+            f"{calibrated['orientation_rms_mrad']:.3f} mrad"
+        )
+    return text
+
+
 def summary(record: dict) -> str:
     """A short human-readable account of a calibration.json record."""
     fit = record["fit"]["residuals"]
@@ -319,10 +416,7 @@ def summary(record: dict) -> str:
         f"{'converged' if record['success'] else 'NOT converged'} ({record['message']})",
         f"identified {len(record['identified'])} parameters; dropped {len(record['dropped'])}: "
         + ", ".join(record["dropped"]),
-        f"fit residual RMS: position {fit['nominal']['position_rms_mm']:.3f} -> "
-        f"{fit['calibrated']['position_rms_mm']:.3f} mm, orientation "
-        f"{fit['nominal']['orientation_rms_mrad']:.3f} -> "
-        f"{fit['calibrated']['orientation_rms_mrad']:.3f} mrad",
+        f"fit residual RMS: {_errors_text(fit['nominal'], fit['calibrated'])}",
     ]
     predicted = record.get("predicted_error", {}).get("workspace")
     if predicted:
@@ -333,11 +427,14 @@ def summary(record: dict) -> str:
     if record["validation"]:
         v = record["validation"]
         lines.append(
-            f"held-out relative pose RMS: position {v['nominal']['position_rms_mm']:.3f} -> "
-            f"{v['calibrated']['position_rms_mm']:.3f} mm, orientation "
-            f"{v['nominal']['orientation_rms_mrad']:.3f} -> "
-            f"{v['calibrated']['orientation_rms_mrad']:.3f} mrad"
+            f"held-out RMS in the {record['observation']} sensor frame: "
+            + _errors_text(v["nominal"], v["calibrated"])
         )
+        if "relative" in v:
+            r = v["relative"]
+            lines.append(
+                "held-out relative pose RMS: " + _errors_text(r["nominal"], r["calibrated"])
+            )
     if "corrected_urdf" in record:
         lines.append(
             f"corrected URDF: {record['corrected_urdf']} (camera frame "

@@ -62,7 +62,7 @@ def noise_covariance(problem: Problem, noise: NoiseModel) -> np.ndarray:
 def covariance(problem: Problem, x: npt.ArrayLike, noise: NoiseModel) -> Uncertainty:
     """Sandwich covariance of the least-squares estimate x of ``problem``."""
     r, J = problem.residuals_and_jacobian(x)
-    w = problem._weights(len(r) // 6)  # noqa: SLF001
+    w = problem._weights(len(r) // problem.kind.dim)  # noqa: SLF001
     D = noise_jacobian(problem, x) * w[:, None]
     S = D @ noise_covariance(problem, noise) @ D.T
     A = np.linalg.solve(J.T @ J, J.T)

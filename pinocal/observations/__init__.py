@@ -5,13 +5,14 @@ through the measured frame's pose, nuisance unknowns, noise in the sensor's fram
 """
 
 from pinocal.observations.base import Nuisance, ObservationKind
+from pinocal.observations.pixels import Pixels
 from pinocal.observations.point_in_tracker import PointInTracker
 from pinocal.observations.target_in_camera import TargetInCamera
 from pinocal.observations.tool_in_tracker import ToolInTracker
 
 #: Observation kinds by their command-line name.
 KINDS: dict[str, type[ObservationKind]] = {
-    kind.name: kind for kind in (TargetInCamera, ToolInTracker, PointInTracker)
+    kind.name: kind for kind in (TargetInCamera, ToolInTracker, PointInTracker, Pixels)
 }
 #: Kinds that report a full pose (x, y, z, qx, qy, qz, qw) per configuration.
 POSE_KINDS = ("target-in-camera", "tool-in-tracker")
@@ -21,6 +22,7 @@ __all__ = [
     "POSE_KINDS",
     "Nuisance",
     "ObservationKind",
+    "Pixels",
     "PointInTracker",
     "TargetInCamera",
     "ToolInTracker",

@@ -1,11 +1,17 @@
-"""The measurement file: CSV with a header, SI units, one row per camera measurement.
+"""The measurement file: CSV with a header, SI units, one row per measurement.
 
-Columns (any order after ``pose``): ``pose`` (integer id of the calibration configuration), one
-column per actuated joint named as in the URDF [rad or m] (an angle for a ``continuous`` joint
-too), and ``x, y, z, qx, qy, qz, qw``: the plate pose in the camera frame (camera-to-plate
-transform, tMc). Rows sharing a ``pose`` id are
-repeated measurements of one configuration; they are averaged on SE(3). Configurations keep the
-order of their first row (the ``adjacent`` formulation pairs neighbours in that order).
+Columns (any order): ``pose`` (integer id of the calibration configuration), one column per
+actuated joint named as in the URDF [rad or m] (an angle for a ``continuous`` joint too), then
+what the observation kind measures:
+
+- pose kinds, ``x, y, z, qx, qy, qz, qw``: the target pose in the camera (``target-in-camera``,
+  tMc) or the measured frame's pose in the tracker (``tool-in-tracker``, wMf);
+- ``point-in-tracker``, ``point, x, y, z``: the position of marker ``point`` (an integer id;
+  the column may be absent for a single marker) in the tracker frame.
+
+Rows sharing a ``pose`` id (and ``point``) are repeated measurements; poses are averaged on SE(3),
+points arithmetically. Configurations keep the order of their first row (the ``adjacent``
+formulation pairs neighbours in that order).
 """
 
 from __future__ import annotations
@@ -28,18 +34,21 @@ from pinocal.model.robot import (
     configuration_from_angles,
     joint_limits,
 )
-from pinocal.observations.measurements import Measurements, average_poses
+from pinocal.observations.measurements import Measurements, PointMeasurements, average_poses
 
 log = logging.getLogger(__name__)
 POSE_COLUMNS = ("x", "y", "z", "qx", "qy", "qz", "qw")
+POINT_COLUMNS = ("x", "y", "z")
 QUATERNION_WARN = 1e-6  # |norm - 1| above this: normalised with a warning
 QUATERNION_FAIL = 1e-2  # |norm - 1| above this: rejected
 LIMIT_TOLERANCE = 1e-9  # [rad or m] beyond the URDF limits
 MAX_DISTANCE = 100.0  # [m] a larger camera-to-plate translation is a unit error, not a measurement
 
 
-def read_measurements(path: str | Path, robot: Robot) -> Measurements:
-    """Read and validate a measurement file for ``robot``.
+def read_measurements(
+    path: str | Path, robot: Robot, observation: str = "target-in-camera"
+) -> Measurements | PointMeasurements:
+    """Read and validate a measurement file of kind ``observation`` for ``robot``.
 
     Raises:
         InvalidInput: The message names the file, the line or column, and what is valid.
@@ -51,11 +60,14 @@ def read_measurements(path: str | Path, robot: Robot) -> Measurements:
         raise InvalidInput(f"{path}: cannot read measurement file ({exc.strerror})") from exc
     except UnicodeDecodeError as exc:
         raise InvalidInput(f"{path}: not a UTF-8 text file (byte {exc.start})") from exc
-    return parse_measurements(text, robot, str(path))
+    return parse_measurements(text, robot, str(path), observation)
 
 
-def parse_measurements(text: str, robot: Robot, source: str = "<text>") -> Measurements:
+def parse_measurements(
+    text: str, robot: Robot, source: str = "<text>", observation: str = "target-in-camera"
+) -> Measurements | PointMeasurements:
     """Parse the CSV text of a measurement file (see module docstring)."""
+    points = observation == "point-in-tracker"
     if "\x00" in text:
         raise InvalidInput(f"{source}: contains NUL bytes; not a CSV text file")
     try:
@@ -65,38 +77,48 @@ def parse_measurements(text: str, robot: Robot, source: str = "<text>") -> Measu
     rows = [(n, row) for n, row in enumerate(rows, start=1) if any(c.strip() for c in row)]
     if not rows:
         raise InvalidInput(f"{source}: empty file; expected a header line")
-    columns = _columns(rows[0][1], robot, source)
-    ids, qs, poses = [], [], []
+    columns = _columns(rows[0][1], robot, source, POINT_COLUMNS if points else POSE_COLUMNS)
+    ids, qs, poses, markers = [], [], [], []
     for line, row in rows[1:]:
         values = _values(row, columns, line, source)
         ids.append(_pose_id(values["pose"], line, source))
         qs.append(np.array([values[name] for name in robot.joint_names]))
-        poses.append(_pose(values, line, source))
+        if points:
+            markers.append(_pose_id(values.get("point", 0.0), line, source, "point"))
+            poses.append(_position(values, line, source))
+        else:
+            poses.append(_pose(values, line, source))
     if not ids:
         raise InvalidInput(f"{source}: header only, no measurements")
     _check_limits(qs, [line for line, _ in rows[1:]], robot, source)
     qs = list(configuration_from_angles(robot, np.array(qs)))
+    if points:
+        return _group_points(ids, markers, qs, poses, robot, source)
     return _group(ids, qs, poses, robot, source)
 
 
-def _columns(header: list[str], robot: Robot, source: str) -> dict[str, int]:
+def _columns(
+    header: list[str], robot: Robot, source: str, measured: tuple[str, ...] = POSE_COLUMNS
+) -> dict[str, int]:
     names = [h.strip() for h in header]
     seen: dict[str, int] = {}
     for index, name in enumerate(names):
         if name in seen:
             raise InvalidInput(f"{source}: line 1: duplicate column {name!r}")
         seen[name] = index
-    required = ("pose", *robot.joint_names, *POSE_COLUMNS)
+    required = ("pose", *robot.joint_names, *measured)
     missing = [name for name in required if name not in seen]
     if missing:
         raise InvalidInput(
             f"{source}: line 1: missing column(s) {', '.join(missing)}; "
             f"required: {', '.join(required)}"
         )
-    extra = [name for name in names if name not in required]
+    optional = ("point",) if measured == POINT_COLUMNS else ()
+    extra = [name for name in names if name not in required and name not in optional]
     if extra:
         log.warning("%s: ignoring unknown column(s) %s", source, ", ".join(extra))
-    return {name: seen[name] for name in required}
+    wanted = (*required, *(name for name in optional if name in seen))
+    return {name: seen[name] for name in wanted}
 
 
 def _values(row: list[str], columns: dict[str, int], line: int, source: str) -> dict[str, float]:
@@ -117,10 +139,22 @@ def _values(row: list[str], columns: dict[str, int], line: int, source: str) -> 
     return out
 
 
-def _pose_id(value: float, line: int, source: str) -> int:
+def _pose_id(value: float, line: int, source: str, column: str = "pose") -> int:
     if value != int(value) or abs(value) > 2**53:
-        raise InvalidInput(f"{source}: line {line}, column 'pose': {value} is not an integer id")
+        raise InvalidInput(
+            f"{source}: line {line}, column {column!r}: {value} is not an integer id"
+        )
     return int(value)
+
+
+def _position(values: dict[str, float], line: int, source: str) -> np.ndarray:
+    xyz = np.array([values[c] for c in ("x", "y", "z")])
+    if np.abs(xyz).max() > MAX_DISTANCE:
+        raise InvalidInput(
+            f"{source}: line {line}: marker position (x, y, z) = {xyz.tolist()} is farther than "
+            f"{MAX_DISTANCE:g} m; x, y, z must be in metres"
+        )
+    return xyz
 
 
 def _pose(values: dict[str, float], line: int, source: str) -> pin.SE3:
@@ -179,6 +213,55 @@ def _group(
         T_out.append(mean)
         counts.append(len(rows))
     return Measurements(np.array(q_out), np.array(T_out), np.array(counts), robot.joint_names)
+
+
+def _group_points(
+    ids: list[int],
+    markers: list[int],
+    qs: list[np.ndarray],
+    xyz: list[np.ndarray],
+    robot: Robot,
+    source: str,
+) -> PointMeasurements:
+    configs: dict[int, int] = {}
+    entries: dict[tuple[int, int], list[int]] = {}
+    for row, (pose_id, marker) in enumerate(zip(ids, markers, strict=True)):
+        if pose_id not in configs:
+            configs[pose_id] = row
+        elif np.abs(qs[row] - qs[configs[pose_id]]).max() > 1e-9:
+            raise InvalidInput(
+                f"{source}: pose {pose_id}: repeated rows have different joint values"
+            )
+        entries.setdefault((pose_id, marker), []).append(row)
+    index = {pose_id: k for k, pose_id in enumerate(configs)}
+    point_ids = tuple(sorted(set(markers)))
+    point_index = {pid: i for i, pid in enumerate(point_ids)}
+    keys = list(entries)
+    return PointMeasurements(
+        np.array([qs[row] for row in configs.values()]),
+        np.array([index[k] for k, _ in keys], dtype=int),
+        np.array([point_index[m] for _, m in keys], dtype=int),
+        np.array([np.mean([xyz[r] for r in entries[key]], axis=0) for key in keys]),
+        np.array([len(entries[key]) for key in keys], dtype=int),
+        robot.joint_names,
+        point_ids,
+    )
+
+
+def format_points(
+    qs: np.ndarray, raw: Sequence[Sequence[tuple[int, np.ndarray]]], robot: Robot
+) -> str:
+    """CSV text of marker measurements: ``raw[k]`` the (marker id, xyz) rows measured at qs[k]."""
+    angles = angles_from_configuration(robot, qs)
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(["pose", *robot.joint_names, "point", *POINT_COLUMNS])
+    for k, (q, group) in enumerate(zip(angles, raw, strict=True)):
+        for marker, xyz in group:
+            writer.writerow(
+                [k, *(repr(float(v)) for v in q), int(marker), *(repr(float(v)) for v in xyz)]
+            )
+    return buffer.getvalue()
 
 
 def format_measurements(

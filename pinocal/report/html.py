@@ -86,8 +86,8 @@ def stats_rows(
             s = by_view[view]
             rows.append(
                 [label, view, model]
-                + [s[f"position_{k}_mm"] for k in STATS]
-                + [s[f"orientation_{k}_mrad"] for k in STATS]
+                + [s.get(f"position_{k}_mm", "–") for k in STATS]
+                + [s.get(f"orientation_{k}_mrad", "–") for k in STATS]
             )
     return rows
 
@@ -401,16 +401,19 @@ def calibration_report(record: dict, figures: list[tuple[str, str]], stats: dict
                 ),
             ),
         ]
-    if record.get("validation"):
+    held = record.get("validation")
+    if held:
+        sensor = {k: {"sensor": held[k]} for k in ("nominal", "calibrated")}
         sections += [
-            "<h2>Held-out configurations (relative poses, all pairs)</h2>",
-            table(
-                STATS_HEAD,
-                stats_rows(
-                    "held-out", {k: {"relative": v} for k, v in record["validation"].items()}
-                ),
-            ),
+            "<h2>Held-out configurations (in the sensor's frame, fixed frames from the fit)</h2>",
+            table(STATS_HEAD, stats_rows("held-out", sensor, ("sensor",))),
         ]
+        if "relative" in held:
+            relative = {k: {"relative": v} for k, v in held["relative"].items()}
+            sections += [
+                "<h2>Held-out configurations (relative poses, all pairs)</h2>",
+                table(STATS_HEAD, stats_rows("held-out", relative)),
+            ]
     if stats is not None:
         sections += [
             f"<h2>Errors against the truth at {N_REFERENCE} random reference "

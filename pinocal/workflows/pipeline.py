@@ -12,28 +12,33 @@ from pinocal.exceptions import InvalidInput, InvalidName, NotIdentifiable
 from pinocal.fit.identifiability import (
     Identifiability,
     analyse,
+    consistent_problem,
     minimum_configurations,
     reference_identifiability,
 )
-from pinocal.fit.problem import Problem, default_kw
+from pinocal.fit.problem import Problem, default_kw, make_kind
 from pinocal.fit.solvers import CalibrationResult, LMOptions, PSOOptions, calibrate
 from pinocal.fit.uncertainty import Uncertainty, covariance
 from pinocal.model.error_models import GenericErrorModel, space_arm_error_model
 from pinocal.model.error_models.base import ErrorModel
 from pinocal.model.kinematics import Kinematics
 from pinocal.model.robot import Robot, camera_pose
-from pinocal.observations.measurements import Measurements
+from pinocal.observations import POSE_KINDS, Nuisance
+from pinocal.observations.handeye import hand_eye_B, hand_eye_residual, solve_hand_eye
+from pinocal.observations.measurements import Measurements, PointMeasurements, average_poses
 from pinocal.observations.target_in_camera import pairs, relative_measurements, relative_residuals
 from pinocal.report.validation import ErrorStats
 from pinocal.simulation.camera import (
     NoiseModel,
     Plate,
     Visibility,
+    count_views,
     random_configuration,
     sample_calibration_configurations,
-    sees_plate,
+    sample_reference_configurations,
     simulate_raw,
 )
+from pinocal.simulation.sensors import simulate_sensor
 
 log = logging.getLogger(__name__)
 ERROR_MODELS = ("generic", "dh")
@@ -51,22 +56,41 @@ def make_error_model(robot: Robot, kind: str) -> ErrorModel:
 
 
 def place_plate(robot: Robot, rng: np.random.Generator, samples: int = 20000) -> Plate:
-    """A plate on the base plane (z up) where random configurations see it most often."""
+    """A plate that random configurations see most often: on the base plane (z up) if any sees
+    one there, else above or below it, else where the camera looks.
+
+    The fallbacks serve small arms (so101's camera never looks down from 0.3 m above the base
+    plane) and chains whose camera never looks down (pendulums): plates facing the camera 0.6 m
+    along its optical axis in sampled configurations.
+    """
     data = robot.model.createData()
     poses = [camera_pose(robot, data, random_configuration(robot, rng)) for _ in range(samples)]
-    reach = max(np.linalg.norm(T.translation[:2]) for T in poses)
-    candidates = [
-        Plate(pin.SE3(np.eye(3), np.array([f * reach, 0.0, 0.0])))
-        for f in (0.3, 0.4, 0.5, 0.6, 0.7)
+    oMts = np.array([T.homogeneous for T in poses])
+    reach = float(np.max(np.linalg.norm(oMts[:, :2, 3], axis=1)))
+    fractions = (0.3, 0.4, 0.5, 0.6, 0.7)
+    base = [Plate(pin.SE3(np.eye(3), np.array([f * reach, 0.0, 0.0]))) for f in fractions]
+    heights = (-0.6, -0.4, -0.2, 0.2, 0.4)
+    raised = [
+        Plate(pin.SE3(np.eye(3), np.array([f * reach, 0.0, h]))) for h in heights for f in fractions
     ]
-    seen = [sum(sees_plate(T, plate, Visibility()) for T in poses) for plate in candidates]
-    best = int(np.argmax(seen))
-    if seen[best] == 0:
+    flip = pin.SE3(pin.utils.rotate("x", np.pi), np.array([0.0, 0.0, 0.6]))
+    facing = [Plate(poses[k] * flip) for k in range(0, samples, max(1, samples // 200))]
+    best, seen = None, 0
+    for candidates in (base, raised, facing):
+        counts = [count_views(oMts, plate, Visibility()) for plate in candidates]
+        k = int(np.argmax(counts))
+        if counts[k] > 0:
+            best, seen = candidates[k], counts[k]
+            break
+    if best is None:
         raise InvalidInput(
-            "found no plate position on the base plane that the camera sees; "
+            "found no plate position that the camera sees; "
             "give one with --plate x,y,z,roll,pitch,yaw"
         )
-    return candidates[best]
+    log.info(
+        "plate at %s, seen in %d of %d random configurations", best.oMc.translation, seen, samples
+    )
+    return best
 
 
 def random_errors(
@@ -79,13 +103,25 @@ def random_errors(
 
 @dataclass(frozen=True)
 class SimulatedData:
-    """A simulated data set: configurations, every raw measurement, and the truth."""
+    """A simulated data set: configurations, every raw measurement, and the truth.
+
+    Attributes:
+        qs: Configurations, shape (N, nq).
+        raw: Per configuration, the raw measurements (see :func:`simulate_sensor`).
+        p_true: True parameter errors [m, rad].
+        plate: The fixed frame (``plate.oMc``: target pose, or tracker pose for tracker kinds).
+        noise: Sensor noise.
+        observation: The observation kind.
+        markers: Marker positions in the measured frame, shape (K, 3) [m] (point kind).
+    """
 
     qs: np.ndarray
     raw: list
     p_true: np.ndarray
     plate: Plate
     noise: NoiseModel
+    observation: str = "target-in-camera"
+    markers: np.ndarray | None = None
 
 
 def simulate_dataset(
@@ -96,13 +132,29 @@ def simulate_dataset(
     repetitions: int,
     noise: NoiseModel,
     rng: np.random.Generator,
+    observation: str = "target-in-camera",
+    markers: np.ndarray | None = None,
+    qs: np.ndarray | None = None,
 ) -> SimulatedData:
-    """Visible configurations and noisy measurements of the robot with errors p_true."""
-    if n_poses < 2:
+    """Configurations and noisy measurements of the robot with errors p_true.
+
+    A camera's configurations see the target (:func:`sample_calibration_configurations`); a
+    tracker's are spread over the joint range, away from singularities. ``qs`` overrides both.
+    """
+    if qs is None and n_poses < 2:
         raise InvalidInput(f"--n-poses must be at least 2, got {n_poses}")
-    qs = sample_calibration_configurations(model.robot, plate, n_poses, rng)
-    raw = simulate_raw(model.apply(p_true), plate, qs, rng, noise, repetitions)
-    return SimulatedData(qs, raw, p_true, plate, noise)
+    if qs is not None:
+        qs = np.asarray(qs, dtype=float)
+    elif observation == "target-in-camera":
+        qs = sample_calibration_configurations(model.robot, plate, n_poses, rng)
+    else:
+        qs = sample_reference_configurations(model.robot, n_poses, rng)
+    true = model.apply(p_true)
+    if observation == "target-in-camera":
+        raw = simulate_raw(true, plate, qs, rng, noise, repetitions)
+    else:
+        raw = simulate_sensor(observation, true, qs, plate.oMc, rng, noise, repetitions, markers)
+    return SimulatedData(qs, raw, p_true, plate, noise, observation, markers)
 
 
 @dataclass(frozen=True)
@@ -145,17 +197,36 @@ def run_calibration(
     method: str,
     noise: NoiseModel,
     rng: np.random.Generator,
-    validation: Measurements | None = None,
+    validation: Measurements | PointMeasurements | None = None,
     show_progress: bool = False,
     max_iterations: int | None = None,
+    observation: str = "target-in-camera",
+    start: str = "hand-eye",
 ) -> Calibration:
     """Identify, fit, and assess a calibration from measurements.
+
+    Args:
+        model: The error model.
+        measurements: Calibration data of kind ``observation``.
+        formulation: ``plate`` (absolute), or a relative one (target-in-camera only).
+        method: Solver (``lm``, ``pso``, ``pso+lm``).
+        noise: The assumed sensor noise.
+        rng: Random generator (PSO, reference identifiability).
+        validation: Held-out data of the same kind.
+        show_progress: Show progress bars.
+        max_iterations: Solver iteration budget.
+        observation: The observation kind.
+        start: ``hand-eye`` (mount and fixed frame from a closed-form hand-eye solution of the
+            data, when it explains them better than the nominal mount) or ``nominal``.
 
     Raises:
         NotIdentifiable: The configurations identify fewer parameters than the arm allows.
     """
-    full = Problem(model, measurements, formulation, k_w=default_kw(noise))
-    ident = analyse(full)
+    p0 = start_parameters(model, measurements, observation, start)
+    full = Problem(model, measurements, formulation, None, default_kw(noise), p0, observation)
+    # Identifiability from the configurations, not the residuals: at zero residual, so that
+    # inconsistent data cannot create rank through the residual-dependent Jlog6 factors.
+    ident = analyse(consistent_problem(full))
     check_identifiable(full, ident, rng)
     problem = full.with_free(ident.free)
     budget = {} if max_iterations is None else {"max_iterations": max_iterations}
@@ -172,11 +243,115 @@ def run_calibration(
     calibrated = model.apply(result.parameters)
     held_out = None
     if validation is not None:
-        held_out = {
-            "nominal": relative_errors(model, model.zeros(), validation),
-            "calibrated": relative_errors(model, result.parameters, validation),
-        }
+        held_out = held_out_errors(problem, result.x, validation)
     return Calibration(problem, ident, result, uncertainty, fit, held_out, calibrated, predicted)
+
+
+START_METHODS = ("hand-eye", "nominal")
+
+
+def mount_columns(model: ErrorModel) -> list[int] | None:
+    """Columns of the measured frame's 6-D mount in a generic model, else None."""
+    names = model.names
+    prefix = f"{model.robot.camera_frame}_mount."
+    columns = [i for i, name in enumerate(names) if name.startswith(prefix)]
+    return columns if len(columns) == 6 else None
+
+
+def start_parameters(
+    model: ErrorModel, measurements: Measurements | PointMeasurements, observation: str, start: str
+) -> np.ndarray:
+    """The starting parameter errors: zero, with the mount from the hand-eye solution if it fits.
+
+    Only pose kinds with a 6-D mount parameter (the generic model) get a hand-eye start; markers
+    absorb the mount of the point kind, whose fixed frame the kind registers linearly itself.
+    """
+    if start not in START_METHODS:
+        raise InvalidName("start", start, START_METHODS)
+    p0 = model.zeros()
+    columns = mount_columns(model)
+    too_few = len(measurements) < 3  # the identifiability check then says what is missing
+    if start == "nominal" or columns is None or observation not in POSE_KINDS or too_few:
+        return p0
+    A = Kinematics(model).poses(p0, measurements.qs)
+    B = hand_eye_B(observation, measurements)
+    try:
+        X, Z = solve_hand_eye(A, B)
+    except NotIdentifiable as exc:
+        log.warning("no hand-eye start, using the nominal mount: %s", exc)
+        return p0
+    Z_nominal = A[0] * B[0].inverse()
+    if hand_eye_residual(A, B, X, Z) >= hand_eye_residual(A, B, pin.SE3.Identity(), Z_nominal):
+        return p0
+    p0[columns] = pin.log6(X).vector
+    log.info("hand-eye start: mount corrected by %s", np.round(pin.log6(X).vector, 4))
+    return p0
+
+
+def held_out_errors(
+    problem: Problem, x: np.ndarray, validation: Measurements | PointMeasurements
+) -> dict:
+    """Errors on held-out data of the problem's kind, in the sensor's frame and units.
+
+    Every nuisance frame (fixed frame, markers) is carried over from the fit, never re-fitted;
+    the ``nominal`` row fits the nominal model's frames alone on the calibration data, so that
+    both rows are judged the same way. Target-in-camera data also get the relative-pose errors
+    (all pairs), which need no frame at all.
+    """
+    frames_only = problem.with_free(())
+    nominal_x = calibrate(frames_only, "lm").x if frames_only.size else frames_only.x0()
+    out = {
+        "nominal": sensor_errors(frames_only, nominal_x, validation),
+        "calibrated": sensor_errors(problem, x, validation),
+    }
+    if problem.observation == "target-in-camera":
+        model = problem.error_model
+        out["relative"] = {
+            "nominal": relative_errors(model, problem.p0, validation),
+            "calibrated": relative_errors(model, problem.parameters(x), validation),
+        }
+    return out
+
+
+def sensor_errors(
+    problem: Problem, x: np.ndarray, validation: Measurements | PointMeasurements
+) -> dict:
+    """Position [mm] (and orientation [mrad]) errors of the predicted against the measured data.
+
+    Pose kinds compare the predicted and measured poses (target in camera, or measured frame in
+    the tracker); the point kind compares marker positions in the tracker frame. A relative
+    formulation, which estimates no target pose, takes the mean of the data's target poses.
+    """
+    kind = make_kind(problem.observation, validation, "plate")
+    p = problem.parameters(x)
+    nuisance = problem.nuisance(x)
+    if nuisance.frame is None:  # relative formulation: place the target from the fit's data
+        poses = problem.kinematics.poses(p, problem.measurements.qs)
+        measured = problem.measurements
+        nuisance = Nuisance(average_poses([T * measured.pose(k) for k, T in enumerate(poses)]))
+    poses = problem.kinematics.poses(p, validation.qs)
+    predicted = kind.measure(None, poses, nuisance)
+    if isinstance(validation, PointMeasurements):
+        position = np.linalg.norm(predicted.xyz - validation.xyz, axis=1)
+        stats = {"position_rms_mm": _rms_mm(position), "position_max_mm": 1e3 * position.max()}
+        per = [[int(k), float(e) * 1e3] for k, e in zip(validation.config, position, strict=True)]
+        return {**stats, "per_entry_mm": per}
+    position = np.linalg.norm(predicted.tMc[:, :3, 3] - validation.tMc[:, :3, 3], axis=1)
+    orientation = np.array(
+        [
+            np.linalg.norm(pin.log3(a[:3, :3].T @ b[:3, :3]))
+            for a, b in zip(predicted.tMc, validation.tMc, strict=True)
+        ]
+    )
+    out = ErrorStats.of(position, orientation).as_dict()
+    out["per_configuration"] = [
+        [float(a) * 1e3, float(b) * 1e3] for a, b in zip(position, orientation, strict=True)
+    ]
+    return out
+
+
+def _rms_mm(values: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(np.square(values)))) * 1e3
 
 
 PREDICT_SEED = 20111087  # fixed: the same random workspace configurations on every run
@@ -215,6 +390,9 @@ def predicted_errors(
 
 
 def _stats(errors: np.ndarray) -> dict[str, float]:
+    if errors.shape[1] == 3:  # marker positions: no orientation
+        position = np.linalg.norm(errors, axis=1)
+        return {"position_rms_mm": _rms_mm(position), "position_max_mm": 1e3 * position.max()}
     return ErrorStats.of(
         np.linalg.norm(errors[:, :3], axis=1), np.linalg.norm(errors[:, 3:], axis=1)
     ).as_dict()
@@ -248,6 +426,7 @@ def calibration_record(calibration: Calibration, robot_info: dict, extra: dict) 
     return {
         "robot": robot_info,
         **extra,
+        "observation": cal.problem.observation,
         "error_model": robot_info.get("error_model", "generic"),
         "formulation": cal.problem.formulation,
         "method": result.method,
@@ -277,4 +456,26 @@ def calibration_record(calibration: Calibration, robot_info: dict, extra: dict) 
         "predicted_error": cal.predicted,
         "calibration_qs": cal.problem.measurements.qs.tolist(),
         "plate_pose": [float(v) for v in pin.SE3ToXYZQUAT(estimated_plate_pose(cal))],
+        "fixed_frame_pose": labelled_pose(estimated_plate_pose(cal)),
+        "points": marker_points(cal),
+        "start": {
+            "method": "hand-eye" if np.any(cal.problem.p0 != 0) else "nominal",
+            "p0": {k: float(v) for k, v in model.as_dict(cal.problem.p0).items() if v != 0},
+        },
     }
+
+
+def labelled_pose(T: pin.SE3) -> dict:
+    """A pose as ``{"xyz": [m], "quat_xyzw": [...]}``."""
+    xyzquat = pin.SE3ToXYZQUAT(T)
+    return {"xyz": [float(v) for v in xyzquat[:3]], "quat_xyzw": [float(v) for v in xyzquat[3:]]}
+
+
+def marker_points(calibration: Calibration) -> dict[str, list[float]] | None:
+    """Estimated marker positions {id: [x, y, z] [m]} in the measured frame (point kind)."""
+    problem = calibration.problem
+    if not isinstance(problem.measurements, PointMeasurements):
+        return None
+    points = problem.nuisance(calibration.result.x).points
+    ids = problem.measurements.point_ids
+    return {str(i): [float(v) for v in p] for i, p in zip(ids, points, strict=True)}
