@@ -6,7 +6,7 @@ matches it, so ``except LookupError`` and ``except PinocalError`` both work.
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 
 
 class PinocalError(Exception):
@@ -20,9 +20,23 @@ class InvalidInput(PinocalError, ValueError):
 class InvalidName(PinocalError, LookupError):
     """A frame, joint, robot or parameter name does not exist; the message lists the valid ones."""
 
-    def __init__(self, kind: str, name: str, valid: Iterable[str]):
-        self.kind, self.name, self.valid = kind, name, tuple(valid)
-        super().__init__(f"unknown {kind} {name!r}; valid {kind}s: {', '.join(self.valid)}")
+    def __init__(
+        self,
+        kind: str,
+        name: str,
+        valid: Iterable[str],
+        groups: Mapping[str, Iterable[str]] | None = None,
+    ):
+        """``groups`` ({heading: names}) lists the valid names by kind (e.g. arms first)."""
+        self.kind, self.name = kind, name
+        if groups:
+            groups = {heading: tuple(names) for heading, names in groups.items()}
+            self.valid = tuple(n for names in groups.values() for n in names)
+            listed = "; ".join(f"{head}: {', '.join(names)}" for head, names in groups.items())
+        else:
+            self.valid = tuple(valid)
+            listed = ", ".join(self.valid)
+        super().__init__(f"unknown {kind} {name!r}; valid {kind}s: {listed}")
 
     def __str__(self) -> str:  # LookupError would otherwise repr() the message
         return str(self.args[0])

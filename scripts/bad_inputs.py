@@ -94,7 +94,7 @@ def _poor(folder: Path) -> Path:
     qs[:, 0] = np.linspace(-1, 1, 12)
     raw = simulate_raw(robot, Plate(), qs, np.random.default_rng(0), NoiseModel(), 1)
     path = folder / "poor.csv"
-    path.write_text(format_measurements(qs, raw, robot.joint_names))
+    path.write_text(format_measurements(qs, raw, robot))
     return path
 
 

@@ -39,6 +39,7 @@ import numpy.typing as npt
 import pinocchio as pin
 
 from pinocal.exceptions import InvalidInput
+from pinocal.model.chain import is_unbounded
 from pinocal.model.error_models.base import ErrorModel
 from pinocal.model.error_models.dh import DHErrorModel
 from pinocal.model.error_models.generic import GenericErrorModel
@@ -303,15 +304,17 @@ class Chain:
 
     Attributes:
         joints: Joint ids of the chain, base first.
-        q_index: Column of each joint in q.
+        q_index: Column of each joint in q (of its cos for a continuous joint, sin is the next).
         revolute: Whether each joint turns (else it slides).
         Q: Alignment rotation of each joint's axis, shape (len(joints), 4, 4).
+        unbounded: Whether each joint is continuous, q = (cos, sin).
     """
 
     joints: tuple[int, ...]
     q_index: tuple[int, ...]
     revolute: tuple[bool, ...]
     Q: np.ndarray
+    unbounded: tuple[bool, ...]
 
     @property
     def aligned(self) -> bool:
@@ -328,7 +331,7 @@ class Chain:
         for j in joints:
             jmodel = model.joints[j]
             name = jmodel.shortname()
-            if jmodel.nq != 1 or not name.startswith(("JointModelR", "JointModelP")):
+            if jmodel.nv != 1 or not name.startswith(("JointModelR", "JointModelP")):
                 raise InvalidInput(f"joint {model.names[j]!r} is {name}; batch needs 1-DoF joints")
             jdata = jmodel.createData()
             jmodel.calc(jdata, pin.neutral(model))
@@ -336,7 +339,8 @@ class Chain:
             revolute.append(name.startswith("JointModelR"))
             Q.append(_align_z(S[3:] if revolute[-1] else S[:3]))
         q_index = tuple(int(model.joints[j].idx_q) for j in joints)
-        return cls(joints, q_index, tuple(revolute), np.array(Q))
+        unbounded = tuple(is_unbounded(model.joints[j]) for j in joints)
+        return cls(joints, q_index, tuple(revolute), np.array(Q), unbounded)
 
 
 @dataclass(frozen=True)
@@ -345,8 +349,9 @@ class Motions:
 
     Attributes:
         n: Number of configurations N.
-        values: Per chain joint, ``cos q - i sin q`` of a revolute joint (complex) or q of a
-            prismatic one, each repeated to shape (3 N,): one value per row of the stack of
+        values: Per chain joint, ``cos q - i sin q`` of a revolute joint (complex; a continuous
+            joint's q already is (cos, sin), used as is, as Pinocchio does) or q of a prismatic
+            one, each repeated to shape (3 N,): one value per row of the stack of
             :func:`camera_poses_batch`.
     """
 
@@ -358,9 +363,13 @@ class Motions:
         """Motions of the configurations qs, shape (N, nq) [rad or m]."""
         qs = np.asarray(qs, dtype=float)
         values = []
-        for column, revolute in zip(chain.q_index, chain.revolute, strict=True):
+        kinds = zip(chain.q_index, chain.revolute, chain.unbounded, strict=True)
+        for column, revolute, unbounded in kinds:
             q = np.repeat(qs[:, column], 3)
-            values.append(np.cos(q) - 1j * np.sin(q) if revolute else q)
+            if unbounded:
+                values.append(q - 1j * np.repeat(qs[:, column + 1], 3))
+            else:
+                values.append(np.cos(q) - 1j * np.sin(q) if revolute else q)
         return cls(len(qs), tuple(values))
 
 
@@ -479,7 +488,7 @@ class _Compiled:
         select = np.array([j - 1 for j in chain.joints])
         trivial = chain.aligned and np.array_equal(select, np.arange(njoints - 1))
         motion, revolute = kernels.motion_table(
-            problem.measurements.qs, chain.q_index, chain.revolute
+            problem.measurements.qs, chain.q_index, chain.revolute, chain.unbounded
         )
         plate = problem.formulation == "plate"
         return cls(

@@ -39,7 +39,10 @@ PREC2, PREC3 = EPS ** (1 / 3), EPS ** (1 / 4)
 
 
 def motion_table(
-    qs: np.ndarray, q_index: tuple[int, ...], revolute: tuple[bool, ...]
+    qs: np.ndarray,
+    q_index: tuple[int, ...],
+    revolute: tuple[bool, ...],
+    unbounded: tuple[bool, ...] | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Joint motions of N configurations in the kernels' layout.
 
@@ -47,16 +50,22 @@ def motion_table(
         qs: Configurations, shape (N, nq) [rad or m].
         q_index: Column of each chain joint in q.
         revolute: Whether each chain joint turns (else it slides along z).
+        unbounded: Whether each chain joint is continuous: its q is (cos, sin) at columns
+            q_index, q_index + 1, used as is (as Pinocchio does). Default: none is.
 
     Returns:
         Motions, shape (n, 2, N): (cos q, sin q) of a revolute joint, (q [m], 0) of a prismatic
         one; and the revolute flags, shape (n,) (uint8).
     """
-    q = np.asarray(qs, dtype=float)[:, list(q_index)].T  # (n, N)
+    qs = np.asarray(qs, dtype=float)
+    q = qs[:, list(q_index)].T  # (n, N)
     turns = np.array(revolute, dtype=bool)[:, None]
     table = np.zeros((q.shape[0], 2, q.shape[1]))
     table[:, 0] = np.where(turns, np.cos(q), q)
     table[:, 1] = np.where(turns, np.sin(q), 0.0)
+    for i, continuous in enumerate(unbounded or ()):
+        if continuous:
+            table[i, 0], table[i, 1] = qs[:, q_index[i]], qs[:, q_index[i] + 1]
     return table, turns.ravel().astype(np.uint8)
 
 

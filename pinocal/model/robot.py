@@ -16,22 +16,18 @@ import numpy.typing as npt
 import pinocchio as pin
 
 from pinocal.exceptions import InvalidInput, InvalidName
+from pinocal.model.chain import (
+    SUPPORTED_JOINTS,
+    default_measured_frame,
+    frame_id,
+    is_unbounded,
+)
 
 log = logging.getLogger(__name__)
 
 #: Robots shipped inside pinocal (robots/ at the top of the repository).
 EMBEDDED = ("space_arm",)
 DEFAULT_CAMERA = {"space_arm": "camera", "ur5": "tool0", "panda": "panda_hand_tcp"}
-SUPPORTED_JOINTS = (
-    "JointModelRX",
-    "JointModelRY",
-    "JointModelRZ",
-    "JointModelRevoluteUnaligned",
-    "JointModelPX",
-    "JointModelPY",
-    "JointModelPZ",
-    "JointModelPrismaticUnaligned",
-)
 
 
 @dataclass(frozen=True)
@@ -55,7 +51,7 @@ class Robot:
     @property
     def camera_frame_id(self) -> int:
         """Index of the camera frame in ``model.frames``."""
-        return self.model.getFrameId(self.camera_frame)
+        return frame_id(self.model, self.camera_frame)
 
     @property
     def joint_names(self) -> tuple[str, ...]:
@@ -79,13 +75,18 @@ def embedded_path(name: str) -> Path:
 
 
 def example_robot_urdf(name: str) -> Path:
-    """Path of an example-robot-data URDF, e.g. ``ur5`` or ``panda``."""
-    from example_robot_data import robots_loader
+    """Path of an example-robot-data URDF, e.g. ``ur5`` or ``panda``.
 
-    if name not in robots_loader.ROBOTS:
-        valid = sorted((*EMBEDDED, *robots_loader.ROBOTS))
-        raise InvalidName("robot", name, valid)
-    return Path(robots_loader.ROBOTS[name]().df_path).resolve()
+    Raises:
+        InvalidName: Not an example-robot-data name; the message lists the robots pinocal can
+            calibrate, arms first.
+    """
+    from pinocal.model import catalogue
+
+    path = catalogue.example_robot_path(name)
+    if path is None:
+        raise InvalidName("robot", name, (), groups=catalogue.calibratable_robots())
+    return path
 
 
 def robot_urdf(name: str) -> Path:
@@ -118,7 +119,7 @@ def load_robot(
     path, name = _resolve(robot)
     model = _read_urdf(path)
     if camera_frame is None:
-        camera_frame = DEFAULT_CAMERA.get(name) or model.frames[model.nframes - 1].name
+        camera_frame = DEFAULT_CAMERA.get(name) or default_measured_frame(model)
     robot_ = reduce_to_chain(Robot(model, check_frame(model, camera_frame), name, path))
     if camera_offset is not None:
         robot_ = add_camera_offset(robot_, camera_offset)
@@ -151,23 +152,48 @@ def check_frame(model: pin.Model, name: str) -> str:
 
 
 def reduce_to_chain(robot: Robot) -> Robot:
-    """Lock every joint that does not move the camera frame (e.g. gripper fingers)."""
+    """Lock every joint that is not between the root and the camera frame (e.g. gripper fingers).
+
+    Locked joints stay at their neutral value (zero angle, or (cos, sin) = (1, 0) for a continuous
+    joint).
+    """
     model = robot.model
-    parent = model.frames[model.getFrameId(robot.camera_frame)].parentJoint
+    parent = model.frames[frame_id(model, robot.camera_frame)].parentJoint
     chain = set(model.supports[parent])
     for joint_id in chain - {0}:
         if model.joints[joint_id].shortname() not in SUPPORTED_JOINTS:
             raise InvalidInput(
                 f"joint {model.names[joint_id]!r} is {model.joints[joint_id].shortname()}; "
-                "pinocal calibrates revolute and prismatic joints only"
+                "pinocal calibrates revolute (bounded or continuous) and prismatic joints only"
             )
     lock = [j for j in range(1, model.njoints) if j not in chain]
     if not lock:
         return robot.with_model(model.copy())
-    reduced = pin.buildReducedModel(model, lock, pin.neutral(model))
     locked = tuple(model.names[j] for j in lock)
+    reduced = pin.buildReducedModel(_unclash(model, lock), lock, pin.neutral(model))
     log.info("locked joints off the camera chain: %s", ", ".join(locked))
     return Robot(reduced, robot.camera_frame, robot.name, robot.urdf, locked)
+
+
+def _unclash(model: pin.Model, joints: list[int]) -> pin.Model:
+    """A copy whose joints ``joints`` no longer share their name with a link.
+
+    A locked joint becomes a frame of its own name, and ``pin.buildReducedModel`` then fails on a
+    URDF that names a link like that joint (so100's ``gripper``); the copy renames such joints
+    ``<name> (joint)``.
+    """
+    model = model.copy()
+    bodies = {frame.name for frame in model.frames if frame.type == pin.FrameType.BODY}
+    for j in joints:
+        name = model.names[j]
+        if name not in bodies:
+            continue
+        model.names[j] = f"{name} (joint)"
+        for k, frame in enumerate(model.frames):
+            if frame.name == name and frame.type == pin.FrameType.JOINT:
+                frame.name = model.names[j]
+                model.frames[k] = frame
+    return model
 
 
 def add_camera_offset(robot: Robot, offset: npt.ArrayLike, name: str = "camera") -> Robot:
@@ -180,12 +206,12 @@ def add_camera_offset(robot: Robot, offset: npt.ArrayLike, name: str = "camera")
     model = robot.model.copy()
     if model.existFrame(name):
         raise InvalidInput(f"cannot add camera frame {name!r}: the model already has one")
-    parent = model.frames[model.getFrameId(robot.camera_frame)]
+    parent = model.frames[robot.camera_frame_id]
     placement = parent.placement * pin.SE3(pin.rpy.rpyToMatrix(*offset[3:]), offset[:3])
     frame = pin.Frame(
         name,
         parent.parentJoint,
-        model.getFrameId(robot.camera_frame),
+        robot.camera_frame_id,
         placement,
         pin.FrameType.OP_FRAME,
     )
@@ -197,3 +223,57 @@ def camera_pose(robot: Robot, data: pin.Data, q: npt.ArrayLike) -> pin.SE3:
     """The camera pose oMt in the base at configuration q (a copy, safe to keep)."""
     pin.forwardKinematics(robot.model, data, np.asarray(q, dtype=float))
     return pin.updateFramePlacement(robot.model, data, robot.camera_frame_id).copy()
+
+
+def configuration_from_angles(robot: Robot, values: npt.ArrayLike) -> np.ndarray:
+    """Pinocchio configurations of joint values, one per joint: (..., nv) -> (..., nq).
+
+    A continuous joint's angle theta [rad] becomes (cos theta, sin theta); every other value
+    [rad or m] is copied.
+    """
+    values = np.asarray(values, dtype=float)
+    model = robot.model
+    if values.shape[-1:] != (model.nv,):
+        raise InvalidInput(
+            f"expected {model.nv} joint values per configuration, got {values.shape}"
+        )
+    qs = np.empty((*values.shape[:-1], model.nq))
+    for jmodel in model.joints[1:]:
+        angle = values[..., jmodel.idx_v]
+        if is_unbounded(jmodel):
+            qs[..., jmodel.idx_q], qs[..., jmodel.idx_q + 1] = np.cos(angle), np.sin(angle)
+        else:
+            qs[..., jmodel.idx_q] = angle
+    return qs
+
+
+def angles_from_configuration(robot: Robot, qs: npt.ArrayLike) -> np.ndarray:
+    """Joint values of Pinocchio configurations, one per joint: (..., nq) -> (..., nv).
+
+    A continuous joint's (cos, sin) becomes its angle in [-pi, pi] [rad].
+    """
+    qs = np.asarray(qs, dtype=float)
+    model = robot.model
+    if qs.shape[-1:] != (model.nq,):
+        raise InvalidInput(f"expected configurations of size {model.nq}, got {qs.shape}")
+    values = np.empty((*qs.shape[:-1], model.nv))
+    for jmodel in model.joints[1:]:
+        if is_unbounded(jmodel):
+            c, s = qs[..., jmodel.idx_q], qs[..., jmodel.idx_q + 1]
+            values[..., jmodel.idx_v] = np.arctan2(s, c)
+        else:
+            values[..., jmodel.idx_v] = qs[..., jmodel.idx_q]
+    return values
+
+
+def joint_limits(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
+    """Lower and upper joint values, shape (nv,) [rad or m]; -inf, inf for a continuous joint."""
+    model = robot.model
+    lower, upper = np.empty(model.nv), np.empty(model.nv)
+    for jmodel in model.joints[1:]:
+        if is_unbounded(jmodel):
+            lower[jmodel.idx_v], upper[jmodel.idx_v] = -np.inf, np.inf
+        else:
+            lower[jmodel.idx_v] = model.lowerPositionLimit[jmodel.idx_q]
+            upper[jmodel.idx_v] = model.upperPositionLimit[jmodel.idx_q]
+    return lower, upper

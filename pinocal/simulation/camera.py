@@ -9,7 +9,7 @@ import numpy.typing as npt
 import pinocchio as pin
 
 from pinocal.exceptions import InvalidInput
-from pinocal.model.robot import Robot, camera_pose
+from pinocal.model.robot import Robot, camera_pose, configuration_from_angles, joint_limits
 from pinocal.observations.measurements import Measurements, average_poses
 
 
@@ -77,6 +77,20 @@ def sees_plate(oMt: pin.SE3, plate: Plate, visibility: Visibility) -> bool:
     return bool(view <= visibility.max_view_angle and tilt <= visibility.max_tilt)
 
 
+def count_views(oMts: npt.ArrayLike, plate: Plate, visibility: Visibility) -> int:
+    """How many of the camera poses oMts, shape (S, 4, 4) [m], see the plate (as sees_plate)."""
+    oMts = np.asarray(oMts, dtype=float)
+    R, t = oMts[:, :3, :3], oMts[:, :3, 3]
+    centre = np.einsum("sji,sj->si", R, plate.oMc.translation - t)  # R^T (t_c - t)
+    distance = np.linalg.norm(centre, axis=1)
+    near = (distance >= visibility.min_distance) & (distance <= visibility.max_distance)
+    cos_view = centre[:, 2] / np.where(distance > 0, distance, 1.0)
+    cos_tilt = -(R[:, :, 2] @ plate.oMc.rotation[:, 2])  # plate normal vs -z_t
+    view = np.arccos(np.clip(cos_view, -1, 1)) <= visibility.max_view_angle
+    tilt = np.arccos(np.clip(cos_tilt, -1, 1)) <= visibility.max_tilt
+    return int(np.count_nonzero(near & view & tilt))
+
+
 def far_from_singular(robot: Robot, data: pin.Data, q: np.ndarray, threshold: float) -> bool:
     """Whether the smallest singular value of the camera Jacobian exceeds ``threshold``."""
     J = pin.computeFrameJacobian(robot.model, data, q, robot.camera_frame_id, pin.LOCAL)
@@ -84,8 +98,14 @@ def far_from_singular(robot: Robot, data: pin.Data, q: np.ndarray, threshold: fl
 
 
 def random_configuration(robot: Robot, rng: np.random.Generator) -> np.ndarray:
-    """A uniform configuration within the joint limits."""
-    return rng.uniform(robot.model.lowerPositionLimit, robot.model.upperPositionLimit)
+    """A configuration q (nq,) with joint values uniform within the limits.
+
+    A continuous joint, whose limits are infinite, turns uniformly in [-pi, pi] [rad].
+    """
+    lower, upper = joint_limits(robot)
+    unbounded = np.isinf(lower) | np.isinf(upper)
+    lower, upper = np.where(unbounded, -np.pi, lower), np.where(unbounded, np.pi, upper)
+    return configuration_from_angles(robot, rng.uniform(lower, upper))
 
 
 def sample_calibration_configurations(
