@@ -143,13 +143,13 @@ def simulate_dataset(
     """
     if qs is None and n_poses < 2:
         raise InvalidInput(f"--n-poses must be at least 2, got {n_poses}")
+    true = model.apply(p_true)  # the real camera sees the target with its true mount
     if qs is not None:
         qs = np.asarray(qs, dtype=float)
     elif observation == "target-in-camera":
-        qs = sample_calibration_configurations(model.robot, plate, n_poses, rng)
+        qs = sample_calibration_configurations(true, plate, n_poses, rng)
     else:
-        qs = sample_reference_configurations(model.robot, n_poses, rng)
-    true = model.apply(p_true)
+        qs = sample_reference_configurations(true, n_poses, rng)
     if observation == "target-in-camera":
         raw = simulate_raw(true, plate, qs, rng, noise, repetitions)
     else:
