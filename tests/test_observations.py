@@ -190,3 +190,70 @@ def test_hand_eye_start_reaches_the_optimum_of_a_start_at_the_truth(kind, degree
         poses = Kinematics(model).poses(result.parameters, new_qs)
         fits.append(problem.kind.measure(new_qs, poses, problem.nuisance(result.x)).tMc)
     assert np.abs(fits[0] - fits[1]).max() < 1e-9
+
+
+def test_corrected_urdf_marker_links_reproduce_held_out_points(tmp_path):
+    """point-in-tracker through the CLI: the corrected URDF's marker links, seen from the fitted
+    tracker pose, give the held-out tracker readings (noise-free) to 1e-9 m."""
+    import json
+
+    from pinocal.cli import main
+    from pinocal.observations.datafile import read_measurements
+
+    data = tmp_path / "d.csv"
+    common = ["--robot", "ur5", "--observation", "point-in-tracker"]
+    assert (
+        main(
+            [
+                "simulate",
+                *common,
+                "--noise-mm",
+                "0",
+                "--repetitions",
+                "1",
+                "--n-poses",
+                "25",
+                "--holdout",
+                "15",
+                "--seed",
+                "3",
+                "--out",
+                str(data),
+            ]
+        )
+        == 0
+    )
+    out = tmp_path / "out"
+    held = data.with_name("d.holdout.csv")
+    assert (
+        main(
+            [
+                "calibrate",
+                *common,
+                "--data",
+                str(data),
+                "--validate",
+                str(held),
+                "--out",
+                str(out),
+                "-q",
+            ]
+        )
+        == 0
+    )
+    record = json.loads((out / "calibration.json").read_text())
+    assert record["observation"] == "point-in-tracker" and len(record["points"]) == 3
+    pose = record["fixed_frame_pose"]
+    oMw = pin.XYZQUATToSE3(np.array(pose["xyz"] + pose["quat_xyzw"]))
+    model = pin.buildModelFromUrdf(str(out / record["corrected_urdf"]))
+    model_data = model.createData()
+    measured = read_measurements(held, load_robot("ur5"), "point-in-tracker")
+    full_q = pin.neutral(model)
+    names = load_robot("ur5").joint_names
+    for k, i, xyz in zip(measured.config, measured.point, measured.xyz, strict=True):
+        for name, value in zip(names, measured.qs[k], strict=True):
+            full_q[model.joints[model.getJointId(name)].idx_q] = value
+        pin.framesForwardKinematics(model, model_data, full_q)
+        marker = model.getFrameId(f"{record['corrected_frame']}_marker_{measured.point_ids[i]}")
+        predicted = oMw.actInv(model_data.oMf[marker].translation)
+        assert np.abs(predicted - xyz).max() < 1e-9

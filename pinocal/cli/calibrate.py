@@ -341,7 +341,7 @@ def _read_truth(path: Path | None, names: tuple[str, ...]) -> dict | None:
 def run_calibrate(args: argparse.Namespace) -> int:
     """``pinocal calibrate``: identify, write calibration.json and the corrected URDF."""
     from pinocal.io import check_output_dir, staged_output_dir, write_json_atomic, write_text_atomic
-    from pinocal.model.urdf_writer import corrected_urdf
+    from pinocal.model.urdf_writer import add_marker_links, corrected_urdf
     from pinocal.observations.datafile import read_measurements
     from pinocal.report.html import write_calibration_report
     from pinocal.workflows.pipeline import calibration_record, make_error_model, run_calibration
@@ -378,8 +378,12 @@ def run_calibrate(args: argparse.Namespace) -> int:
     with staged_output_dir(args.out, args.force) as staging:
         if cal.result.success:
             text, camera = corrected_urdf(robot, cal.calibrated)
+            if record.get("points"):
+                text = add_marker_links(text, camera, record["points"])
             write_text_atomic(staging / urdf_name, text)
-            record.update(corrected_urdf=urdf_name, corrected_camera_frame=camera)
+            record.update(
+                corrected_urdf=urdf_name, corrected_camera_frame=camera, corrected_frame=camera
+            )
         write_json_atomic(staging / "calibration.json", record)
         timing = {"time_s": cal.result.time_s, "nit": cal.result.nit}
         write_json_atomic(staging / "timing.json", timing)

@@ -63,6 +63,20 @@ def corrected_urdf(nominal: Robot, calibrated: Robot) -> tuple[str, str]:
     return _add_mount(text, body.name, name, body.placement.actInv(placement)), name
 
 
+def add_marker_links(text: str, parent: str, points: dict[str, list[float]]) -> str:
+    """The URDF text with a link ``<parent>_marker_<id>`` on a fixed joint per marker.
+
+    Args:
+        text: URDF text (e.g. from :func:`corrected_urdf`).
+        parent: The link of the measured frame the markers are fixed to.
+        points: Marker id -> position [x, y, z] in ``parent`` [m].
+    """
+    for marker, xyz in points.items():
+        origin = pin.SE3(np.eye(3), np.asarray(xyz, dtype=float))
+        text = _add_mount(text, parent, f"{parent}_marker_{marker}", origin)
+    return text
+
+
 def _read(path: Path) -> str:
     try:
         text = path.read_bytes().decode("utf-8")  # no newline translation: CRLF files stay CRLF
