@@ -2,7 +2,15 @@
 
 from __future__ import annotations
 
+import logging
+from collections.abc import Iterator
+from contextlib import contextmanager
 from typing import Any
+
+log = logging.getLogger(__name__)
+
+#: Bars being shown, innermost last: :func:`stage` writes on them.
+_ACTIVE: list[Progress] = []
 
 
 class Progress:
@@ -10,10 +18,12 @@ class Progress:
 
     def __init__(self, total: int, desc: str, enabled: bool = True):
         self._bar: Any = None
+        self._desc = desc
         if enabled:
             from tqdm.auto import tqdm
 
             self._bar = tqdm(total=total, desc=desc, leave=False, dynamic_ncols=True)
+            _ACTIVE.append(self)
 
     def update(self, n: int = 1, **postfix: float) -> None:
         """Advance by n steps and show the given figures."""
@@ -26,9 +36,41 @@ class Progress:
         """Remove the bar."""
         if self._bar is not None:
             self._bar.close()
+            if self in _ACTIVE:
+                _ACTIVE.remove(self)
+
+    def _show(self, message: str) -> None:
+        self._bar.set_description_str(f"{self._desc}: {message}")
+
+    def _restart_clock(self) -> None:
+        """Forget the time spent so far, so that the rate and ETA measure the work alone."""
+        bar = self._bar
+        bar.set_description_str(self._desc, refresh=False)
+        bar.start_t = bar.last_print_t = bar._time()
+        bar.last_print_n = bar.n
+        bar.refresh()
 
     def __enter__(self) -> Progress:
         return self
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+@contextmanager
+def stage(message: str) -> Iterator[None]:
+    """Say what a one-off wait is (e.g. ``compiling kernels (first run only)``).
+
+    On the bars being shown, the message replaces the misleading rate while the block runs, and
+    their clocks restart after it; with no bar, the message is logged (INFO).
+    """
+    bars = [progress for progress in _ACTIVE if progress._bar is not None]
+    if not bars:
+        log.info("%s", message)
+    for progress in bars:
+        progress._show(message)
+    try:
+        yield
+    finally:
+        for progress in bars:
+            progress._restart_clock()

@@ -9,7 +9,8 @@ from __future__ import annotations
 import argparse
 import logging
 import sys
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 
 from pinocal.exceptions import PinocalError
@@ -69,7 +70,8 @@ def _view(args: argparse.Namespace) -> int:
         while True:
             time.sleep(1.0)
     except KeyboardInterrupt:
-        return 0
+        print(f"stopped the Meshcat view of {args.folder}", file=sys.stderr)
+        return 130  # the shell's code for Ctrl-C, as every other subcommand
     finally:
         viewer.stop(vis)
 
@@ -126,14 +128,24 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _log_level(args: argparse.Namespace) -> int:
+    """ERROR with --quiet (silent except errors), INFO with --verbose, else WARNING."""
+    if getattr(args, "quiet", False):
+        return logging.ERROR
+    return logging.INFO if args.verbose else logging.WARNING
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI; returns the exit code."""
     parser = build_parser()
     args = parser.parse_args(argv)
-    logging.basicConfig(
-        level=logging.INFO if args.verbose else logging.WARNING,
-        format="%(levelname)s %(name)s: %(message)s",
-    )
+    level = _log_level(args)
+    logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
+    with _logging_at(level):
+        return _run(args)
+
+
+def _run(args: argparse.Namespace) -> int:
     try:
         return int(args.run(args))
     except PinocalError as exc:
@@ -145,3 +157,19 @@ def main(argv: Sequence[str] | None = None) -> int:
         )
         return 130
 
+
+@contextmanager
+def _logging_at(level: int) -> Iterator[None]:
+    """pinocal's and Python's warnings at ``level`` during one command (restored after it, for
+    callers of main() such as tests): basicConfig does nothing once logging is configured."""
+    loggers = [logging.getLogger(name) for name in ("pinocal", "py.warnings")]
+    before = [logger.level for logger in loggers]
+    logging.captureWarnings(True)
+    for logger in loggers:
+        logger.setLevel(level)
+    try:
+        yield
+    finally:
+        logging.captureWarnings(False)
+        for logger, old in zip(loggers, before, strict=True):
+            logger.setLevel(old)

@@ -31,6 +31,7 @@ import importlib
 import logging
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 from types import ModuleType
 from typing import TYPE_CHECKING
 
@@ -45,6 +46,7 @@ from pinocal.model.error_models.dh import DHErrorModel
 from pinocal.model.error_models.generic import GenericErrorModel
 from pinocal.model.robot import Robot
 from pinocal.observations.target_in_camera import pairs
+from pinocal.progress import stage
 
 if TYPE_CHECKING:
     from pinocal.fit.problem import Problem
@@ -555,6 +557,15 @@ def _compiled_placements(
     return other
 
 
+def _compile_message(kernel: Callable) -> str:
+    """What the first call of a numba kernel in this process will do: compile, or load."""
+    try:
+        cached = Path(kernel._cache._cache_file._index_path).is_file()  # numba internals
+    except AttributeError:
+        cached = False
+    return "loading compiled kernels" if cached else "compiling kernels (first run only)"
+
+
 class BatchCost:
     """``Problem.cost`` of many unknown vectors at once (a callable, built once per problem).
 
@@ -616,6 +627,14 @@ class BatchCost:
     def _compiled_costs(self, xs: np.ndarray) -> np.ndarray:
         """Steps 1-4 in :mod:`pinocal.model.batch_numba`; particles whose errors turn by ~pi (which
         ``pin.log3`` handles, not the kernels) are recomputed in numpy."""
+        main = self._kernels.plate_costs if self._compiled.oMc0 is not None else None
+        main = main or self._kernels.relative_costs
+        if not main.signatures:  # seconds, once per process: say so rather than show an ETA
+            with stage(_compile_message(main)):
+                return self._run_kernels(xs)
+        return self._run_kernels(xs)
+
+    def _run_kernels(self, xs: np.ndarray) -> np.ndarray:
         c, kernels = self._compiled, self._kernels
         placed = c.chain_placements(c.placements(c.parameters(xs)))
         out, near_pi = np.empty(len(xs)), np.zeros(len(xs), dtype=np.bool_)
