@@ -1,0 +1,196 @@
+"""The ``plan`` subcommand: which configurations to record, written as a plan file and plan.json."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from pinocal.exceptions import InvalidInput
+
+if TYPE_CHECKING:  # numpy and pinocchio load when plan runs, not for --help
+    import numpy as np
+
+log = logging.getLogger("pinocal")
+KIND_CHOICES = ("target-in-camera", "tool-in-tracker", "point-in-tracker")
+
+
+def numbers(count: int | None):  # noqa: ANN201 - an argparse type
+    """An argparse type: ``count`` comma-separated finite numbers (any count if None)."""
+
+    def parse(text: str) -> np.ndarray:
+        import numpy as np
+
+        try:
+            values = np.array([float(v) for v in text.split(",")])
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"expected comma-separated numbers, got {text!r}"
+            ) from None
+        if (count is not None and values.shape != (count,)) or not np.all(np.isfinite(values)):
+            raise argparse.ArgumentTypeError(f"expected {count} finite numbers, got {text!r}")
+        return values
+
+    return parse
+
+
+def markers(text: str) -> np.ndarray:
+    """Parse ``x,y,z;x,y,z;...`` marker positions in the measured frame [m]."""
+    import numpy as np
+
+    return np.array([numbers(3)(part) for part in text.split(";") if part.strip()])
+
+
+def floor(text: str) -> float | None:
+    """Parse the floor height [m], or ``none``."""
+    if text.strip().lower() == "none":
+        return None
+    value = numbers(1)(text)[0]
+    return float(value)
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Register ``plan``."""
+    p = sub.add_parser("plan", help="plan the calibration configurations: safe and informative")
+    which = p.add_mutually_exclusive_group(required=True)
+    which.add_argument("--robot", help="robot name: space_arm or an example-robot-data name")
+    which.add_argument("--urdf", type=Path, help="path of a URDF file")
+    p.add_argument("--frame", "--camera-frame", dest="frame", help="measured frame (camera/tool)")
+    p.add_argument(
+        "--offset",
+        "--camera-offset",
+        dest="offset",
+        type=numbers(6),
+        metavar="X,Y,Z,R,P,Y",
+        help="nominal camera/tool mount relative to --frame [m, rad, URDF rpy]",
+    )
+    p.add_argument("--error-model", default="generic", choices=("generic", "dh"))
+    p.add_argument("--observation", default="target-in-camera", choices=KIND_CHOICES)
+    p.add_argument(
+        "--plate",
+        type=numbers(6),
+        metavar="X,Y,Z,R,P,Y",
+        help="target (or tracker) pose in the base [m, rad] (default: chosen automatically)",
+    )
+    p.add_argument(
+        "--markers",
+        type=markers,
+        default="0,0,0",  # a string default goes through type=markers: no numpy at import
+        metavar="X,Y,Z;...",
+        help="point-in-tracker: marker positions in the measured frame [m] (default 0,0,0)",
+    )
+    p.add_argument("--n-poses", type=int, default=20, help="configurations to plan (default 20)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--criterion", default="D", choices=("D", "E", "A"), help="default D")
+    p.add_argument("--candidates", type=int, default=5000, help="candidate pool (default 5000)")
+    p.add_argument("--fov", type=float, help="full view-cone angle [deg] (camera 60, tracker 90)")
+    p.add_argument(
+        "--range",
+        type=numbers(2),
+        metavar="MIN,MAX",
+        help="distance range of the seen points [m] (camera 0.3,1.5; tracker 0.5,far side)",
+    )
+    p.add_argument("--max-tilt", type=float, help="largest target tilt [deg] (60; tracker 80)")
+    p.add_argument(
+        "--floor", type=floor, default=0.0, help="floor height in the base [m], or none (default 0)"
+    )
+    p.add_argument("--existing", type=Path, help="measurement or plan file to add to")
+    p.add_argument("--noise-mm", type=float, default=0.8, help="sensor position noise [mm]")
+    p.add_argument("--noise-deg", type=float, default=0.1, help="sensor angle noise [deg]")
+    p.add_argument("--out", type=Path, required=True, help="plan CSV; plan.json goes beside it")
+    p.add_argument("--force", action="store_true", help="overwrite existing files")
+    p.set_defaults(run=run_plan)
+
+
+def json_path(out: Path) -> Path:
+    """Where ``plan`` writes its record: ``<stem>.json`` beside the plan CSV."""
+    return out.with_name(out.stem + ".json")
+
+
+def _setup(args: argparse.Namespace, robot, rng: np.random.Generator):  # noqa: ANN001, ANN202
+    import numpy as np
+    import pinocchio as pin
+
+    from pinocal.plan.candidates import Setup, View, tracker_view
+    from pinocal.plan.plan import default_fixed_frame
+
+    camera = args.observation == "target-in-camera"
+    defaults = View() if camera else tracker_view()
+    if args.plate is not None:
+        oMt = pin.SE3(pin.rpy.rpyToMatrix(*args.plate[3:]), args.plate[:3])
+        far = defaults.max_range
+    else:
+        oMt, far = default_fixed_frame(robot, args.observation, rng)
+        far = defaults.max_range if camera else far
+    low, high = args.range if args.range is not None else (defaults.min_range, far)
+    view = View(
+        fov=np.deg2rad(args.fov) if args.fov is not None else defaults.fov,
+        min_range=float(low),
+        max_range=float(high),
+        max_tilt=np.deg2rad(args.max_tilt) if args.max_tilt is not None else defaults.max_tilt,
+    )
+    return Setup(args.observation, oMt, view, markers=args.markers, floor=args.floor)
+
+
+def run_plan(args: argparse.Namespace) -> int:
+    """``pinocal plan``: plan.csv (pose + joint columns, in visiting order) and plan.json."""
+    import numpy as np
+    import pinocchio as pin
+
+    from pinocal.io import write_json_atomic
+    from pinocal.model.robot import load_robot
+    from pinocal.plan.plan import plan_calibration, plan_record
+    from pinocal.plan.planfile import read_plan, write_plan
+    from pinocal.simulation.camera import NoiseModel
+    from pinocal.workflows.pipeline import make_error_model
+
+    record_path = json_path(args.out)
+    for path in (args.out, record_path):
+        if path.exists() and not args.force:
+            raise InvalidInput(f"{path}: exists; use --force to overwrite")
+    if args.noise_mm <= 0 or args.noise_deg <= 0:
+        raise InvalidInput("--noise-mm and --noise-deg must be > 0 to plan")
+    robot = load_robot(args.robot or args.urdf, args.frame, args.offset)
+    model = make_error_model(robot, args.error_model)
+    rng = np.random.default_rng(args.seed)
+    setup = _setup(args, robot, rng)
+    existing = read_plan(args.existing, robot) if args.existing else None
+    noise = NoiseModel(args.noise_mm * 1e-3, float(np.deg2rad(args.noise_deg)))
+    plan = plan_calibration(
+        model, setup, args.n_poses, rng, args.criterion, args.candidates, existing, noise
+    )
+    record = plan_record(plan, model)
+    record.update(
+        robot=robot.name,
+        measured_frame=robot.camera_frame,
+        fixed_frame_pose=[float(v) for v in pin.SE3ToXYZQUAT(setup.oMt)],
+        seed=args.seed,
+        existing=str(args.existing) if args.existing else None,
+        noise={"sigma_position_mm": args.noise_mm, "sigma_angle_deg": args.noise_deg},
+    )
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    write_plan(args.out, robot, plan.qs)
+    write_json_atomic(record_path, record)
+    print(summary(record))
+    print(f"wrote {len(plan.qs)} configurations to {args.out}; predictions in {record_path}")
+    return 0
+
+
+def summary(record: dict) -> str:
+    """Plan against random: criterion and predicted pose error."""
+    p, r = record["planned"], record["random"]
+    pe, re = p["predicted_pose_error"], r["predicted_pose_error"]
+    return "\n".join(
+        [
+            f"{record['robot']}: {record['n_poses']} planned configurations "
+            f"({record['observation']}, criterion {record['criterion']}, "
+            f"{len(record['identified'])} identified parameters, "
+            f"{record['n_candidates']} candidates)",
+            f"criterion {record['criterion']}: planned {p['criterion']:.4g}, random "
+            f"{r['criterion']:.4g}; O1 {p['o1']:.3g} vs {r['o1']:.3g}",
+            f"predicted RMS pose error: planned {pe['position_rms_mm']:.3f} mm "
+            f"{pe['orientation_rms_mrad']:.3f} mrad; random {re['position_rms_mm']:.3f} mm "
+            f"{re['orientation_rms_mrad']:.3f} mrad",
+        ]
+    )

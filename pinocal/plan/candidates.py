@@ -1,0 +1,396 @@
+"""The candidate pool: random configurations that are safe and see the target.
+
+A candidate is inside the joint limits (sampled uniformly within them), away from singularity, in
+view of the sensor, and free of collision: between the arm's own links (the URDF's collision
+geometry through Pinocchio and coal, pairs disabled by the robot's SRDF or, without one, adjacent
+links skipped), with the floor (a half-space) and with the target (a box). A URDF without collision
+geometry is checked on its joint and measured-frame origins against the floor and the target only.
+
+The view is a cone of full angle ``fov`` on the sensor's z axis and a distance range. For
+``target-in-camera`` the sensor is the camera (the measured frame) and the points that must be seen
+are the plate centre and corners; for the tracker kinds the sensor is the fixed tracker and the
+points are the markers (``point-in-tracker``) or the measured frame's origin (``tool-in-tracker``).
+The tilt is the angle between the seen frame's z axis (plate normal, or the measured frame's z)
+and the line of sight back to the sensor.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import numpy.typing as npt
+import pinocchio as pin
+
+from pinocal.exceptions import InvalidInput
+from pinocal.model.robot import Robot, configuration_from_angles, joint_limits
+
+log = logging.getLogger(__name__)
+CAMERA_KIND = "target-in-camera"
+PLATE_THICKNESS = 0.01  # [m] of the target box behind the plate surface
+TRACKER_BOX = 0.2  # [m] edge of the box that stands for a tracker, behind its origin
+FLOOR_BOX = np.array([100.0, 100.0, 1.0])  # [m] the floor: a slab whose top is the floor plane
+
+
+@dataclass(frozen=True)
+class View:
+    """When the sensor sees the target.
+
+    Attributes:
+        fov: Full angle of the view cone about the sensor's z axis [rad].
+        min_range, max_range: Distance range of every seen point from the sensor [m].
+        max_tilt: Largest angle between the seen frame's z axis and the line of sight [rad].
+        min_singular_value: Smallest singular value of the measured frame's 6 x nq Jacobian
+            (keeps candidates away from singular configurations).
+    """
+
+    fov: float = np.deg2rad(60.0)
+    min_range: float = 0.3
+    max_range: float = 1.5
+    max_tilt: float = np.deg2rad(60.0)
+    min_singular_value: float = 0.05
+
+    def __post_init__(self) -> None:
+        if not 0.0 < self.fov < np.pi:
+            raise InvalidInput(f"fov must be in (0, 180) deg, got {np.rad2deg(self.fov):g}")
+        if not 0.0 <= self.min_range < self.max_range:
+            raise InvalidInput(
+                f"range must satisfy 0 <= min < max, got {self.min_range:g}, {self.max_range:g} m"
+            )
+
+
+def tracker_view() -> View:
+    """Defaults for a fixed tracker: a wide cone and a long range."""
+    return View(fov=np.deg2rad(90.0), min_range=0.5, max_range=5.0, max_tilt=np.deg2rad(80.0))
+
+
+def _plate_points(size: float) -> np.ndarray:
+    h = size / 2
+    return np.array([[0, 0, 0], [h, h, 0], [-h, h, 0], [-h, -h, 0], [h, -h, 0]], dtype=float)
+
+
+@dataclass(frozen=True)
+class Setup:
+    """Where the fixed frame is and what must be seen.
+
+    Attributes:
+        observation: Observation kind (``target-in-camera``, ``tool-in-tracker``,
+            ``point-in-tracker``).
+        oMt: Pose of the fixed frame in the base: the plate (camera kinds) or the tracker [m].
+        view: Visibility limits.
+        plate_size: Edge of the square plate [m] (camera kind).
+        markers: Marker positions in the measured frame, shape (K, 3) [m] (point kind).
+        floor: Height of the floor plane in the base frame [m]; None for no floor.
+        clearance: Margin kept from the floor and the target [m].
+    """
+
+    observation: str
+    oMt: pin.SE3
+    view: View = field(default_factory=View)
+    plate_size: float = 0.3
+    markers: np.ndarray = field(default_factory=lambda: np.zeros((1, 3)))
+    floor: float | None = 0.0
+    clearance: float = 0.01
+
+    @property
+    def seen_points(self) -> np.ndarray:
+        """Points that must be in view, in the seen frame (plate or measured frame), (P, 3)."""
+        if self.observation == CAMERA_KIND:
+            return _plate_points(self.plate_size)
+        if self.observation == "point-in-tracker":
+            return np.asarray(self.markers, dtype=float).reshape(-1, 3)
+        return np.zeros((1, 3))
+
+
+def in_view(sMg: np.ndarray, points: np.ndarray, view: View) -> np.ndarray:
+    """Which poses of a seen frame g put every one of its points in the view of the sensor s.
+
+    Args:
+        sMg: Poses of the seen frame in the sensor frame, homogeneous, shape (B, 4, 4) [m].
+        points: Points in the seen frame, (P, 3) [m]; the first one is its centre for the tilt.
+        view: The limits.
+
+    Returns:
+        Shape (B,) booleans.
+    """
+    R, t = sMg[:, :3, :3], sMg[:, :3, 3]
+    p = np.einsum("bij,pj->bpi", R, points) + t[:, None, :]  # (B, P, 3)
+    distance = np.linalg.norm(p, axis=2)
+    ok = np.all((distance >= view.min_range) & (distance <= view.max_range), axis=1)
+    ok &= np.all(p[:, :, 2] >= distance * np.cos(view.fov / 2), axis=1)
+    facing = -np.einsum("bi,bi->b", R[:, :, 2], p[:, 0]) / np.maximum(distance[:, 0], 1e-12)
+    return ok & (facing >= np.cos(view.max_tilt))
+
+
+def sees(oMfs: np.ndarray, setup: Setup) -> np.ndarray:
+    """Which measured-frame poses oMf (B, 4, 4) see the fixed frame (see the module docstring)."""
+    oMt = setup.oMt.homogeneous
+    if setup.observation == CAMERA_KIND:
+        sMg = np.linalg.inv(oMfs) @ oMt
+    else:
+        sMg = np.linalg.inv(oMt) @ oMfs
+    return in_view(sMg, setup.seen_points, setup.view)
+
+
+def target_box(setup: Setup) -> tuple[pin.SE3, np.ndarray]:
+    """Pose in the base and edge lengths [m] of the box that stands for the fixed frame's body."""
+    if setup.observation == CAMERA_KIND:
+        size = np.array([setup.plate_size, setup.plate_size, PLATE_THICKNESS])
+    else:
+        size = np.full(3, TRACKER_BOX)
+    centre = pin.SE3(np.eye(3), np.array([0.0, 0.0, -size[2] / 2]))
+    return setup.oMt * centre, size
+
+
+def package_dirs(urdf: Path) -> list[str]:
+    """Folders that may hold the URDF's ``package://`` meshes: its ancestors.
+
+    example-robot-data's meshes resolve from the folder that contains ``example-robot-data/``
+    (STACK.md); a ROS-style package resolves from its parent.
+    """
+    return [str(p) for p in Path(urdf).resolve().parents][:8]
+
+
+def find_srdf(robot: Robot) -> Path | None:
+    """The robot's SRDF (disabled collision pairs): example-robot-data's, or ``../srdf/<stem>``."""
+    if robot.urdf is None:
+        return None
+    try:
+        from example_robot_data import robots_loader
+
+        loader = robots_loader.ROBOTS.get(robot.name)
+        path = Path(loader().srdf_path) if loader is not None else None
+    except Exception as exc:  # noqa: BLE001 - a loader that fails is no SRDF
+        log.debug("no SRDF from example-robot-data for %s: %s", robot.name, exc)
+        path = None
+    if path is not None and path.is_file():
+        return path
+    guess = Path(robot.urdf).parent.parent / "srdf" / f"{Path(robot.urdf).stem}.srdf"
+    return guess if guess.is_file() else None
+
+
+class CollisionChecker:
+    """Self-, floor and target collision of configurations (see the module docstring).
+
+    It owns its geometry model and data; :meth:`free` only reads the configuration.
+
+    Attributes:
+        n_geometries: Collision geometries of the arm (0 if the URDF has none).
+        n_pairs: Collision pairs checked.
+        srdf: The SRDF used to disable pairs, if any.
+    """
+
+    def __init__(self, robot: Robot, setup: Setup, srdf: Path | None = None):
+        self.robot, self.setup = robot, setup
+        self.model = robot.model
+        self.data = self.model.createData()
+        self.geom = self._arm_geometry()
+        self.n_geometries = self.geom.ngeoms
+        self.srdf = srdf if srdf is not None else find_srdf(robot)
+        self._self_pairs()
+        self._environment_pairs()
+        self.n_pairs = len(self.geom.collisionPairs)
+        self.geom_data = self.geom.createData()
+        box_pose, size = target_box(setup)
+        self._box_inverse, self._box_half = box_pose.inverse(), size / 2 + setup.clearance
+
+    def _arm_geometry(self) -> pin.GeometryModel:
+        if self.robot.urdf is None:
+            return pin.GeometryModel()
+        try:
+            return pin.buildGeomFromUrdf(
+                self.model,
+                str(self.robot.urdf),
+                pin.GeometryType.COLLISION,
+                package_dirs=package_dirs(self.robot.urdf),
+            )
+        except (RuntimeError, ValueError, OSError) as exc:
+            log.warning("%s: no collision geometry (%s)", self.robot.urdf, exc)
+            return pin.GeometryModel()
+
+    def _self_pairs(self) -> None:
+        if self.geom.ngeoms == 0:
+            log.warning("%s has no collision geometry: self-collision not checked", self.robot.name)
+            return
+        self.geom.addAllCollisionPairs()  # skips geometries of the same joint
+        if self.srdf is not None:
+            pin.removeCollisionPairs(self.model, self.geom, str(self.srdf))
+            return
+        parents = self.model.parents
+        for pair in list(self.geom.collisionPairs):
+            a = self.geom.geometryObjects[pair.first].parentJoint
+            b = self.geom.geometryObjects[pair.second].parentJoint
+            if parents[a] == b or parents[b] == a:
+                self.geom.removeCollisionPair(pair)
+
+    def _environment_pairs(self) -> None:
+        import coal
+
+        n_arm = self.geom.ngeoms
+        box_pose, size = target_box(self.setup)
+        margin = self.setup.clearance
+        box = pin.GeometryObject("target", 0, 0, box_pose, coal.Box(*(size + 2 * margin)))
+        box_id = self.geom.addGeometryObject(box)
+        floor_id = None
+        if self.setup.floor is not None:
+            # A large thin box, not a coal.Halfspace: mesh-halfspace tests every triangle.
+            top = self.setup.floor + margin
+            under = pin.SE3(np.eye(3), np.array([0.0, 0.0, top - FLOOR_BOX[2] / 2]))
+            floor = pin.GeometryObject("floor", 0, 0, under, coal.Box(*FLOOR_BOX))
+            floor_id = self.geom.addGeometryObject(floor)
+        for i in range(n_arm):
+            joint = self.geom.geometryObjects[i].parentJoint
+            self.geom.addCollisionPair(pin.CollisionPair(i, box_id))
+            if floor_id is not None and joint > 1:  # the base and first link stand on the floor
+                self.geom.addCollisionPair(pin.CollisionPair(i, floor_id))
+
+    def free(self, q: npt.ArrayLike) -> bool:
+        """Whether configuration q (nq,) collides with nothing."""
+        q = np.asarray(q, dtype=float)
+        if self.n_geometries:
+            return not pin.computeCollisions(
+                self.model, self.data, self.geom, self.geom_data, q, True
+            )
+        return self._origins_free(q)
+
+    def _origins_free(self, q: np.ndarray) -> bool:
+        """Without geometry: joint origins (below the first) and the measured frame, as points."""
+        pin.forwardKinematics(self.model, self.data, q)
+        pin.updateFramePlacements(self.model, self.data)
+        points = [self.data.oMi[j].translation for j in range(2, self.model.njoints)]
+        points.append(self.data.oMf[self.robot.camera_frame_id].translation)
+        points = np.array(points)
+        floor = self.setup.floor
+        if floor is not None and np.any(points[:, 2] < floor + self.setup.clearance):
+            return False
+        local = points @ self._box_inverse.rotation.T + self._box_inverse.translation
+        return not np.any(np.all(np.abs(local) <= self._box_half, axis=1))
+
+
+@dataclass(frozen=True)
+class Candidates:
+    """A pool of safe, visible configurations.
+
+    Attributes:
+        qs: Configurations, shape (C, nq) [rad or m].
+        tried: Configurations sampled to find them.
+        rejected: How many were rejected by each test (``view``, ``singular``, ``collision``).
+    """
+
+    qs: np.ndarray
+    tried: int
+    rejected: dict[str, int]
+
+    def __len__(self) -> int:
+        return len(self.qs)
+
+
+def sample_angles(robot: Robot, n: int, rng: np.random.Generator) -> np.ndarray:
+    """n joint-value vectors uniform within the limits, (n, nv); continuous joints in [-pi, pi]."""
+    lower, upper = _bounds(robot)
+    return rng.uniform(lower, upper, size=(n, robot.model.nv))
+
+
+def _bounds(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
+    lower, upper = joint_limits(robot)
+    unbounded = np.isinf(lower) | np.isinf(upper)
+    return np.where(unbounded, -np.pi, lower), np.where(unbounded, np.pi, upper)
+
+
+def _steps(robot: Robot, parents: np.ndarray, rng: np.random.Generator, step: float) -> np.ndarray:
+    """Random joint-space steps from ``parents`` (B, nv), clipped to the limits."""
+    lower, upper = _bounds(robot)
+    sigma = np.minimum(step, 0.1 * (upper - lower))  # [rad], or [m] for a short prismatic joint
+    moved = parents + rng.normal(0.0, 1.0, parents.shape) * sigma
+    return np.clip(moved, lower, upper)
+
+
+class _Pool:
+    """Accumulates safe visible joint-value vectors, counting why the others were rejected."""
+
+    def __init__(self, robot: Robot, setup: Setup, checker: CollisionChecker):
+        self.robot, self.setup, self.checker = robot, setup, checker
+        self.data = robot.model.createData()
+        self.frame = robot.camera_frame_id
+        self.found: list[np.ndarray] = []
+        self.tried = 0
+        self.rejected = {"view": 0, "singular": 0, "collision": 0}
+
+    def offer(self, angles: np.ndarray, n: int) -> None:
+        """Test joint-value vectors (B, nv) in order, keeping the good ones until n are kept."""
+        model, frame = self.robot.model, self.frame
+        qs = configuration_from_angles(self.robot, angles)
+        oMfs = np.empty((len(qs), 4, 4))
+        for k, q in enumerate(qs):
+            pin.forwardKinematics(model, self.data, q)
+            oMfs[k] = pin.updateFramePlacement(model, self.data, frame).homogeneous
+        visible = sees(oMfs, self.setup)
+        for k in range(len(qs)):
+            self.tried += 1
+            if not visible[k]:
+                self.rejected["view"] += 1
+            elif not self._far_from_singular(qs[k]):
+                self.rejected["singular"] += 1
+            elif not self.checker.free(qs[k]):
+                self.rejected["collision"] += 1
+            else:
+                self.found.append(angles[k])
+                if len(self.found) == n:
+                    return
+
+    def _far_from_singular(self, q: np.ndarray) -> bool:
+        J = pin.computeFrameJacobian(self.robot.model, self.data, q, self.frame, pin.LOCAL)
+        return bool(np.linalg.svd(J, compute_uv=False)[-1] > self.setup.view.min_singular_value)
+
+
+def candidate_pool(
+    robot: Robot,
+    setup: Setup,
+    n: int,
+    rng: np.random.Generator,
+    checker: CollisionChecker | None = None,
+    seeds: int | None = None,
+    step: float = 0.2,
+    max_tries: int = 2_000_000,
+    batch: int = 2048,
+) -> Candidates:
+    """n random configurations that are safe and see the target (see the module docstring).
+
+    The visible set is a small part of the joint box (about 0.3 % for a UR5 looking at a plate),
+    so uniform rejection sampling finds ``seeds`` configurations and random joint-space steps from
+    the configurations found so far fill the rest of the pool, with the same tests.
+
+    Args:
+        robot: The arm.
+        setup: Fixed frame, view and floor.
+        n: Pool size.
+        rng: Random generator.
+        checker: Collision checker of ``robot`` and ``setup`` (built if None).
+        seeds: Configurations found by uniform sampling before stepping; None samples all n
+            uniformly (an unbiased random visible set).
+        step: Standard deviation of a step of each joint [rad] (at most a tenth of its range).
+        max_tries: Sampling budget.
+        batch: Configurations sampled at a time.
+
+    Raises:
+        InvalidInput: Fewer than n were found in ``max_tries`` samples (the message says which
+            test rejected most of them).
+    """
+    pool = _Pool(robot, setup, checker if checker is not None else CollisionChecker(robot, setup))
+    uniform = n if seeds is None else min(max(int(seeds), 1), n)
+    while len(pool.found) < uniform and pool.tried < max_tries:
+        pool.offer(sample_angles(robot, batch, rng), uniform)
+    while len(pool.found) < n and pool.tried < max_tries:
+        parents = np.array(pool.found)[rng.integers(len(pool.found), size=batch)]
+        pool.offer(_steps(robot, parents, rng, step), n)
+    if len(pool.found) < n:
+        worst = max(pool.rejected, key=pool.rejected.get)
+        raise InvalidInput(
+            f"found only {len(pool.found)} of {n} safe configurations that see the target in "
+            f"{pool.tried} tries (most rejected: {worst}, {pool.rejected}); move the target "
+            "(--plate), widen --fov or --range, or ask for fewer --candidates"
+        )
+    qs = configuration_from_angles(robot, np.array(pool.found))
+    return Candidates(qs, pool.tried, dict(pool.rejected))

@@ -1,0 +1,111 @@
+"""The plan file: CSV with ``pose`` and one column per joint, in the measurement-file format.
+
+It is the measurement file of :mod:`pinocal.observations.datafile` without the measurement
+columns: a user drives the robot to each row, in order, and adds the measured columns (plate pose,
+or marker positions) to the same file. :func:`read_plan` reads the configurations of a plan or of
+any measurement file (other columns are ignored; rows sharing a ``pose`` id are one
+configuration).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from pathlib import Path
+
+import numpy as np
+
+from pinocal.exceptions import InvalidInput
+from pinocal.io import write_text_atomic
+from pinocal.model.robot import (
+    Robot,
+    angles_from_configuration,
+    configuration_from_angles,
+    joint_limits,
+)
+
+LIMIT_TOLERANCE = 1e-9  # [rad or m] beyond the URDF limits
+
+
+def format_plan(robot: Robot, qs: np.ndarray) -> str:
+    """CSV text of configurations qs (N, nq): ``pose`` 0..N-1 then the joint values [rad or m]."""
+    values = angles_from_configuration(robot, np.asarray(qs, dtype=float))
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(["pose", *robot.joint_names])
+    for k, row in enumerate(values):
+        writer.writerow([k, *(repr(float(v)) for v in row)])
+    return buffer.getvalue()
+
+
+def write_plan(path: str | Path, robot: Robot, qs: np.ndarray) -> Path:
+    """Write a plan file atomically."""
+    return write_text_atomic(path, format_plan(robot, qs))
+
+
+def read_plan(path: str | Path, robot: Robot) -> np.ndarray:
+    """The configurations of a plan or measurement file, in file order, shape (N, nq).
+
+    Raises:
+        InvalidInput: Unreadable file, missing column (the message lists the required ones),
+            a value that is not a finite number, or a joint value outside the URDF limits.
+    """
+    path = Path(path)
+    try:
+        text = path.read_bytes().decode("utf-8-sig")
+    except OSError as exc:
+        raise InvalidInput(f"{path}: cannot read plan file ({exc.strerror})") from exc
+    except UnicodeDecodeError as exc:
+        raise InvalidInput(f"{path}: not a UTF-8 text file (byte {exc.start})") from exc
+    return parse_plan(text, robot, str(path))
+
+
+def parse_plan(text: str, robot: Robot, source: str = "<text>") -> np.ndarray:
+    """Configurations of the CSV text of a plan (see :func:`read_plan`)."""
+    try:
+        rows = [r for r in csv.reader(io.StringIO(text)) if any(c.strip() for c in r)]
+    except csv.Error as exc:
+        raise InvalidInput(f"{source}: not a valid CSV file ({exc})") from exc
+    if len(rows) < 2:
+        raise InvalidInput(f"{source}: no configurations; expected a header and one row per pose")
+    header = [h.strip() for h in rows[0]]
+    required = ("pose", *robot.joint_names)
+    missing = [name for name in required if name not in header]
+    if missing:
+        raise InvalidInput(
+            f"{source}: line 1: missing column(s) {', '.join(missing)}; "
+            f"required: {', '.join(required)}"
+        )
+    columns = [header.index(name) for name in required]
+    seen: dict[float, np.ndarray] = {}
+    for line, row in enumerate(rows[1:], start=2):
+        values = [_number(row, c, header[c], line, source) for c in columns]
+        seen.setdefault(values[0], np.array(values[1:]))
+    angles = np.array(list(seen.values()))
+    _check_limits(angles, robot, source)
+    return configuration_from_angles(robot, angles)
+
+
+def _number(row: list[str], column: int, name: str, line: int, source: str) -> float:
+    cell = row[column].strip() if column < len(row) else ""
+    try:
+        value = float(cell)
+    except ValueError:
+        raise InvalidInput(
+            f"{source}: line {line}, column {name!r}: {cell[:30]!r} is not a number"
+        ) from None
+    if not math.isfinite(value):
+        raise InvalidInput(f"{source}: line {line}, column {name!r}: {cell!r} is not finite")
+    return value
+
+
+def _check_limits(angles: np.ndarray, robot: Robot, source: str) -> None:
+    low, high = joint_limits(robot)
+    bad = (angles < low - LIMIT_TOLERANCE) | (angles > high + LIMIT_TOLERANCE)
+    if bad.any():
+        k, j = (int(v) for v in np.argwhere(bad)[0])
+        raise InvalidInput(
+            f"{source}: pose {k}, column {robot.joint_names[j]!r}: {angles[k, j]:.6g} is outside "
+            f"the URDF limits [{low[j]:.6g}, {high[j]:.6g}]"
+        )

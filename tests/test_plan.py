@@ -1,0 +1,257 @@
+"""Calibration planning: safe, visible, reproducible, better than random; plan file and CLI.
+
+Safety and visibility are checked independently of the planner: forward kinematics and collision
+meshes from yourdfpy (floor, target), a collision model built here from the URDF and SRDF
+(self-collision), and the view computed from the plate corners with plain numpy.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from pinocal.cli import main
+from pinocal.exceptions import InvalidInput, InvalidName
+from pinocal.model.error_models import GenericErrorModel
+from pinocal.model.robot import angles_from_configuration, joint_limits, load_robot
+from pinocal.plan import (
+    Setup,
+    View,
+    candidate_pool,
+    criteria,
+    plan_calibration,
+    read_plan,
+    write_plan,
+)
+from pinocal.plan.planfile import parse_plan
+from pinocal.plan.select import greedy
+from pinocal.plan.tour import joint_distances, path_length, tour
+
+PLATE = pin.SE3(np.eye(3), np.array([0.55, 0.0, 0.0]))
+N_POSES, N_CANDIDATES = 10, 600
+
+
+@pytest.fixture(scope="module")
+def ur5():
+    return load_robot("ur5")
+
+
+@pytest.fixture(scope="module")
+def setup():
+    return Setup("target-in-camera", PLATE, View())
+
+
+@pytest.fixture(scope="module")
+def plan(ur5, setup):
+    model = GenericErrorModel(ur5)
+    return plan_calibration(
+        model, setup, N_POSES, np.random.default_rng(3), n_candidates=N_CANDIDATES
+    )
+
+
+def _share(robot):
+    return next(p for p in robot.urdf.parents if p.name == "share")
+
+
+@pytest.fixture(scope="module")
+def urdf(ur5):
+    import yourdfpy
+
+    share = str(_share(ur5))
+    return yourdfpy.URDF.load(
+        str(ur5.urdf),
+        load_meshes=False,
+        load_collision_meshes=True,
+        build_collision_scene_graph=True,
+        filename_handler=lambda fname: fname.replace("package://", share + "/"),
+    )
+
+
+def _world_vertices(urdf, values):
+    """Collision-mesh vertices of every link in the base, {link: (V, 3)} [m], by yourdfpy."""
+    urdf.update_cfg(values)
+    scene, out = urdf.collision_scene, {}
+    for node in scene.graph.nodes_geometry:
+        T, name = scene.graph[node]
+        link = scene.graph.transforms.parents[node]
+        out[link] = scene.geometry[name].vertices @ T[:3, :3].T + T[:3, 3]
+    return out
+
+
+def test_planned_configurations_are_within_limits_and_distinct(ur5, plan):
+    values = angles_from_configuration(ur5, plan.qs)
+    low, high = joint_limits(ur5)
+    assert plan.qs.shape == (N_POSES, ur5.model.nq)
+    assert np.all(values >= low) and np.all(values <= high)
+    assert len({tuple(np.round(v, 9)) for v in values}) == N_POSES
+
+
+def test_planned_configurations_see_the_whole_plate(ur5, plan, urdf):
+    view, half = View(), 0.15
+    corners = np.array([[0, 0, 0], [half, half, 0], [-half, half, 0], [-half, -half, 0]])
+    corners = np.vstack([corners, [half, -half, 0]])
+    oMp = PLATE.homogeneous
+    for values in angles_from_configuration(ur5, plan.qs):
+        urdf.update_cfg(values)
+        oMc = urdf.get_transform("tool0")  # yourdfpy's FK, not Pinocchio's
+        cMp = np.linalg.inv(oMc) @ oMp
+        points = corners @ cMp[:3, :3].T + cMp[:3, 3]
+        distance = np.linalg.norm(points, axis=1)
+        angle = np.degrees(np.arccos(points[:, 2] / distance))
+        assert np.all(angle <= np.degrees(view.fov) / 2 + 1e-9)
+        assert np.all((distance >= view.min_range) & (distance <= view.max_range))
+        to_camera = -points[0] / distance[0]
+        tilt = np.degrees(np.arccos(np.clip(cMp[:3, 2] @ to_camera, -1, 1)))
+        assert tilt <= np.degrees(view.max_tilt) + 1e-9
+
+
+def test_planned_configurations_clear_the_floor_and_the_plate(ur5, plan, urdf):
+    inverse = np.linalg.inv(PLATE.homogeneous)
+    for values in angles_from_configuration(ur5, plan.qs):
+        for link, v in _world_vertices(urdf, values).items():
+            if link not in ("base_link", "shoulder_link"):  # these stand on the floor
+                assert v[:, 2].min() >= 0.0, link
+            local = v @ inverse[:3, :3].T + inverse[:3, 3]
+            in_plate = np.all(np.abs(local[:, :2]) <= 0.15, axis=1)
+            in_plate &= (local[:, 2] >= -0.01) & (local[:, 2] <= 0.0)  # the 1 cm thick plate
+            assert not np.any(in_plate), link
+
+
+def test_planned_configurations_are_free_of_self_collision(ur5, plan):
+    """A collision model built here from the URDF and the SRDF, not the planner's."""
+    model = pin.buildModelFromUrdf(str(ur5.urdf))
+    geom = pin.buildGeomFromUrdf(
+        model, str(ur5.urdf), pin.GeometryType.COLLISION, package_dirs=[str(_share(ur5))]
+    )
+    geom.addAllCollisionPairs()
+    srdf = ur5.urdf.parent.parent / "srdf" / "ur5.srdf"
+    pin.removeCollisionPairs(model, geom, str(srdf))
+    data, geom_data = model.createData(), geom.createData()
+    assert len(geom.collisionPairs) > 10
+    for q in plan.qs:
+        assert not pin.computeCollisions(model, data, geom, geom_data, q, False)
+
+
+def test_the_planner_rejects_colliding_configurations(ur5, setup):
+    pool = candidate_pool(ur5, setup, 50, np.random.default_rng(0), seeds=10)
+    assert pool.rejected["collision"] > 0 or pool.rejected["view"] > 0
+    folded = np.array([0.0, -1.6, 2.9, -1.3, 1.6, 0.0])  # elbow folded into the upper arm
+    from pinocal.plan.candidates import CollisionChecker
+
+    assert not CollisionChecker(ur5, setup).free(folded)
+
+
+def test_the_plan_is_reproducible_with_its_seed(ur5, setup, plan):
+    model = GenericErrorModel(ur5)
+    again = plan_calibration(
+        model, setup, N_POSES, np.random.default_rng(3), n_candidates=N_CANDIDATES
+    )
+    np.testing.assert_array_equal(again.qs, plan.qs)
+    other = plan_calibration(
+        model, setup, N_POSES, np.random.default_rng(4), n_candidates=N_CANDIDATES
+    )
+    assert not np.array_equal(other.qs, plan.qs)
+
+
+def test_d_optimal_beats_random_on_the_criterion(plan):
+    assert plan.planned.criterion > plan.random.criterion
+    assert plan.planned.o1 > 0
+    assert plan.planned.position_rms < plan.random.position_rms
+    assert np.median(plan.planned.standard_errors / plan.random.standard_errors) < 1
+
+
+def test_exchange_never_loses_to_the_greedy_start(plan):
+    assert plan.selection.score >= plan.selection.greedy_score
+    assert plan.selection.passes >= 1
+
+
+def test_incremental_scores_equal_direct_evaluation():
+    """The Woodbury updates of scores_with against the criterion computed from scratch."""
+    rng = np.random.default_rng(1)
+    G = rng.normal(size=(7, 6, 9))
+    M = np.einsum("krd,kre->de", G[:3], G[:3]) + 0.1 * np.eye(9)
+    for criterion in criteria.CRITERIA:
+        fast = criteria.scores_with(criterion, M, G, 6)
+        slow = [criteria.score(criterion, M + g.T @ g, 6) for g in G]
+        np.testing.assert_allclose(fast, slow, rtol=1e-9)
+
+
+@pytest.mark.parametrize("criterion", ["E", "A"])
+def test_other_criteria_beat_random(ur5, setup, criterion):
+    model = GenericErrorModel(ur5)
+    p = plan_calibration(model, setup, 8, np.random.default_rng(5), criterion, n_candidates=300)
+    if criterion == "E":
+        assert p.planned.criterion > p.random.criterion
+    else:  # A: the trace of the covariance, smaller is better
+        assert p.planned.criterion < p.random.criterion
+
+
+def test_greedy_picks_the_most_informative_block():
+    G = np.zeros((3, 1, 2))
+    G[0, 0], G[1, 0], G[2, 0] = [1.0, 0.0], [3.0, 0.0], [0.0, 2.0]
+    assert list(greedy(G, 2, 2)) == [1, 2]
+
+
+def test_tour_is_no_longer_than_the_selection_order(ur5, plan):
+    rng = np.random.default_rng(0)
+    shuffled = plan.qs[rng.permutation(len(plan.qs))]
+    D = joint_distances(ur5, shuffled)
+    order = tour(ur5, shuffled)
+    assert sorted(order) == list(range(len(shuffled)))
+    assert path_length(D, order) <= path_length(D, np.arange(len(shuffled))) + 1e-12
+
+
+def test_existing_data_raise_the_information(ur5, setup, plan):
+    model = GenericErrorModel(ur5)
+    more = plan_calibration(
+        model, setup, 5, np.random.default_rng(6), n_candidates=300, existing=plan.qs
+    )
+    assert more.n_existing == N_POSES
+    assert more.planned.log_det > plan.planned.log_det
+
+
+def test_plan_file_round_trip(ur5, plan, tmp_path):
+    path = write_plan(tmp_path / "plan.csv", ur5, plan.qs)
+    assert path.read_text().splitlines()[0] == "pose," + ",".join(ur5.joint_names)
+    np.testing.assert_allclose(read_plan(path, ur5), plan.qs, atol=1e-15)
+
+
+def test_plan_file_errors_name_the_problem(ur5):
+    with pytest.raises(InvalidInput, match="missing column.*required: pose, shoulder_pan_joint"):
+        parse_plan("pose,shoulder_pan_joint\n0,0\n", ur5)
+    header = "pose," + ",".join(ur5.joint_names)
+    with pytest.raises(InvalidInput, match="outside the URDF limits"):
+        parse_plan(f"{header}\n0,9,0,0,0,0,0\n", ur5)
+    with pytest.raises(InvalidInput, match="is not a number"):
+        parse_plan(f"{header}\n0,a,0,0,0,0,0\n", ur5)
+
+
+def test_unknown_criterion_lists_the_valid_ones(ur5, setup):
+    with pytest.raises(InvalidName, match="valid criterions: D, E, A"):
+        plan_calibration(GenericErrorModel(ur5), setup, 5, np.random.default_rng(0), "G")
+
+
+def test_point_in_tracker_plan(ur5):
+    tracker = pin.SE3(pin.rpy.rpyToMatrix(0.0, -np.pi / 2, 0.0), np.array([2.0, 0.0, 0.4]))
+    view = View(np.deg2rad(90.0), 0.5, 3.5, np.deg2rad(80.0))
+    setup = Setup("point-in-tracker", tracker, view, markers=np.array([[0.0, 0.05, 0.05]]))
+    p = plan_calibration(
+        GenericErrorModel(ur5), setup, 10, np.random.default_rng(2), n_candidates=300
+    )
+    assert p.planned.criterion > p.random.criterion
+    assert 0 < len(p.identified) < GenericErrorModel(ur5).size  # one marker: mount not seen
+
+
+def test_cli_writes_plan_and_record(tmp_path):
+    out = tmp_path / "plan.csv"
+    argv = ["plan", "--robot", "ur5", "--plate", "0.55,0,0,0,0,0", "--n-poses", "6"]
+    assert main([*argv, "--candidates", "200", "--seed", "1", "--out", str(out)]) == 0
+    record = json.loads((tmp_path / "plan.json").read_text())
+    assert record["criterion"] == "D" and record["n_poses"] == 6
+    assert record["planned"]["criterion"] > record["random"]["criterion"]
+    assert set(record["planned"]["standard_errors"]) == set(record["identified"])
+    assert len(read_plan(out, load_robot("ur5"))) == 6
+    assert main([*argv, "--candidates", "200", "--out", str(out)]) == 2  # exists, no --force
