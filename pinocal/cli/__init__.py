@@ -105,18 +105,6 @@ def _version() -> str:
         return "unknown"
 
 
-class _VersionAction(argparse.Action):
-    """``--version``, reading the installed version only when asked (importlib.metadata costs
-    ~50 ms, a fifth of ``pinocal --help``)."""
-
-    def __init__(self, option_strings: Sequence[str], dest: str, **kwargs: object) -> None:
-        super().__init__(option_strings, dest, nargs=0, help="show the version and exit")
-
-    def __call__(self, parser: argparse.ArgumentParser, *_: object) -> None:
-        print(f"pinocal {_version()}")  # on stdout, as argparse's own version action
-        parser.exit()
-
-
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
     parser = argparse.ArgumentParser(
@@ -125,7 +113,7 @@ def build_parser() -> argparse.ArgumentParser:
         epilog="Exit codes: 0 success, 1 fit did not converge, 2 bad input, 130 interrupted.",
     )
     parser.add_argument("-v", "--verbose", action="store_true", help="log progress details")
-    parser.add_argument("--version", action=_VersionAction)
+    parser.add_argument("--version", action="version", version=f"pinocal {_version()}")
     sub = parser.add_subparsers(dest="command", required=True)
     demo = sub.add_parser("demo", help="reproduce the paper on the embedded space arm")
     demo.add_argument("--out", type=Path, default=Path("pinocal-demo"), help="output folder")
@@ -140,9 +128,6 @@ def build_parser() -> argparse.ArgumentParser:
     from pinocal.cli import plan
 
     plan.add_parser(sub)
-    from pinocal.cli import detect
-
-    detect.add_parser(sub)
     return parser
 
 
