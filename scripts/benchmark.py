@@ -669,11 +669,45 @@ def write_readme(path: Path, text: str) -> None:
     path.write_text(new)
 
 
+def kind_rows(runs: int) -> list[Row]:
+    """LM per observation kind on the ur5, 40 configurations (seeded), hand-eye start included.
+
+    The accuracy columns hold the held-out error in the sensor's frame (100 new noise-free
+    configurations, frames from the fit): position RMS [mm] / orientation RMS [mrad]; there is no
+    relative view for tracker data.
+    """
+    import observations_study as study
+
+    rows = []
+    for kind in study.KINDS:
+        model, _, data, held = study.scenario("ur5", kind, 400)
+        problem, result = study.fit(model, data, kind, study.NOISE[kind])
+        def run(seed: int, model=model, data=data, kind=kind) -> np.ndarray:  # noqa: ANN001
+            return study.fit(model, data, kind, study.NOISE[kind])[1].x
+
+        times, _ = timed(run, runs)
+        errors = study.sensor_errors(problem, result.x, held)
+        rows.append(
+            Row(
+                "kinds",
+                f"pinocal LM, {kind} (ur5, 40, start + identifiability + fit)",
+                times,
+                errors["position_rms_mm"],
+                errors.get("orientation_rms_mrad", float("nan")),
+                float("nan"),
+                float("nan"),
+                f"{result.nit} it, fit {result.time_s * 1e3:.1f} ms; held-out RMS, sensor frame",
+            )
+        )
+    return rows
+
+
 def all_rows(args: argparse.Namespace) -> list[Row]:
     """Every row of the table, in order."""
     case = space_arm_case(40)
     rows = pso_rows(case, args.runs, args.reference_runs)
     rows += lm_rows(case, max(args.runs, 20), args.runs)
+    rows += kind_rows(args.runs)
     if not args.skip_scaling:
         rows += scaling_rows(args.runs)
     return rows

@@ -22,7 +22,13 @@ import numpy.typing as npt
 import pinocchio as pin
 
 from pinocal.exceptions import NotIdentifiable
-from pinocal.observations.base import AXES, Nuisance, ObservationKind, frame_correction
+from pinocal.observations.base import (
+    AXES,
+    NoiseBlocks,
+    Nuisance,
+    ObservationKind,
+    frame_correction,
+)
 from pinocal.observations.measurements import PointMeasurements
 
 
@@ -64,15 +70,18 @@ class PointInTracker(ObservationKind):
         m, W = self.measurements, nuisance.frame
         y = self._model_points(poses, nuisance)
         M = len(m.config)
-        dp = np.empty((M, 3, jacobians.shape[2]))
+        # Per entry r = (k, i): d(oMw^-1 oMf_k p_i) = R_r (v - p_i x w), R_r = R_w^T R_k.
+        R = W.rotation.T @ np.array([poses[k].rotation for k in m.config])  # (M, 3, 3)
+        lever = np.concatenate(
+            [np.broadcast_to(np.eye(3), (M, 3, 3)), -_skews(nuisance.points[m.point])], axis=2
+        )
+        dp = R @ lever @ jacobians[m.config]
         dxi = np.zeros((M, 3, self.n_nuisance))
-        frame_jac = pin.Jexp6(xi[:6])
-        for r, (k, i) in enumerate(zip(m.config, m.point, strict=True)):
-            R = W.rotation.T @ poses[k].rotation
-            p = nuisance.points[i]
-            dp[r] = R @ np.hstack([np.eye(3), -pin.skew(p)]) @ jacobians[k]
-            dxi[r, :, :6] = np.hstack([-np.eye(3), pin.skew(y[r])]) @ frame_jac
-            dxi[r, :, 6 + 3 * i : 9 + 3 * i] = R
+        frame = np.concatenate([np.broadcast_to(-np.eye(3), (M, 3, 3)), _skews(y)], axis=2)
+        dxi[:, :, :6] = frame @ pin.Jexp6(xi[:6])
+        for i in range(len(nuisance.points)):
+            rows = m.point == i
+            dxi[rows, :, 6 + 3 * i : 9 + 3 * i] = R[rows]
         return y - m.xyz, dp, dxi
 
     def measure(
@@ -90,7 +99,12 @@ class PointInTracker(ObservationKind):
         return PointMeasurements(np.asarray(qs), config, point, xyz, ones, m.joint_names, ids)
 
     def noise_jacobian(self, poses: Sequence[pin.SE3], nuisance: Nuisance) -> np.ndarray:
-        return -np.eye(3 * len(self.measurements.config))
+        return self.noise_blocks(poses, nuisance).dense()
+
+    def noise_blocks(self, poses: Sequence[pin.SE3], nuisance: Nuisance) -> NoiseBlocks:
+        M = len(self.measurements.config)
+        blocks = np.broadcast_to(-np.eye(3), (M, 1, 3, 3)).copy()
+        return NoiseBlocks(blocks, np.arange(M)[:, None], M)
 
     def noise_variances(self, sigma_position: float, sigma_angle: float) -> np.ndarray:
         return np.repeat(sigma_position**2 / self.measurements.repetitions, 3)
@@ -100,6 +114,14 @@ class PointInTracker(ObservationKind):
 
     def row_configurations(self) -> np.ndarray:
         return np.asarray(self.measurements.config, dtype=int)
+
+
+def _skews(v: np.ndarray) -> np.ndarray:
+    """Cross-product matrices of vectors v, shape (M, 3) -> (M, 3, 3)."""
+    S = np.zeros((len(v), 3, 3))
+    S[:, 0, 1], S[:, 0, 2], S[:, 1, 2] = -v[:, 2], v[:, 1], -v[:, 0]
+    S[:, 1, 0], S[:, 2, 0], S[:, 2, 1] = v[:, 2], -v[:, 1], v[:, 0]
+    return S
 
 
 def model_points(
