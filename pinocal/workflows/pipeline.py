@@ -57,7 +57,7 @@ def make_error_model(robot: Robot, kind: str) -> ErrorModel:
 
 def place_plate(robot: Robot, rng: np.random.Generator, samples: int = 20000) -> Plate:
     """A plate that random configurations see most often: on the base plane (z up) if any sees
-    one there, else above or below it, else where the camera looks.
+    one there, else above or below it, or where the camera looks, whichever is seen more.
 
     The fallbacks serve small arms (so101's camera never looks down from 0.3 m above the base
     plane) and chains whose camera never looks down (pendulums): plates facing the camera 0.6 m
@@ -76,7 +76,7 @@ def place_plate(robot: Robot, rng: np.random.Generator, samples: int = 20000) ->
     flip = pin.SE3(pin.utils.rotate("x", np.pi), np.array([0.0, 0.0, 0.6]))
     facing = [Plate(poses[k] * flip) for k in range(0, samples, max(1, samples // 200))]
     best, seen = None, 0
-    for candidates in (base, raised, facing):
+    for candidates in (base, raised + facing):
         counts = [count_views(oMts, plate, Visibility()) for plate in candidates]
         k = int(np.argmax(counts))
         if counts[k] > 0:
