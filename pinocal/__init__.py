@@ -1,22 +1,42 @@
-"""pinocal: geometric calibration of URDF robot arms from hand-eye measurements, on Pinocchio."""
+"""pinocal: geometric calibration of URDF robot arms from hand-eye measurements, on Pinocchio.
 
-from pinocal.exceptions import (
-    InvalidInput,
-    InvalidName,
-    NotConverged,
-    NotIdentifiable,
-    PinocalError,
-)
-from pinocal.fit.identifiability import Identifiability, analyse
-from pinocal.fit.problem import Problem
-from pinocal.fit.solvers import CalibrationResult, LMOptions, PSOOptions, calibrate
-from pinocal.model.error_models import DHErrorModel, ErrorModel, GenericErrorModel, Parameter
-from pinocal.model.kinematics import Kinematics
-from pinocal.model.robot import Robot, load_robot
-from pinocal.observations.measurements import Measurements
-from pinocal.simulation.camera import NoiseModel, Plate, Visibility
+The public names are imported on first use (module ``__getattr__``), so ``import pinocal`` is
+cheap and has no side effects: ``pinocal --help`` and each subcommand import only what they use.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
 
 __version__ = "0.1.0"
+
+# public name -> the submodule that defines it
+_SOURCES = {
+    "InvalidInput": "pinocal.exceptions",
+    "InvalidName": "pinocal.exceptions",
+    "NotConverged": "pinocal.exceptions",
+    "NotIdentifiable": "pinocal.exceptions",
+    "PinocalError": "pinocal.exceptions",
+    "Identifiability": "pinocal.fit.identifiability",
+    "analyse": "pinocal.fit.identifiability",
+    "Problem": "pinocal.fit.problem",
+    "CalibrationResult": "pinocal.fit.solvers",
+    "LMOptions": "pinocal.fit.solvers",
+    "PSOOptions": "pinocal.fit.solvers",
+    "calibrate": "pinocal.fit.solvers",
+    "DHErrorModel": "pinocal.model.error_models",
+    "ErrorModel": "pinocal.model.error_models",
+    "GenericErrorModel": "pinocal.model.error_models",
+    "Parameter": "pinocal.model.error_models",
+    "Kinematics": "pinocal.model.kinematics",
+    "Robot": "pinocal.model.robot",
+    "load_robot": "pinocal.model.robot",
+    "Measurements": "pinocal.observations.measurements",
+    "NoiseModel": "pinocal.simulation.camera",
+    "Plate": "pinocal.simulation.camera",
+    "Visibility": "pinocal.simulation.camera",
+}
 
 __all__ = [
     "CalibrationResult",
@@ -43,3 +63,33 @@ __all__ = [
     "calibrate",
     "load_robot",
 ]
+
+if TYPE_CHECKING:  # for type checkers and IDEs; at run time the names come from __getattr__
+    from pinocal.exceptions import (
+        InvalidInput,
+        InvalidName,
+        NotConverged,
+        NotIdentifiable,
+        PinocalError,
+    )
+    from pinocal.fit.identifiability import Identifiability, analyse
+    from pinocal.fit.problem import Problem
+    from pinocal.fit.solvers import CalibrationResult, LMOptions, PSOOptions, calibrate
+    from pinocal.model.error_models import DHErrorModel, ErrorModel, GenericErrorModel, Parameter
+    from pinocal.model.kinematics import Kinematics
+    from pinocal.model.robot import Robot, load_robot
+    from pinocal.observations.measurements import Measurements
+    from pinocal.simulation.camera import NoiseModel, Plate, Visibility
+
+
+def __getattr__(name: str) -> Any:  # noqa: ANN401 - any public object
+    source = _SOURCES.get(name)
+    if source is None:
+        raise AttributeError(f"module 'pinocal' has no attribute {name!r}")
+    value = getattr(importlib.import_module(source), name)
+    globals()[name] = value  # later look-ups skip __getattr__
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

@@ -1,7 +1,8 @@
 """The ``pinocal`` command line: thin subcommands over the library.
 
-Exit codes: 0 success, 1 a calibration that did not converge, 2 bad input (message on stderr),
-130 interrupted.
+Exit codes: 0 success, 1 a calibration that did not converge or failed the goodness-of-fit test
+(no corrected URDF written), 2 bad input or out of memory (message on stderr), 130 interrupted;
+never a traceback on any of them.
 """
 
 from __future__ import annotations
@@ -105,15 +106,28 @@ def _version() -> str:
         return "unknown"
 
 
+class _VersionAction(argparse.Action):
+    """``--version``, reading the installed version only when asked (importlib.metadata costs
+    ~50 ms, a fifth of ``pinocal --help``)."""
+
+    def __init__(self, option_strings: Sequence[str], dest: str, **kwargs: object) -> None:
+        super().__init__(option_strings, dest, nargs=0, help="show the version and exit")
+
+    def __call__(self, parser: argparse.ArgumentParser, *_: object) -> None:
+        print(f"pinocal {_version()}")  # on stdout, as argparse's own version action
+        parser.exit()
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
     parser = argparse.ArgumentParser(
         prog="pinocal",
         description="Geometric calibration of URDF robot arms from hand-eye camera measurements.",
-        epilog="Exit codes: 0 success, 1 fit did not converge, 2 bad input, 130 interrupted.",
+        epilog="Exit codes: 0 success, 1 fit did not converge or failed the goodness-of-fit "
+        "test, 2 bad input, 130 interrupted.",
     )
     parser.add_argument("-v", "--verbose", action="store_true", help="log progress details")
-    parser.add_argument("--version", action="version", version=f"pinocal {_version()}")
+    parser.add_argument("--version", action=_VersionAction)
     sub = parser.add_subparsers(dest="command", required=True)
     demo = sub.add_parser("demo", help="reproduce the paper on the embedded space arm")
     demo.add_argument("--out", type=Path, default=Path("pinocal-demo"), help="output folder")
@@ -128,6 +142,9 @@ def build_parser() -> argparse.ArgumentParser:
     from pinocal.cli import plan
 
     plan.add_parser(sub)
+    from pinocal.cli import detect
+
+    detect.add_parser(sub)
     return parser
 
 
@@ -159,6 +176,25 @@ def _run(args: argparse.Namespace) -> int:
             f"pinocal {args.command}: interrupted; no partial output was written", file=sys.stderr
         )
         return 130
+    except MemoryError:
+        print(
+            f"pinocal {args.command}: error: out of memory; the problem is too large for this "
+            "machine: use fewer configurations or the plate or adjacent formulation",
+            file=sys.stderr,
+        )
+        return 2
+    except OSError as exc:  # a file the command reads or writes (disk full, permissions)
+        print(f"pinocal {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except ValueError as exc:
+        if type(exc).__name__ != "LinAlgError":  # numpy's, without importing numpy here
+            raise
+        print(
+            f"pinocal {args.command}: error: the fit failed: {exc} (the data cannot determine "
+            "the unknowns)",
+            file=sys.stderr,
+        )
+        return 1
 
 
 @contextmanager

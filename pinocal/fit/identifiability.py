@@ -11,7 +11,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.linalg
 
 from pinocal.fit.problem import Problem
 
@@ -52,31 +51,45 @@ class Identifiability:
 
 def parameter_jacobian(problem: Problem) -> np.ndarray:
     """Residual Jacobian w.r.t. all error-model parameters at p0, nuisance projected out."""
+    return _parameter_jacobians(problem)[0]
+
+
+def _parameter_jacobians(problem: Problem) -> tuple[np.ndarray, np.ndarray]:
+    """The projected parameter Jacobian, and each column's norm before the projection."""
     full = problem.with_free(range(problem.error_model.size))
     _, J = full.residuals_and_jacobian(full.x0())
     n = problem.error_model.size
     A, N = J[:, :n], J[:, n:]
+    raw = np.linalg.norm(A, axis=0)
     if N.shape[1]:
         Q, _ = np.linalg.qr(N)
         A = A - Q @ (Q.T @ A)
-    return A
+    return A, raw
 
 
 def analyse(problem: Problem, tol: float = 1e-6) -> Identifiability:
-    """Identifiable parameters of ``problem`` at its starting point p0."""
-    A = parameter_jacobian(problem)
+    """Identifiable parameters of ``problem`` at its starting point p0.
+
+    A column is without effect if it is below ``tol`` of the largest, or below ``tol`` of its own
+    norm before the nuisance projection (the nuisance absorbs it: e.g. every column of a
+    frames-only model of marker data, where the largest is itself rounding noise).
+    """
+    import scipy.linalg  # here, not at import: scipy.linalg alone costs ~0.3 s to load
+
+    A, raw = _parameter_jacobians(problem)
     names = problem.error_model.names
     norms = np.linalg.norm(A, axis=0)
-    scale = np.where(norms > tol * norms.max(), norms, 1.0)
+    zero = (norms <= tol * norms.max()) | (norms <= tol * raw)
+    scale = np.where(zero, 1.0, norms)
     An = A / scale
-    An[:, norms <= tol * norms.max()] = 0.0
+    An[:, zero] = 0.0
     _, R, perm = scipy.linalg.qr(An, mode="economic", pivoting=True)
     pivots = np.abs(np.diag(R))
     rank = int(np.sum(pivots > tol * pivots[0]))
     free = tuple(sorted(int(i) for i in perm[:rank]))
     dropped = sorted(int(i) for i in perm[rank:])
     reasons = {
-        names[i]: _reason(An, i, free, names, norms[i] <= tol * norms.max()) for i in dropped
+        names[i]: _reason(An, i, free, names, bool(zero[i])) for i in dropped
     }
     return Identifiability(
         names=names,
