@@ -6,11 +6,13 @@ import argparse
 import json
 import logging
 from pathlib import Path
-
-import numpy as np
-import pinocchio as pin
+from typing import TYPE_CHECKING
 
 from pinocal.exceptions import InvalidInput
+
+if TYPE_CHECKING:  # numpy and pinocchio load when a subcommand runs, not for --help
+    import numpy as np
+    import pinocchio as pin
 
 log = logging.getLogger("pinocal")
 OBSERVATIONS = ("target-in-camera", "tool-in-tracker", "point-in-tracker")
@@ -18,6 +20,8 @@ OBSERVATIONS = ("target-in-camera", "tool-in-tracker", "point-in-tracker")
 
 def vector6(text: str) -> np.ndarray:
     """Parse ``x,y,z,roll,pitch,yaw`` [m, rad]."""
+    import numpy as np
+
     try:
         values = np.array([float(v) for v in text.split(",")])
     except ValueError:
@@ -188,6 +192,11 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     cal.add_argument("--out", type=Path, required=True, help="output folder")
     cal.add_argument("--force", action="store_true", help="overwrite a non-empty output folder")
     cal.add_argument("-q", "--quiet", action="store_true", help="print nothing, no progress bars")
+    cal.add_argument(
+        "--no-report",
+        action="store_true",
+        help="write no report.html and no figures (calibration.json, URDF and timing.json only)",
+    )
     cal.set_defaults(run=run_calibrate)
 
 
@@ -212,6 +221,8 @@ def _robot_info(args: argparse.Namespace, robot) -> dict:  # noqa: ANN001
 
 
 def _noise(args: argparse.Namespace):  # noqa: ANN202
+    import numpy as np
+
     from pinocal.simulation.camera import NoiseModel
 
     if args.noise_mm < 0 or args.noise_deg < 0:
@@ -231,6 +242,9 @@ def holdout_path(data: Path) -> Path:
 
 def run_simulate(args: argparse.Namespace) -> int:
     """``pinocal simulate``: a measurement file of a robot with random (or the paper's) errors."""
+    import numpy as np
+    import pinocchio as pin
+
     from pinocal.io import write_json_atomic, write_text_atomic
     from pinocal.observations.datafile import format_measurements, format_points
     from pinocal.simulation.camera import Plate
@@ -305,6 +319,9 @@ def run_simulate(args: argparse.Namespace) -> int:
 
 def _with_mount_error(model, p_true: np.ndarray, degrees: float | None) -> np.ndarray:  # noqa: ANN001
     """p_true with the measured frame's mount turned by ``degrees`` about its x axis."""
+    import numpy as np
+    import pinocchio as pin
+
     from pinocal.workflows.pipeline import mount_columns
 
     if degrees is None:
@@ -319,6 +336,8 @@ def _with_mount_error(model, p_true: np.ndarray, degrees: float | None) -> np.nd
 
 
 def _labelled_pose(T: pin.SE3) -> dict:
+    import pinocchio as pin
+
     xyzquat = pin.SE3ToXYZQUAT(T)
     return {"xyz": [float(v) for v in xyzquat[:3]], "quat_xyzw": [float(v) for v in xyzquat[3:]]}
 
@@ -340,19 +359,32 @@ def _read_truth(path: Path | None, names: tuple[str, ...]) -> dict | None:
 
 def run_calibrate(args: argparse.Namespace) -> int:
     """``pinocal calibrate``: identify, write calibration.json and the corrected URDF."""
+    import time
+
+    import numpy as np
+
     from pinocal.io import check_output_dir, staged_output_dir, write_json_atomic, write_text_atomic
     from pinocal.model.urdf_writer import add_marker_links, corrected_urdf
     from pinocal.observations.datafile import read_measurements
-    from pinocal.report.html import write_calibration_report
     from pinocal.workflows.pipeline import calibration_record, make_error_model, run_calibration
 
+    stages, clock = {}, time.perf_counter()  # wall time of each stage, in timing.json
+
+    def lap(stage: str) -> None:
+        nonlocal clock
+        now = time.perf_counter()
+        stages[stage] = now - clock
+        clock = now
+
     robot = _robot(args)
+    lap("robot")
     model = make_error_model(robot, args.error_model)
     kind = args.observation
     measurements = read_measurements(args.data, robot, kind)
     validation = read_measurements(args.validate, robot, kind) if args.validate else None
     truth = _read_truth(args.truth, model.names)
     check_output_dir(args.out, args.force)  # fail before the work, not after
+    lap("read")
     cal = run_calibration(
         model,
         measurements,
@@ -374,6 +406,7 @@ def run_calibrate(args: argparse.Namespace) -> int:
         "true_parameters": truth,
     }
     record = calibration_record(cal, _robot_info(args, robot), extra)
+    lap("fit")
     urdf_name = f"{robot.name}_calibrated.urdf"
     with staged_output_dir(args.out, args.force) as staging:
         if cal.result.success:
@@ -384,10 +417,15 @@ def run_calibrate(args: argparse.Namespace) -> int:
             record.update(
                 corrected_urdf=urdf_name, corrected_camera_frame=camera, corrected_frame=camera
             )
+        lap("urdf")
         write_json_atomic(staging / "calibration.json", record)
-        timing = {"time_s": cal.result.time_s, "nit": cal.result.nit}
+        if not args.no_report:
+            from pinocal.report.html import write_calibration_report
+
+            write_calibration_report(staging)
+            lap("report")
+        timing = {"time_s": cal.result.time_s, "nit": cal.result.nit, "stages_s": stages}
         write_json_atomic(staging / "timing.json", timing)
-        write_calibration_report(staging)
     if not args.quiet:
         print(summary(record))
     if not cal.result.success:
