@@ -122,6 +122,13 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
         "(default: chosen automatically)",
     )
     sim.add_argument(
+        "--plan",
+        type=Path,
+        metavar="PLAN.csv",
+        help="simulate at the configurations of a 'pinocal plan' file (overrides --n-poses); "
+        "use the --plate it was planned with",
+    )
+    sim.add_argument(
         "--markers",
         type=int,
         default=3,
@@ -281,9 +288,21 @@ def run_simulate(args: argparse.Namespace) -> int:
     markers = random_markers(args.markers, rng) if kind == "point-in-tracker" else None
     noise = _noise(args)
 
-    def dataset(n: int):  # noqa: ANN202
+    planned = None
+    if args.plan is not None:
+        from pinocal.plan.planfile import read_plan
+
+        planned = read_plan(args.plan, robot)
+        args.n_poses = len(planned)
+        record = args.plan.with_name(args.plan.stem + ".json")  # written by 'pinocal plan'
+        if args.plate is None and record.is_file():
+            xyzquat = json.loads(record.read_text()).get("fixed_frame_pose")
+            if xyzquat is not None:  # the target or tracker the plan was made for
+                plate = Plate(pin.XYZQUATToSE3(np.asarray(xyzquat, dtype=float)))
+
+    def dataset(n: int, qs=None):  # noqa: ANN001, ANN202
         return simulate_dataset(
-            model, p_true, plate, n, args.repetitions, noise, rng, kind, markers
+            model, p_true, plate, n, args.repetitions, noise, rng, kind, markers, qs
         )
 
     def text(data) -> str:  # noqa: ANN001
@@ -291,7 +310,7 @@ def run_simulate(args: argparse.Namespace) -> int:
             return format_points(data.qs, data.raw, robot)
         return format_measurements(data.qs, data.raw, robot)
 
-    data = dataset(args.n_poses)
+    data = dataset(args.n_poses, planned)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     write_text_atomic(args.out, text(data))
     if args.holdout:
