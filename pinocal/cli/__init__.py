@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import sys
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
@@ -148,6 +149,15 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _single_threaded_blas() -> None:
+    """One BLAS thread unless the user chose otherwise (before numpy loads; the subcommands import
+    it). pinocal's matrices are small (thousands of rows, tens of columns): threads only add
+    hand-off cost, and on a busy machine OpenBLAS's spinning threads make a 2400 x 42 QR take
+    1.7 s instead of 10 ms (measured on 2 shared cores, scripts/startup.py)."""
+    for name in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(name, "1")
+
+
 def _log_level(args: argparse.Namespace) -> int:
     """ERROR with --quiet (silent except errors), INFO with --verbose, else WARNING."""
     if getattr(args, "quiet", False):
@@ -157,6 +167,7 @@ def _log_level(args: argparse.Namespace) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI; returns the exit code."""
+    _single_threaded_blas()
     parser = build_parser()
     args = parser.parse_args(argv)
     level = _log_level(args)
