@@ -52,6 +52,7 @@ from pinocal.model.robot import load_robot
 from pinocal.observations.measurements import average_poses
 from pinocal.report.validation import equivalent_truth, pose_errors, relative_poses, view_stats
 from pinocal.simulation.camera import (
+    random_configuration,
     sample_calibration_configurations,
     sample_reference_configurations,
     simulate_measurements,
@@ -145,8 +146,9 @@ def generic_case(robot_name: str, n: int, seed: int = 3) -> Case:
     model = GenericErrorModel(load_robot(robot_name))
     rng = [np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(4)]
     robot_model = model.robot.model
-    qs = np.array([pin.randomConfiguration(robot_model) for _ in range(n)])
-    reference_qs = np.array([pin.randomConfiguration(robot_model) for _ in range(20)])
+    # seeded: uniform within the joint limits, from this case's own generators
+    qs = np.array([random_configuration(model.robot, rng[1]) for _ in range(n)])
+    reference_qs = np.array([random_configuration(model.robot, rng[3]) for _ in range(20)])
     p_true = rng[0].normal(0, 1e-3, model.size)
     data = simulate_measurements(
         model.apply(p_true), scenario.plate, qs, rng[2], scenario.noise, 10
@@ -287,6 +289,14 @@ def pyswarms_rows(case: Case, runs: int, reference_runs: int) -> list[Row]:
     def batched(X: np.ndarray) -> np.ndarray:
         return problem.costs(centre + X * scale)
 
+    # A numpy cost vectorised over the particles, the use pyswarms' API invites: the batched
+    # engine forced onto numpy, on a fresh problem (Problem.costs caches its BatchCost).
+    vector_problem = problem.with_free(free)
+    object.__setattr__(vector_problem, "_batch_cost", BatchCost(vector_problem, engine="numpy"))
+
+    def vectorised(X: np.ndarray) -> np.ndarray:
+        return vector_problem.costs(centre + X * scale)
+
     version = getattr(pyswarms, "__version__", "?")
     times, p = timed(run_with(per_particle), reference_runs)
     rows = [
@@ -305,6 +315,16 @@ def pyswarms_rows(case: Case, runs: int, reference_runs: int) -> list[Row]:
             times,
             *accuracy(case, p, free),
             "isolates pyswarms' own overhead",
+        )
+    )
+    times, p = timed(run_with(vectorised), runs)
+    rows.append(
+        Row(
+            "PSO",
+            f"pyswarms {version} GlobalBestPSO, numpy cost vectorised over particles",
+            times,
+            *accuracy(case, p, free),
+            "pyswarms' intended use: the headline comparison",
         )
     )
     return rows
@@ -628,6 +648,13 @@ def targets(rows: list[Row]) -> str:
         lines.append(
             f"- vs pyswarms on the per-particle cost: {ratio:.1f}x faster "
             f"(target >= 50x: {'met' if ratio >= 50 else 'NOT met'}; see below)."
+        )
+    vectorised = [r for r in rows if r.group == "PSO" and "vectorised over particles" in r.name]
+    if vectorised and not np.isnan(vectorised[0].median):
+        lines.insert(
+            1,
+            f"- vs pyswarms given a numpy cost vectorised over particles (its intended use, the "
+            f"headline): {vectorised[0].median / pso.median:.1f}x faster, as measured.",
         )
     lines.append(
         f"- LM, paper case 2, to convergence: {lm.median * 1e3:.1f} ms "
