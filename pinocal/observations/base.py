@@ -46,6 +46,40 @@ class Nuisance:
     points: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
 
 
+@dataclass(frozen=True)
+class NoiseBlocks:
+    """Block-sparse d(unweighted errors) / d(sensor noise).
+
+    The sensor noise is ``n_groups`` groups of ``group`` components (one pose's (x, y, z, roll,
+    pitch, yaw), one marker's (x, y, z)); error row i depends on the groups ``columns[i]`` only,
+    through the blocks ``blocks[i]``. An absolute formulation has one block per row (block
+    diagonal), adjacent pairs two (banded): storage is O(N), never the dense (rows * dim,
+    n_noise) matrix.
+
+    Attributes:
+        blocks: Shape (n_rows, b, dim, group) [m or rad per m or rad].
+        columns: Noise group of each block, shape (n_rows, b), int.
+        n_groups: Number of noise groups.
+    """
+
+    blocks: np.ndarray
+    columns: np.ndarray
+    n_groups: int
+
+    @property
+    def group(self) -> int:
+        """Components of one noise group."""
+        return int(self.blocks.shape[3])
+
+    def dense(self) -> np.ndarray:
+        """The dense Jacobian, shape (n_rows * dim, n_groups * group) (tests, small data)."""
+        n_rows, b, dim, g = self.blocks.shape
+        D = np.zeros((n_rows, dim, self.n_groups, g))
+        for j in range(b):
+            np.add.at(D, (np.arange(n_rows), slice(None), self.columns[:, j]), self.blocks[:, j])
+        return D.reshape(n_rows * dim, self.n_groups * g)
+
+
 def frame_correction(reference: pin.SE3, xi: np.ndarray) -> pin.SE3:
     """``reference · exp6(xi)``: the fixed frame for the correction xi (v [m], w [rad])."""
     return reference * pin.exp6(np.asarray(xi, dtype=float))
@@ -141,6 +175,13 @@ class ObservationKind(ABC):
     @abstractmethod
     def noise_jacobian(self, poses: Sequence[pin.SE3], nuisance: Nuisance) -> np.ndarray:
         """d(unweighted errors) / d(sensor noise), shape (n_rows * dim, n_noise)."""
+
+    def noise_blocks(self, poses: Sequence[pin.SE3], nuisance: Nuisance) -> NoiseBlocks:
+        """:meth:`noise_jacobian` in block-sparse form (this default wraps the dense one)."""
+        D = self.noise_jacobian(poses, nuisance)
+        n_rows = D.shape[0] // self.dim
+        blocks = D.reshape(n_rows, 1, self.dim, D.shape[1])
+        return NoiseBlocks(blocks, np.zeros((n_rows, 1), dtype=int), 1)
 
     @abstractmethod
     def noise_variances(self, sigma_position: float, sigma_angle: float) -> np.ndarray:

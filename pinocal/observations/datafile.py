@@ -197,7 +197,7 @@ def _group(
     order: dict[int, list[int]] = {}
     for row, pose_id in enumerate(ids):
         order.setdefault(pose_id, []).append(row)
-    q_out, T_out, counts = [], [], []
+    q_out, T_out, counts, spread = [], [], [], []
     for pose_id, rows in order.items():
         q = qs[rows[0]]
         if any(np.abs(qs[r] - q).max() > 1e-9 for r in rows[1:]):
@@ -205,14 +205,30 @@ def _group(
                 f"{source}: pose {pose_id}: repeated rows have different joint values"
             )
         q_out.append(q)
-        mean = average_poses([poses[r] for r in rows]).homogeneous
-        if not np.isfinite(mean).all():
+        mean = average_poses([poses[r] for r in rows])
+        if not np.isfinite(mean.homogeneous).all():
             raise InvalidInput(
                 f"{source}: pose {pose_id}: the repeated measurements cannot be averaged"
             )
-        T_out.append(mean)
+        T_out.append(mean.homogeneous)
         counts.append(len(rows))
-    return Measurements(np.array(q_out), np.array(T_out), np.array(counts), robot.joint_names)
+        spread.append(_pose_spread(mean, [poses[r] for r in rows]))
+    return Measurements(
+        np.array(q_out),
+        np.array(T_out),
+        np.array(counts),
+        robot.joint_names,
+        np.array(spread),
+        np.array(list(order), dtype=int),
+    )
+
+
+def _pose_spread(mean: pin.SE3, poses: list[pin.SE3]) -> np.ndarray:
+    """Sample standard deviation of the twists log6(mean^-1 T), shape (6,); NaN for one pose."""
+    if len(poses) < 2:
+        return np.full(6, np.nan)
+    twists = np.array([pin.log6(mean.actInv(T)).vector for T in poses])
+    return twists.std(axis=0, ddof=1)
 
 
 def _group_points(
@@ -245,7 +261,16 @@ def _group_points(
         np.array([len(entries[key]) for key in keys], dtype=int),
         robot.joint_names,
         point_ids,
+        np.array([_point_spread([xyz[r] for r in entries[key]]) for key in keys]).reshape(-1, 3),
+        np.array(list(configs), dtype=int),
     )
+
+
+def _point_spread(xyz: list[np.ndarray]) -> np.ndarray:
+    """Sample standard deviation of repeated positions, shape (3,) [m]; NaN for one."""
+    if len(xyz) < 2:
+        return np.full(3, np.nan)
+    return np.std(np.array(xyz), axis=0, ddof=1)
 
 
 def format_points(

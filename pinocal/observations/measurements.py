@@ -20,12 +20,19 @@ class Measurements:
         tMc: Measured plate poses in the camera frame, shape (N, 4, 4) [m].
         repetitions: Number of averaged measurements per configuration, shape (N,).
         joint_names: Names of the joints, in the column order of ``qs``.
+        spread: Standard deviation of the repetitions about their mean, as the local twist
+            ``log6(mean^-1 T)`` (v [m], w [rad]), shape (N, 6); NaN where a configuration has one
+            measurement; None if unknown (simulated or synthetic data).
+        pose_ids: The ``pose`` id of each configuration in the measurement file, shape (N,);
+            None if the data did not come from a file.
     """
 
     qs: np.ndarray
     tMc: np.ndarray
     repetitions: np.ndarray
     joint_names: tuple[str, ...] = ()
+    spread: np.ndarray | None = None
+    pose_ids: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         n = len(self.qs)
@@ -46,7 +53,12 @@ class Measurements:
         """The measurements of the configurations ``index`` (in that order)."""
         index = np.asarray(index, dtype=int)
         return Measurements(
-            self.qs[index], self.tMc[index], self.repetitions[index], self.joint_names
+            self.qs[index],
+            self.tMc[index],
+            self.repetitions[index],
+            self.joint_names,
+            None if self.spread is None else self.spread[index],
+            None if self.pose_ids is None else self.pose_ids[index],
         )
 
 
@@ -74,6 +86,9 @@ class PointMeasurements:
         repetitions: Number of averaged measurements of each entry, shape (M,).
         joint_names: Names of the joints, in the column order of ``qs``.
         point_ids: The marker id of each marker index, as written in the file.
+        spread: Standard deviation of each entry's repetitions, shape (M, 3) [m]; NaN for a
+            single measurement; None if unknown.
+        pose_ids: The ``pose`` id of each configuration in the file, shape (N,); None if unknown.
     """
 
     qs: np.ndarray
@@ -83,6 +98,8 @@ class PointMeasurements:
     repetitions: np.ndarray
     joint_names: tuple[str, ...] = ()
     point_ids: tuple[int, ...] = (0,)
+    spread: np.ndarray | None = None
+    pose_ids: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         m = len(self.config)
@@ -113,4 +130,6 @@ class PointMeasurements:
             self.repetitions[rows],
             self.joint_names,
             self.point_ids,
+            None if self.spread is None else self.spread[rows],
+            None if self.pose_ids is None else self.pose_ids[index],
         )

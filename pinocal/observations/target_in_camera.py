@@ -26,6 +26,7 @@ import pinocchio as pin
 from pinocal.exceptions import InvalidName
 from pinocal.observations.base import (
     AXES,
+    NoiseBlocks,
     Nuisance,
     ObservationKind,
     frame_correction,
@@ -176,24 +177,24 @@ class TargetInCamera(ObservationKind):
         return Measurements(qs, tMc, np.ones(len(tMc), dtype=int), self.measurements.joint_names)
 
     def noise_jacobian(self, poses: Sequence[pin.SE3], nuisance: Nuisance) -> np.ndarray:
+        return self.noise_blocks(poses, nuisance).dense()
+
+    def noise_blocks(self, poses: Sequence[pin.SE3], nuisance: Nuisance) -> NoiseBlocks:
         meas, N = self.measurements, len(self)
         if self.formulation == "plate":
-            D = np.zeros((6 * N, 6 * N))
+            blocks = np.empty((N, 1, 6, 6))
             for k, T in enumerate(poses):
                 M = meas.pose(k)
-                D[6 * k : 6 * k + 6, 6 * k : 6 * k + 6] = pose_noise_block(
-                    M.actInv(T.actInv(nuisance.frame)), M
-                )
-            return D
+                blocks[k, 0] = pose_noise_block(M.actInv(T.actInv(nuisance.frame)), M)
+            return NoiseBlocks(blocks, np.arange(N)[:, None], N)
         maps = [local_noise_map(meas.pose(k)) for k in range(N)]
-        D = np.zeros((6 * len(self._pairs), 6 * N))
+        blocks = np.empty((len(self._pairs), 2, 6, 6))
         for i, (k, l) in enumerate(self._pairs):
             M = meas.pose(k) * meas.pose(l).inverse()
             dT = poses[k].actInv(poses[l])
             Jl = pin.Jlog6(dT.actInv(M)) @ meas.pose(l).toActionMatrix()
-            D[6 * i : 6 * i + 6, 6 * k : 6 * k + 6] = Jl @ maps[k]
-            D[6 * i : 6 * i + 6, 6 * l : 6 * l + 6] = -Jl @ maps[l]
-        return D
+            blocks[i, 0], blocks[i, 1] = Jl @ maps[k], -Jl @ maps[l]
+        return NoiseBlocks(blocks, np.array(self._pairs, dtype=int).reshape(-1, 2), N)
 
     def noise_variances(self, sigma_position: float, sigma_angle: float) -> np.ndarray:
         diag = np.array([sigma_position] * 3 + [sigma_angle] * 3) ** 2

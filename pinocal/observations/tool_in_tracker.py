@@ -23,6 +23,7 @@ import pinocchio as pin
 
 from pinocal.observations.base import (
     AXES,
+    NoiseBlocks,
     Nuisance,
     ObservationKind,
     frame_correction,
@@ -87,13 +88,15 @@ class ToolInTracker(ObservationKind):
         return Measurements(qs, wMf, np.ones(len(wMf), dtype=int), self.measurements.joint_names)
 
     def noise_jacobian(self, poses: Sequence[pin.SE3], nuisance: Nuisance) -> np.ndarray:
+        return self.noise_blocks(poses, nuisance).dense()
+
+    def noise_blocks(self, poses: Sequence[pin.SE3], nuisance: Nuisance) -> NoiseBlocks:
         N = len(self)
-        D = np.zeros((6 * N, 6 * N))
+        blocks = np.empty((N, 1, 6, 6))
         for k, T in enumerate(poses):
             M = self.measurements.pose(k)
-            E = M.actInv(nuisance.frame.actInv(T))
-            D[6 * k : 6 * k + 6, 6 * k : 6 * k + 6] = pose_noise_block(E, M)
-        return D
+            blocks[k, 0] = pose_noise_block(M.actInv(nuisance.frame.actInv(T)), M)
+        return NoiseBlocks(blocks, np.arange(N)[:, None], N)
 
     def noise_variances(self, sigma_position: float, sigma_angle: float) -> np.ndarray:
         diag = np.array([sigma_position] * 3 + [sigma_angle] * 3) ** 2
