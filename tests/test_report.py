@@ -6,6 +6,7 @@ import importlib.util
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from pinocal.report import html as report
@@ -43,8 +44,10 @@ def test_demo_report(scenario, tmp_path):
         "ori max [mrad]",
         'href="scene.html"',
         "22 of 24",
+        "<b>aligned</b>:",
     ):
         assert text in html, text
+    assert "SPEC" not in html
     for png in ("singular_values.png", "parameters.png"):
         assert (tmp_path / png).read_bytes()[:8] == PNG
         assert f'src="{png}"' in html
@@ -61,12 +64,17 @@ def test_calibration_report_with_truth(ur5_folder):
     html = report.write_calibration_report(ur5_folder).read_text()
     record = json.loads((ur5_folder / "calibration.json").read_text())
     assert f"{len(record['identified'])} of 42 parameters are identifiable" in html
-    assert "random reference configurations (SPEC section 3)" in html
+    assert "20 random reference configurations</h2>" in html
     assert '<td class="t">residuals</td><td class="t">calibrated</td>' in html
+    assert "SPEC" not in html
+    for view in ("absolute", "aligned", "relative"):  # defined in words, once
+        assert html.count(f"<b>{view}</b>:") == 1, view
+    assert "<th>equivalent truth</th>" in html and "(estimate − equivalent) / SE" in html
     for png in (
         "convergence.png",
         "singular_values.png",
         "parameters.png",
+        "normalised_errors.png",
         "reference_errors_absolute.png",
         "reference_errors_aligned.png",
     ):
@@ -80,6 +88,30 @@ def test_calibration_report_without_truth(ur5_folder, tmp_path):
     del record["fit"]
     (tmp_path / "calibration.json").write_text(json.dumps(record))
     html = report.write_calibration_report(tmp_path).read_text()
-    assert "SPEC section 3" not in html and "truth" not in html
+    assert "SPEC" not in html and "truth" not in html
     assert not (tmp_path / "convergence.png").exists()
     assert (tmp_path / "parameters.png").read_bytes()[:8] == PNG
+
+
+def test_equivalent_truth_explains_the_estimates(ur5_folder):
+    """The estimates sit within a few standard errors of the equivalent truth, not the raw one."""
+    record = json.loads((ur5_folder / "calibration.json").read_text())
+    comparison = record["truth_comparison"]
+    rows = comparison["parameters"]
+    assert [r["name"] for r in rows] == record["identified"]
+    z = np.array([r["normalised_error"] for r in rows])
+    assert np.mean(np.abs(z) <= 2) >= 0.8 and np.max(np.abs(z)) < 5
+    raw = np.array([(r["estimate"] - r["truth"]) / r["standard_error"] for r in rows])
+    assert np.max(np.abs(raw)) > np.max(np.abs(z))  # the raw truth is the misleading one
+    identified, nominal = comparison["errors"]["identified"], comparison["errors"]["nominal"]
+    for view in ("absolute", "aligned", "relative"):
+        assert identified[view]["position_rms_mm"] < nominal[view]["position_rms_mm"], view
+    assert identified["aligned"]["position_rms_mm"] < identified["absolute"]["position_rms_mm"]
+    assert len(comparison["per_configuration"]["identified"]["aligned"]) == 20
+
+
+def test_normalised_error_plot(tmp_path):
+    from pinocal.report import plots
+
+    path = plots.normalised_errors({"a.tx": 0.5, "b.ry": -3.0, "c.rz": None}, tmp_path / "z.png")
+    assert path.read_bytes()[:8] == PNG

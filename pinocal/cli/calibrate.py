@@ -213,14 +213,28 @@ def _robot(args: argparse.Namespace):  # noqa: ANN202
     return load_robot(args.robot or args.urdf, args.camera_frame, args.camera_offset)
 
 
-def _robot_info(args: argparse.Namespace, robot) -> dict:  # noqa: ANN001
+def portable_path(path: str | Path, folder: str | Path) -> str:
+    """``path`` as a file in ``folder`` refers to it: relative to ``folder`` (absolute only when
+    no relative path exists, such as another drive)."""
+    import os
+
+    try:
+        return os.path.relpath(Path(path).resolve(), Path(folder).resolve())
+    except ValueError:
+        return str(Path(path).resolve())
+
+
+def _robot_info(args: argparse.Namespace, robot, folder: str | Path = ".") -> dict:  # noqa: ANN001
+    """The robot as a record in ``folder`` refers to it: a packaged robot by name, a URDF file
+    by its path relative to ``folder``."""
     offset = None if args.camera_offset is None else [float(v) for v in args.camera_offset]
     frame = robot.camera_frame  # with an offset, the frame that carries the added camera frame
     if offset is not None:
         frame = robot.model.frames[robot.model.frames[robot.camera_frame_id].parentFrame].name
+    by_name = args.urdf is None and not (Path(args.robot).suffix or "/" in args.robot)
     return {
         "name": robot.name,
-        "urdf": str(robot.urdf),
+        "urdf": robot.name if by_name else portable_path(args.urdf or args.robot, folder),
         "camera_frame": frame,
         "camera_offset": offset,
         "error_model": args.error_model,
@@ -319,7 +333,7 @@ def run_simulate(args: argparse.Namespace) -> int:
     write_json_atomic(
         truth,
         {
-            "robot": _robot_info(args, robot),
+            "robot": _robot_info(args, robot, truth.parent),
             "true_parameters": model.as_dict(p_true),
             "observation": kind,
             "plate_pose": [float(v) for v in pin.SE3ToXYZQUAT(plate.oMc)],
@@ -418,13 +432,19 @@ def run_calibrate(args: argparse.Namespace) -> int:
         args.start,
     )
     extra = {
-        "data": str(args.data),
-        "validate": str(args.validate) if args.validate else None,
+        "data": portable_path(args.data, args.out),
+        "validate": portable_path(args.validate, args.out) if args.validate else None,
         "noise": {"sigma_position_mm": args.noise_mm, "sigma_angle_deg": args.noise_deg},
         "seed": args.seed,
         "true_parameters": truth,
     }
-    record = calibration_record(cal, _robot_info(args, robot), extra)
+    record = calibration_record(cal, _robot_info(args, robot, args.out), extra)
+    if truth is not None:  # the errors against the truth, in calibration.json
+        from pinocal.report.truth import truth_comparison
+
+        record["truth_comparison"] = truth_comparison(
+            model, truth, record["parameters"], record["identified"], record["standard_errors"]
+        )
     lap("fit")
     urdf_name = f"{robot.name}_calibrated.urdf"
     with staged_output_dir(args.out, args.force) as staging:
@@ -495,6 +515,14 @@ def summary(record: dict) -> str:
             r = v["relative"]
             lines.append(
                 "held-out relative pose RMS: " + _errors_text(r["nominal"], r["calibrated"])
+            )
+    comparison = record.get("truth_comparison")
+    if comparison:
+        n, errors = comparison["reference"]["n_configurations"], comparison["errors"]
+        for view in ("absolute", "aligned", "relative"):
+            lines.append(
+                f"against the truth, {n} reference configurations ({view}): "
+                + _errors_text(errors["nominal"][view], errors["identified"][view])
             )
     if "corrected_urdf" in record:
         lines.append(

@@ -1,9 +1,10 @@
 """report.html: what a person reads after ``pinocal demo`` or ``pinocal calibrate``.
 
-The report states the setup, the identifiability account (what was dropped and why), the tables of
-SPEC section 3 (max / RMS / mean of position [mm] and orientation [mrad] errors, nominal against
-identified, in the absolute, aligned and relative views) and links the PNG figures written beside
-it in the same folder.
+The report states the setup, the identifiability account (what was dropped and why), tables of
+the max / RMS / mean position [mm] and orientation [mrad] errors, nominal against identified, in
+the absolute, aligned and relative views (:data:`VIEWS_TEXT`), the estimates against the
+equivalent truth when the truth is known (:mod:`pinocal.report.truth`), and links the PNG figures
+written beside it in the same folder.
 """
 
 from __future__ import annotations
@@ -19,8 +20,16 @@ from pinocal.io import write_text_atomic
 
 VIEWS = ("absolute", "aligned", "relative")
 STATS = ("max", "rms", "mean")
-#: Reference configurations drawn for a simulated ``calibrate`` report (fixed seed).
-N_REFERENCE, REFERENCE_SEED = 20, 0
+#: The three views, in words; the report shows it where the views first appear.
+VIEWS_TEXT = (
+    "<p>Errors of the measured frame's pose are shown in three views. <b>absolute</b>: its "
+    "pose in the robot base, with the parameters the data cannot identify (such as the base "
+    "offset) left at nominal; it includes what no calibration of this kind can correct. "
+    "<b>aligned</b>: against the truth expressed in the identified parameters (the "
+    "<i>equivalent truth</i>: same poses, unidentifiable combinations moved into the identified "
+    "ones); this is what the calibration achieved. <b>relative</b>: the relative pose between "
+    "every pair of configurations, which needs no base at all.</p>"
+)
 
 
 # --- HTML pieces --------------------------------------------------------------------------------
@@ -185,7 +194,7 @@ def demo_report(results: dict, figures: list[tuple[str, str]], scene: str | None
     units = dict(zip(model.names, model.units, strict=True))
     sections = [
         "<h2>Setup</h2>",
-        "<p>Embedded space arm (SPEC section 2), D-H/Hayati error model with "
+        "<p>Embedded space arm, D-H/Hayati error model with "
         f"{model.size} parameters, injected errors of the paper scenario, seed "
         f"{results['seed']}. Camera on the last link observes a 4-hole plate; the unknown plate "
         "pose cancels in relative poses of adjacent configurations (paper Eq. 20).</p>",
@@ -210,6 +219,7 @@ def demo_report(results: dict, figures: list[tuple[str, str]], scene: str | None
                 for c in results["cases"]
             ],
         ),
+        VIEWS_TEXT,
     ]
     if scene:
         sections.append(
@@ -227,7 +237,7 @@ def demo_report(results: dict, figures: list[tuple[str, str]], scene: str | None
                 {n: reasons.get(n, "not identifiable") for n in c["unidentifiable"]},
                 c.get("rank_tol"),
             ),
-            "<h3>Errors at the reference configurations (SPEC section 3)</h3>",
+            "<h3>Errors at the reference configurations</h3>",
             table(
                 STATS_HEAD,
                 [row for m, s in c["solvers"].items() for row in stats_rows(m, s["reference"])],
@@ -257,6 +267,14 @@ def demo_report(results: dict, figures: list[tuple[str, str]], scene: str | None
                 ],
             ),
             "<h3>Identified parameters</h3>",
+            *(
+                [
+                    "<p>The dropped theta1 and d1 are a pure base motion (gauge), so the truth of "
+                    "the identified parameters is also their equivalent truth.</p>"
+                ]
+                if set(c["unidentifiable"]) <= {"theta1", "d1"}
+                else []
+            ),
             table(
                 ["parameter", "unit", "truth", *c["solvers"]],
                 parameter_rows(
@@ -282,38 +300,32 @@ def write_demo_report(out: str | Path, results: dict, runs: list, scene: str | N
 # --- calibrate ----------------------------------------------------------------------------------
 
 
-def reference_errors(record: dict) -> tuple[dict, dict] | None:
-    """With a known truth: per-pose errors and SPEC section 3 stats at random references.
+def truth_of(record: dict, model: Any) -> dict | None:
+    """The record's ``truth_comparison``, computed here for records written before it existed.
 
-    Returns ({model: {view: (position [m], orientation [rad])}}, {model: {view: stats}}), or None
-    without ``true_parameters``.
+    None without ``true_parameters``.
     """
-    from pinocal.report.validation import ErrorStats, models_view_errors
-    from pinocal.report.viewer import error_model_of
-    from pinocal.simulation.camera import sample_reference_configurations
+    from pinocal.report.truth import truth_comparison
 
     if not record.get("true_parameters"):
         return None
-    model = error_model_of(record)
-    p_true = model.vector(record["true_parameters"])
-    p = model.vector(record["parameters"])
-    free = tuple(model.names.index(n) for n in record["identified"])
-    rng = np.random.default_rng(REFERENCE_SEED)
-    qs = sample_reference_configurations(model.robot, N_REFERENCE, rng)
-    errors = models_view_errors(
-        model, p_true, {"nominal": model.zeros(), "identified": p}, qs, free
+    if record.get("truth_comparison"):
+        return record["truth_comparison"]
+    return truth_comparison(
+        model,
+        record["true_parameters"],
+        record["parameters"],
+        record["identified"],
+        record.get("standard_errors") or {},
     )
-    stats = {
-        label: {view: ErrorStats.of(*pair).as_dict() for view, pair in by_view.items()}
-        for label, by_view in errors.items()
-    }
-    return errors, stats
 
 
-def calibration_figures(record: dict, out: Path, errors: dict | None) -> list[tuple[str, str]]:
+def calibration_figures(
+    record: dict, out: Path, model: Any, comparison: dict | None
+) -> list[tuple[str, str]]:
     """Figures of a calibration.json record; returns (file, caption) of each."""
     from pinocal.report import plots
-    from pinocal.report.viewer import error_model_of
+    from pinocal.report.truth import per_configuration_arrays
 
     method = record.get("method", "solver")
     figures = []
@@ -328,42 +340,63 @@ def calibration_figures(record: dict, out: Path, errors: dict | None) -> list[tu
             out / "singular_values.png",
         )
         figures.append(("singular_values.png", "Singular values of the identification Jacobian."))
-    model = error_model_of(record)
+    equivalent = None
+    if comparison is not None:
+        equivalent = {r["name"]: r["equivalent_truth"] for r in comparison["parameters"]}
     row = {
         "title": record["robot"].get("name", "robot"),
         "names": record["identified"],
         "units": dict(zip(model.names, model.units, strict=True)),
         "estimates": {method: record["parameters"]},
         "standard_errors": {method: record.get("standard_errors") or {}},
-        "truth": record.get("true_parameters"),
+        "truth": equivalent,
+        "truth_label": "equivalent truth",
     }
     plots.parameter_estimates([row], out / "parameters.png")
-    figures.append(("parameters.png", "Identified parameter errors (± 1 standard error)."))
-    if errors is not None:
-        for view in ("absolute", "aligned"):
-            plots.pose_errors(
-                {label: by_view[view] for label, by_view in errors.items()},
-                f"reference configurations ({view})",
-                "reference configuration",
-                out / f"reference_errors_{view}.png",
+    figures.append(
+        (
+            "parameters.png",
+            "Identified parameter errors (± 1 standard error)"
+            + (", against the equivalent truth." if equivalent else "."),
+        )
+    )
+    if comparison is None:
+        return figures
+    plots.normalised_errors(
+        {r["name"]: r["normalised_error"] for r in comparison["parameters"]},
+        out / "normalised_errors.png",
+    )
+    figures.append(
+        (
+            "normalised_errors.png",
+            "(estimate - equivalent truth) / standard error per parameter; about 95 % should "
+            "fall within ±2 if the standard errors are right.",
+        )
+    )
+    errors = per_configuration_arrays(comparison)
+    n = comparison["reference"]["n_configurations"]
+    for view in ("absolute", "aligned"):
+        plots.pose_errors(
+            {label: by_view[view] for label, by_view in errors.items()},
+            f"reference configurations ({view})",
+            "reference configuration",
+            out / f"reference_errors_{view}.png",
+        )
+        figures.append(
+            (
+                f"reference_errors_{view}.png",
+                f"Errors at {n} random reference configurations, {view} view.",
             )
-            figures.append(
-                (
-                    f"reference_errors_{view}.png",
-                    f"Errors at {N_REFERENCE} random reference configurations, {view}.",
-                )
-            )
+        )
     return figures
 
 
-def calibration_report(record: dict, figures: list[tuple[str, str]], stats: dict | None) -> str:
-    """The report of a calibration.json record."""
-    from pinocal.report.viewer import error_model_of
-
-    model = error_model_of(record)
+def calibration_report(
+    record: dict, figures: list[tuple[str, str]], model: Any, comparison: dict | None
+) -> str:
+    """The report of a calibration.json record (``comparison``: its truth comparison, or None)."""
     units = dict(zip(model.names, model.units, strict=True))
     robot = record["robot"]
-    truth = record.get("true_parameters")
     sections = [
         "<h2>Setup</h2>",
         table(
@@ -412,27 +445,34 @@ def calibration_report(record: dict, figures: list[tuple[str, str]], stats: dict
             relative = {k: {"relative": v} for k, v in held["relative"].items()}
             sections += [
                 "<h2>Held-out configurations (relative poses, all pairs)</h2>",
+                VIEWS_TEXT,
                 table(STATS_HEAD, stats_rows("held-out", relative)),
             ]
-    if stats is not None:
+    if comparison is not None:
+        n = comparison["reference"]["n_configurations"]
         sections += [
-            f"<h2>Errors against the truth at {N_REFERENCE} random reference "
-            "configurations (SPEC section 3)</h2>",
-            table(STATS_HEAD, stats_rows(record.get("method", ""), stats)),
+            f"<h2>Errors against the truth at {n} random reference configurations</h2>",
+            *([] if VIEWS_TEXT in sections else [VIEWS_TEXT]),
+            table(STATS_HEAD, stats_rows(record.get("method", ""), comparison["errors"])),
         ]
-    estimates = {record.get("method", "identified"): record["parameters"]}
+    sections.append("<h2>Identified parameters</h2>")
+    if comparison is not None:
+        sections += [EQUIVALENT_TEXT, truth_table(comparison["parameters"])]
+    else:
+        estimates = {record.get("method", "identified"): record["parameters"]}
+        sections.append(
+            table(
+                ["parameter", "unit", *estimates],
+                parameter_rows(
+                    record["identified"],
+                    units,
+                    estimates,
+                    {k: record.get("standard_errors") or {} for k in estimates},
+                    None,
+                ),
+            )
+        )
     sections += [
-        "<h2>Identified parameters</h2>",
-        table(
-            ["parameter", "unit", *(["truth"] if truth else []), *estimates],
-            parameter_rows(
-                record["identified"],
-                units,
-                estimates,
-                {k: record.get("standard_errors") or {} for k in estimates},
-                truth,
-            ),
-        ),
         "<p>3-D view: <code>pinocal view DIR --static scene.html</code>.</p>",
         "<h2>Figures</h2>",
         *[figure(f, cap) for f, cap in figures],
@@ -440,11 +480,66 @@ def calibration_report(record: dict, figures: list[tuple[str, str]], stats: dict
     return page(f"pinocal calibrate: {robot.get('name', '')}", sections)
 
 
+EQUIVALENT_TEXT = (
+    "<p>The raw truth is defined only up to the combinations the measurements cannot see (the "
+    "base pose, and errors that add up along an axis): a raw truth can lie many standard errors "
+    "from an estimate that predicts the same poses. The estimates are therefore compared with "
+    "the <b>equivalent truth</b>, the truth expressed in the identified parameters (the others "
+    "at zero), fitted to the true poses at the reference configurations; it is what a perfect "
+    "calibration would return. The last column, (estimate − equivalent truth) / standard error, "
+    "should mostly lie within ±2.</p>"
+)
+
+
+def truth_table(rows: list[dict]) -> str:
+    """Parameters against the truth and the equivalent truth, in mm / mrad, with the difference
+    in standard errors (rows of a ``truth_comparison``)."""
+    body = []
+    for r in rows:
+        se = r["standard_error"]
+        estimate = 1e3 * r["estimate"]
+        body.append(
+            [
+                r["name"],
+                "mm" if r["unit"] == "m" else "mrad",
+                1e3 * r["truth"],
+                1e3 * r["equivalent_truth"],
+                f"{estimate:.3f} ± {1e3 * se:.3f}" if se is not None else estimate,
+                "" if r["normalised_error"] is None else r["normalised_error"],
+            ]
+        )
+    head = [
+        "parameter",
+        "unit",
+        "truth",
+        "equivalent truth",
+        "estimate ± SE",
+        "(estimate − equivalent) / SE",
+    ]
+    return table(head, body)
+
+
+def resolved(record: dict, folder: Path) -> dict:
+    """The record with its robot's URDF path taken relative to ``folder`` (where it was written).
+
+    A packaged robot is recorded by name and stays so; an absolute path stays as it is.
+    """
+    robot = dict(record["robot"])
+    urdf = robot.get("urdf")
+    if urdf and urdf != robot.get("name") and not Path(urdf).is_absolute():
+        robot["urdf"] = str((folder / urdf).resolve())
+    return {**record, "robot": robot}
+
+
 def write_calibration_report(out: str | Path) -> Path:
     """Write the figures and ``report.html`` of a ``pinocal calibrate`` folder."""
+    from pinocal.report.viewer import error_model_of
+
     out = Path(out)
     record = json.loads((out / "calibration.json").read_text())
-    reference = reference_errors(record)
-    errors, stats = reference if reference is not None else (None, None)
-    figures = calibration_figures(record, out, errors)
-    return write_text_atomic(out / "report.html", calibration_report(record, figures, stats))
+    model = error_model_of(resolved(record, out))
+    comparison = truth_of(record, model)
+    figures = calibration_figures(record, out, model, comparison)
+    return write_text_atomic(
+        out / "report.html", calibration_report(record, figures, model, comparison)
+    )

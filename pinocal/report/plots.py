@@ -173,8 +173,9 @@ def parameter_estimates(
     Args:
         rows: One subplot row each: {"title": str, "names": [...], "units": {name: "m" | "rad"},
             "estimates": {label: {name: value}}, "standard_errors": {label: {name: value}}
-            (optional), "truth": {name: value} or None}. Values in [m] and [rad]; drawn in [mm]
-            and [mrad].
+            (optional), "truth": {name: value} or None, "truth_label": legend text of the
+            truth (optional, default "truth")}. Values in [m] and [rad]; drawn in [mm] and
+            [mrad].
         path: PNG to write.
     """
     plt = _pyplot()
@@ -208,7 +209,8 @@ def _parameter_axis(ax: Any, names: list[str], spec: dict[str, Any]) -> None:
             label=label + (" ± 1 s.e." if yerr is not None else ""),
         )
     if spec.get("truth"):
-        ax.plot(x, _scaled(names, spec["truth"]), "kx", ms=7, label="truth")
+        label = spec.get("truth_label", "truth")
+        ax.plot(x, _scaled(names, spec["truth"]), "kx", ms=7, label=label)
     ax.axhline(0, color="grey", lw=0.8)
     ax.set_xticks(x, names, rotation=60, ha="right", fontsize=7)
     ax.grid(True, axis="y", alpha=0.3)
@@ -226,4 +228,35 @@ def pose_errors(errors: dict[str, tuple], title: str, xlabel: str, path: str | P
     plt = _pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(11, 3.6))
     _error_axes(axes, errors, title, xlabel, str)
+    return _save(plt, fig, path)
+
+
+def normalised_errors(values: dict[str, float | None], path: str | Path) -> Path:
+    """(estimate - equivalent truth) / standard error of each parameter, with the ±2 band.
+
+    Args:
+        values: {parameter name: normalised error (dimensionless), None without a standard
+            error (not drawn)}.
+        path: PNG to write.
+    """
+    plt = _pyplot()
+    names = list(values)
+    z = np.array([np.nan if values[n] is None else values[n] for n in names], dtype=float)
+    outside = np.abs(z) > 2
+    fig, ax = plt.subplots(figsize=(max(6.0, 0.28 * len(names) + 2), 4))
+    x = np.arange(len(names))
+    ax.plot(x[~outside], z[~outside], "o", ms=5, color="tab:blue", label="|z| <= 2")
+    ax.plot(x[outside], z[outside], "o", ms=5, color="tab:red", label="|z| > 2")
+    for level in (-2, 2):
+        ax.axhline(level, color="k", ls="--", lw=0.9)
+    ax.axhline(0, color="grey", lw=0.8)
+    finite = z[np.isfinite(z)]
+    share = f"{np.mean(np.abs(finite) <= 2):.0%} within ±2" if len(finite) else "no standard errors"
+    ax.set(
+        title=f"(estimate - equivalent truth) / standard error ({share})",
+        ylabel="normalised error [SE]",
+    )
+    ax.set_xticks(x, names, rotation=60, ha="right", fontsize=7)
+    ax.grid(True, axis="y", alpha=0.3)
+    ax.legend(fontsize=8)
     return _save(plt, fig, path)

@@ -419,11 +419,19 @@ def estimated_plate_pose(calibration: Calibration) -> pin.SE3:
 
 
 def calibration_record(calibration: Calibration, robot_info: dict, extra: dict) -> dict:
-    """The content of calibration.json (no timings: those go to timing.json)."""
+    """The content of calibration.json (no timings: those go to timing.json).
+
+    Its format is :data:`pinocal.report.schema.SCHEMA_VERSION`, described by the JSON Schema of
+    :func:`pinocal.report.schema.calibration_schema`; ``units`` gives the unit of every value.
+    """
+    from pinocal.report.schema import SCHEMA_VERSION, units_block
+
     cal = calibration
     model, result, ident = cal.problem.error_model, cal.result, cal.identifiability
     errors = dict(zip(cal.problem.names, cal.uncertainty.standard_errors, strict=True))
     return {
+        "schema_version": SCHEMA_VERSION,
+        "units": units_block(model),
         "robot": robot_info,
         **extra,
         "observation": cal.problem.observation,
@@ -455,7 +463,7 @@ def calibration_record(calibration: Calibration, robot_info: dict, extra: dict) 
         "validation": cal.validation,
         "predicted_error": cal.predicted,
         "calibration_qs": cal.problem.measurements.qs.tolist(),
-        "plate_pose": [float(v) for v in pin.SE3ToXYZQUAT(estimated_plate_pose(cal))],
+        "plate_pose": labelled_pose(estimated_plate_pose(cal)),
         "fixed_frame_pose": labelled_pose(estimated_plate_pose(cal)),
         "points": marker_points(cal),
         "start": {

@@ -1,0 +1,125 @@
+"""A calibration against a known truth (simulated data): ``truth_comparison`` of calibration.json.
+
+Parameters of an arm are defined only up to the combinations the measurements cannot see: the
+base pose (the gauge) and joint-placement errors that add up along an axis. A raw truth can then
+differ from an estimate by many standard errors although both predict the same poses. The
+comparison therefore uses the *equivalent truth*: the truth expressed in the identified
+parameters, the others at zero (:func:`pinocal.report.validation.equivalent_truth`). It is what a
+perfect calibration from noise-free data would return, so ``(estimate - equivalent truth) / SE``
+should look like standard normal draws.
+
+The errors at random reference configurations come in three views
+(:mod:`pinocal.report.validation`): ``absolute`` (measured-frame pose in the base, the
+unidentifiable parameters at nominal), ``aligned`` (against the equivalent truth: what the
+calibration achieved) and ``relative`` (relative poses of all pairs: needs no gauge).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pinocal.model.error_models.base import ErrorModel
+
+#: Random reference configurations of the comparison (fixed seed: the same on every run).
+N_REFERENCE, REFERENCE_SEED = 20, 0
+#: Views with per-configuration errors in the record (``relative`` has N(N-1)/2 pairs).
+PER_CONFIGURATION_VIEWS = ("absolute", "aligned")
+
+
+def truth_comparison(
+    model: ErrorModel,
+    true_parameters: dict[str, float],
+    parameters: dict[str, float],
+    identified: list[str],
+    standard_errors: dict[str, float],
+    n: int = N_REFERENCE,
+    seed: int = REFERENCE_SEED,
+) -> dict:
+    """The estimate against the equivalent truth, and errors at random reference configurations.
+
+    Args:
+        model: The error model of the calibration.
+        true_parameters: The injected errors {name: value} [m or rad] (missing names are zero).
+        parameters: The estimated errors {name: value} [m or rad].
+        identified: Names of the identified parameters.
+        standard_errors: {name: standard error} [m or rad] of the estimated parameters.
+        n: Number of reference configurations.
+        seed: Seed of the reference configurations.
+
+    Returns:
+        The ``truth_comparison`` record: ``reference`` (n, seed, configurations), ``parameters``
+        (one row per identified parameter: unit, truth, equivalent truth, estimate, standard
+        error, all [m or rad], and the normalised error), ``errors`` ({nominal, identified}:
+        {view: max / RMS / mean [mm, mrad]}) and ``per_configuration`` ({model: {view: [[mm,
+        mrad], ...]}} for the absolute and aligned views).
+    """
+    from pinocal.report.validation import ErrorStats, equivalent_truth, models_view_errors
+    from pinocal.simulation.camera import sample_reference_configurations
+
+    p_true = model.vector(true_parameters)
+    p = model.vector(parameters)
+    free = tuple(model.names.index(name) for name in identified)
+    qs = sample_reference_configurations(model.robot, n, np.random.default_rng(seed))
+    equivalent = equivalent_truth(model, p_true, free, qs)
+    errors = models_view_errors(
+        model, p_true, {"nominal": model.zeros(), "identified": p}, qs, free
+    )
+    return {
+        "reference": {"n_configurations": n, "seed": seed, "qs": np.asarray(qs).tolist()},
+        "parameters": parameter_rows(model, identified, p_true, equivalent, p, standard_errors),
+        "errors": {
+            label: {view: ErrorStats.of(*pair).as_dict() for view, pair in by_view.items()}
+            for label, by_view in errors.items()
+        },
+        "per_configuration": {
+            label: {
+                view: [
+                    [1e3 * float(a), 1e3 * float(b)] for a, b in zip(*by_view[view], strict=True)
+                ]
+                for view in PER_CONFIGURATION_VIEWS
+            }
+            for label, by_view in errors.items()
+        },
+    }
+
+
+def parameter_rows(
+    model: ErrorModel,
+    names: list[str],
+    p_true: np.ndarray,
+    equivalent: np.ndarray,
+    p: np.ndarray,
+    standard_errors: dict[str, float],
+) -> list[dict]:
+    """One row per parameter: truth, equivalent truth, estimate, SE [m or rad], normalised error.
+
+    The normalised error is (estimate - equivalent truth) / SE (None without a standard error).
+    """
+    rows = []
+    for name in names:
+        i = model.names.index(name)
+        se = standard_errors.get(name)
+        difference = float(p[i] - equivalent[i])
+        rows.append(
+            {
+                "name": name,
+                "unit": model.units[i],
+                "truth": float(p_true[i]),
+                "equivalent_truth": float(equivalent[i]),
+                "estimate": float(p[i]),
+                "standard_error": None if se is None else float(se),
+                "normalised_error": difference / se if se else None,
+            }
+        )
+    return rows
+
+
+def per_configuration_arrays(comparison: dict) -> dict[str, dict[str, tuple]]:
+    """{model: {view: (position [m], orientation [rad])}} of a ``truth_comparison`` record."""
+    out = {}
+    for label, by_view in comparison["per_configuration"].items():
+        out[label] = {}
+        for view, pairs in by_view.items():
+            values = np.asarray(pairs, dtype=float).reshape(-1, 2) * 1e-3
+            out[label][view] = (values[:, 0], values[:, 1])
+    return out
