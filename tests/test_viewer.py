@@ -77,12 +77,29 @@ def test_scene_of_a_demo_folder(demo_folder, scenario):
     vis, recorder = viewer.recording_visualizer()
     viewer.build_scene(vis, scene)
     root = recorder.tree["meshcat"]
-    assert {"arm", "plate", "calibration", "errors", "floor"} <= set(root)
+    assert {"arm", "plate", "all_configurations", "errors", "floor"} <= set(root)
+    assert "tracker" not in root
     assert {f"joint{j}" for j in range(1, 7)} <= set(root["arm"])
+    assert {"frame", "frustum", "body"} <= set(root["arm"]["sensor"])
     assert recorder.tree.animation is not None  # meshcat sends animations to the root
-    assert len(root["calibration"]) == 8
-    assert {f"tool{k:03d}" for k in range(5)} <= set(root["errors"]["nominal"])
+    every = root["all_configurations"]
+    assert {f"config{k:03d}" for k in range(8)} <= set(every)
+    assert {f"error{k:03d}" for k in range(8)} <= set(every["errors"])
+    assert {f"error{k:03d}" for k in range(5)} <= set(root["reference_configurations"])
+    assert _visible(every) is False and _visible(root["reference_configurations"]) is False
+    # one arrow per model other than the truth, animated with the arm
+    assert {"base", "nominal", "identified"} <= set(root["errors"])
+    assert {"shaft", "head"} <= set(root["errors"]["nominal"])
     assert root["plate"]["board"].object is not None
+
+
+def _visible(node) -> bool | None:
+    """The last ``visible`` property a recorded node received, None if none."""
+    import umsgpack
+
+    values = [umsgpack.unpackb(c) for c in node.properties]
+    values = [v["value"] for v in values if v.get("property") == "visible"]
+    return values[-1] if values else None
 
 
 def test_static_page_is_self_contained(demo_folder, tmp_path):
@@ -95,7 +112,7 @@ def test_static_page_is_self_contained(demo_folder, tmp_path):
 
 
 def test_view_errors(tmp_path, demo_folder, capsys):
-    with pytest.raises(InvalidInput, match="no calibration.json or results.json"):
+    with pytest.raises(InvalidInput, match="no calibration.json, results.json or plan.json"):
         viewer.load_scene(tmp_path)
     with pytest.raises(InvalidName, match="valid cases: small"):
         viewer.load_scene(demo_folder, case="case9")
@@ -107,8 +124,12 @@ def test_scene_of_a_calibration_record(scenario):
     model = scenario.error_model
     qs = np.zeros((3, 6)) + [0.0, 0.3, 0.4, 0.1, 0.5, 0.0]
     record = {
-        "robot": {"name": "space_arm", "urdf": str(model.robot.urdf), "camera_frame": "camera",
-                  "camera_offset": None},
+        "robot": {
+            "name": "space_arm",
+            "urdf": str(model.robot.urdf),
+            "camera_frame": "camera",
+            "camera_offset": None,
+        },
         "error_model": "dh",
         "parameters": model.as_dict(0.5 * scenario.p_true),
         "calibration_qs": qs.tolist(),
@@ -129,3 +150,121 @@ def test_import_pinocal_does_not_import_meshcat():
     code = "import pinocal, sys; print('meshcat' in sys.modules, 'matplotlib' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.split() == ["False", "False"]
+
+
+def _simulate_calibrate(folder, observation: str, extra: tuple[str, ...] = ()) -> dict:
+    """A UR5 simulated and calibrated through the CLI (15 configurations), its calibration.json."""
+    import json
+
+    data = folder / "data.csv"
+    simulate = ["simulate", "--robot", "ur5", "--observation", observation, *extra]
+    simulate += ["--n-poses", "15", "--repetitions", "2", "--seed", "1", "--out", str(data)]
+    assert main(simulate) == 0
+    out = folder / "cal"
+    calibrate = ["calibrate", "--robot", "ur5", "--observation", observation, "--quiet"]
+    calibrate += ["--data", str(data), "--truth", str(folder / "data.truth.json")]
+    assert main([*calibrate, "--no-report", "--out", str(out)]) == 0
+    return json.loads((out / "calibration.json").read_text())
+
+
+@pytest.fixture(scope="module")
+def ur5_camera(tmp_path_factory):
+    return _simulate_calibrate(tmp_path_factory.mktemp("ur5cam"), "target-in-camera")
+
+
+@pytest.fixture(scope="module")
+def ur5_points(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("ur5pts")
+    return _simulate_calibrate(folder, "point-in-tracker", ("--markers", "3"))
+
+
+def test_aligned_arrows_are_shorter_than_absolute(ur5_camera):
+    """The raw truth differs from the identified model by the unidentifiable base offset; the
+    truth in the identifiable parameters does not, so its arrows show what was achieved."""
+    aligned = viewer.scene_from_calibration(ur5_camera, "aligned")
+    absolute = viewer.scene_from_calibration(ur5_camera, "absolute")
+    lengths = {
+        view: {k: np.linalg.norm(v, axis=1) for k, v in viewer.error_vectors(scene).items()}
+        for view, scene in (("aligned", aligned), ("absolute", absolute))
+    }
+    assert np.median(lengths["aligned"]["identified"]) < 0.5 * np.median(
+        lengths["absolute"]["identified"]
+    )
+    # what the calibration achieved: identified far closer to the (aligned) truth than nominal
+    assert lengths["aligned"]["identified"].mean() < 0.4 * lengths["aligned"]["nominal"].mean()
+    assert lengths["aligned"]["identified"].max() < 3e-3  # [m], 0.8 mm noise, 30 measurements
+    with pytest.raises(InvalidName, match="valid views: aligned, absolute"):
+        viewer.scene_from_calibration(ur5_camera, "raw")
+
+
+def test_tracker_scene_has_tracker_and_markers(ur5_points):
+    scene = viewer.scene_from_calibration(ur5_points)
+    assert scene.observation == "point-in-tracker" and scene.tracker is not None
+    assert scene.markers.shape == (3, 3)
+    pose = ur5_points["fixed_frame_pose"]
+    assert np.allclose(scene.tracker.translation, pose["xyz"])
+    vis, recorder = viewer.recording_visualizer()
+    viewer.build_scene(vis, scene)
+    root = recorder.tree["meshcat"]
+    assert "plate" not in root
+    assert {"body", "frame", "cone"} <= set(root["tracker"])
+    sensor = root["arm"]["sensor"]
+    assert {"marker0", "marker1", "marker2", "frame"} <= set(sensor) and "frustum" not in sensor
+    assert {"marker0", "marker1", "marker2"} <= set(root["all_configurations"]["config014"])
+    page = viewer.legend(scene)
+    assert "tracker" in page and "3 markers" in page
+
+
+def test_view_of_a_plan(tmp_path):
+    plan = tmp_path / "plan.csv"
+    assert (
+        main(
+            [
+                "plan",
+                "--robot",
+                "ur5",
+                "--n-poses",
+                "8",
+                "--candidates",
+                "300",
+                "--observation",
+                "tool-in-tracker",
+                "--seed",
+                "0",
+                "--out",
+                str(plan),
+            ]
+        )
+        == 0
+    )
+    scene = viewer.load_scene(tmp_path / "plan.json")
+    assert scene.plan and scene.calibration_qs.shape == (8, 6) and scene.tracker is not None
+    assert viewer.load_scene(tmp_path).calibration_qs.shape == (8, 6)  # the folder works too
+    out = tmp_path / "plan.html"
+    assert main(["view", str(tmp_path / "plan.json"), "--static", str(out)]) == 0
+    assert "8 configurations" in out.read_text() and "Predicted RMS pose error" in out.read_text()
+    vis, recorder = viewer.recording_visualizer()
+    viewer.build_scene(vis, scene)
+    root = recorder.tree["meshcat"]
+    assert "errors" not in root and "tour" in root["all_configurations"]
+    assert _visible(root["all_configurations"]) is True
+
+
+def test_pose_from_record_reads_both_forms():
+    xyzquat = [0.1, 0.2, 0.3, 0.0, 0.0, np.sin(0.25), np.cos(0.25)]
+    labelled = {"xyz": xyzquat[:3], "quat_xyzw": xyzquat[3:]}
+    a, b = viewer.pose_from_record(xyzquat), viewer.pose_from_record(labelled)
+    assert np.allclose(a.homogeneous, b.homogeneous)
+    with pytest.raises(InvalidInput, match="xyz"):
+        viewer.pose_from_record({"xyz": [0, 0, 0]})
+
+
+def test_arrow_parts_span_the_vector():
+    start, vector = np.array([0.1, 0.2, 0.3]), np.array([0.0, 0.05, -0.2])
+    parts = viewer._arrow_parts(start, vector, 0.03)
+    group = parts["group"][0]
+    T, scale = parts["head"]
+    tip = group @ T @ np.diag([*scale, 1.0]) @ [0, 0.015, 0, 1]  # the cone's apex
+    assert np.allclose(tip[:3], start + vector)
+    T, scale = parts["shaft"]
+    assert np.allclose((group @ T @ np.diag([*scale, 1.0]) @ [0, -0.5, 0, 1])[:3], start)

@@ -1,14 +1,27 @@
-"""Meshcat view of a calibration: the arm, the plate, the camera and the tool-frame errors.
+"""Meshcat view of a calibration or a plan: the arm, the target or tracker, and the errors.
 
 The scene shows, in the robot base frame Σ0:
 
-- the arm (the identified model if there is one) stepping through the calibration configurations
-  as a Meshcat animation (open "Animations" in the page's controls and press play);
-- the calibration plate with its 4 holes at its pose ``oMc``;
-- a camera frustum and camera frame at every calibration configuration;
-- at every reference configuration (or, without them, every calibration configuration) a sphere at
-  the tool frame of each model (nominal red, identified blue, true green) and arrows from the
-  reference model's tool position to each other's, scaled by ``ViewOptions.error_scale``.
+- the arm (the identified model if there is one) stepping through the calibration (or planned)
+  configurations as a Meshcat animation ("Animations" → play); the measured frame goes with it:
+  a camera drawn to scale (body and view frustum) for camera kinds, a triad and the marker spheres
+  for tracker kinds;
+- the fixed frame: the calibration plate with its 4 holes at its pose, or, for ``tool-in-tracker``
+  and ``point-in-tracker``, the tracker (a box, its triad and its view cone);
+- at the configuration shown, the measured frame's position error of each model as an arrow
+  scaled by ``ViewOptions.error_scale``, in the **aligned** view by default: from the truth
+  expressed in the identifiable parameters (:func:`pinocal.report.validation.equivalent_truth`,
+  green) to the nominal (red) and identified (blue) models, i.e. what the calibration can and did
+  correct; the base offset and other unidentifiable combinations are left out. In the
+  **absolute** view the arrows start from the raw truth. Without a truth the red arrow is the
+  correction the calibration made (nominal against identified);
+- under ``all_configurations`` (hidden; tick it in the controls' scene tree), every
+  configuration at once: the camera or triad at each, and a sphere at the measured frame
+  coloured by the identified model's error (green 0 → red at the scale's top), where arrows
+  would clutter.
+
+A plan (``pinocal plan``'s plan.json) shows the arm stepping through the planned configurations,
+a triad (and frustum) at each, the tour joining them, and the target or tracker.
 
 A scene is built into any meshcat window. :class:`SceneRecorder` is a window that only records the
 commands, so a self-contained static page is written without starting a server; :func:`serve`
@@ -36,11 +49,16 @@ log = logging.getLogger(__name__)
 
 #: Model colours (0xRRGGBB) in the scene.
 COLOURS = {"nominal": 0xD62728, "identified": 0x1F77B4, "true": 0x2CA02C}
+CSS_COLOURS = {"nominal": "#d62728", "identified": "#1f77b4", "true": "#2ca02c"}
 #: Direction of the viewpoint from the scene centre, in units of the scene radius.
 VIEW_DIRECTION = np.array([0.8, -1.4, 0.7])
 #: Vertical field of view of meshcat's default perspective camera [deg].
 CAMERA_FOV_DEG = 75.0
-CSS_COLOURS = {"nominal": "#d62728", "identified": "#1f77b4", "true": "#2ca02c"}
+#: What the arrows are measured from: the truth in the identifiable parameters, or the raw truth.
+VIEWS = ("aligned", "absolute")
+#: Observation kinds whose fixed frame is a tracker in the cell (the others see a target).
+TRACKER_KINDS = ("tool-in-tracker", "point-in-tracker")
+CAMERA_COLOUR, TRACKER_COLOUR, MARKER_COLOUR = 0x9467BD, 0x555B66, 0xFF7F0E
 
 
 @dataclass(frozen=True)
@@ -51,17 +69,33 @@ class ViewOptions:
         error_scale: Factor applied to the position errors drawn as arrows [m/m].
         frustum_depth: Depth of the camera frustums [m].
         frustum_half_angle: Half opening angle of the frustums [rad].
-        frame_duration: Time each calibration configuration is shown in the animation [s].
+        camera_size: Camera body (width, height, depth) [m], drawn behind the lens.
+        frame_duration: Time each configuration is shown in the animation [s].
         hole_radius: Radius of the plate's holes [m].
         plate_thickness: Thickness of the plate [m].
+        tracker_size: Tracker body (length, height, depth) [m].
+        tracker_cone: Depth [m] and half angle [rad] of the tracker's view cone.
+        marker_radius: Radius of the marker spheres [m].
+        colour_top: Error [m] drawn red by the error colour scale (None: the identified model's
+            largest error, rounded up).
+        shown: Index of the configuration drawn when the animation is not playing (None: the
+            first); ``highest`` picks the one with the measured frame highest above the base.
+        view_distance: Distance of the viewpoint from the scene centre [scene radii].
     """
 
     error_scale: float = 50.0
-    frustum_depth: float = 0.18
+    frustum_depth: float = 0.12
     frustum_half_angle: float = np.deg2rad(25.0)
+    camera_size: tuple[float, float, float] = (0.09, 0.06, 0.05)
     frame_duration: float = 1.0
     hole_radius: float = 0.025
     plate_thickness: float = 0.012
+    tracker_size: tuple[float, float, float] = (0.6, 0.08, 0.08)
+    tracker_cone: tuple[float, float] = (0.6, np.deg2rad(30.0))
+    marker_radius: float = 0.012
+    colour_top: float | None = None
+    shown: int | str | None = None
+    view_distance: float = 1.25
 
 
 @dataclass(frozen=True)
@@ -70,10 +104,18 @@ class CalibrationScene:
 
     Attributes:
         title: Page title.
-        models: Robots by label (``nominal``, ``identified``, ``true``), same structure.
-        calibration_qs: Calibration configurations, shape (N, nq) [rad or m].
+        models: Robots by label (``nominal``, ``identified``, ``true``), same structure. ``true``
+            is the truth of the chosen ``view`` (aligned: expressed in the identifiable
+            parameters).
+        calibration_qs: Calibration (or planned) configurations, shape (N, nq) [rad or m].
         reference_qs: Reference configurations, shape (M, nq) (M may be 0).
-        plate: Plate pose and holes.
+        plate: Plate pose and holes (target kinds).
+        observation: The observation kind.
+        tracker: Tracker pose in the base (tracker kinds), else None.
+        markers: Marker positions in the measured frame, shape (K, 3) [m] (point kind).
+        view: ``aligned`` or ``absolute``: what ``models["true"]`` is.
+        plan: True for a plan (no errors: configurations to record).
+        note: Extra legend text (HTML).
     """
 
     title: str
@@ -81,6 +123,12 @@ class CalibrationScene:
     calibration_qs: np.ndarray
     reference_qs: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     plate: Plate = field(default_factory=Plate)
+    observation: str = "target-in-camera"
+    tracker: pin.SE3 | None = None
+    markers: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    view: str = "aligned"
+    plan: bool = False
+    note: str = ""
 
     @property
     def arm(self) -> Robot:
@@ -92,36 +140,69 @@ class CalibrationScene:
         """Where tool-frame errors are drawn: the reference configurations, else calibration."""
         return self.reference_qs if len(self.reference_qs) else self.calibration_qs
 
+    @property
+    def base(self) -> str:
+        """The model the arrows start from: the truth when known, else the identified model."""
+        return "true" if "true" in self.models else "identified"
+
+    @property
+    def fixed_frame(self) -> pin.SE3:
+        """The tracker pose, or the plate pose, in the base."""
+        return self.tracker if self.tracker is not None else self.plate.oMc
+
 
 # --- loading a scene from an output folder ------------------------------------------------------
 
 
 def plate_from_xyzquat(xyzquat: npt.ArrayLike) -> Plate:
     """A plate at pose (x, y, z, qx, qy, qz, qw) [m] in the base."""
-    values = np.asarray(xyzquat, dtype=float)
-    if values.shape != (7,):
-        raise InvalidInput(f"plate_pose must be 7 numbers x,y,z,qx,qy,qz,qw; got {values}")
-    return Plate(pin.XYZQUATToSE3(values))
+    return Plate(pose_from_record(xyzquat, "plate_pose"))
 
 
-def load_scene(folder: str | Path, case: str | None = None, solver: str | None = None):
-    """The scene of a ``pinocal demo`` (results.json) or ``pinocal calibrate`` folder.
+def pose_from_record(value: Any, name: str = "pose") -> pin.SE3:
+    """A pose from ``{"xyz": [3], "quat_xyzw": [4]}`` or a 7-vector x, y, z, qx, qy, qz, qw [m]."""
+    if isinstance(value, dict):
+        if not {"xyz", "quat_xyzw"} <= set(value):
+            raise InvalidInput(f"{name} must have 'xyz' and 'quat_xyzw'; got {sorted(value)}")
+        value = [*value["xyz"], *value["quat_xyzw"]]
+    values = np.asarray(value, dtype=float)
+    if values.shape != (7,) or not np.all(np.isfinite(values)):
+        raise InvalidInput(f"{name} must be 7 numbers x,y,z,qx,qy,qz,qw; got {values}")
+    values[3:] /= np.linalg.norm(values[3:])
+    return pin.XYZQUATToSE3(values)
+
+
+def load_scene(
+    folder: str | Path, case: str | None = None, solver: str | None = None, view: str = "aligned"
+) -> CalibrationScene:
+    """The scene of a ``demo`` (results.json) or ``calibrate`` folder, or of a ``plan``.
 
     Args:
-        folder: Output folder.
+        folder: Output folder, or a plan's JSON file (plan.json, with its plan CSV beside it), or
+            a folder holding plan.json.
         case: Demo case name (default: the last case).
         solver: Demo solver whose parameters are shown (default ``lm`` if present).
+        view: ``aligned`` (default) or ``absolute``: where the error arrows start.
 
     Raises:
-        InvalidInput: The folder has neither results.json nor calibration.json, or they lack
-            the configurations.
+        InvalidInput: The folder has neither results.json, calibration.json nor plan.json, or
+            they lack the configurations.
     """
     folder = Path(folder)
+    if folder.is_file() and folder.suffix == ".json":
+        record = _read_json(folder)
+        if "planned" in record:
+            return scene_from_plan(record, folder)
+        if "calibration_qs" in record:
+            return scene_from_calibration(record, view)
+        raise InvalidInput(f"{folder}: neither a plan.json nor a calibration.json")
     if (folder / "calibration.json").is_file():
-        return scene_from_calibration(_read_json(folder / "calibration.json"))
+        return scene_from_calibration(_read_json(folder / "calibration.json"), view)
     if (folder / "results.json").is_file():
-        return scene_from_demo(_read_json(folder / "results.json"), case, solver)
-    raise InvalidInput(f"{folder}: no calibration.json or results.json to view")
+        return scene_from_demo(_read_json(folder / "results.json"), case, solver, view)
+    if (folder / "plan.json").is_file():
+        return scene_from_plan(_read_json(folder / "plan.json"), folder / "plan.json")
+    raise InvalidInput(f"{folder}: no calibration.json, results.json or plan.json to view")
 
 
 def _read_json(path: Path) -> dict:
@@ -148,7 +229,33 @@ def _require(record: dict, keys: tuple[str, ...], where: str) -> None:
         )
 
 
-def scene_from_demo(results: dict, case: str | None = None, solver: str | None = None):
+def check_view(view: str) -> str:
+    """``view`` if it is one of :data:`VIEWS`."""
+    if view not in VIEWS:
+        raise InvalidName("view", view, VIEWS)
+    return view
+
+
+def truth_in_view(
+    model: Any, p_true: np.ndarray, free: list[str], qs: np.ndarray, view: str
+) -> np.ndarray:
+    """The true parameter vector the arrows start from in ``view``.
+
+    Aligned: the truth expressed in the ``free`` (identified) parameters, fitted to the true
+    measured-frame poses at ``qs`` (:func:`pinocal.report.validation.equivalent_truth`); the
+    unidentifiable combinations (base offset, ...) that no calibration can see are left out.
+    """
+    if check_view(view) == "absolute":
+        return p_true
+    from pinocal.report.validation import equivalent_truth
+
+    index = tuple(model.names.index(name) for name in free if name in model.names)
+    return equivalent_truth(model, p_true, index, qs)
+
+
+def scene_from_demo(
+    results: dict, case: str | None = None, solver: str | None = None, view: str = "aligned"
+) -> CalibrationScene:
     """Scene of one case of a demo's results.json (space arm, D-H error model, known truth)."""
     from pinocal.model.error_models import space_arm_error_model
 
@@ -159,18 +266,28 @@ def scene_from_demo(results: dict, case: str | None = None, solver: str | None =
     if solver not in solvers:
         raise InvalidName("solver", solver, solvers)
     model = space_arm_error_model()
+    qs = np.asarray(record["calibration_qs"], dtype=float)
+    reference = np.asarray(record["reference_qs"], dtype=float)
+    p_true = model.vector(record["true_errors"])
+    free = record.get("identified") or list(model.names)
+    p_view = truth_in_view(model, p_true, free, _stack(qs, reference), view)
     models = {
         "nominal": model.robot,
         "identified": model.apply(model.vector(solvers[solver]["parameters"])),
-        "true": model.apply(model.vector(record["true_errors"])),
+        "true": model.apply(p_view),
     }
     return CalibrationScene(
         f"pinocal demo: case {record['name']}, {solver}",
         models,
-        np.asarray(record["calibration_qs"], dtype=float),
-        np.asarray(record["reference_qs"], dtype=float),
+        qs,
+        reference,
         plate_from_xyzquat(record["plate_pose"]),
+        view=view,
     )
+
+
+def _stack(qs: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    return np.vstack([qs, reference]) if len(reference) else qs
 
 
 def error_model_of(calibration: dict):
@@ -191,25 +308,107 @@ def error_model_of(calibration: dict):
     raise InvalidName("error model", kind, ("generic", "dh"))
 
 
-def scene_from_calibration(calibration: dict) -> CalibrationScene:
+def scene_from_calibration(calibration: dict, view: str = "aligned") -> CalibrationScene:
     """Scene of a ``pinocal calibrate`` calibration.json (truth shown only if recorded)."""
     _require(calibration, ("robot", "parameters", "calibration_qs"), "calibration.json")
+    check_view(view)
     model = error_model_of(calibration)
+    qs = np.asarray(calibration["calibration_qs"], dtype=float)
+    reference = np.asarray(calibration.get("reference_qs") or np.zeros((0, qs.shape[1])))
     models = {
         "nominal": model.robot,
         "identified": model.apply(model.vector(calibration["parameters"])),
     }
     if calibration.get("true_parameters"):
-        models["true"] = model.apply(model.vector(calibration["true_parameters"]))
-    plate = calibration.get("plate_pose")
-    qs = np.asarray(calibration["calibration_qs"], dtype=float)
-    reference = np.asarray(calibration.get("reference_qs") or np.zeros((0, qs.shape[1])))
+        free = calibration.get("estimated") or calibration.get("identified") or list(model.names)
+        p_true = model.vector(calibration["true_parameters"])
+        models["true"] = model.apply(
+            truth_in_view(model, p_true, free, _stack(qs, reference), view)
+        )
+    observation = calibration.get("observation", "target-in-camera")
+    fixed = calibration.get("fixed_frame_pose", calibration.get("plate_pose"))
+    oMf = pose_from_record(fixed, "fixed_frame_pose") if fixed is not None else None
+    tracker, plate = None, Plate()
+    if observation in TRACKER_KINDS:
+        tracker = oMf if oMf is not None else _tracker_in_view(model.robot, qs)
+    else:
+        plate = Plate(oMf) if oMf is not None else _plate_in_view(model.robot, qs)
     return CalibrationScene(
-        f"pinocal calibrate: {calibration['robot'].get('name', '')}",
+        f"pinocal calibrate: {calibration['robot'].get('name', '')} ({observation})",
         models,
         qs,
         reference,
-        plate_from_xyzquat(plate) if plate is not None else _plate_in_view(model.robot, qs),
+        plate,
+        observation,
+        tracker,
+        markers_from_record(calibration.get("points")),
+        view,
+    )
+
+
+def markers_from_record(points: dict | None) -> np.ndarray:
+    """Marker positions (K, 3) [m] from ``{id: [x, y, z]}`` (in id order), or (0, 3)."""
+    if not points:
+        return np.zeros((0, 3))
+    ids = sorted(points, key=lambda k: (len(str(k)), str(k)))
+    values = np.array([points[k] for k in ids], dtype=float)
+    if values.ndim != 2 or values.shape[1] != 3:
+        raise InvalidInput(f"points must map marker ids to [x, y, z]; got {points}")
+    return values
+
+
+def plan_csv(path: Path) -> Path:
+    """The plan CSV beside a plan's JSON record (``pinocal plan`` writes ``<stem>.csv``)."""
+    csv = path.with_suffix(".csv")
+    if csv.is_file():
+        return csv
+    others = sorted(path.parent.glob("*.csv"))
+    if len(others) == 1:
+        return others[0]
+    raise InvalidInput(f"{path}: no plan file {csv.name} beside it")
+
+
+def scene_from_plan(record: dict, path: Path) -> CalibrationScene:
+    """Scene of a plan: the arm through the planned configurations and the target or tracker.
+
+    Args:
+        record: plan.json (``observation``, ``robot``, ``measured_frame``, ``fixed_frame_pose``,
+            ``planned``).
+        path: Where plan.json was read; the configurations come from the plan CSV beside it.
+    """
+    from pinocal.plan.planfile import read_plan
+
+    _require(record, ("robot", "observation", "planned"), f"{path}")
+    robot = load_robot(record["robot"], record.get("measured_frame"))
+    qs = read_plan(plan_csv(path), robot)
+    observation = record["observation"]
+    fixed = record.get("fixed_frame_pose")
+    oMf = pose_from_record(fixed, "fixed_frame_pose") if fixed is not None else None
+    tracker, plate = None, Plate()
+    if observation in TRACKER_KINDS:
+        tracker = oMf if oMf is not None else _tracker_in_view(robot, qs)
+    else:
+        plate = Plate(oMf) if oMf is not None else _plate_in_view(robot, qs)
+    planned, random = (record[k].get("predicted_pose_error", {}) for k in ("planned", "random"))
+    note = ""
+    if planned and random:
+        note = (
+            f"Predicted RMS pose error over the workspace: planned "
+            f"{planned['position_rms_mm']:.3f} mm / {planned['orientation_rms_mrad']:.3f} mrad, "
+            f"random set of the same size {random['position_rms_mm']:.3f} mm / "
+            f"{random['orientation_rms_mrad']:.3f} mrad (criterion {record.get('criterion', '?')})."
+        )
+    return CalibrationScene(
+        f"pinocal plan: {robot.name}, {len(qs)} configurations ({observation})",
+        {"nominal": robot},
+        qs,
+        np.zeros((0, qs.shape[1])),
+        plate,
+        observation,
+        tracker,
+        view="absolute",
+        plan=True,
+        note=note,
     )
 
 
@@ -217,6 +416,12 @@ def _plate_in_view(robot: Robot, qs: np.ndarray) -> Plate:
     """Without a plate estimate: a plate 0.6 m in front of the first camera pose."""
     oMt = camera_pose(robot, robot.model.createData(), qs[0])
     return Plate(oMt * pin.SE3(pin.rpy.rpyToMatrix(np.pi, 0, 0), np.array([0, 0, 0.6])))
+
+
+def _tracker_in_view(robot: Robot, qs: np.ndarray) -> pin.SE3:
+    """Without a tracker estimate: 1.5 m along the base's x axis, looking back (z along -x)."""
+    reach = float(np.max(np.linalg.norm(tool_positions(robot, qs), axis=1)))
+    return pin.SE3(pin.rpy.rpyToMatrix(0.0, -np.pi / 2, 0.0), np.array([reach + 1.0, 0, reach / 2]))
 
 
 # --- geometry -----------------------------------------------------------------------------------
@@ -253,14 +458,39 @@ def arrow_transform(start: npt.ArrayLike, end: npt.ArrayLike) -> np.ndarray | No
     length = float(np.linalg.norm(d))
     if length < 1e-9:
         return None
-    y = d / length
+    R = _y_towards(d / length)
+    T = np.eye(4)
+    T[:3, :3] = R @ np.diag([1.0, length, 1.0])
+    T[:3, 3] = (start + end) / 2
+    return T
+
+
+def _y_towards(direction: np.ndarray) -> np.ndarray:
+    """A rotation whose y axis is the unit vector ``direction``."""
+    y = direction
     helper = np.array([1.0, 0, 0]) if abs(y[0]) < 0.9 else np.array([0, 0, 1.0])
     x = np.cross(y, helper)
     x /= np.linalg.norm(x)
-    T = np.eye(4)
-    T[:3, :3] = np.column_stack([x, y * length, np.cross(x, y)])
-    T[:3, 3] = (start + end) / 2
-    return T
+    return np.column_stack([x, y, np.cross(x, y)])
+
+
+def error_colour(error: float, top: float) -> int:
+    """0xRRGGBB of an error [m] on a green (0) → yellow → red (>= top) scale."""
+    t = float(np.clip(error / top, 0.0, 1.0)) if top > 0 else 1.0
+    red = min(1.0, 2 * t)
+    green = min(1.0, 2 * (1 - t))
+    return (int(255 * red) << 16) | (int(200 * green) << 8) | 0x20
+
+
+def nice_ceiling(value: float) -> float:
+    """The smallest of 1, 2, 5 × 10^k that is >= value (> 0)."""
+    if value <= 0:
+        return 1e-3
+    exponent = np.floor(np.log10(value))
+    for mantissa in (1.0, 2.0, 5.0, 10.0):
+        if mantissa * 10**exponent >= value * (1 - 1e-12):
+            return float(mantissa * 10**exponent)
+    return float(10 ** (exponent + 1))
 
 
 def visual_model(robot: Robot) -> pin.GeometryModel:
@@ -281,22 +511,94 @@ def joint_poses(robot: Robot, q: npt.ArrayLike) -> list[np.ndarray]:
 
 
 def tool_positions(robot: Robot, qs: npt.ArrayLike) -> np.ndarray:
-    """Camera-frame positions [m] in the base at each configuration, shape (N, 3)."""
+    """Measured-frame positions [m] in the base at each configuration, shape (N, 3)."""
     data = robot.model.createData()
     return np.array([camera_pose(robot, data, q).translation for q in np.asarray(qs)])
+
+
+def tool_poses(robot: Robot, qs: npt.ArrayLike) -> list[np.ndarray]:
+    """Measured-frame poses (4x4) [m] in the base at each configuration."""
+    data = robot.model.createData()
+    return [camera_pose(robot, data, q).homogeneous for q in np.asarray(qs)]
+
+
+def error_vectors(
+    scene: CalibrationScene, qs: npt.ArrayLike | None = None
+) -> dict[str, np.ndarray]:
+    """Position error [m] of each model against ``scene.base`` at ``qs``, {label: (N, 3)}.
+
+    In the aligned view the base is the truth in the identifiable parameters; without a truth it
+    is the identified model (so ``nominal``'s vectors are the correction, with the sign flipped).
+    """
+    qs = scene.calibration_qs if qs is None else np.asarray(qs)
+    base = tool_positions(scene.models[scene.base], qs)
+    return {
+        label: tool_positions(robot, qs) - base
+        for label, robot in scene.models.items()
+        if label != scene.base
+    }
+
+
+def colour_top(scene: CalibrationScene, options: ViewOptions) -> float:
+    """The error [m] drawn red: ``options.colour_top`` or the identified's largest, rounded up."""
+    if options.colour_top is not None:
+        return options.colour_top
+    if scene.base != "true" or "identified" not in scene.models:
+        return 0.0
+    errors = [
+        np.linalg.norm(error_vectors(scene, qs)["identified"], axis=1).max()
+        for qs in (scene.calibration_qs, scene.reference_qs)
+        if len(qs)
+    ]
+    return nice_ceiling(max(errors))
+
+
+def shown_configuration(scene: CalibrationScene, options: ViewOptions) -> int:
+    """Index of the configuration drawn while the animation is not playing."""
+    n = len(scene.calibration_qs)
+    if options.shown is None:
+        return 0
+    if options.shown == "highest":
+        return int(np.argmax(tool_positions(scene.arm, scene.calibration_qs)[:, 2]))
+    if isinstance(options.shown, str) or not 0 <= options.shown < n:
+        raise InvalidInput(
+            f"shown must be 'highest' or an index in 0..{n - 1}; got {options.shown}"
+        )
+    return int(options.shown)
 
 
 # --- building the scene -------------------------------------------------------------------------
 
 
 def build_scene(vis: Any, scene: CalibrationScene, options: ViewOptions = ViewOptions()) -> None:
-    """Draw ``scene`` into a ``meshcat.Visualizer`` (server-backed or a :class:`SceneRecorder`)."""
+    """Draw ``scene`` into a ``meshcat.Visualizer`` (server-backed or a :class:`SceneRecorder`).
+
+    Nodes: ``arm`` (animated, with ``arm/sensor``: camera or triad and markers), ``plate`` or
+    ``tracker``, ``errors`` (the animated arrows of the configuration shown; not for a plan),
+    ``all_configurations`` (hidden, except for a plan) and ``reference_configurations`` (hidden,
+    when there are reference configurations), ``floor``.
+    """
+    import meshcat.animation
+
     vis.delete()
-    _draw_arm(vis["arm"], scene.arm, scene.calibration_qs, options)
-    _draw_plate(vis["plate"], scene.plate, options)
-    _draw_cameras(vis["calibration"], scene.arm, scene.calibration_qs, options)
-    _draw_errors(vis["errors"], scene, options)
-    _frame_view(vis, scene)
+    animation = meshcat.animation.Animation(default_framerate=1.0 / options.frame_duration)
+    _draw_arm(vis["arm"], animation, scene, options)
+    if scene.tracker is not None:
+        _draw_tracker(vis["tracker"], scene.tracker, options)
+    else:
+        _draw_plate(vis["plate"], scene.plate, options)
+    top = 0.0 if scene.plan else colour_top(scene, options)
+    if not scene.plan:
+        _draw_current_errors(vis["errors"], animation, scene, options)
+    every = vis["all_configurations"]
+    _draw_every_configuration(every, scene, scene.calibration_qs, options, top)
+    every.set_property("visible", scene.plan)
+    if len(scene.reference_qs):
+        reference = vis["reference_configurations"]
+        _draw_error_markers(reference, scene, scene.reference_qs, options, top)
+        reference.set_property("visible", False)
+    _frame_view(vis, scene, options)
+    vis["arm"].set_animation(animation, play=False, repetitions=1000)
 
 
 def _material(colour: int, opacity: float = 1.0) -> Any:
@@ -305,12 +607,12 @@ def _material(colour: int, opacity: float = 1.0) -> Any:
     return mg.MeshLambertMaterial(color=colour, opacity=opacity, transparent=opacity < 1)
 
 
-def _draw_arm(vis: Any, robot: Robot, qs: np.ndarray, options: ViewOptions) -> None:
+def _draw_arm(vis: Any, animation: Any, scene: CalibrationScene, options: ViewOptions) -> None:
     """Each geometry under the node of its joint; joint nodes animated over the configurations."""
-    import meshcat.animation
     from pinocchio.visualize import MeshcatVisualizer
     from pinocchio.visualize.meshcat_visualizer import applyScalingOnHomegeneousTransform
 
+    robot, qs = scene.arm, scene.calibration_qs
     geometry = visual_model(robot)
     loader = MeshcatVisualizer(robot.model, None, geometry)
     loader.viewer = vis
@@ -319,29 +621,51 @@ def _draw_arm(vis: Any, robot: Robot, qs: np.ndarray, options: ViewOptions) -> N
         loader.loadViewerGeometryObject(obj, pin.GeometryType.VISUAL)
         T = applyScalingOnHomegeneousTransform(obj.placement.homogeneous, obj.meshScale)
         vis[f"joint{obj.parentJoint}"][obj.name].set_transform(T)
-    for j, T in enumerate(joint_poses(robot, qs[0]), start=1):
+    shown = shown_configuration(scene, options)
+    for j, T in enumerate(joint_poses(robot, qs[shown]), start=1):
         vis[f"joint{j}"].set_transform(T)
-    animation = meshcat.animation.Animation(default_framerate=1.0 / options.frame_duration)
+    poses = tool_poses(robot, qs)
     for k, q in enumerate(qs):
         with animation.at_frame(vis, k) as frame:
             for j, T in enumerate(joint_poses(robot, q), start=1):
                 frame[f"joint{j}"].set_transform(T)
-            frame["camera"].set_transform(
-                camera_pose(robot, robot.model.createData(), q).homogeneous
-            )
-    _draw_camera(vis["camera"], options, 0xFF7F0E, 0.12)
-    vis["camera"].set_transform(camera_pose(robot, robot.model.createData(), qs[0]).homogeneous)
-    vis.set_animation(animation, play=False, repetitions=1000)
+            frame["sensor"].set_transform(poses[k])
+    _draw_sensor(vis["sensor"], scene, options, 0xFF7F0E, 0.1)
+    vis["sensor"].set_transform(poses[shown])
 
 
-def _draw_camera(vis: Any, options: ViewOptions, colour: int, triad: float) -> None:
+def _draw_sensor(
+    vis: Any,
+    scene: CalibrationScene,
+    options: ViewOptions,
+    colour: int,
+    triad: float,
+    body: bool = True,
+) -> None:
+    """The measured frame: a camera (frustum, and body) for camera kinds, a triad; markers."""
+    import meshcat.geometry as mg
+
+    vis["frame"].set_object(mg.triad(triad))
+    if scene.tracker is None:
+        _draw_camera(vis, options, colour, body)
+    for i, p in enumerate(scene.markers):
+        vis[f"marker{i}"].set_object(mg.Sphere(options.marker_radius), _material(MARKER_COLOUR))
+        vis[f"marker{i}"].set_transform(pin.SE3(np.eye(3), p).homogeneous)
+
+
+def _draw_camera(vis: Any, options: ViewOptions, colour: int, body: bool = True) -> None:
+    """A camera to scale: a body box behind the optical centre and a view frustum along +z."""
     import meshcat.geometry as mg
 
     points = frustum_points(options.frustum_depth, options.frustum_half_angle)
     vis["frustum"].set_object(
         mg.LineSegments(mg.PointsGeometry(points), mg.LineBasicMaterial(color=colour))
     )
-    vis["frame"].set_object(mg.triad(triad))
+    if not body:
+        return
+    width, height, depth = options.camera_size
+    vis["body"].set_object(mg.Box([width, height, depth]), _material(0x3A3F47))
+    vis["body"].set_transform(pin.SE3(np.eye(3), np.array([0, 0, -depth / 2])).homogeneous)
 
 
 def _draw_plate(vis: Any, plate: Plate, options: ViewOptions) -> None:
@@ -353,41 +677,121 @@ def _draw_plate(vis: Any, plate: Plate, options: ViewOptions) -> None:
     vis.set_transform(plate.oMc.homogeneous)
 
 
-def _draw_cameras(vis: Any, robot: Robot, qs: np.ndarray, options: ViewOptions) -> None:
-    data = robot.model.createData()
-    for k, q in enumerate(qs):
-        _draw_camera(vis[f"config{k:03d}"], options, 0x9467BD, 0.05)
-        vis[f"config{k:03d}"].set_transform(camera_pose(robot, data, q).homogeneous)
+def _draw_tracker(vis: Any, oMw: pin.SE3, options: ViewOptions) -> None:
+    """The tracker: a bar (long along its x) behind its origin, its triad, a view cone along z."""
+    import meshcat.geometry as mg
+
+    length, height, depth = options.tracker_size
+    vis["body"].set_object(mg.Box([length, height, depth]), _material(TRACKER_COLOUR))
+    vis["body"].set_transform(pin.SE3(np.eye(3), np.array([0, 0, -depth / 2])).homogeneous)
+    vis["frame"].set_object(mg.triad(0.25))
+    cone_depth, half_angle = options.tracker_cone
+    points = frustum_points(cone_depth, half_angle)
+    vis["cone"].set_object(
+        mg.LineSegments(mg.PointsGeometry(points), mg.LineBasicMaterial(color=TRACKER_COLOUR))
+    )
+    vis.set_transform(oMw.homogeneous)
 
 
-def _draw_errors(vis: Any, scene: CalibrationScene, options: ViewOptions) -> None:
-    """Spheres at each model's tool position; scaled arrows from the reference model to the others.
+def _draw_current_errors(
+    vis: Any, animation: Any, scene: CalibrationScene, options: ViewOptions
+) -> None:
+    """At the configuration the arm shows: a sphere at the base model's measured frame and an
+    arrow to each other model's, scaled, animated with the arm.
 
-    The reference is the true model when known (simulation), else the identified one, so the
-    arrows show the remaining error (or, on real data, the correction the calibration made).
+    An arrow is a group at its start, turned so that its y axis points along the error, holding
+    a unit shaft scaled to the arrow's length and a cone head at its end.
     """
     import meshcat.geometry as mg
 
-    qs = scene.error_qs
-    positions = {label: tool_positions(robot, qs) for label, robot in scene.models.items()}
-    base = "true" if "true" in positions else "identified"
-    for label, points in positions.items():
+    qs = scene.calibration_qs
+    start = tool_positions(scene.models[scene.base], qs)
+    vis["base"].set_object(mg.Sphere(0.012), _material(COLOURS[scene.base]))
+    head = 0.03
+    for label, errors in error_vectors(scene, qs).items():
         node = vis[label]
-        for k, p in enumerate(points):
-            node[f"tool{k:03d}"].set_object(mg.Sphere(0.018), _material(COLOURS[label]))
-            node[f"tool{k:03d}"].set_transform(pin.SE3(np.eye(3), p).homogeneous)
-            if label == base:
-                continue
-            end = positions[base][k] + options.error_scale * (p - positions[base][k])
-            T = arrow_transform(positions[base][k], end)
-            if T is not None:
-                node[f"arrow{k:03d}"].set_object(mg.Cylinder(1.0, 0.007), _material(COLOURS[label]))
-                node[f"arrow{k:03d}"].set_transform(T)
+        node["shaft"].set_object(mg.Cylinder(1.0, 0.005), _material(COLOURS[label]))
+        node["head"].set_object(
+            mg.Cylinder(head, radiusTop=0.0, radiusBottom=0.012), _material(COLOURS[label])
+        )
+        for k, error in enumerate(errors):
+            parts = _arrow_parts(start[k], options.error_scale * error, head)
+            with animation.at_frame(vis, k) as frame:
+                for part, (T, scale) in parts.items():
+                    track = frame[label] if part == "group" else frame[f"{label}/{part}"]
+                    track.set_transform(T)
+                    track.set_property("scale", "vector3", list(scale))
+            if k == shown_configuration(scene, options):
+                for part, (T, scale) in parts.items():
+                    target = node if part == "group" else node[part]
+                    target.set_transform(T @ np.diag([*scale, 1.0]))
+    for k, p in enumerate(start):
+        with animation.at_frame(vis, k) as frame:
+            frame["base"].set_transform(pin.SE3(np.eye(3), p).homogeneous)
+    shown = shown_configuration(scene, options)
+    vis["base"].set_transform(pin.SE3(np.eye(3), start[shown]).homogeneous)
+
+
+def _arrow_parts(
+    start: npt.ArrayLike, vector: npt.ArrayLike, head: float
+) -> dict[str, tuple[np.ndarray, tuple[float, float, float]]]:
+    """(pose 4x4, scale) of an arrow's group, shaft and head (a cone of height ``head``) [m].
+
+    The group sits at ``start`` with its y axis along ``vector``; the shaft (a unit cylinder)
+    spans 0 .. length - h along y and the head, scaled to h = min(head, 0.4 length), the rest.
+    """
+    start, vector = np.asarray(start, dtype=float), np.asarray(vector, dtype=float)
+    length = float(np.linalg.norm(vector))
+    R = _y_towards(vector / length) if length > 1e-12 else np.eye(3)
+    tip = max(min(head, 0.4 * length), 1e-9)
+    shaft = max(length - tip, 1e-9)
+    s = tip / head
+    return {
+        "group": (pin.SE3(R, start).homogeneous, (1.0, 1.0, 1.0)),
+        "shaft": (pin.SE3(np.eye(3), np.array([0, shaft / 2, 0])).homogeneous, (1.0, shaft, 1.0)),
+        "head": (pin.SE3(np.eye(3), np.array([0, length - tip / 2, 0])).homogeneous, (s, s, s)),
+    }
+
+
+def _draw_every_configuration(
+    vis: Any, scene: CalibrationScene, qs: np.ndarray, options: ViewOptions, top: float
+) -> None:
+    """The measured frame (camera or triad, markers) at every configuration, error markers, and
+    for a plan the tour joining the configurations in visiting order."""
+    import meshcat.geometry as mg
+
+    for k, T in enumerate(tool_poses(scene.arm, qs)):
+        node = vis[f"config{k:03d}"]
+        _draw_sensor(node, scene, options, CAMERA_COLOUR, 0.05, body=False)
+        node.set_transform(T)
+    if scene.plan:
+        points = tool_positions(scene.arm, qs)
+        segments = np.repeat(points, 2, axis=0)[1:-1].T
+        vis["tour"].set_object(
+            mg.LineSegments(mg.PointsGeometry(segments), mg.LineBasicMaterial(color=0x8A8F99))
+        )
+    elif top > 0:
+        _draw_error_markers(vis["errors"], scene, qs, options, top)
+
+
+def _draw_error_markers(
+    vis: Any, scene: CalibrationScene, qs: np.ndarray, options: ViewOptions, top: float
+) -> None:
+    """At each configuration a sphere at the identified measured frame, coloured by its error."""
+    import meshcat.geometry as mg
+
+    if top <= 0 or "identified" not in scene.models:
+        return
+    positions = tool_positions(scene.models["identified"], qs)
+    errors = np.linalg.norm(error_vectors(scene, qs)["identified"], axis=1)
+    for k, (p, e) in enumerate(zip(positions, errors, strict=True)):
+        vis[f"error{k:03d}"].set_object(mg.Sphere(0.02), _material(error_colour(e, top)))
+        vis[f"error{k:03d}"].set_transform(pin.SE3(np.eye(3), p).homogeneous)
 
 
 def scene_bounds(scene: CalibrationScene) -> tuple[np.ndarray, float]:
-    """Centre [m] and radius [m] of the base, the plate and the calibration camera poses."""
-    points = [np.zeros(3), scene.plate.oMc.translation]
+    """Centre [m] and radius [m] of the base, the fixed frame and the measured-frame poses."""
+    points = [np.zeros(3), scene.fixed_frame.translation]
     points += list(tool_positions(scene.arm, scene.calibration_qs))
     points = np.array(points)
     low, high = points.min(axis=0), points.max(axis=0)
@@ -410,12 +814,17 @@ def _draw_floor(vis: Any, centre: np.ndarray, radius: float, cell: float = 0.25)
     vis["base"].set_object(mg.triad(0.3))
 
 
-def camera_eye(radius: float) -> np.ndarray:
-    """Viewpoint [m] relative to the scene centre: in front of the arm, right, above."""
-    return radius * VIEW_DIRECTION
+def camera_eye(radius: float, distance: float = ViewOptions.view_distance) -> np.ndarray:
+    """Viewpoint [m] relative to the scene centre: in front of the arm, right, above.
+
+    Args:
+        radius: Scene radius [m].
+        distance: Distance from the centre [scene radii].
+    """
+    return radius * distance * VIEW_DIRECTION / np.linalg.norm(VIEW_DIRECTION)
 
 
-def _frame_view(vis: Any, scene: CalibrationScene) -> None:
+def _frame_view(vis: Any, scene: CalibrationScene, options: ViewOptions) -> None:
     """Centre the scene at the origin (the orbit target) and set the camera back from it.
 
     Meshcat's orbit controls always look at the world origin, so the scene is shifted instead.
@@ -428,7 +837,7 @@ def _frame_view(vis: Any, scene: CalibrationScene) -> None:
     vis["/Grid"].set_property("visible", False)
     vis["/Axes"].set_property("visible", False)
     _draw_floor(vis["floor"], centre, radius)
-    eye = camera_eye(radius)
+    eye = camera_eye(radius, options.view_distance)
     vis["/Cameras/default/rotated/<object>"].set_property("position", [eye[0], eye[2], -eye[1]])
     vis["/Background"].set_property("top_color", [0.93, 0.94, 0.96])
     vis["/Background"].set_property("bottom_color", [0.80, 0.82, 0.86])
@@ -532,27 +941,73 @@ var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
 
 
 def legend(scene: CalibrationScene, options: ViewOptions = ViewOptions()) -> str:
-    """HTML legend of the colours and scales of a scene."""
-    spans = ", ".join(
-        f'<span style="color:{CSS_COLOURS[label]}">&#9679; {label}</span>' for label in scene.models
-    )
-    base = "true" if "true" in scene.models else "identified"
-    where = "reference" if len(scene.reference_qs) else "calibration"
-    return (
-        f"Tool frames at the {len(scene.error_qs)} {where} configurations: {spans}; "
-        f"arrows: position error from the {base} model &times;{options.error_scale:g}. "
-        f"Purple frustums: camera at the {len(scene.calibration_qs)} calibration "
-        "configurations (Animations &rarr; play steps the arm through them). "
-        "Plate with its 4 holes in beige."
-    )
+    """HTML legend of the colours, scales and toggles of a scene."""
+    n = len(scene.calibration_qs)
+    what = "planned" if scene.plan else "calibration"
+    sensor = "tracker (grey bar, view cone)" if scene.tracker is not None else "plate (beige)"
+    lines = [
+        f"Arm at {what} configuration {shown_configuration(scene, options) + 1} of {n} "
+        f"(Animations &rarr; play steps through them{'' if scene.plan else ', with the arrows'}); "
+        f"{sensor}.",
+    ]
+    if scene.plan:
+        lines.append(
+            f"Measured frame at every planned configuration, joined in visiting order "
+            f"(scene tree: <i>all_configurations</i>). {scene.note}"
+        )
+        return "<br>".join(lines)
+    swatch = _swatches(scene)
+    if scene.base == "true":
+        truth = (
+            "the truth expressed in the identifiable parameters (aligned view: the base offset "
+            "and other combinations no calibration can see are left out)"
+            if scene.view == "aligned"
+            else "the raw truth (absolute view)"
+        )
+        lines.append(
+            f"Arrows &times;{options.error_scale:g}: measured-frame position error of "
+            f"{swatch['nominal']} and {swatch['identified']} from {swatch['true']}, {truth}."
+        )
+        top = colour_top(scene, options)
+        lines.append(
+            f"Tick <i>all_configurations</i> in the scene tree: every configuration at once, "
+            f"spheres coloured by the identified model's error (green 0 &rarr; red &ge; "
+            f"{top * 1e3:.3g} mm)."
+        )
+    else:
+        lines.append(
+            f"No truth: arrows &times;{options.error_scale:g} show the correction, from the "
+            f"{swatch['identified']} to the {swatch['nominal']} model. "
+            "Tick <i>all_configurations</i> in the scene tree for every configuration."
+        )
+    if len(scene.markers):
+        lines.append(f"Orange spheres: the {len(scene.markers)} markers on the measured frame.")
+    return "<br>".join(lines)
+
+
+def _swatches(scene: CalibrationScene) -> dict[str, str]:
+    names = {"nominal": "nominal", "identified": "identified", "true": "true"}
+    return {
+        label: f'<span style="color:{CSS_COLOURS[label]}">&#9679; {names[label]}</span>'
+        for label in COLOURS
+    }
 
 
 def export_static(
-    scene: CalibrationScene, path: str | Path, options: ViewOptions = ViewOptions()
+    scene: CalibrationScene,
+    path: str | Path,
+    options: ViewOptions = ViewOptions(),
+    show: tuple[str, ...] = (),
 ) -> Path:
-    """Write the scene as a self-contained HTML page (no server is started)."""
+    """Write the scene as a self-contained HTML page (no server is started).
+
+    Args:
+        show: Top-level nodes hidden by default to show (e.g. ``all_configurations``).
+    """
     vis, recorder = recording_visualizer()
     build_scene(vis, scene, options)
+    for node in show:
+        vis[node].set_property("visible", True)
     return write_text_atomic(path, static_html(recorder, scene.title, legend(scene, options)))
 
 
