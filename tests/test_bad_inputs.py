@@ -59,12 +59,11 @@ def test_small_quaternion_error_is_normalised_with_a_warning(tmp_path, caplog):
                     str(data),
                     "--out",
                     str(tmp_path / "out"),
-                    "--quiet",
                 ]
             )
             == 0
         )
-    assert "line 2: quaternion norm" in caplog.text and "normalised" in caplog.text
+    assert "line 2: quaternion norm" in caplog.text and "normalised" in caplog.text  # not --quiet
 
 
 def test_same_seed_gives_identical_files(tmp_path):
