@@ -115,3 +115,40 @@ def test_normalised_error_plot(tmp_path):
 
     path = plots.normalised_errors({"a.tx": 0.5, "b.ry": -3.0, "c.rz": None}, tmp_path / "z.png")
     assert path.read_bytes()[:8] == PNG
+
+
+def test_plan_report(tmp_path):
+    """plan.html beside plan.json: the planned configurations, planned against random, the curve."""
+    import pinocchio as pin
+
+    from pinocal.cli import main
+    from pinocal.model.error_models import GenericErrorModel
+    from pinocal.model.robot import load_robot
+    from pinocal.plan.candidates import Setup, View
+    from pinocal.report.plan_curve import error_curve
+
+    out = tmp_path / "plan.csv"
+    args = ["plan", "--robot", "ur5", "--n-poses", "10", "--candidates", "400", "--out", str(out)]
+    assert main(args) == 0
+    record = json.loads(out.with_name("plan.json").read_text())
+    pose = record["fixed_frame_pose"]  # a 7-vector, or labelled
+    xyzquat = [*pose["xyz"], *pose["quat_xyzw"]] if isinstance(pose, dict) else pose
+    oMt = pin.XYZQUATToSE3(np.asarray(xyzquat, dtype=float))
+    model = GenericErrorModel(load_robot("ur5"))
+    curve = error_curve(
+        model,
+        Setup("target-in-camera", oMt, View()),
+        np.random.default_rng(1),
+        ns=(10, 15),
+        pool=300,
+    )
+    assert curve["n"] == [10, 15]
+    assert all(v > 0 for s in ("planned", "random") for v in curve[s]["position_rms_mm"])
+    record["error_curve"] = curve
+    html = report.write_plan_report(out, record).read_text()
+    assert out.with_name("plan.html").is_file()
+    assert (tmp_path / "plan_error_curve.png").read_bytes()[:8] == PNG
+    assert 'src="plan_error_curve.png"' in html
+    assert "Planned configurations (10, in visiting order)" in html
+    assert "<th>shoulder_pan_joint</th>" in html and "random / planned" in html
+    assert html.count("<tr>") >= 10 + 2 + len(record["identified"])

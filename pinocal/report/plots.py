@@ -260,3 +260,33 @@ def normalised_errors(values: dict[str, float | None], path: str | Path) -> Path
     ax.grid(True, axis="y", alpha=0.3)
     ax.legend(fontsize=8)
     return _save(plt, fig, path)
+
+
+def plan_error_curve(curve: dict, path: str | Path, plan: dict | None = None) -> Path:
+    """Predicted RMS pose error against N for planned and random sets (log scale).
+
+    Args:
+        curve: The ``error_curve`` of plan.json (:func:`pinocal.report.plan_curve.error_curve`).
+        path: PNG to write.
+        plan: plan.json, whose own planned and random predictions are marked at its N.
+    """
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, 2, figsize=(11, 3.8))
+    units = (("position_rms_mm", "position [mm]"), ("orientation_rms_mrad", "orientation [mrad]"))
+    styles = {"planned": ("tab:green", "o"), "random": ("tab:grey", "s")}
+    for ax, (key, label) in zip(axes, units, strict=True):
+        for kind, (colour, marker) in styles.items():
+            ax.plot(curve["n"], curve[kind][key], marker=marker, color=colour, label=kind)
+            if plan is not None:
+                value = plan[kind]["predicted_pose_error"][key]
+                ax.plot(plan["n_poses"], value, marker="*", ms=12, color=colour, ls="none")
+        ax.set(
+            xlabel="configurations N",
+            ylabel=f"predicted RMS {label}",
+            title=f"predicted {label.split()[0]} error ({curve['n_candidates']} candidates)",
+        )
+        ax.set_yscale("log")
+        ax.yaxis.set_major_formatter(plt.matplotlib.ticker.ScalarFormatter())
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=8)
+    return _save(plt, fig, path)
