@@ -1,13 +1,15 @@
 """Planned against random calibration sets: Monte-Carlo held-out error (issue 14).
 
 For each case (UR5, Panda and the space arm with a camera on the hand, and a UR5 with one marker
-seen by a tracker) one plan of each size N is made (seed 0, D criterion, 5000 candidates); every
-Monte-Carlo seed then draws new parameter errors (1 mm, 0.2 deg), simulates noisy measurements in
+seen by a tracker) one plan of each size N and criterion (D and pose) is made from one pool of
+5000 candidates; every Monte-Carlo seed then draws new parameter errors (1 mm, 0.2 deg) and a new
+held-out set, simulates noisy measurements in
 the sensor's frame (the camera's or tracker's (x, y, z, roll, pitch, yaw) noise on each pose:
 0.8 mm, 0.1 deg; Gaussian 0.8 mm per coordinate on each marker) at the planned configurations and
 at a fresh uniformly random visible set, fits the identifiable parameters with LM (``plate``
-formulation), and measures the error of the fitted model at 50 held-out visible configurations,
-noise-free, in the sensor's frame with the fixed frame from the fit (position RMS [mm]).
+formulation), and measures the error of the fitted model at 50 held-out configurations, drawn
+uniformly from the safe visible set (as a user's later use of the arm in view), noise-free, in
+the sensor's frame with the fixed frame from the fit (position RMS [mm]).
 
 Run: ``.venv/bin/python scripts/plan_study.py [--seeds 20]``; prints markdown tables.
 """
@@ -34,6 +36,7 @@ from pinocal.simulation.camera import NoiseModel, noisy
 from pinocal.workflows.pipeline import random_errors
 
 PLANNED = (10, 15, 20, 30)
+CRITERIA = ("D", "pose")
 RANDOM = (10, 15, 20, 30, 40, 60)
 HELD_OUT = 50
 NOISE = NoiseModel()
@@ -85,22 +88,28 @@ def run_case(name: str, observation: str, seeds: int, n_candidates: int) -> dict
     rng = np.random.default_rng(0)
     robot, setup = case_setup(name, observation, rng)
     model = GenericErrorModel(robot)
-    clock = time.perf_counter()
-    plan30 = plan_calibration(model, setup, 30, np.random.default_rng(1), n_candidates=n_candidates)
-    plan_time = time.perf_counter() - clock
+    times, stages = {}, {}
+    for criterion in CRITERIA:  # the whole plan, pool included, as `pinocal plan` runs it
+        clock = time.perf_counter()
+        p = plan_calibration(
+            model, setup, 30, np.random.default_rng(1), criterion, n_candidates=n_candidates
+        )
+        times[criterion], stages[criterion] = time.perf_counter() - clock, p.times
     pool = candidate_pool(robot, setup, n_candidates, np.random.default_rng(1), seeds=100)
-    plans = {30: plan30.qs}
-    for n in PLANNED[:-1]:
-        plans[n] = plan_calibration(model, setup, n, np.random.default_rng(1), candidates=pool).qs
-    held_out = candidate_pool(robot, setup, HELD_OUT, np.random.default_rng(2)).qs
-    planned = {n: [] for n in PLANNED}
+    plans = {
+        (c, n): plan_calibration(model, setup, n, np.random.default_rng(1), c, candidates=pool).qs
+        for c in CRITERIA
+        for n in PLANNED
+    }
+    planned = {key: [] for key in plans}
     random = {n: [] for n in RANDOM}
     for seed in range(seeds):
         rng = np.random.default_rng(1000 + seed)
         p_true = random_errors(model, rng, 1e-3, np.deg2rad(0.2))
-        for n, qs in plans.items():
+        held_out = candidate_pool(robot, setup, HELD_OUT, rng).qs  # uniform, new each seed
+        for key, qs in plans.items():
             m = simulate(model, setup, p_true, qs, rng)
-            planned[n].append(held_out_rms(model, setup, p_true, m, held_out))
+            planned[key].append(held_out_rms(model, setup, p_true, m, held_out))
         visible = candidate_pool(robot, setup, max(RANDOM), rng).qs  # uniform, unbiased
         for n in RANDOM:
             m = simulate(model, setup, p_true, visible[:n], rng)
@@ -109,9 +118,9 @@ def run_case(name: str, observation: str, seeds: int, n_candidates: int) -> dict
         "name": f"{name} ({observation})",
         "planned": planned,
         "random": random,
-        "plan_time": plan_time,
-        "times": plan30.times,
-        "identified": len(plan30.identified),
+        "plan_time": times,
+        "times": stages,
+        "identified": len(p.identified),
         "size": model.size,
     }
 
@@ -121,7 +130,8 @@ def _cell(values: list[float]) -> str:
 
 
 def table(results: list[dict], seeds: int) -> str:
-    head = ["case", *[f"plan {n}" for n in PLANNED], *[f"random {n}" for n in RANDOM]]
+    keys = [(c, n) for c in CRITERIA for n in PLANNED]
+    head = ["case", *[f"{c} {n}" for c, n in keys], *[f"random {n}" for n in RANDOM]]
     lines = [
         f"Held-out position RMS [mm], mean ± sd over {seeds} seeds",
         "",
@@ -129,23 +139,24 @@ def table(results: list[dict], seeds: int) -> str:
         "|" + "---|" * len(head),
     ]
     for r in results:
-        cells = [_cell(r["planned"][n]) for n in PLANNED] + [_cell(r["random"][n]) for n in RANDOM]
+        cells = [_cell(r["planned"][k]) for k in keys] + [_cell(r["random"][n]) for n in RANDOM]
         lines.append(f"| {r['name']} | " + " | ".join(cells) + " |")
     lines += [
         "",
-        "| case | identified | smallest planned N <= random 40 | plan N=30 from 5000 [s] | "
-        "pool / information / selection [s] |",
-        "|---|---|---|---|---|",
+        "| case | criterion | identified | smallest planned N <= random 40 | "
+        "plan N=30 from 5000 [s] | pool / information / selection [s] |",
+        "|---|---|---|---|---|---|",
     ]
     for r in results:
         target = np.mean(r["random"][40])
-        match = [n for n in PLANNED if np.mean(r["planned"][n]) <= target]
-        t = r["times"]
-        stages = f"{t['candidates_s']:.2f} / {t['information_s']:.2f} / {t['selection_s']:.2f}"
-        lines.append(
-            f"| {r['name']} | {r['identified']} of {r['size']} | "
-            f"{match[0] if match else 'none <= 30'} | {r['plan_time']:.2f} | {stages} |"
-        )
+        for c in CRITERIA:
+            match = [n for n in PLANNED if np.mean(r["planned"][c, n]) <= target]
+            t = r["times"][c]
+            stages = f"{t['candidates_s']:.2f} / {t['information_s']:.2f} / {t['selection_s']:.2f}"
+            lines.append(
+                f"| {r['name']} | {c} | {r['identified']} of {r['size']} | "
+                f"{match[0] if match else 'none <= 30'} | {r['plan_time'][c]:.2f} | {stages} |"
+            )
     return "\n".join(lines)
 
 

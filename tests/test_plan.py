@@ -29,6 +29,7 @@ from pinocal.plan import (
 from pinocal.plan.planfile import parse_plan
 from pinocal.plan.select import greedy
 from pinocal.plan.tour import joint_distances, path_length, tour
+from pinocal.plan.updates import Forms
 
 PLATE = pin.SE3(np.eye(3), np.array([0.55, 0.0, 0.0]))
 N_POSES, N_CANDIDATES = 10, 600
@@ -173,10 +174,60 @@ def test_incremental_scores_equal_direct_evaluation():
     rng = np.random.default_rng(1)
     G = rng.normal(size=(7, 6, 9))
     M = np.einsum("krd,kre->de", G[:3], G[:3]) + 0.1 * np.eye(9)
+    W = criteria.reference_weight(rng.normal(size=(5, 6, 9)))
     for criterion in criteria.CRITERIA:
-        fast = criteria.scores_with(criterion, M, G, 6)
-        slow = [criteria.score(criterion, M + g.T @ g, 6) for g in G]
+        fast = criteria.scores_with(criterion, M, G, 6, W=W)
+        slow = [criteria.score(criterion, M + g.T @ g, 6, W) for g in G]
         np.testing.assert_allclose(fast, slow, rtol=1e-9)
+
+
+def test_rank_r_updates_of_the_forms_equal_direct_evaluation():
+    """Forms after adding and removing blocks: P, H, Z and both score kinds as if from scratch."""
+    rng = np.random.default_rng(2)
+    G = rng.normal(size=(20, 6, 11))
+    W = criteria.reference_weight(rng.normal(size=(8, 6, 11)))
+    M = np.einsum("krd,kre->de", G[:4], G[:4]) + 1e-3 * np.eye(11)
+    forms = Forms.of(G, M, W).updated(7).updated(9).updated(2, -1.0)
+    M = M + G[7].T @ G[7] + G[9].T @ G[9] - G[2].T @ G[2]
+    direct = Forms.of(G, M, W)
+    for name in ("P", "H", "Z"):
+        np.testing.assert_allclose(getattr(forms, name), getattr(direct, name), atol=1e-9)
+    traces = [criteria.value("pose", M + g.T @ g, 6, W) for g in G]
+    np.testing.assert_allclose(forms.weighted_traces(), traces, rtol=1e-9)
+    gains = [np.linalg.slogdet(M + g.T @ g)[1] - np.linalg.slogdet(M)[1] for g in G]
+    np.testing.assert_allclose(forms.log_det_gains(), gains, rtol=1e-9)
+
+
+def test_pose_criterion_is_the_mean_predicted_variance_at_the_references():
+    """trace W M^-1 = mean over references of the trace of G_k M^-1 G_k^T."""
+    rng = np.random.default_rng(3)
+    G_ref, M = rng.normal(size=(5, 6, 9)), np.eye(9) * 2.0 + 0.1
+    W = criteria.reference_weight(G_ref)
+    direct = np.mean([np.trace(g @ np.linalg.inv(M) @ g.T) for g in G_ref])
+    assert criteria.value("pose", M, 6, W) == pytest.approx(direct, rel=1e-12)
+    with pytest.raises(InvalidInput, match="pose criterion needs a"):
+        criteria.value("pose", M, 6)
+
+
+@pytest.fixture(scope="module")
+def pose_plan(ur5, setup):
+    model = GenericErrorModel(ur5)
+    return plan_calibration(model, setup, 10, np.random.default_rng(7), "pose", n_candidates=400)
+
+
+def test_pose_plan_beats_random_on_its_criterion(pose_plan):
+    assert pose_plan.n_reference == 50  # the pool's uniform part, max(50, 400 // 50)
+    assert pose_plan.planned.criterion < pose_plan.random.criterion
+    assert pose_plan.selection.score >= pose_plan.selection.greedy_score
+
+
+def test_pose_plan_holds_the_references_apart_and_is_reproducible(ur5, setup, pose_plan):
+    again = plan_calibration(
+        GenericErrorModel(ur5), setup, 10, np.random.default_rng(7), "pose", n_candidates=400
+    )
+    np.testing.assert_array_equal(again.qs, pose_plan.qs)
+    assert pose_plan.planned.criterion == again.planned.criterion
+    assert np.all(pose_plan.selection.index >= pose_plan.n_reference)
 
 
 @pytest.mark.parametrize("criterion", ["E", "A"])
@@ -230,7 +281,7 @@ def test_plan_file_errors_name_the_problem(ur5):
 
 
 def test_unknown_criterion_lists_the_valid_ones(ur5, setup):
-    with pytest.raises(InvalidName, match="valid criterions: D, E, A"):
+    with pytest.raises(InvalidName, match="valid criterions: D, E, A, pose"):
         plan_calibration(GenericErrorModel(ur5), setup, 5, np.random.default_rng(0), "G")
 
 

@@ -82,7 +82,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--n-poses", type=int, default=20, help="configurations to plan (default 20)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    p.add_argument("--criterion", default="D", choices=("D", "E", "A"), help="default D")
+    p.add_argument(
+        "--criterion",
+        default="D",
+        choices=("D", "E", "A", "pose"),
+        help="D (default), E (O1), A, or pose: average predicted measurement variance at "
+        "uniformly sampled visible reference configurations held apart from the selection",
+    )
     p.add_argument("--candidates", type=int, default=5000, help="candidate pool (default 5000)")
     p.add_argument("--fov", type=float, help="full view-cone angle [deg] (camera 60, tracker 90)")
     p.add_argument(

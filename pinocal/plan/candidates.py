@@ -158,10 +158,7 @@ def find_srdf(robot: Robot) -> Path | None:
     if robot.urdf is None:
         return None
     try:
-        from example_robot_data import robots_loader
-
-        loader = robots_loader.ROBOTS.get(robot.name)
-        path = Path(loader().srdf_path) if loader is not None else None
+        path = _example_robot_srdf(robot.name)
     except Exception as exc:  # noqa: BLE001 - a loader that fails is no SRDF
         log.debug("no SRDF from example-robot-data for %s: %s", robot.name, exc)
         path = None
@@ -169,6 +166,23 @@ def find_srdf(robot: Robot) -> Path | None:
         return path
     guess = Path(robot.urdf).parent.parent / "srdf" / f"{Path(robot.urdf).stem}.srdf"
     return guess if guess.is_file() else None
+
+
+def _example_robot_srdf(name: str) -> Path | None:
+    """example-robot-data's SRDF path of robot ``name``, read from its loader's class attributes.
+
+    Instantiating the loader would build the robot's models first (about a second).
+    """
+    from example_robot_data import robots_loader
+
+    loader = robots_loader.ROBOTS.get(name)
+    if loader is None or not loader.srdf_filename:
+        return None
+    model_path = loader.model_path
+    if model_path is None:
+        where = f"{loader.path}/{loader.urdf_subpath}/{loader.urdf_filename}"
+        model_path = robots_loader.getModelPath(where)
+    return Path(model_path, loader.path, loader.srdf_subpath, loader.srdf_filename)
 
 
 class CollisionChecker:
@@ -277,11 +291,18 @@ class Candidates:
         qs: Configurations, shape (C, nq) [rad or m].
         tried: Configurations sampled to find them.
         rejected: How many were rejected by each test (``view``, ``singular``, ``collision``).
+        uniform: The first ``uniform`` configurations were sampled uniformly (an unbiased sample
+            of the safe visible set); the others are random steps from configurations found.
     """
 
     qs: np.ndarray
     tried: int
     rejected: dict[str, int]
+    uniform: int = -1
+
+    def __post_init__(self) -> None:
+        if self.uniform < 0:
+            object.__setattr__(self, "uniform", len(self.qs))
 
     def __len__(self) -> int:
         return len(self.qs)
@@ -393,4 +414,4 @@ def candidate_pool(
             "(--plate), widen --fov or --range, or ask for fewer --candidates"
         )
     qs = configuration_from_angles(robot, np.array(pool.found))
-    return Candidates(qs, pool.tried, dict(pool.rejected))
+    return Candidates(qs, pool.tried, dict(pool.rejected), uniform)

@@ -7,7 +7,13 @@ problem):
 - ``D``: ``log det F`` (the volume of the confidence ellipsoid; invariant to the column scaling);
 - ``E``: ``lambda_min(F)``, the square of the smallest singular value of the whitened Jacobian
   (the O1 index of Sun & Hollerbach);
-- ``A``: ``trace F^-1``, the sum of the parameters' variances (smaller is better).
+- ``A``: ``trace F^-1``, the sum of the parameters' variances (smaller is better);
+- ``pose`` (I- or V-optimality): ``trace W M^-1`` with ``W = sum_k G_k^T G_k`` over reference
+  configurations k held apart from the selection (:func:`reference_weight`): the average
+  predicted variance of the measurement at those configurations, position and orientation
+  whitened by the sensor noise (so orientation counts with the noise ratio), with the nuisance
+  in error too, as the held-out error of a fit is judged (smaller is better). ``A`` is the same
+  with ``W`` the identity on the parameters.
 
 :func:`score` turns each into a number to maximise. The update formulas of :func:`scores_with`
 give the score of ``M + G_k^T G_k`` for every candidate k at once (Woodbury):
@@ -20,9 +26,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from pinocal.exceptions import InvalidName
+from pinocal.exceptions import InvalidInput, InvalidName
 
-CRITERIA = ("D", "E", "A")
+CRITERIA = ("D", "E", "A", "pose")
+WEIGHTED = ("A", "pose")  # criteria of the form trace W M^-1
 
 
 def check_criterion(name: str) -> str:
@@ -40,22 +47,53 @@ def schur(M: np.ndarray, n_params: int) -> np.ndarray:
     return M[p, p] - M[p, x] @ np.linalg.solve(M[x, x], M[x, p])
 
 
-def value(criterion: str, F: np.ndarray) -> float:
-    """The criterion's own value of F: log det, lambda_min, or trace of the inverse."""
+def a_weight(d: int, n_params: int) -> np.ndarray:
+    """W of the A criterion: trace W M^-1 = trace F^-1 (identity on the parameters)."""
+    W = np.zeros((d, d))
+    W[np.arange(n_params), np.arange(n_params)] = 1.0
+    return W
+
+
+def reference_weight(G_reference: np.ndarray) -> np.ndarray:
+    """W of the pose criterion: the average ``G_k^T G_k`` of reference blocks (K, r, d)."""
+    return np.einsum("krd,kre->de", G_reference, G_reference) / len(G_reference)
+
+
+def weight(criterion: str, d: int, n_params: int, W: np.ndarray | None) -> np.ndarray | None:
+    """The W of a weighted criterion (``A``: its own; ``pose``: the one given), else None.
+
+    Raises:
+        InvalidInput: ``pose`` without W, or a W that is not (d, d).
+    """
+    if criterion == "A":
+        return a_weight(d, n_params)
+    if criterion != "pose":
+        return None
+    if W is None or np.shape(W) != (d, d):
+        raise InvalidInput(f"the pose criterion needs a ({d}, {d}) weight W, got {np.shape(W)}")
+    return np.asarray(W, dtype=float)
+
+
+def value(criterion: str, M: np.ndarray, n_params: int, W: np.ndarray | None = None) -> float:
+    """The criterion's own value of information M: log det F, lambda_min F, trace W M^-1."""
     check_criterion(criterion)
+    if criterion in WEIGHTED:
+        W = weight(criterion, M.shape[0], n_params, W)
+        eigenvalues = np.linalg.eigvalsh(M)
+        if eigenvalues[0] <= 0:
+            return np.inf
+        return float(np.sum(W * np.linalg.inv(M)))
+    F = schur(M, n_params)
     if criterion == "D":
         sign, logdet = np.linalg.slogdet(F)
         return float(logdet) if sign > 0 else -np.inf
-    eigenvalues = np.linalg.eigvalsh(F)
-    if criterion == "E":
-        return float(eigenvalues[0])
-    return float(np.sum(1.0 / eigenvalues)) if eigenvalues[0] > 0 else np.inf
+    return float(np.linalg.eigvalsh(F)[0])
 
 
-def score(criterion: str, M: np.ndarray, n_params: int) -> float:
-    """A number to maximise: log det F, lambda_min F, or -trace F^-1."""
-    v = value(criterion, schur(M, n_params))
-    return -v if criterion == "A" else v
+def score(criterion: str, M: np.ndarray, n_params: int, W: np.ndarray | None = None) -> float:
+    """A number to maximise: log det F, lambda_min F, or -trace W M^-1 (A, pose)."""
+    v = value(criterion, M, n_params, W)
+    return -v if criterion in WEIGHTED else v
 
 
 def o1(F: np.ndarray) -> float:
@@ -76,16 +114,22 @@ def _logdet(K: np.ndarray) -> np.ndarray:
 
 
 def scores_with(
-    criterion: str, M: np.ndarray, G: np.ndarray, n_params: int, current: float | None = None
+    criterion: str,
+    M: np.ndarray,
+    G: np.ndarray,
+    n_params: int,
+    current: float | None = None,
+    W: np.ndarray | None = None,
 ) -> np.ndarray:
     """Score of ``M + G_k^T G_k`` for every candidate block G_k of G (C, r, d), shape (C,).
 
     Args:
-        criterion: ``D``, ``E`` or ``A``.
+        criterion: ``D``, ``E``, ``A`` or ``pose``.
         M: Current information (d, d), positive definite.
         G: Candidate blocks.
         n_params: Identified parameters (the first columns).
         current: ``score(criterion, M, n_params)`` if known (D only needs it as an offset).
+        W: The pose criterion's weight (d, d).
     """
     check_criterion(criterion)
     if criterion == "D":
@@ -98,9 +142,10 @@ def scores_with(
     P = np.linalg.inv(M)
     U = G @ P  # (C, r, d)
     K_inv = np.linalg.inv(np.eye(G.shape[1]) + U @ G.transpose(0, 2, 1))
+    if criterion in WEIGHTED:
+        W = weight(criterion, M.shape[0], n_params, W)
+        reduction = np.sum(K_inv * (U @ W @ U.transpose(0, 2, 1)), axis=(1, 2))
+        return -(np.sum(W * P) - reduction)
     V = U[:, :, :n_params]
-    if criterion == "A":
-        reduction = np.sum(K_inv * (V @ V.transpose(0, 2, 1)), axis=(1, 2))
-        return -(np.trace(P[:n_params, :n_params]) - reduction)
     inverse = P[:n_params, :n_params] - V.transpose(0, 2, 1) @ K_inv @ V
     return 1.0 / np.linalg.eigvalsh(inverse)[:, -1]

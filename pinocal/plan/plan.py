@@ -4,16 +4,17 @@
 (:mod:`pinocal.plan.candidates`), finds the parameters they can identify
 (:func:`pinocal.fit.identifiability.analyse`, the test ``calibrate`` applies), computes each
 candidate's information (:mod:`pinocal.plan.information`), selects N by a greedy start and
-exchanges on the chosen criterion (:mod:`pinocal.plan.select`), orders them for short joint motion
-(:mod:`pinocal.plan.tour`), and predicts the result of the plan and of a random set of the pool of
-the same size: parameter standard errors (the Cramér-Rao bound of the ``plate`` formulation) and
-the RMS pose error they leave over the joint range.
+exchanges on the chosen criterion (:mod:`pinocal.plan.select`; for ``pose``, the reference
+configurations are the pool's first, uniformly sampled ones, held apart from the selection),
+orders them for short joint motion (:mod:`pinocal.plan.tour`), and predicts the result of the plan
+and of a random set of the pool of the same size: parameter standard errors (the Cramér-Rao bound
+of the ``plate`` formulation) and the RMS pose error they leave over the joint range.
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import pinocchio as pin
@@ -38,6 +39,7 @@ from pinocal.plan.select import Selection, select
 from pinocal.plan.tour import joint_distances, path_length, tour
 from pinocal.simulation.camera import NoiseModel, random_configuration
 
+REFERENCE_SIZE = 100  # reference configurations of the pose criterion (the pool's uniform part)
 IDENTIFY_SAMPLE = 300  # pool configurations used to find the identifiable parameters
 WORKSPACE_SEED = 20111087  # the predicted pose error's configurations (as calibrate's)
 WORKSPACE_SIZE = 100
@@ -70,14 +72,15 @@ class Plan:
 
     Attributes:
         qs: The planned configurations in visiting order, shape (N, nq) [rad or m].
-        criterion: ``D``, ``E`` or ``A``.
+        criterion: ``D``, ``E``, ``A`` or ``pose``.
         observation: Observation kind planned for.
         identified: Names of the identified parameters.
         planned: Prediction for the plan (with the existing data, if any).
         random: Prediction for a random set of the pool of the same size (with the existing data).
         random_qs: That random set, shape (N, nq).
         n_existing: Configurations of existing data the plan adds to.
-        n_candidates: Size of the candidate pool.
+        n_candidates: Size of the candidate pool (reference configurations included).
+        n_reference: Reference configurations of the pose criterion, held apart (0 for others).
         tried: Configurations sampled to fill the pool.
         rejected: Sampled configurations rejected, by test.
         path_length: Joint motion along the plan [rad or m] (from the last existing configuration).
@@ -94,6 +97,7 @@ class Plan:
     random_qs: np.ndarray
     n_existing: int
     n_candidates: int
+    n_reference: int
     tried: int
     rejected: dict[str, int]
     path_length: float
@@ -111,6 +115,7 @@ class _Context:
     noise: NoiseModel
     blocks: Blocks
     M0: np.ndarray | None
+    W: np.ndarray | None = None
 
 
 def identifiable(
@@ -165,6 +170,7 @@ def assess(context: _Context, criterion: str, qs: np.ndarray, index: np.ndarray)
     if context.M0 is not None:
         M = M + context.M0
     n_p = blocks.n_params
+    value = criteria.value(criterion, M, n_p, context.W)
     F = criteria.schur(M, n_p)
     cov_scaled = np.linalg.inv(F)
     s = blocks.scale[:n_p]
@@ -178,13 +184,29 @@ def assess(context: _Context, criterion: str, qs: np.ndarray, index: np.ndarray)
     C_full[:n_p, :n_p] = C
     position, orientation = predicted_pose_rms(problem, problem.x0(), C_full, workspace(em))
     return Assessment(
-        criterion=criteria.value(criterion, F),
+        criterion=value,
         o1=criteria.o1(F),
-        log_det=criteria.value("D", F),
+        log_det=criteria.value("D", M, n_p),
         standard_errors=np.sqrt(np.clip(np.diag(C), 0.0, None)),
         position_rms=position,
         orientation_rms=orientation,
     )
+
+
+def _reference(candidates: Candidates, n: int) -> np.ndarray:
+    """Pool positions of the pose criterion's reference configurations: uniform ones, apart.
+
+    Raises:
+        InvalidInput: The pool has too few uniform configurations, or too few would be left.
+    """
+    size = min(candidates.uniform, REFERENCE_SIZE)
+    if size < 8 or len(candidates) - size < n:
+        raise InvalidInput(
+            f"the pose criterion needs at least 8 uniformly sampled reference configurations and "
+            f"{n} more to choose from; the pool has {len(candidates)} ({candidates.uniform} "
+            "uniform): ask for more --candidates"
+        )
+    return np.arange(size)
 
 
 def plan_calibration(
@@ -205,7 +227,8 @@ def plan_calibration(
         setup: Observation kind, fixed frame, view, floor.
         n: Configurations to plan.
         rng: Random generator (pool, exchange order, random comparison set).
-        criterion: ``D`` (default), ``E`` (O1) or ``A``.
+        criterion: ``D`` (default), ``E`` (O1), ``A`` or ``pose`` (average predicted
+            measurement variance at reference configurations).
         n_candidates: Size of the candidate pool.
         existing: Configurations already measured, shape (E, nq): the plan adds to them.
         noise: The sensor's noise.
@@ -236,6 +259,11 @@ def plan_calibration(
         sample = np.vstack([sample, existing])
     ident = identifiable(error_model, setup.observation, sample, nuisance, noise)
     blocks = information_blocks(error_model, setup.observation, pool, nuisance, noise, ident.free)
+    selectable, W = np.arange(len(pool)), None
+    if criterion == "pose":
+        reference = _reference(candidates, n)
+        W = criteria.reference_weight(blocks.G[reference])
+        selectable = np.setdiff1d(selectable, reference)
     M0 = None
     if existing is not None and len(existing):
         old = information_blocks(
@@ -243,12 +271,13 @@ def plan_calibration(
         )
         M0 = old.information(np.arange(len(old)))
     times["information_s"], clock = time.perf_counter() - clock, time.perf_counter()
-    selection = select(blocks.G, blocks.n_params, n, criterion, rng, M0)
+    chosen = select(blocks.G[selectable], blocks.n_params, n, criterion, rng, M0, W=W)
+    selection = replace(chosen, index=selectable[chosen.index])
     start = existing[-1] if existing is not None and len(existing) else None
     order = selection.index[tour(robot, pool[selection.index], start)]
     times["selection_s"], clock = time.perf_counter() - clock, time.perf_counter()
-    random_index = rng.choice(len(pool), n, replace=False)
-    context = _Context(error_model, setup.observation, nuisance, noise, blocks, M0)
+    random_index = selectable[rng.choice(len(selectable), n, replace=False)]
+    context = _Context(error_model, setup.observation, nuisance, noise, blocks, M0, W)
     planned = assess(context, criterion, pool[order], order)
     random = assess(context, criterion, pool[random_index], random_index)
     times["assessment_s"] = time.perf_counter() - clock
@@ -264,6 +293,7 @@ def plan_calibration(
         random_qs=pool[random_index],
         n_existing=0 if existing is None else len(existing),
         n_candidates=len(pool),
+        n_reference=len(pool) - len(selectable),
         tried=candidates.tried,
         rejected=dict(candidates.rejected),
         path_length=length,
@@ -299,6 +329,7 @@ def plan_record(plan: Plan, error_model: ErrorModel) -> dict:
         "n_poses": len(plan.qs),
         "n_existing": plan.n_existing,
         "n_candidates": plan.n_candidates,
+        "n_reference": plan.n_reference,
         "candidates_tried": plan.tried,
         "candidates_rejected": plan.rejected,
         "identified": list(plan.identified),

@@ -5,8 +5,9 @@ defined while the information is still singular, thanks to a tiny ridge ``eps I`
 is the modified Fedorov exchange (Cook & Nachtsheim 1980), the sequential form of DETMAX's
 excursions: each chosen configuration in turn (in a seeded random order) is replaced by the
 candidate that gives the best criterion, if that is better; passes repeat until one changes
-nothing. For ``E``, whose value does not update cheaply, each exchange looks at the
-``shortlist`` candidates with the largest D gain only.
+nothing. D, A and pose scores of every candidate come from rank-r updates of the inverse
+information (:mod:`pinocal.plan.updates`); for ``E``, whose value does not update cheaply, each
+exchange looks at the ``shortlist`` candidates with the largest D gain only.
 """
 
 from __future__ import annotations
@@ -16,7 +17,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from pinocal.exceptions import InvalidInput
-from pinocal.plan.criteria import check_criterion, logdet_gain, score, scores_with
+from pinocal.plan.criteria import (
+    WEIGHTED,
+    check_criterion,
+    logdet_gain,
+    score,
+    scores_with,
+    weight,
+)
+from pinocal.plan.updates import Forms
 
 RIDGE = 1e-8  # eps of the ridge eps I, in the scaled units (unit information per configuration)
 IMPROVEMENT = 1e-9  # relative gain below which an exchange is not worth making
@@ -48,36 +57,60 @@ def _ridge(d: int, M0: np.ndarray | None) -> np.ndarray:
     return ridge if M0 is None else ridge + M0
 
 
+def _nuisance_gains(M: np.ndarray, G_x: np.ndarray, n_params: int) -> np.ndarray:
+    """log det of the nuisance block's gain, which D subtracts (log det F = log det M - that).
+
+    G_x: the nuisance columns of the blocks, (C, r, d - n_params), contiguous.
+    """
+    if M.shape[0] == n_params:
+        return np.zeros(len(G_x))
+    x = slice(n_params, None)
+    return logdet_gain(M[x, x], G_x)
+
+
 def greedy(G: np.ndarray, n_params: int, n: int, M0: np.ndarray | None = None) -> np.ndarray:
     """n pool positions chosen one by one for the largest D gain (module docstring)."""
     M = _ridge(G.shape[2], M0)
+    forms = Forms.of(G, M)
+    G_x = np.ascontiguousarray(G[:, :, n_params:])
     free = np.ones(len(G), dtype=bool)
     chosen: list[int] = []
     for _ in range(n):
-        candidates = np.flatnonzero(free)
-        gains = scores_with("D", M, G[candidates], n_params, current=0.0)
-        k = int(candidates[np.argmax(gains)])
+        gains = forms.log_det_gains() - _nuisance_gains(M, G_x, n_params)
+        k = int(np.argmax(np.where(free, gains, -np.inf)))
         chosen.append(k)
         free[k] = False
         M = M + G[k].T @ G[k]
+        forms = forms.updated(k)
     return np.array(chosen, dtype=int)
 
 
-def _best_replacement(
+def _scores(
     criterion: str,
-    M_minus: np.ndarray,
+    forms: Forms,
+    M: np.ndarray,
     G: np.ndarray,
     n_params: int,
-    candidates: np.ndarray,
+    allowed: np.ndarray,
     shortlist: int,
-) -> tuple[int, float]:
-    """The candidate (pool position) whose addition to M_minus scores best, and that score."""
-    if criterion == "E" and len(candidates) > shortlist:
-        gains = logdet_gain(M_minus, G[candidates])
-        candidates = candidates[np.argsort(-gains, kind="stable")[:shortlist]]
-    scores = scores_with(criterion, M_minus, G[candidates], n_params)
-    best = int(np.argmax(scores))
-    return int(candidates[best]), float(scores[best])
+    G_x: np.ndarray | None = None,
+) -> np.ndarray:
+    """Score of M + G_k^T G_k for every allowed candidate k, -inf for the others.
+
+    For E only the ``shortlist`` allowed candidates of largest D gain are scored.
+    """
+    if criterion == "D":
+        G_x = np.ascontiguousarray(G[:, :, n_params:]) if G_x is None else G_x
+        gains = forms.log_det_gains() - _nuisance_gains(M, G_x, n_params)
+        scores = score("D", M, n_params) + gains
+    elif criterion in WEIGHTED:
+        scores = -forms.weighted_traces()
+    else:
+        gains = np.where(allowed, forms.log_det_gains(), -np.inf)
+        best = np.argsort(-gains, kind="stable")[: min(shortlist, int(allowed.sum()))]
+        scores = np.full(len(G), -np.inf)
+        scores[best] = scores_with("E", M, G[best], n_params)
+    return np.where(allowed, scores, -np.inf)
 
 
 def exchange(
@@ -89,30 +122,42 @@ def exchange(
     M0: np.ndarray | None = None,
     max_passes: int = 10,
     shortlist: int = 128,
+    W: np.ndarray | None = None,
 ) -> Selection:
-    """Improve the design ``start`` by single exchanges (module docstring)."""
+    """Improve the design ``start`` by single exchanges (module docstring).
+
+    The removal of a chosen block and the scores of every replacement come from one rank-r
+    downdate of :class:`pinocal.plan.updates.Forms`; an accepted exchange is one more update.
+    Each pass ends by recomputing everything from scratch (no drift from the updates).
+    """
     index = np.array(start, dtype=int)
     base = _ridge(G.shape[2], M0)
+    W = weight(criterion, G.shape[2], n_params, W)
     M = base + np.einsum("krd,kre->de", G[index], G[index])
-    current = score(criterion, M, n_params)
+    forms = Forms.of(G, M, W)
+    G_x = np.ascontiguousarray(G[:, :, n_params:])
+    current = score(criterion, M, n_params, W)
     first, exchanges, passes = current, 0, 0
     for passes in range(1, max_passes + 1):  # noqa: B007 - reported
         changed = False
         for i in rng.permutation(len(index)):
             k = index[i]
             M_minus = M - G[k].T @ G[k]
-            outside = np.ones(len(G), dtype=bool)
-            outside[index] = False
-            outside[k] = True
-            j, best = _best_replacement(
-                criterion, M_minus, G, n_params, np.flatnonzero(outside), shortlist
-            )
+            minus = forms.updated(k, -1.0)
+            allowed = np.ones(len(G), dtype=bool)
+            allowed[index] = False
+            allowed[k] = True
+            scores = _scores(criterion, minus, M_minus, G, n_params, allowed, shortlist, G_x)
+            j = int(np.argmax(scores))
+            best = float(scores[j])
             if j != k and best > current + IMPROVEMENT * max(abs(current), 1.0):
                 index[i], current, changed = j, best, True
                 exchanges += 1
                 M = M_minus + G[j].T @ G[j]
-        M = base + np.einsum("krd,kre->de", G[index], G[index])  # no drift from the updates
-        current = score(criterion, M, n_params)
+                forms = minus.updated(j)
+        M = base + np.einsum("krd,kre->de", G[index], G[index])
+        forms = Forms.of(G, M, W)
+        current = score(criterion, M, n_params, W)
         if not changed:
             break
     return Selection(index, criterion, current, first, exchanges, passes)
@@ -126,6 +171,7 @@ def select(
     rng: np.random.Generator,
     M0: np.ndarray | None = None,
     max_passes: int = 10,
+    W: np.ndarray | None = None,
 ) -> Selection:
     """n configurations of the pool of blocks G (C, r, d): greedy D start, then exchanges.
 
@@ -133,16 +179,18 @@ def select(
         G: Information blocks of the candidates (:class:`pinocal.plan.information.Blocks`).
         n_params: Identified parameters (the first columns of G).
         n: Configurations to choose.
-        criterion: ``D``, ``E`` or ``A``.
+        criterion: ``D``, ``E``, ``A`` or ``pose``.
         rng: Random generator (the order of the exchanges).
         M0: Information already available (existing data), (d, d), scaled units.
         max_passes: Exchange passes at most.
+        W: The pose criterion's weight (d, d) (:func:`pinocal.plan.criteria.reference_weight`).
 
     Raises:
-        InvalidInput: n is not between 1 and the pool size.
+        InvalidInput: n is not between 1 and the pool size, or ``pose`` without a W.
     """
     check_criterion(criterion)
     if not 1 <= n <= len(G):
         raise InvalidInput(f"cannot choose {n} configurations from a pool of {len(G)}")
+    weight(criterion, G.shape[2], n_params, W)  # validate before the work
     start = greedy(G, n_params, n, M0)
-    return exchange(G, n_params, start, criterion, rng, M0, max_passes)
+    return exchange(G, n_params, start, criterion, rng, M0, max_passes, W=W)
