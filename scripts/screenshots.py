@@ -1,7 +1,11 @@
-"""Screenshots of the static Meshcat page: the demo's space arm and a simulated UR5 calibration.
+"""Screenshots of the static Meshcat pages, from the README's own workflows.
 
-Usage: ``python scripts/screenshots.py [--out docs/screenshots]``. Needs chromium on PATH. Writes
-``demo.png`` and ``ur5.png`` (and keeps the pages and output folders in a temporary folder).
+Usage: ``python scripts/screenshots.py [--out docs/screenshots] [--only NAME ...]``. Needs
+chromium on PATH. Writes ``demo.png`` (the demo's space arm), ``ur5.png`` and ``ur5_all.png`` (the
+README's UR5 workflow: 40 poses x 10, 20 held out, calibrated with --truth; one configuration,
+then every configuration), ``panda.png`` (the same on the Panda), ``ur5_points.png`` (the same
+with three markers seen by a tracker) and ``ur5_plan.png`` (``pinocal plan``, 20 configurations).
+The pages and output folders stay in a temporary folder.
 """
 
 from __future__ import annotations
@@ -66,77 +70,73 @@ def screenshot(page: Path, png: Path, size: tuple[int, int] = (1024, 768), timeo
     return png
 
 
-def ur5_calibration(folder: Path, n: int = 12, seed: int = 0, formulation: str = "plate") -> Path:
-    """Simulate and calibrate a UR5 with the CLI (``pinocal simulate`` then ``pinocal calibrate``).
-
-    Writes ``folder`` (calibration.json, report.html, the corrected URDF) and returns
-    ``folder/calibration.json``; the measurement files go beside ``folder``.
-    """
+def readme_calibration(work: Path, robot: str, observation: str = "target-in-camera") -> Path:
+    """The README's own workflow, through the CLI: simulate 40 poses x 10 (20 held out), then
+    calibrate with --validate and --truth. Returns the output folder (calibration.json, ...)."""
     from pinocal.cli import main as pinocal
 
-    data = folder.parent / f"{folder.name}.csv"
-    common = ["--robot", "ur5", "--quiet"]
-    if (
-        pinocal(
-            [
-                "simulate",
-                "--robot",
-                "ur5",
-                "--n-poses",
-                str(n),
-                "--repetitions",
-                "5",
-                "--plate",
-                "0.5,0,0,0,0,0",
-                "--seed",
-                str(seed),
-                "--force",
-                "--out",
-                str(data),
-            ]
-        )
-        != 0
-    ):
-        raise RuntimeError("pinocal simulate failed")
-    truth = data.with_name(f"{data.stem}.truth.json")
-    if (
-        pinocal(
-            [
-                "calibrate",
-                *common,
-                "--data",
-                str(data),
-                "--truth",
-                str(truth),
-                "--formulation",
-                formulation,
-                "--force",
-                "--out",
-                str(folder),
-            ]
-        )
-        != 0
-    ):
-        raise RuntimeError("pinocal calibrate failed")
-    return folder / "calibration.json"
+    name = robot if observation == "target-in-camera" else f"{robot}-{observation}"
+    data, folder = work / f"{name}.csv", work / f"{name}-cal"
+    kind = ["--observation", observation]
+    kind += ["--markers", "3"] if observation == "point-in-tracker" else []
+    simulate = ["simulate", "--robot", robot, *kind, "--n-poses", "40", "--repetitions", "10"]
+    simulate += ["--holdout", "20", "--seed", "1", "--force", "--out", str(data)]
+    if pinocal(simulate) != 0:
+        raise RuntimeError(f"pinocal simulate failed ({robot}, {observation})")
+    calibrate = ["calibrate", "--robot", robot, *kind[:2], "--data", str(data), "--quiet"]
+    calibrate += ["--validate", str(work / f"{name}.holdout.csv")]
+    calibrate += ["--truth", str(work / f"{name}.truth.json"), "--force", "--out", str(folder)]
+    if pinocal(calibrate) != 0:
+        raise RuntimeError(f"pinocal calibrate failed ({robot}, {observation})")
+    return folder
+
+
+def ur5_plan(work: Path) -> Path:
+    """``pinocal plan`` of 20 UR5 configurations; returns plan.json."""
+    from pinocal.cli import main as pinocal
+
+    out = work / "plan" / "plan.csv"
+    if pinocal(["plan", "--robot", "ur5", "--n-poses", "20", "--seed", "0", "--out", str(out)]):
+        raise RuntimeError("pinocal plan failed")
+    return out.with_suffix(".json")
+
+
+#: The screenshots, in the order they are written (``*_all``: with all_configurations shown).
+SHOTS = ("demo", "ur5", "ur5_all", "panda", "ur5_points", "ur5_plan")
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Write demo.png and ur5.png into --out."""
+    """Write the screenshots of :data:`SHOTS` into --out."""
     from pinocal.cli import main as pinocal
     from pinocal.report import viewer
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=Path("docs/screenshots"))
+    parser.add_argument("--only", nargs="*", choices=SHOTS, help="a subset of the screenshots")
     args = parser.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
+    wanted = set(args.only or SHOTS)
     work = Path(tempfile.mkdtemp(prefix="pinocal-screenshots-"))
-    if pinocal(["demo", "--out", str(work / "demo"), "--quiet"]) != 0:
-        return 1
-    ur5 = work / "ur5"
-    ur5_calibration(ur5)
-    for name, folder in (("demo", work / "demo"), ("ur5", ur5)):
-        page = viewer.export_static(viewer.load_scene(folder), work / f"{name}.html")
+    sources: dict[str, Path] = {}
+    if "demo" in wanted:
+        if pinocal(["demo", "--out", str(work / "demo"), "--quiet"]) != 0:
+            return 1
+        sources["demo"] = work / "demo"
+    if wanted & {"ur5", "ur5_all"}:
+        sources["ur5"] = sources["ur5_all"] = readme_calibration(work, "ur5")
+    if "panda" in wanted:
+        sources["panda"] = readme_calibration(work, "panda")
+    if "ur5_points" in wanted:
+        sources["ur5_points"] = readme_calibration(work, "ur5", "point-in-tracker")
+    if "ur5_plan" in wanted:
+        sources["ur5_plan"] = ur5_plan(work)
+    options = viewer.ViewOptions(shown="highest")  # an arm raised above the base, not folded
+    for name in SHOTS:
+        if name not in wanted:
+            continue
+        show = ("all_configurations",) if name.endswith("_all") else ()
+        scene = viewer.load_scene(sources[name])
+        page = viewer.export_static(scene, work / f"{name}.html", options, show)
         print(f"wrote {screenshot(page, args.out / f'{name}.png')} (page {page})")
     return 0
 

@@ -664,7 +664,8 @@ def _draw_camera(vis: Any, options: ViewOptions, colour: int, body: bool = True)
     if not body:
         return
     width, height, depth = options.camera_size
-    vis["body"].set_object(mg.Box([width, height, depth]), _material(0x3A3F47))
+    # see-through: arrows that start at the optical centre may run inside the body
+    vis["body"].set_object(mg.Box([width, height, depth]), _material(0x3A3F47, 0.55))
     vis["body"].set_transform(pin.SE3(np.eye(3), np.array([0, 0, -depth / 2])).homogeneous)
 
 
