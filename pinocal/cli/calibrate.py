@@ -15,7 +15,7 @@ if TYPE_CHECKING:  # numpy and pinocchio load when a subcommand runs, not for --
     import pinocchio as pin
 
 log = logging.getLogger("pinocal")
-OBSERVATIONS = ("target-in-camera", "tool-in-tracker", "point-in-tracker")
+OBSERVATIONS = ("target-in-camera", "tool-in-tracker", "point-in-tracker", "pixels")
 
 
 def vector6(text: str) -> np.ndarray:
@@ -63,7 +63,8 @@ def _add_robot_arguments(parser: argparse.ArgumentParser) -> None:
         choices=OBSERVATIONS,
         help="what a row measures: target-in-camera (target pose seen by a camera on the arm, "
         "default), tool-in-tracker (measured frame's pose in a fixed tracker), point-in-tracker "
-        "(marker positions in a fixed tracker; columns point, x, y, z)",
+        "(marker positions in a fixed tracker; columns point, x, y, z), pixels (target points in "
+        "the image of a camera on the arm; columns point, u, v; needs --target, --intrinsics)",
     )
     parser.add_argument(
         "--error-model",
@@ -100,6 +101,7 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
         "--repetitions", type=int, default=10, help="measurements per configuration (default 10)"
     )
     _add_noise_arguments(sim, "camera")
+    _pixels().add_arguments(sim, simulate=True)
     sim.add_argument(
         "--error-mm",
         type=float,
@@ -190,6 +192,7 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
         "--truth", type=Path, help="truth file written by 'pinocal simulate' (for reports)"
     )
     _add_noise_arguments(cal, "assumed camera")
+    _pixels().add_arguments(cal, simulate=False)
     cal.add_argument("--seed", type=int, default=0, help="random seed for PSO (default 0)")
     cal.add_argument(
         "--max-iterations",
@@ -248,7 +251,16 @@ def _noise(args: argparse.Namespace):  # noqa: ANN202
 
     if args.noise_mm < 0 or args.noise_deg < 0:
         raise InvalidInput("--noise-mm and --noise-deg must be >= 0")
+    if getattr(args, "observation", None) == "pixels":  # the pixels kind reads sigma_position as px
+        return NoiseModel(_pixels().sigma_px(args), float(np.deg2rad(args.noise_deg)))
     return NoiseModel(args.noise_mm * 1e-3, float(np.deg2rad(args.noise_deg)))
+
+
+def _pixels():  # noqa: ANN202
+    """The pixels kind's CLI module (imported when used)."""
+    from pinocal.cli import pixels
+
+    return pixels
 
 
 def truth_path(data: Path) -> Path:
@@ -295,7 +307,7 @@ def run_simulate(args: argparse.Namespace) -> int:
     kind = args.observation
     if args.plate is not None:
         plate = Plate(pin.SE3(pin.rpy.rpyToMatrix(*args.plate[3:]), args.plate[:3]))
-    elif kind == "target-in-camera":
+    elif kind in ("target-in-camera", "pixels"):
         plate = place_plate(robot, rng)
     else:
         plate = Plate(default_tracker(robot, rng))
@@ -324,11 +336,24 @@ def run_simulate(args: argparse.Namespace) -> int:
             return format_points(data.qs, data.raw, robot)
         return format_measurements(data.qs, data.raw, robot)
 
-    data = dataset(args.n_poses, planned)
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    write_text_atomic(args.out, text(data))
+    camera_extra: dict = {}
+    if kind == "pixels":
+        from pinocal.simulation.camera import sample_calibration_configurations
+
+        true = model.apply(p_true)
+        qs = planned
+        if qs is None:
+            qs = sample_calibration_configurations(true, plate, args.n_poses, rng)
+        held_qs = None
+        if args.holdout:
+            held_qs = sample_calibration_configurations(true, plate, args.holdout, rng)
+        camera_extra = _pixels().simulate(args, true, robot, plate, rng, qs, held_qs, holdout)
+    else:
+        write_text_atomic(args.out, text(dataset(args.n_poses, planned)))
+        if args.holdout:
+            write_text_atomic(holdout, text(dataset(args.holdout)))
     if args.holdout:
-        write_text_atomic(holdout, text(dataset(args.holdout)))
         print(f"wrote {args.holdout} held-out configurations to {holdout}")
     write_json_atomic(
         truth,
@@ -339,6 +364,7 @@ def run_simulate(args: argparse.Namespace) -> int:
             "plate_pose": [float(v) for v in pin.SE3ToXYZQUAT(plate.oMc)],
             "fixed_frame_pose": _labelled_pose(plate.oMc),
             "markers": None if markers is None else markers.tolist(),
+            **camera_extra,
             "noise": {"sigma_position_mm": args.noise_mm, "sigma_angle_deg": args.noise_deg},
             "n_poses": args.n_poses,
             "repetitions": args.repetitions,
@@ -398,7 +424,13 @@ def run_calibrate(args: argparse.Namespace) -> int:
 
     from pinocal.io import check_output_dir, staged_output_dir, write_json_atomic, write_text_atomic
     from pinocal.model.urdf_writer import add_marker_links, corrected_urdf
-    from pinocal.observations.datafile import read_measurements
+    from pinocal.observations import datafile
+
+    def read_measurements(path: Path, robot, kind: str):  # noqa: ANN001, ANN202
+        if kind == "pixels":  # the pixels file needs the target and the intrinsics
+            return _pixels().read(path, robot, args)
+        return datafile.read_measurements(path, robot, kind)
+
     from pinocal.workflows.pipeline import calibration_record, make_error_model, run_calibration
 
     stages, clock = {}, time.perf_counter()  # wall time of each stage, in timing.json
@@ -457,6 +489,12 @@ def run_calibrate(args: argparse.Namespace) -> int:
                 corrected_urdf=urdf_name, corrected_camera_frame=camera, corrected_frame=camera
             )
         lap("urdf")
+        if kind == "pixels" and getattr(args, "estimate_intrinsics", False):
+            from pinocal.vision.intrinsics import write_intrinsics
+
+            fitted = cal.problem.nuisance(cal.result.x).intrinsics
+            write_intrinsics(staging / "camera_info.yaml", fitted)
+            record["estimated_intrinsics_file"] = "camera_info.yaml"
         write_json_atomic(staging / "calibration.json", record)
         if not args.no_report:
             from pinocal.report.html import write_calibration_report
@@ -477,6 +515,8 @@ def run_calibrate(args: argparse.Namespace) -> int:
 
 
 def _errors_text(nominal: dict, calibrated: dict) -> str:
+    if "pixel_rms_px" in calibrated:  # reprojection errors
+        return f"reprojection {nominal['pixel_rms_px']:.3f} -> {calibrated['pixel_rms_px']:.3f} px"
     text = (
         f"position {nominal['position_rms_mm']:.3f} -> {calibrated['position_rms_mm']:.3f} mm"
     )

@@ -331,6 +331,14 @@ def sensor_errors(
         nuisance = Nuisance(average_poses([T * measured.pose(k) for k, T in enumerate(poses)]))
     poses = problem.kinematics.poses(p, validation.qs)
     predicted = kind.measure(None, poses, nuisance)
+    if hasattr(validation, "uv"):  # pixels: reprojection errors [px] of the held-out detections
+        pixels = np.linalg.norm(kind.errors(poses, nuisance), axis=1)
+        per_px = [[int(k), float(e)] for k, e in zip(validation.config, pixels, strict=True)]
+        return {
+            "pixel_rms_px": float(np.sqrt(np.mean(pixels**2))),
+            "pixel_max_px": float(pixels.max()),
+            "per_entry_px": per_px,
+        }
     if isinstance(validation, PointMeasurements):
         position = np.linalg.norm(predicted.xyz - validation.xyz, axis=1)
         stats = {"position_rms_mm": _rms_mm(position), "position_max_mm": 1e3 * position.max()}
@@ -390,6 +398,10 @@ def predicted_errors(
 
 
 def _stats(errors: np.ndarray) -> dict[str, float]:
+    if errors.shape[1] == 2:  # reprojection errors [px]
+        pixels = np.linalg.norm(errors, axis=1)
+        rms = float(np.sqrt(np.mean(pixels**2)))
+        return {"pixel_rms_px": rms, "pixel_max_px": float(pixels.max())}
     if errors.shape[1] == 3:  # marker positions: no orientation
         position = np.linalg.norm(errors, axis=1)
         return {"position_rms_mm": _rms_mm(position), "position_max_mm": 1e3 * position.max()}

@@ -1,0 +1,144 @@
+"""``--observation pixels`` through the CLI: simulate detections (and images), detect, calibrate."""
+
+import json
+
+import pytest
+
+from pinocal.cli import main
+
+TARGET = {"type": "chessboard", "inner_corners": [9, 6], "square": 0.03}
+CAMERA = """image_width: 960
+image_height: 720
+camera_name: cam
+camera_matrix: {rows: 3, cols: 3, data: [800.0, 0.0, 480.0, 0.0, 800.0, 360.0, 0.0, 0.0, 1.0]}
+distortion_model: plumb_bob
+distortion_coefficients: {rows: 1, cols: 5, data: [0.05, -0.1, 0.0, 0.0, 0.0]}
+"""
+
+
+@pytest.fixture
+def camera(tmp_path):
+    target, intrinsics = tmp_path / "target.json", tmp_path / "cam.yaml"
+    target.write_text(json.dumps(TARGET))
+    intrinsics.write_text(CAMERA)
+    return ["--target", str(target), "--intrinsics", str(intrinsics)]
+
+
+def test_noise_free_pixels_calibrate_to_zero_held_out_reprojection(tmp_path, camera):
+    data = tmp_path / "px.csv"
+    kind = ["--robot", "ur5", "--observation", "pixels", *camera]
+    assert (
+        main(
+            [
+                "simulate",
+                *kind,
+                "--sigma-px",
+                "0",
+                "--n-poses",
+                "20",
+                "--holdout",
+                "10",
+                "--repetitions",
+                "1",
+                "--seed",
+                "4",
+                "--out",
+                str(data),
+            ]
+        )
+        == 0
+    )
+    out = tmp_path / "out"
+    assert (
+        main(
+            [
+                "calibrate",
+                *kind,
+                "--data",
+                str(data),
+                "--validate",
+                str(data.with_name("px.holdout.csv")),
+                "--out",
+                str(out),
+                "--no-report",
+                "--estimate-intrinsics",
+                "-q",
+            ]
+        )
+        == 0
+    )
+    record = json.loads((out / "calibration.json").read_text())
+    assert record["observation"] == "pixels"
+    assert record["validation"]["calibrated"]["pixel_max_px"] < 1e-6
+    assert (out / "camera_info.yaml").is_file() and (out / "ur5_calibrated.urdf").is_file()
+
+
+def test_pixels_need_a_target_and_intrinsics(tmp_path, capsys):
+    code = main(
+        ["simulate", "--robot", "ur5", "--observation", "pixels", "--out", str(tmp_path / "px.csv")]
+    )
+    assert code == 2
+    assert "needs --target and --intrinsics" in capsys.readouterr().err
+
+
+def test_rendered_images_detected_and_calibrated(tmp_path, camera):
+    """simulate --images -> detect -> calibrate: the image chain end to end."""
+    data, images = tmp_path / "px.csv", tmp_path / "images"
+    kind = ["--robot", "ur5", "--observation", "pixels", *camera]
+    assert (
+        main(
+            [
+                "simulate",
+                *kind,
+                "--sigma-px",
+                "0",
+                "--n-poses",
+                "12",
+                "--repetitions",
+                "1",
+                "--seed",
+                "5",
+                "--images",
+                str(images),
+                "--out",
+                str(data),
+            ]
+        )
+        == 0
+    )
+    detected = tmp_path / "det.csv"
+    assert (
+        main(
+            [
+                "detect",
+                "--images",
+                str(images),
+                "--joints",
+                str(images / "joints.csv"),
+                *camera,
+                "--out",
+                str(detected),
+            ]
+        )
+        == 0
+    )
+    out = tmp_path / "out"
+    assert (
+        main(
+            [
+                "calibrate",
+                *kind,
+                "--data",
+                str(detected),
+                "--sigma-px",
+                "0.3",
+                "--out",
+                str(out),
+                "--no-report",
+                "-q",
+            ]
+        )
+        == 0
+    )
+    record = json.loads((out / "calibration.json").read_text())
+    assert record["fit"]["residuals"]["calibrated"]["pixel_rms_px"] < 0.5
