@@ -1,7 +1,8 @@
 """The installed package holds every subpackage (a non-editable install only gets those listed)."""
 
-import tomllib
 from pathlib import Path
+
+import tomllib
 
 ROOT = Path(__file__).resolve().parents[1]
 
