@@ -48,3 +48,18 @@ def check_example_counts(record_property):
         assert not short, f"too few examples ran: {short}; expected {max_examples}"
 
     return check
+
+
+def assert_jacobian_matches_central_differences(problem, x, h: float = 1e-6, tol: float = 1e-7):
+    """The analytic residual Jacobian of ``problem`` at x against central differences.
+
+    The tolerance is relative to the largest entry (or absolute below 1).
+    """
+    _, J = problem.residuals_and_jacobian(x)
+    fd = np.array(
+        [
+            (problem.residuals(x + h * e) - problem.residuals(x - h * e)) / (2 * h)
+            for e in np.eye(problem.size)
+        ]
+    ).T
+    assert np.abs(J - fd).max() < tol * max(1.0, np.abs(fd).max())

@@ -3,6 +3,7 @@
 import numpy as np
 import pinocchio as pin
 import pytest
+from conftest import assert_jacobian_matches_central_differences
 
 from pinocal.fit.problem import Problem
 from pinocal.model.error_models import GenericErrorModel
@@ -45,12 +46,4 @@ def test_residual_jacobian(scenario, space_qs, formulation, kind):
     data = simulate_measurements(true_robot, scenario.plate, space_qs[:8], rng, NoiseModel(), 2)
     problem = Problem(model, data, formulation)
     x = rng.normal(0, 1e-3, problem.size)
-    _, J = problem.residuals_and_jacobian(x)
-    h = 1e-6
-    fd = np.array(
-        [
-            (problem.residuals(x + h * e) - problem.residuals(x - h * e)) / (2 * h)
-            for e in np.eye(problem.size)
-        ]
-    ).T
-    assert np.abs(J - fd).max() < 1e-7 * max(1.0, np.abs(fd).max())
+    assert_jacobian_matches_central_differences(problem, x)

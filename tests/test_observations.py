@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
+from conftest import assert_jacobian_matches_central_differences
 
 from pinocal.fit.identifiability import analyse, consistent_problem
 from pinocal.fit.problem import Problem
@@ -80,15 +81,7 @@ def test_residual_jacobian_matches_central_differences(robot, kind):
     problem = Problem(model, measurements, "plate", observation=kind)
     rng = np.random.default_rng(4)
     x = rng.normal(0, 1e-2, problem.size)
-    _, J = problem.residuals_and_jacobian(x)
-    h = 1e-6
-    fd = np.array(
-        [
-            (problem.residuals(x + h * e) - problem.residuals(x - h * e)) / (2 * h)
-            for e in np.eye(problem.size)
-        ]
-    ).T
-    assert np.abs(J - fd).max() < 1e-7 * max(1.0, np.abs(fd).max())
+    assert_jacobian_matches_central_differences(problem, x)
 
 
 @pytest.mark.parametrize("kind", TRACKER_KINDS)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import assert_jacobian_matches_central_differences
 
 from pinocal.exceptions import InvalidInput, InvalidName
 from pinocal.fit.identifiability import analyse
@@ -125,15 +126,7 @@ def test_pixel_jacobian(scenario, pixels, estimate):
     assert problem.size == 24 + 6 + (9 if estimate else 0)
     rng = np.random.default_rng(1)
     x = rng.normal(0, 1e-3, problem.size)
-    _, J = problem.residuals_and_jacobian(x)
-    h = 1e-6
-    fd = np.array(
-        [
-            (problem.residuals(x + h * e) - problem.residuals(x - h * e)) / (2 * h)
-            for e in np.eye(problem.size)
-        ]
-    ).T
-    assert np.abs(J - fd).max() < 1e-7 * max(1.0, np.abs(fd).max())
+    assert_jacobian_matches_central_differences(problem, x)
 
 
 @pytest.mark.parametrize("estimate", [False, True])
