@@ -88,8 +88,11 @@ def analyse(problem: Problem, tol: float = 1e-6) -> Identifiability:
     rank = int(np.sum(pivots > tol * pivots[0]))
     free = tuple(sorted(int(i) for i in perm[:rank]))
     dropped = sorted(int(i) for i in perm[rank:])
+    # An = Q · compact with Q orthonormal: the same least squares and singular values as An,
+    # from an n x n matrix instead of one row per residual (O(N) once, not per parameter).
+    compact = R[:, np.argsort(perm)]
     reasons = {
-        names[i]: _reason(An, i, free, names, bool(zero[i])) for i in dropped
+        names[i]: _reason(compact, i, free, names, bool(zero[i])) for i in dropped
     }
     return Identifiability(
         names=names,
@@ -98,7 +101,7 @@ def analyse(problem: Problem, tol: float = 1e-6) -> Identifiability:
         reasons=reasons,
         free=free,
         rank=rank,
-        singular_values=np.linalg.svd(An, compute_uv=False),
+        singular_values=np.linalg.svd(compact, compute_uv=False),
         tol=tol,
     )
 

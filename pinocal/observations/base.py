@@ -75,8 +75,9 @@ class NoiseBlocks:
         """The dense Jacobian, shape (n_rows * dim, n_groups * group) (tests, small data)."""
         n_rows, b, dim, g = self.blocks.shape
         D = np.zeros((n_rows, dim, self.n_groups, g))
-        for j in range(b):
-            np.add.at(D, (np.arange(n_rows), slice(None), self.columns[:, j]), self.blocks[:, j])
+        rows = np.arange(n_rows)
+        for j in range(b):  # D[r, :, columns[r, j], :] += blocks[r, j]
+            np.add.at(D.transpose(0, 2, 1, 3), (rows, self.columns[:, j]), self.blocks[:, j])
         return D.reshape(n_rows * dim, self.n_groups * g)
 
 

@@ -42,11 +42,11 @@ def calibrate(
     """
     if method not in METHODS:
         raise InvalidName("method", method, METHODS)
-    if method.startswith("pso") and rng is None:
-        raise ValueError("method 'pso' needs rng=np.random.default_rng(seed)")
     if method == "lm":
         with Progress(lm.max_iterations, "LM", show_progress) as bar:
             return solve_lm(problem, options=lm, progress=bar)
+    if rng is None:
+        raise ValueError("method 'pso' needs rng=np.random.default_rng(seed)")
     with Progress(pso.max_iterations, "PSO", show_progress) as bar:
         first = solve_pso(problem, rng, pso, progress=bar)
     if method == "pso":

@@ -1,0 +1,258 @@
+"""Goodness of fit: is the fitted residual what the assumed noise explains?
+
+Under the assumed noise, the weighted residual r of a least-squares fit has the expected cost
+``E|r|^2 = tr(P S)`` (:func:`pinocal.fit.uncertainty.covariance`). With ``s^2 = |r|^2 / tr(P S)``
+(the ``residual_scale`` squared) and ``dof = m - size`` degrees of freedom, the statistic
+
+    chi2 = dof * s^2
+
+is chi-square with ``dof`` degrees of freedom when the errors are whitened by the noise (the plate
+formulation, whose rows are independent; a good approximation for the adjacent pairs). A fit far
+outside it (p < ``P_FAIL`` and s > ``SCALE_FAIL``) does not describe the data: the data, or what
+pinocal was told about them, are wrong, and no corrected URDF should be written.
+
+Each error row is also measured in *noise units*: ``u = sqrt(e^T S_rr^-1 e / dim)``, the RMS
+of its components in standard deviations of the noise (about 1 for a clean row), the scale the
+worst configurations and the robust loss (:mod:`pinocal.fit.robust`) use.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from pinocal.fit.problem import Problem
+from pinocal.fit.uncertainty import covariance, row_covariances
+from pinocal.simulation.camera import NoiseModel
+
+P_FAIL = 1e-6  # chi-square p-value below which the fit is rejected (with SCALE_FAIL)
+SCALE_FAIL = 3.0  # residual / noise above which the fit is rejected (with P_FAIL)
+N_WORST = 5  # configurations named in the message
+MAX_OUTLIERS = 0.2  # fraction of rows a robust loss may down-weight before the fit is rejected
+
+
+@dataclass(frozen=True)
+class Configuration:
+    """One configuration's residual.
+
+    Attributes:
+        index: Position of the configuration in the data (0-based).
+        pose_id: Its ``pose`` id in the measurement file (the index if not from a file).
+        noise_units: Its largest row residual in noise units (1 is clean noise).
+    """
+
+    index: int
+    pose_id: int
+    noise_units: float
+
+
+@dataclass(frozen=True)
+class GoodnessOfFit:
+    """The fitted residual against the assumed (and, with repetitions, the estimated) noise.
+
+    Attributes:
+        chi2: ``dof * residual_scale^2``.
+        dof: Degrees of freedom (residual components minus unknowns).
+        p_value: P(chi-square(dof) >= chi2); NaN without degrees of freedom.
+        residual_scale: sqrt(cost / expected cost) under the assumed noise (1 if it is right).
+        noise: The assumed noise.
+        estimated_noise: Noise estimated from repeated measurements (None without repetitions).
+        estimated_scale: residual_scale under the estimated noise (None without repetitions).
+        worst: The configurations with the largest residuals, worst first.
+        passed: False when p_value < P_FAIL and residual_scale > SCALE_FAIL, or when more than
+            MAX_OUTLIERS of the rows are outliers.
+        n_rows: Error rows.
+        n_outliers: Rows left out of the test as outliers (beyond a robust loss's threshold).
+    """
+
+    chi2: float
+    dof: int
+    p_value: float
+    residual_scale: float
+    noise: NoiseModel
+    estimated_noise: NoiseModel | None
+    estimated_scale: float | None
+    worst: tuple[Configuration, ...]
+    passed: bool
+    n_rows: int = 0
+    n_outliers: int = 0
+
+    @property
+    def too_many_outliers(self) -> bool:
+        """More than MAX_OUTLIERS of the rows are outliers: a systematic error, not a few."""
+        return self.n_outliers > MAX_OUTLIERS * self.n_rows
+
+    def causes(self) -> list[str]:
+        """Likely causes of a failed test, most likely first."""
+        causes = [
+            "joint columns in the wrong order or units (degrees instead of radians), or joints "
+            "logged at the wrong time (a frozen or lagging logger)",
+            "the wrong measured frame or mount (--frame, --offset), or poses of the wrong "
+            "convention (camera in target instead of target in camera)",
+            "the wrong observation kind (--observation: target-in-camera, tool-in-tracker, "
+            "point-in-tracker)",
+            f"the noise assumed too small (--noise-mm {1e3 * self.noise.sigma_position:g}, "
+            f"--noise-deg {np.rad2deg(self.noise.sigma_angle):g})",
+        ]
+        if self.estimated_scale is not None and self.estimated_scale <= SCALE_FAIL:
+            causes.insert(0, causes.pop())  # the repetitions' noise explains the residual
+        return causes
+
+    def message(self) -> str:
+        """Why the fit was rejected: the statistic, the likely causes, the worst configurations."""
+        kept = self.n_outliers and not self.too_many_outliers
+        inliers = " on the measurements the robust loss kept" if kept else ""
+        lines = [
+            f"the fit does not explain the data: its residual{inliers} is "
+            f"{self.residual_scale:.3g} times what the assumed noise gives (chi2 = {self.chi2:.4g} "
+            f"with {self.dof} degrees of freedom, p = {self.p_value:.2g})."
+        ]
+        if self.too_many_outliers:
+            lines.append(
+                f"The robust loss down-weighted {self.n_outliers} of {self.n_rows} measurements, "
+                f"more than {MAX_OUTLIERS:.0%}: the errors are systematic, not a few outliers."
+            )
+        if self.estimated_noise is not None and self.estimated_scale is not None:
+            lines.append(
+                f"The repeated measurements give a noise of "
+                f"{1e3 * self.estimated_noise.sigma_position:.3g} mm, "
+                f"{np.rad2deg(self.estimated_noise.sigma_angle):.3g} deg, against which the "
+                f"residual is {self.estimated_scale:.3g} times the noise."
+            )
+        lines.append("Likely causes, most likely first:")
+        lines += [f"  {i}. {cause}" for i, cause in enumerate(self.causes(), start=1)]
+        worst = ", ".join(f"{c.pose_id} ({c.noise_units:.3g})" for c in self.worst)
+        lines.append(f"Worst configurations (pose id, residual in noise units): {worst}.")
+        return "\n".join(lines)
+
+    def as_dict(self) -> dict:
+        """The record of calibration.json."""
+        estimated = self.estimated_noise
+        return {
+            "chi2": self.chi2,
+            "dof": self.dof,
+            "p_value": self.p_value,
+            "residual_scale": self.residual_scale,
+            "passed": self.passed,
+            "thresholds": {"p_value": P_FAIL, "residual_scale": SCALE_FAIL},
+            "assumed_noise": _noise_dict(self.noise),
+            "estimated_noise": None if estimated is None else _noise_dict(estimated),
+            "estimated_residual_scale": self.estimated_scale,
+            "n_rows": self.n_rows,
+            "n_outliers": self.n_outliers,
+            "worst_configurations": [
+                {"index": c.index, "pose_id": c.pose_id, "noise_units": c.noise_units}
+                for c in self.worst
+            ],
+        }
+
+
+def _noise_dict(noise: NoiseModel) -> dict[str, float]:
+    return {
+        "sigma_position_mm": 1e3 * noise.sigma_position,
+        "sigma_angle_deg": float(np.rad2deg(noise.sigma_angle)),
+    }
+
+
+def noise_units(problem: Problem, x: npt.ArrayLike, noise: NoiseModel) -> np.ndarray:
+    """Residual of each error row in noise units, shape (n_rows,) (row weights ignored)."""
+    e = problem.errors(x)
+    S = row_covariances(problem, x, noise)
+    whitened = np.linalg.solve(S, e[:, :, None])[:, :, 0]
+    return np.sqrt(np.einsum("ri,ri->r", e, whitened) / e.shape[1])
+
+
+def configuration_ids(problem: Problem) -> np.ndarray:
+    """The ``pose`` id of each configuration (its index when the data carry none)."""
+    ids = getattr(problem.measurements, "pose_ids", None)
+    return np.arange(len(problem.measurements)) if ids is None else np.asarray(ids)
+
+
+def worst_configurations(
+    problem: Problem, units: np.ndarray, n: int = N_WORST
+) -> tuple[Configuration, ...]:
+    """The n configurations whose rows have the largest residuals, worst first."""
+    rows = problem.kind.row_configurations()
+    per = np.zeros(len(problem.measurements))
+    np.maximum.at(per, rows, units)
+    ids = configuration_ids(problem)
+    order = np.argsort(-per, kind="stable")[:n]
+    return tuple(Configuration(int(k), int(ids[k]), float(per[k])) for k in order)
+
+
+def estimate_noise(problem: Problem) -> NoiseModel | None:
+    """The sensor noise from the spread of repeated measurements (pooled); None without any.
+
+    The spread of a pose is of its local twist, whose angular part matches (roll, pitch, yaw)
+    noise to first order away from pitch = ±90°.
+    """
+    m = problem.measurements
+    if getattr(m, "spread", None) is None:
+        return None
+    spread = np.asarray(m.spread, dtype=float)
+    dof = (np.asarray(m.repetitions) - 1).astype(float)
+    valid = np.all(np.isfinite(spread), axis=1) & (dof > 0)
+    if not np.any(valid):
+        return None
+    variance = np.sum(dof[valid, None] * spread[valid] ** 2, axis=0) / dof[valid].sum()
+    position = float(np.sqrt(np.mean(variance[:3])))
+    angle = float(np.sqrt(np.mean(variance[3:]))) if len(variance) > 3 else 0.0
+    return NoiseModel(position, angle)
+
+
+def assess(
+    problem: Problem,
+    x: npt.ArrayLike,
+    noise: NoiseModel,
+    residual_scale: float | None = None,
+    outliers: np.ndarray | None = None,
+) -> GoodnessOfFit:
+    """The goodness of fit of ``problem`` at its solution x under the assumed ``noise``.
+
+    Args:
+        problem: The fitted problem (with its robust row weights, if any).
+        x: The solution.
+        noise: The assumed sensor noise.
+        residual_scale: Under ``noise``, if already computed (``Uncertainty.residual_scale``).
+        outliers: Rows a robust loss down-weighted, shape (n_rows,) bool: the test is on the
+            others (and fails if they are more than MAX_OUTLIERS of the rows).
+    """
+    n_rows = len(problem.kind.row_configurations())
+    n_out = 0 if outliers is None else int(np.count_nonzero(outliers))
+    dof = (n_rows - n_out) * problem.kind.dim - problem.size
+    if not _positive(noise, problem.kind.dim):  # no noise assumed: nothing to test against
+        nan = float("nan")
+        return GoodnessOfFit(nan, dof, nan, nan, noise, None, None, (), True, n_rows, n_out)
+    tested = problem
+    too_many = n_out > MAX_OUTLIERS * n_rows
+    if outliers is not None and n_out and not too_many and dof > 0:
+        tested = problem.with_row_weights(np.where(outliers, 0.0, 1.0))
+        residual_scale = None
+    elif too_many:  # rejected anyway: test the robust fit's own weighted residual
+        dof = n_rows * problem.kind.dim - problem.size
+    if residual_scale is None:
+        residual_scale = covariance(tested, x, noise).residual_scale
+    scale = residual_scale
+    chi2 = dof * scale**2 if dof > 0 else float("nan")
+    # chdtrc is chi2.sf itself (scipy.stats calls it), without scipy.stats' 1-2 s import
+    from scipy.special import chdtrc
+
+    p = float(chdtrc(dof, chi2)) if dof > 0 else float("nan")
+    estimated = estimate_noise(problem)
+    estimated_scale = None
+    if estimated is not None and _positive(estimated, problem.kind.dim):
+        estimated_scale = covariance(tested, x, estimated).residual_scale
+    units = noise_units(problem, x, noise)
+    inconsistent = dof > 0 and p < P_FAIL and scale > SCALE_FAIL
+    passed = not (inconsistent or too_many)
+    worst = worst_configurations(problem, units)
+    return GoodnessOfFit(
+        chi2, dof, p, scale, noise, estimated, estimated_scale, worst, passed, n_rows, n_out
+    )
+
+
+def _positive(noise: NoiseModel, dim: int) -> bool:
+    """Whether ``noise`` whitens errors of ``dim`` components (no zero sigma in use)."""
+    return noise.sigma_position > 0 and (dim != 6 or noise.sigma_angle > 0)
