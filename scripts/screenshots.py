@@ -91,6 +91,25 @@ def readme_calibration(work: Path, robot: str, observation: str = "target-in-cam
     return folder
 
 
+def ur5_calibration(folder: Path, n: int = 40) -> Path:
+    """A UR5 calibration with its truth written straight into ``folder`` (n poses x 10): the
+    README's workflow, without the held-out file, at a size of one's choice (the report test
+    uses n = 10)."""
+    from pinocal.cli import main as pinocal
+
+    folder.mkdir(parents=True, exist_ok=True)
+    data = folder / "data.csv"
+    simulate = ["simulate", "--robot", "ur5", "--n-poses", str(n), "--repetitions", "10"]
+    simulate += ["--seed", "1", "--force", "--out", str(data)]
+    if pinocal(simulate) != 0:
+        raise RuntimeError("pinocal simulate failed (ur5)")
+    calibrate = ["calibrate", "--robot", "ur5", "--data", str(data), "--quiet", "--force"]
+    calibrate += ["--truth", str(folder / "data.truth.json"), "--out", str(folder)]
+    if pinocal(calibrate) != 0:
+        raise RuntimeError("pinocal calibrate failed (ur5)")
+    return folder
+
+
 def ur5_plan(work: Path) -> Path:
     """``pinocal plan`` of 20 UR5 configurations; returns plan.json."""
     from pinocal.cli import main as pinocal
