@@ -105,6 +105,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--noise-mm", type=float, default=0.8, help="sensor position noise [mm]")
     p.add_argument("--noise-deg", type=float, default=0.1, help="sensor angle noise [deg]")
     p.add_argument("--out", type=Path, required=True, help="plan CSV; plan.json goes beside it")
+    p.add_argument(
+        "--error-curve",
+        action="store_true",
+        help="also plan 10, 15, 20, 30, 40 configurations and plot the predicted error against N "
+        "for planned and random sets in plan.html (about 20 s)",
+    )
     p.add_argument("--force", action="store_true", help="overwrite existing files")
     p.set_defaults(run=run_plan)
 
@@ -167,8 +173,15 @@ def run_plan(args: argparse.Namespace) -> int:
         model, setup, args.n_poses, rng, args.criterion, args.candidates, existing, noise
     )
     record = plan_record(plan, model)
+    if args.error_curve:  # planned and random sets of 10..40 configurations: slow (~20 s)
+        from pinocal.report.plan_curve import error_curve
+
+        curve_rng = np.random.default_rng(args.seed + 1)
+        record["error_curve"] = error_curve(model, setup, curve_rng, args.criterion, noise)
     record.update(
         robot=robot.name,
+        urdf=str(args.urdf) if args.urdf else None,
+        offset=None if args.offset is None else [float(v) for v in args.offset],
         measured_frame=robot.camera_frame,
         fixed_frame_pose=[float(v) for v in pin.SE3ToXYZQUAT(setup.oMt)],
         seed=args.seed,
@@ -178,7 +191,11 @@ def run_plan(args: argparse.Namespace) -> int:
     args.out.parent.mkdir(parents=True, exist_ok=True)
     write_plan(args.out, robot, plan.qs)
     write_json_atomic(record_path, record)
+    from pinocal.report.html import write_plan_report
+
+    report = write_plan_report(args.out, record)
     print(summary(record))
+    print(f"plan report: {report}")
     print(f"wrote {len(plan.qs)} configurations to {args.out}; predictions in {record_path}")
     return 0
 

@@ -254,7 +254,10 @@ def plan_calibration(
     points = setup.markers if setup.observation == "point-in-tracker" else None
     nuisance = fixed_frame(setup.oMt, points)
     pool = candidates.qs
-    sample = pool[rng.choice(len(pool), min(IDENTIFY_SAMPLE, len(pool)), replace=False)]
+    # A sample fixed by the pool (not by rng), so that plans of several sizes from one pool
+    # estimate the same identified parameters and their predictions compare.
+    chooser = np.random.default_rng(len(pool))
+    sample = pool[chooser.choice(len(pool), min(IDENTIFY_SAMPLE, len(pool)), replace=False)]
     if existing is not None and len(existing):
         sample = np.vstack([sample, existing])
     ident = identifiable(error_model, setup.observation, sample, nuisance, noise)
