@@ -44,6 +44,7 @@ from pinocal.model.chain import is_unbounded
 from pinocal.model.error_models.base import ErrorModel
 from pinocal.model.error_models.dh import DHErrorModel
 from pinocal.model.error_models.generic import GenericErrorModel
+from pinocal.model.lie import PREC3, _log3, _log6
 from pinocal.model.robot import Robot
 from pinocal.observations.target_in_camera import pairs
 from pinocal.progress import stage
@@ -52,10 +53,6 @@ if TYPE_CHECKING:
     from pinocal.fit.problem import Problem
 
 logger = logging.getLogger(__name__)
-
-EPS = np.finfo(float).eps
-#: Pinocchio's TaylorSeriesExpansion<double>::precision<2>() and precision<3>().
-PREC2, PREC3 = EPS ** (1 / 3), EPS ** (1 / 4)
 
 
 #: Joint placements (P, njoints - 1, 4, 4) and camera placements (P, 4, 4).
@@ -97,61 +94,6 @@ def exp6(xis: npt.ArrayLike) -> np.ndarray:
     )
     out[..., 3, 3] = 1.0
     return out
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Cross products of component-first vectors, shape (3, K)."""
-    return np.array(
-        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-    )
-
-
-def _unskew(R: np.ndarray) -> np.ndarray:
-    """Pinocchio's unSkew, the vector of (R - R^T) / 2, for R (3, 3, K) -> (3, K)."""
-    return 0.5 * np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-
-
-def _norm(v: np.ndarray) -> np.ndarray:
-    """Euclidean norms of component-first vectors, shape (3, K) -> (K,)."""
-    return np.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
-
-
-def _log3(R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`log3` on component-first stacks, R (3, 3, K) -> (3, K), (K,)."""
-    # Pinocchio's renormalize_rotation_matrix: columns c0, c1 normalised, c2 = c0 x c1, then
-    # c0 = c1 x c2. Only the trace and the antisymmetric part of the result are needed.
-    c1 = R[:, 1] / _norm(R[:, 1])
-    c2 = _cross(R[:, 0] / _norm(R[:, 0]), c1)
-    c0 = _cross(c1, c2)
-    tr = c0[0] + c1[1] + c2[2]
-    cos = (tr - 1) / 2
-    expansion = np.sqrt(2 * (1 - cos) + EPS * EPS)
-    theta = np.where(tr <= 3 - PREC2, np.arccos(np.clip(cos, -1, 1)), expansion)
-    a = 0.5 * np.array([c1[2] - c2[1], c2[0] - c0[2], c0[1] - c1[0]])  # unSkew of the result
-    n2 = a[0] * a[0] + a[1] * a[1] + a[2] * a[2]
-    big = theta >= PREC2
-    t = np.where(big, theta / np.sin(np.where(big, theta, 1.0)), 1 + n2 / 6 + n2 * n2 * 3 / 40)
-    w = t * a
-    for k in np.flatnonzero(cos < -1 + PREC2):  # within eps^(1/3) of pi: Pinocchio's own code
-        w[:, k] = pin.log3(R[:, :, k])
-        theta[k] = np.linalg.norm(w[:, k])
-    return w, theta
-
-
-def _log6(R: np.ndarray, p: np.ndarray) -> np.ndarray:
-    """:func:`log6` on component-first stacks, R (3, 3, K), p (3, K) -> (6, K)."""
-    a = _unskew(R)
-    t2 = a[0] * a[0] + a[1] * a[1] + a[2] * a[2]  # Pinocchio's Taylor terms use |unSkew(R)|^2
-    tr = R[0, 0] + R[1, 1] + R[2, 2]
-    w, theta = _log3(R)
-    small = tr >= 3 - PREC2
-    ts = np.where(small, 1.0, theta)
-    st, ct = np.sin(ts), np.cos(ts)
-    alpha = np.where(small, 1 - t2 / 12 - t2 * t2 / 720, ts * st / (2 * (1 - ct)))
-    beta = np.where(small, 1 / 12 + t2 / 720, 1 / ts**2 - st / (2 * ts * (1 - ct)))
-    wp = w[0] * p[0] + w[1] * p[1] + w[2] * p[2]
-    v = alpha * p - 0.5 * _cross(w, p) + (beta * wp) * w
-    return np.concatenate([v, w])
 
 
 def log3(R: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:

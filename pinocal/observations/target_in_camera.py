@@ -11,6 +11,10 @@ Three formulations, each giving 6-D errors (position dp [m], orientation delta [
 
 Writing ``E = M^-1 dT`` (M the measurement), the relative error is ``-log6(E)`` and a change
 ``oMt_k <- oMt_k exp6(J_k dp)`` gives ``d error = -Jlog6(E) (J_l - Ad(dT^-1) J_k) dp``.
+
+The kind evaluates these on stacked arrays over all configurations (:mod:`pinocal.model.lie`); the
+functions below that take lists of ``pin.SE3`` are the loop-per-configuration reference they
+equal to ~1e-15.
 """
 
 from __future__ import annotations
@@ -24,6 +28,8 @@ import numpy.typing as npt
 import pinocchio as pin
 
 from pinocal.exceptions import InvalidName
+from pinocal.model.kinematics import PoseStack
+from pinocal.model.lie import act_inv, action_inverse, log6_jlog6
 from pinocal.observations.base import (
     AXES,
     NoiseBlocks,
@@ -105,6 +111,47 @@ def initial_plate_pose(poses: list[pin.SE3], measurements: Measurements) -> pin.
     return poses[0] * measurements.pose(0)
 
 
+def stacked_plate(
+    poses: PoseStack, jacobians: np.ndarray | None, tMc: np.ndarray, oMc: pin.SE3
+) -> tuple[np.ndarray, ...]:
+    """:func:`plate_residuals` and (if ``jacobians`` is given) :func:`plate_jacobian`, stacked.
+
+    Args:
+        poses: Camera poses oMt, N of them.
+        jacobians: Their LOCAL Jacobians, (N, 6, n), or None for the errors only.
+        tMc: Measured plate poses, (N, 4, 4) [m].
+        oMc: The plate pose.
+    """
+    R, p = act_inv(poses.rotations, poses.translations, oMc.rotation, oMc.translation)
+    RE, pE = act_inv(tMc[:, :3, :3], tMc[:, :3, 3], R, p)
+    if jacobians is None:
+        return log6_jlog6(RE, pE, jacobian=False)
+    e, Jlog = log6_jlog6(RE, pE)
+    return e, -(Jlog @ action_inverse(R, p)) @ jacobians, Jlog
+
+
+def stacked_relative(
+    poses: PoseStack, jacobians: np.ndarray | None, measured: np.ndarray, index: np.ndarray
+) -> tuple[np.ndarray, ...]:
+    """:func:`relative_residuals` and (if ``jacobians`` is given) :func:`relative_jacobian`.
+
+    Args:
+        poses: Camera poses oMt, N of them.
+        jacobians: Their LOCAL Jacobians, (N, 6, n), or None for the errors only.
+        measured: Measured relative motions of the pairs, (P, 4, 4) [m].
+        index: The pairs (k, l), (P, 2) int.
+    """
+    k, l = index[:, 0], index[:, 1]
+    Rs, ps = poses.rotations, poses.translations
+    RdT, pdT = act_inv(Rs[k], ps[k], Rs[l], ps[l])  # dT = oMt_k^-1 oMt_l
+    RM, pM = measured[:, :3, :3], measured[:, :3, 3]
+    (e,) = log6_jlog6(*act_inv(RdT, pdT, RM, pM), jacobian=False)
+    if jacobians is None:
+        return (e,)
+    _, Jlog = log6_jlog6(*act_inv(RM, pM, RdT, pdT))
+    return e, -Jlog @ (jacobians[l] - action_inverse(RdT, pdT) @ jacobians[k])
+
+
 def check_formulation(formulation: str) -> str:
     """Return ``formulation`` if it is one of :data:`FORMULATIONS`."""
     if formulation not in FORMULATIONS:
@@ -129,12 +176,19 @@ class TargetInCamera(ObservationKind):
     formulation: str = "plate"
     _pairs: list[tuple[int, int]] = field(init=False, repr=False, compare=False)
     _measured: list[pin.SE3] = field(init=False, repr=False, compare=False)
+    _stacked: tuple[np.ndarray, np.ndarray] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         check_formulation(self.formulation)
         index = [] if self.formulation == "plate" else pairs(len(self), self.formulation)
+        measured = relative_measurements(self.measurements, index)
         object.__setattr__(self, "_pairs", index)
-        object.__setattr__(self, "_measured", relative_measurements(self.measurements, index))
+        object.__setattr__(self, "_measured", measured)
+        stacked = (  # the pairs and their measured motions as arrays, for the stacked path
+            np.array(index, dtype=int).reshape(-1, 2),
+            np.array([M.homogeneous for M in measured]).reshape(-1, 4, 4),
+        )
+        object.__setattr__(self, "_stacked", stacked)
 
     @property
     def nuisance_names(self) -> tuple[str, ...]:
@@ -151,13 +205,35 @@ class TargetInCamera(ObservationKind):
         return Nuisance(frame_correction(reference.frame, np.asarray(xi, dtype=float)))
 
     def errors(self, poses: Sequence[pin.SE3], nuisance: Nuisance) -> np.ndarray:
+        stack = PoseStack.of(poses)
         if self.formulation == "plate":
-            return plate_residuals(list(poses), self.measurements, nuisance.frame)
-        return relative_residuals(list(poses), self._measured, self._pairs)
+            return stacked_plate(stack, None, self.measurements.tMc, nuisance.frame)[0]
+        index, measured = self._stacked
+        return stacked_relative(stack, None, measured, index)[0]
 
     def linearise(
         self, poses: Sequence[pin.SE3], jacobians: np.ndarray, xi: np.ndarray, reference: Nuisance
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        stack = PoseStack.of(poses)
+        xi = np.asarray(xi, dtype=float)
+        if self.formulation != "plate":
+            index, measured = self._stacked
+            e, D = stacked_relative(stack, jacobians, measured, index)
+            return e, D, np.zeros((len(e), 6, 0))
+        oMc = self.nuisance(xi, reference).frame
+        e, dp, dxi = stacked_plate(stack, jacobians, self.measurements.tMc, oMc)
+        return e, dp, dxi @ pin.Jexp6(xi)
+
+    def _errors_loop(self, poses: Sequence[pin.SE3], nuisance: Nuisance) -> np.ndarray:
+        """:meth:`errors`, one configuration at a time (the reference)."""
+        if self.formulation == "plate":
+            return plate_residuals(list(poses), self.measurements, nuisance.frame)
+        return relative_residuals(list(poses), self._measured, self._pairs)
+
+    def _linearise_loop(
+        self, poses: Sequence[pin.SE3], jacobians: np.ndarray, xi: np.ndarray, reference: Nuisance
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`linearise`, one configuration at a time (the reference)."""
         poses = list(poses)
         if self.formulation != "plate":
             e = relative_residuals(poses, self._measured, self._pairs)

@@ -21,6 +21,8 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
+from pinocal.model.kinematics import PoseStack
+from pinocal.model.lie import act_inv, action_inverse, log6_jlog6
 from pinocal.observations.base import (
     AXES,
     NoiseBlocks,
@@ -56,6 +58,30 @@ class ToolInTracker(ObservationKind):
         return Nuisance(frame_correction(reference.frame, np.asarray(xi, dtype=float)))
 
     def errors(self, poses: Sequence[pin.SE3], nuisance: Nuisance) -> np.ndarray:
+        return self._stacked(PoseStack.of(poses), None, nuisance.frame)[0]
+
+    def linearise(
+        self, poses: Sequence[pin.SE3], jacobians: np.ndarray, xi: np.ndarray, reference: Nuisance
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        xi = np.asarray(xi, dtype=float)
+        oMw = self.nuisance(xi, reference).frame
+        e, dp, dw = self._stacked(PoseStack.of(poses), jacobians, oMw)
+        return e, dp, dw @ pin.Jexp6(xi)
+
+    def _stacked(
+        self, poses: PoseStack, jacobians: np.ndarray | None, oMw: pin.SE3
+    ) -> tuple[np.ndarray, ...]:
+        """Errors and (if ``jacobians`` is given) d e / dp, d e / d(tracker twist), stacked."""
+        R, p = act_inv(oMw.rotation, oMw.translation, poses.rotations, poses.translations)
+        wMf = self.measurements.tMc
+        RE, pE = act_inv(wMf[:, :3, :3], wMf[:, :3, 3], R, p)
+        if jacobians is None:
+            return log6_jlog6(RE, pE, jacobian=False)
+        e, Jlog = log6_jlog6(RE, pE)
+        return e, Jlog @ jacobians, -Jlog @ action_inverse(R, p)
+
+    def _errors_loop(self, poses: Sequence[pin.SE3], nuisance: Nuisance) -> np.ndarray:
+        """:meth:`errors`, one configuration at a time (the reference)."""
         oMw = nuisance.frame
         return np.array(
             [
@@ -64,9 +90,10 @@ class ToolInTracker(ObservationKind):
             ]
         )
 
-    def linearise(
+    def _linearise_loop(
         self, poses: Sequence[pin.SE3], jacobians: np.ndarray, xi: np.ndarray, reference: Nuisance
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`linearise`, one configuration at a time (the reference)."""
         xi = np.asarray(xi, dtype=float)
         oMw = self.nuisance(xi, reference).frame
         N = len(poses)

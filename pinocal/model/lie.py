@@ -1,0 +1,181 @@
+"""SE(3) logarithm and its Jacobian on stacks of transforms, as Pinocchio computes them one by one.
+
+Functions with a leading underscore take component-first stacks (R (3, 3, K), p (3, K)), so that
+every step is one vectorised operation over the K transforms; the public ones take the usual
+(K, 4, 4) or (K, 3, 3) + (K, 3) layouts. Each follows Pinocchio 4's ``log.hxx`` (same branches,
+same Taylor terms): ``log6`` / ``Jlog6`` of a stack equal ``pin.log6`` / ``pin.Jlog6`` per
+transform to rounding (~1e-15).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+EPS = np.finfo(float).eps
+#: Pinocchio's TaylorSeriesExpansion<double>::precision<2>() and precision<3>().
+PREC2, PREC3 = EPS ** (1 / 3), EPS ** (1 / 4)
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross products of component-first vectors, shape (3, K)."""
+    return np.array(
+        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+    )
+
+
+def _unskew(R: np.ndarray) -> np.ndarray:
+    """Pinocchio's unSkew, the vector of (R - R^T) / 2, for R (3, 3, K) -> (3, K)."""
+    return 0.5 * np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+
+
+def _norm(v: np.ndarray) -> np.ndarray:
+    """Euclidean norms of component-first vectors, shape (3, K) -> (K,)."""
+    return np.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+
+
+def _log3(R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``pin.log3`` on component-first stacks, R (3, 3, K) -> (3, K), (K,)."""
+    # Pinocchio's renormalize_rotation_matrix: columns c0, c1 normalised, c2 = c0 x c1, then
+    # c0 = c1 x c2. Only the trace and the antisymmetric part of the result are needed.
+    c1 = R[:, 1] / _norm(R[:, 1])
+    c2 = _cross(R[:, 0] / _norm(R[:, 0]), c1)
+    c0 = _cross(c1, c2)
+    tr = c0[0] + c1[1] + c2[2]
+    cos = (tr - 1) / 2
+    expansion = np.sqrt(2 * (1 - cos) + EPS * EPS)
+    theta = np.where(tr <= 3 - PREC2, np.arccos(np.clip(cos, -1, 1)), expansion)
+    a = 0.5 * np.array([c1[2] - c2[1], c2[0] - c0[2], c0[1] - c1[0]])  # unSkew of the result
+    n2 = a[0] * a[0] + a[1] * a[1] + a[2] * a[2]
+    big = theta >= PREC2
+    t = np.where(big, theta / np.sin(np.where(big, theta, 1.0)), 1 + n2 / 6 + n2 * n2 * 3 / 40)
+    w = t * a
+    for k in np.flatnonzero(cos < -1 + PREC2):  # within eps^(1/3) of pi: Pinocchio's own code
+        w[:, k] = pin.log3(R[:, :, k])
+        theta[k] = np.linalg.norm(w[:, k])
+    return w, theta
+
+
+def _log6(R: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """``pin.log6`` on component-first stacks, R (3, 3, K), p (3, K) -> (6, K)."""
+    w, theta = _log3(R)
+    return _log6_from(R, p, w, theta)
+
+
+def _log6_from(R: np.ndarray, p: np.ndarray, w: np.ndarray, theta: np.ndarray) -> np.ndarray:
+    """:func:`_log6` given ``w, theta = _log3(R)``."""
+    a = _unskew(R)
+    t2 = a[0] * a[0] + a[1] * a[1] + a[2] * a[2]  # Pinocchio's Taylor terms use |unSkew(R)|^2
+    tr = R[0, 0] + R[1, 1] + R[2, 2]
+    small = tr >= 3 - PREC2
+    ts = np.where(small, 1.0, theta)
+    st, ct = np.sin(ts), np.cos(ts)
+    alpha = np.where(small, 1 - t2 / 12 - t2 * t2 / 720, ts * st / (2 * (1 - ct)))
+    beta = np.where(small, 1 / 12 + t2 / 720, 1 / ts**2 - st / (2 * ts * (1 - ct)))
+    wp = w[0] * p[0] + w[1] * p[1] + w[2] * p[2]
+    v = alpha * p - 0.5 * _cross(w, p) + (beta * wp) * w
+    return np.concatenate([v, w])
+
+
+def _jlog3(theta: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """Pinocchio's Jlog3 for angles theta (K,) and rotation vectors w (3, K), -> (3, 3, K)."""
+    small = theta < PREC3
+    ts = np.where(small, 1.0, theta)  # the branch not taken must not divide by zero
+    st, ct = np.sin(ts), np.cos(ts)
+    st_1mct = st / np.where(small, 1.0, 1 - ct)
+    alpha = np.where(small, 1 / 12 + theta * theta / 720, 1 / (ts * ts) - st_1mct / (2 * ts))
+    diag = np.where(small, 0.5 * (2 - theta * theta / 6), 0.5 * (ts * st_1mct))
+    A = alpha * w[:, None] * w[None, :]
+    h = 0.5 * w
+    A[0, 0] += diag
+    A[1, 1] += diag
+    A[2, 2] += diag
+    A[0, 1] -= h[2]
+    A[0, 2] += h[1]
+    A[1, 0] += h[2]
+    A[1, 2] -= h[0]
+    A[2, 0] -= h[1]
+    A[2, 1] += h[0]
+    return A
+
+
+def _jlog6_blocks(p: np.ndarray, w: np.ndarray, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The blocks A (= D) and B of Pinocchio's ``Jlog6 = [[A, B], [0, A]]``, each (3, 3, K).
+
+    Args:
+        p: Translations, (3, K) [m].
+        w: Rotation vectors ``log3(R)``, (3, K) [rad].
+        theta: Their angles as log3 returns them, (K,) [rad].
+    """
+    A = _jlog3(theta, w)
+    small = theta < PREC3
+    ts = np.where(small, 1.0, theta)
+    t2, tinv = theta * theta, 1 / ts
+    t2inv = tinv * tinv
+    st, ct = np.sin(ts), np.cos(ts)
+    inv_2_2ct = 1 / (2 * np.where(small, 1.0, 1 - ct))
+    beta = np.where(small, 1 / 12 + t2 / 720, t2inv - st * tinv * inv_2_2ct)
+    beta_dot = np.where(small, 1 / 360, -2 * t2inv * t2inv + (1 + st * tinv) * t2inv * inv_2_2ct)
+    wTp = w[0] * p[0] + w[1] * p[1] + w[2] * p[2]
+    v3 = (beta_dot * wTp) * w - (t2 * beta_dot + 2 * beta) * p
+    C = v3[:, None] * w[None, :] + (beta * w)[:, None] * p[None, :]
+    d, h = wTp * beta, 0.5 * p
+    C[0, 0] += d
+    C[1, 1] += d
+    C[2, 2] += d
+    C[0, 1] -= h[2]
+    C[0, 2] += h[1]
+    C[1, 0] += h[2]
+    C[1, 2] -= h[0]
+    C[2, 0] -= h[1]
+    C[2, 1] += h[0]
+    B = np.einsum("ijk,jlk->ilk", C, A)
+    return A, B
+
+
+def log6_jlog6(R: np.ndarray, p: np.ndarray, jacobian: bool = True) -> tuple[np.ndarray, ...]:
+    """``pin.log6`` and ``pin.Jlog6`` of a stack of transforms.
+
+    Args:
+        R: Rotations, (K, 3, 3).
+        p: Translations, (K, 3) [m].
+        jacobian: Also return the Jacobians (else only the twists).
+
+    Returns:
+        Twists (v [m], w [rad]), (K, 6), and if ``jacobian`` Jlog6, (K, 6, 6).
+    """
+    Rc = np.ascontiguousarray(np.moveaxis(R, 0, -1))
+    pc = np.ascontiguousarray(p.T)
+    w, theta = _log3(Rc)
+    twist = _log6_from(Rc, pc, w, theta).T
+    if not jacobian:
+        return (twist,)
+    A, B = _jlog6_blocks(pc, w, theta)
+    J = np.zeros((len(p), 6, 6))
+    At, Bt = np.moveaxis(A, -1, 0), np.moveaxis(B, -1, 0)
+    J[:, :3, :3], J[:, :3, 3:], J[:, 3:, 3:] = At, Bt, At
+    return twist, J
+
+
+def act_inv(
+    Ra: np.ndarray, pa: np.ndarray, Rb: np.ndarray, pb: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """``a.actInv(b) = a^-1 b`` for stacks (K, 3, 3), (K, 3) (either side may be one pose)."""
+    RaT = np.swapaxes(Ra, -1, -2)
+    return RaT @ Rb, (RaT @ (pb - pa)[..., None])[..., 0]
+
+
+def action_inverse(R: np.ndarray, p: np.ndarray) -> np.ndarray:
+    """``toActionMatrixInverse`` of a stack: [[R^T, -R^T [p]x], [0, R^T]], (K, 6, 6)."""
+    RT = np.swapaxes(R, -1, -2)
+    out = np.zeros((len(R), 6, 6))
+    out[:, :3, :3] = out[:, 3:, 3:] = RT
+    out[:, :3, 3:] = -RT @ _skews(p)
+    return out
+
+
+def _skews(p: np.ndarray) -> np.ndarray:
+    S = np.zeros((len(p), 3, 3))
+    S[:, 0, 1], S[:, 0, 2], S[:, 1, 2] = -p[:, 2], p[:, 1], -p[:, 0]
+    S[:, 1, 0], S[:, 2, 0], S[:, 2, 1] = p[:, 2], -p[:, 1], p[:, 0]
+    return S

@@ -1,0 +1,142 @@
+"""How close an LM iteration is to Pinocchio's floor: FK + kinematic regressor per configuration.
+
+For N configurations of the UR5 (generic error model, identifiable subset) and two observation
+kinds (target-in-camera with the plate estimated, tool-in-tracker), measured in one process:
+
+- the floor: ``pin.forwardKinematics; pin.updateFramePlacement; pin.computeFrameKinematicRegressor``
+  in a plain Python loop over the N configurations (the least any Jacobian evaluation from Python
+  must pay), best of ``--repeats``;
+- an LM iteration: ``result.time_s / result.nit`` of ``calibrate(problem, "lm")`` from the nominal
+  start on noisy data, best of ``--repeats`` (an iteration is one residual + Jacobian evaluation,
+  one cost evaluation, the normal equations and an n x n solve);
+- their ratio (issue 15's target: at most 3), and where an iteration goes
+  (``residuals_and_jacobian``, ``cost``).
+
+Usage: python scripts/lm_floor.py [--n 40 400 4000] [--repeats 5] [--markdown]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+import pinocchio as pin
+
+from pinocal.fit.identifiability import analyse, consistent_problem
+from pinocal.fit.problem import Problem
+from pinocal.fit.solvers import calibrate
+from pinocal.model.robot import load_robot
+from pinocal.observations.measurements import Measurements
+from pinocal.simulation.camera import (
+    NoiseModel,
+    average_poses,
+    sample_calibration_configurations,
+    simulate_raw,
+)
+from pinocal.simulation.sensors import default_tracker, simulate_sensor
+from pinocal.workflows.pipeline import make_error_model, place_plate, random_errors
+
+KINDS = ("target-in-camera", "tool-in-tracker")
+
+
+def configurations(robot, plate, n: int, rng: np.random.Generator) -> np.ndarray:  # noqa: ANN001
+    """n configurations: up to 200 visible ones, repeated with a ±2 deg jitter (as scale.py)."""
+    base = sample_calibration_configurations(robot, plate, min(n, 200), rng)
+    qs = base[rng.integers(len(base), size=n)] if n > len(base) else base[:n]
+    if n > len(base):
+        qs = qs + rng.uniform(-1, 1, qs.shape) * np.deg2rad(2)
+    low, high = robot.model.lowerPositionLimit, robot.model.upperPositionLimit
+    return np.clip(qs, low, high)
+
+
+def problem_for(kind: str, n: int, seed: int = 0) -> Problem:
+    """The identifiable UR5 problem of ``kind`` on n noisy simulated measurements."""
+    robot = load_robot("ur5")
+    model = make_error_model(robot, "generic")
+    rng = np.random.default_rng(seed)
+    p_true = random_errors(model, rng, 1e-3, np.deg2rad(0.2))
+    plate = place_plate(robot, rng)
+    qs = configurations(robot, plate, n, rng)
+    true = model.apply(p_true)
+    if kind == "target-in-camera":
+        raw = simulate_raw(true, plate, qs, rng, NoiseModel(), 1)
+    else:
+        raw = simulate_sensor(kind, true, qs, default_tracker(robot, rng), rng, NoiseModel(), 1)
+    T = np.array([average_poses(group).homogeneous for group in raw])
+    measurements = Measurements(qs, T, np.ones(n, dtype=int))
+    full = Problem(model, measurements, "plate", observation=kind)
+    return full.with_free(analyse(consistent_problem(full)).free)
+
+
+def floor_s(problem: Problem, repeats: int) -> float:
+    """Best wall time [s] of FK + frame placement + LOCAL regressor over all configurations."""
+    model = problem.error_model.robot.model
+    data, fid = model.createData(), problem.error_model.robot.camera_frame_id
+    qs = problem.measurements.qs
+    best = np.inf
+    for _ in range(repeats):
+        start = time.perf_counter()
+        for q in qs:
+            pin.forwardKinematics(model, data, q)
+            pin.updateFramePlacement(model, data, fid)
+            pin.computeFrameKinematicRegressor(model, data, fid, pin.LOCAL)
+        best = min(best, time.perf_counter() - start)
+    return best
+
+
+def best_of(f, repeats: int) -> float:  # noqa: ANN001
+    """Best wall time [s] of f()."""
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        f()
+        times.append(time.perf_counter() - start)
+    return min(times)
+
+
+def measure(kind: str, n: int, repeats: int) -> dict:
+    """One row: floor, LM per iteration, ratio, and the parts of an iteration."""
+    problem = problem_for(kind, n)
+    x0 = problem.x0()
+    calibrate(problem, "lm")  # warm-up (first-call caches)
+    results = [calibrate(problem, "lm") for _ in range(repeats)]
+    per_it = min(r.time_s / r.nit for r in results)
+    floor = floor_s(problem, repeats)
+    return {
+        "kind": kind,
+        "N": n,
+        "nit": results[0].nit,
+        "floor_ms": 1e3 * floor,
+        "lm_it_ms": 1e3 * per_it,
+        "ratio": per_it / floor,
+        "rj_ms": 1e3 * best_of(lambda: problem.residuals_and_jacobian(x0), repeats),
+        "cost_ms": 1e3 * best_of(lambda: problem.cost(x0), repeats),
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--n", type=int, nargs="+", default=[40, 400, 4000])
+    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--markdown", action="store_true")
+    args = parser.parse_args(argv)
+    rows = [measure(kind, n, args.repeats) for kind in KINDS for n in args.n]
+    head = ("kind", "N", "LM it.", "floor [ms]", "LM/it [ms]", "ratio", "r+J [ms]", "cost [ms]")
+    table = [
+        [r["kind"], r["N"], r["nit"], *(f"{r[k]:.3f}" for k in ("floor_ms", "lm_it_ms"))]
+        + [f"{r['ratio']:.2f}", f"{r['rj_ms']:.3f}", f"{r['cost_ms']:.3f}"]
+        for r in rows
+    ]
+    if args.markdown:
+        print("| " + " | ".join(head) + " |\n|" + "---|" * len(head))
+        for cells in table:
+            print("| " + " | ".join(str(c) for c in cells) + " |")
+    else:
+        for cells in [list(head), *table]:
+            print(f"{cells[0]:<18}" + "".join(f"{str(c):>12}" for c in cells[1:]))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,105 @@
+"""The stacked (vectorised over configurations) pose kinds equal their per-configuration loops.
+
+:mod:`pinocal.model.lie` against ``pin.log6`` / ``pin.Jlog6`` (the Taylor branches included), and
+``errors`` / ``linearise`` of target-in-camera (every formulation) and tool-in-tracker against
+``_errors_loop`` / ``_linearise_loop`` on the UR5, the Panda and the space arm, to 1e-12.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from pinocal.fit.problem import Problem
+from pinocal.model.error_models import GenericErrorModel
+from pinocal.model.kinematics import Kinematics, PoseStack
+from pinocal.model.lie import act_inv, action_inverse, log6_jlog6
+from pinocal.model.robot import load_robot
+from pinocal.observations.measurements import Measurements
+
+TOL = 1e-12
+CASES = [
+    ("target-in-camera", "plate"),
+    ("target-in-camera", "adjacent"),
+    ("target-in-camera", "all-pairs"),
+    ("tool-in-tracker", "plate"),
+]
+
+
+def _transforms(rng: np.random.Generator) -> list[pin.SE3]:
+    """Random transforms, and near-identity ones down to exactly the identity (Taylor branches)."""
+    near = [
+        pin.exp6(rng.normal(0, s, 6)) for s in (1e-2, 1e-4, 1e-6, 1e-9, 1e-13) for _ in range(8)
+    ]
+    return [pin.SE3.Random() for _ in range(60)] + near + [pin.SE3.Identity()]
+
+
+def test_log6_jlog6_and_actions_match_pinocchio():
+    pin.seed(1)
+    Ms = _transforms(np.random.default_rng(1))
+    R, p = np.array([M.rotation for M in Ms]), np.array([M.translation for M in Ms])
+    e, J = log6_jlog6(R, p)
+    for k, M in enumerate(Ms):
+        np.testing.assert_allclose(e[k], pin.log6(M).vector, rtol=0, atol=TOL)
+        np.testing.assert_allclose(J[k], pin.Jlog6(M), rtol=0, atol=TOL)
+    np.testing.assert_allclose(
+        action_inverse(R, p), [M.toActionMatrixInverse() for M in Ms], rtol=0, atol=1e-15
+    )
+    Rab, pab = act_inv(R[:-1], p[:-1], R[1:], p[1:])
+    for k in range(len(Ms) - 1):
+        want = Ms[k].actInv(Ms[k + 1])
+        np.testing.assert_allclose(Rab[k], want.rotation, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(pab[k], want.translation, rtol=0, atol=1e-15)
+
+
+def test_pose_stack_is_a_sequence_of_copies():
+    Ms = [pin.SE3.Random() for _ in range(3)]
+    stack = PoseStack.of(Ms)
+    assert len(stack) == 3 and PoseStack.of(stack) is stack
+    assert np.array_equal(stack[-1].homogeneous, Ms[-1].homogeneous)
+    assert len(stack[1:]) == 2 and [T.homogeneous.tolist() for T in stack] == [
+        M.homogeneous.tolist() for M in Ms
+    ]
+    stack[0].translation[:] = 9.0  # a copy: the stack is unchanged
+    assert np.array_equal(stack.homogeneous[0], Ms[0].homogeneous)
+
+
+def _problem(scenario, robot: str, observation: str, formulation: str, consistent: bool):  # noqa: ANN001
+    """A problem whose measurements are the model's own (consistent: residuals ~0, Taylor
+    branches) or random poses near them (residuals of ~0.1)."""
+    model = scenario.error_model if robot == "space_arm" else GenericErrorModel(load_robot(robot))
+    rng = np.random.default_rng(2)
+    lo, hi = model.robot.model.lowerPositionLimit, model.robot.model.upperPositionLimit
+    qs = rng.uniform(np.maximum(lo, -3), np.minimum(hi, 3), (12, model.robot.model.nq))
+    poses = Kinematics(model).poses(model.zeros(), qs)
+    frame = pin.SE3(pin.exp6(rng.normal(0, 0.5, 6)))
+    if observation == "target-in-camera":
+        tMc = np.array([T.actInv(frame).homogeneous for T in poses])
+    else:
+        tMc = np.array([frame.actInv(T).homogeneous for T in poses])
+    if not consistent:
+        tMc = tMc @ np.array([pin.exp6(rng.normal(0, 0.1, 6)).homogeneous for _ in qs])
+    measurements = Measurements(qs, tMc, np.ones(len(qs), dtype=int))
+    return Problem(model, measurements, formulation, observation=observation), rng
+
+
+@pytest.mark.parametrize("consistent", [True, False])
+@pytest.mark.parametrize(("observation", "formulation"), CASES)
+@pytest.mark.parametrize("robot", ["ur5", "panda", "space_arm"])
+def test_stacked_kinds_equal_the_loop(scenario, robot, observation, formulation, consistent):
+    problem, rng = _problem(scenario, robot, observation, formulation, consistent)
+    kind = problem.kind
+    for scale in (0.0, 1e-3):
+        x = rng.normal(0, scale, problem.size)
+        p, xi = problem.parameters(x), x[len(problem.free) :]
+        poses, J = problem.kinematics.poses_and_jacobians(p, problem.measurements.qs)
+        want = kind._linearise_loop(list(poses), J, xi, problem._reference)
+        have = kind.linearise(poses, J, xi, problem._reference)
+        for a, b in zip(have, want, strict=True):
+            assert a.shape == b.shape
+            np.testing.assert_allclose(a, b, rtol=0, atol=TOL)
+        nuisance = problem.nuisance(x)
+        want_e = kind._errors_loop(list(poses), nuisance)
+        np.testing.assert_allclose(kind.errors(poses, nuisance), want_e, rtol=0, atol=TOL)
+        np.testing.assert_allclose(kind.errors(list(poses), nuisance), want_e, rtol=0, atol=TOL)
