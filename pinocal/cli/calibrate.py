@@ -69,9 +69,11 @@ def _add_robot_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--error-model",
         default="generic",
-        choices=("generic", "dh"),
-        help="generic: 6-D error per joint placement (any arm); "
-        "dh: the space arm's D-H/Hayati model",
+        choices=("frames", "offsets", "dh", "generic", "auto"),
+        help="how much to calibrate: frames (measured-frame mount only), offsets (+ joint zero "
+        "offsets), dh (+ D-H lengths and twists of each axis pair; the space arm: the paper's "
+        "table), generic (6-D error per joint placement, default), auto (calibrate: the level "
+        "with the lowest held-out error, needs --cv or --validate)",
     )
 
 
@@ -187,7 +189,40 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
         help="residuals: the paper's adjacent relative poses, all pairs, or absolute with "
         "the plate pose estimated (default plate)",
     )
-    cal.add_argument("--validate", type=Path, help="held-out measurement CSV to validate on")
+    cal.add_argument(
+        "--validate",
+        type=Path,
+        nargs="+",
+        metavar="FILE",
+        help="held-out measurement CSV(s) of the same kind (one or several sessions), judged "
+        "with the fixed frames of the fit; also tabulates every error-model level",
+    )
+    cal.add_argument(
+        "--cv",
+        type=int,
+        metavar="K",
+        help="K-fold cross-validation over the configurations (seeded by --seed): held-out "
+        "errors of every error-model level (and prior) in calibration.json and the report",
+    )
+    cal.add_argument(
+        "--prior-mm",
+        type=float,
+        metavar="MM",
+        help="Gaussian tolerance of every length error of the arm [mm] (MAP fit; not the mount)",
+    )
+    cal.add_argument(
+        "--prior-deg",
+        type=float,
+        metavar="DEG",
+        help="Gaussian tolerance of every angle error of the arm [deg] (MAP fit; not the mount)",
+    )
+    cal.add_argument(
+        "--prior",
+        type=Path,
+        metavar="FILE",
+        help='per-parameter tolerances, JSON {"<parameter>": mm or deg} (instead of --prior-mm '
+        "and --prior-deg)",
+    )
     cal.add_argument(
         "--truth", type=Path, help="truth file written by 'pinocal simulate' (for reports)"
     )
@@ -299,7 +334,9 @@ def run_simulate(args: argparse.Namespace) -> int:
     robot = _robot(args)
     model = make_error_model(robot, args.error_model)
     rng = np.random.default_rng(args.seed)
-    if args.error_model == "dh":
+    if args.error_model == "auto":
+        raise InvalidInput("--error-model auto is for calibrate; simulate needs a level")
+    if args.error_model == "dh" and robot.name == "space_arm":
         p_true = paper_scenario().p_true
     else:
         p_true = random_errors(model, rng, args.error_mm * 1e-3, np.deg2rad(args.error_deg))
@@ -431,6 +468,7 @@ def run_calibrate(args: argparse.Namespace) -> int:
             return _pixels().read(path, robot, args)
         return datafile.read_measurements(path, robot, kind)
 
+    from pinocal.workflows.crossval import choose, concatenate
     from pinocal.workflows.pipeline import calibration_record, make_error_model, run_calibration
 
     stages, clock = {}, time.perf_counter()  # wall time of each stage, in timing.json
@@ -443,12 +481,29 @@ def run_calibrate(args: argparse.Namespace) -> int:
 
     robot = _robot(args)
     lap("robot")
-    model = make_error_model(robot, args.error_model)
     kind = args.observation
     measurements = read_measurements(args.data, robot, kind)
-    validation = read_measurements(args.validate, robot, kind) if args.validate else None
-    truth = _read_truth(args.truth, model.names)
+    files = args.validate or []
+    sessions = [(path.name, read_measurements(path, robot, kind)) for path in files]
+    validation = concatenate([data for _, data in sessions]) if sessions else None
     check_output_dir(args.out, args.force)  # fail before the work, not after
+    spec = _prior_spec(args)
+    level, spec, selection = choose(
+        robot,
+        measurements,
+        kind,
+        _noise(args),
+        args.error_model,
+        spec,
+        args.cv,
+        np.random.default_rng(args.seed),
+        sessions,
+        args.formulation,
+        args.seed,
+    )
+    model = make_error_model(robot, level)
+    prior = None if spec is None else spec.build(model, measurements.repetitions)
+    truth = _read_truth(args.truth, model.names)
     lap("read")
     cal = run_calibration(
         model,
@@ -462,15 +517,20 @@ def run_calibrate(args: argparse.Namespace) -> int:
         args.max_iterations,
         kind,
         args.start,
+        prior,
     )
     extra = {
         "data": portable_path(args.data, args.out),
-        "validate": portable_path(args.validate, args.out) if args.validate else None,
+        "validate": ", ".join(portable_path(p, args.out) for p in files) if files else None,
+        "validate_files": [portable_path(p, args.out) for p in files],
+        "prior": prior_record(model, prior),
+        "model_selection": None if selection is None else selection.as_dict(),
         "noise": {"sigma_position_mm": args.noise_mm, "sigma_angle_deg": args.noise_deg},
         "seed": args.seed,
         "true_parameters": truth,
     }
-    record = calibration_record(cal, _robot_info(args, robot, args.out), extra)
+    info = {**_robot_info(args, robot, args.out), "error_model": level}
+    record = calibration_record(cal, info, extra)
     if truth is not None:  # the errors against the truth, in calibration.json
         from pinocal.report.truth import truth_comparison
 
@@ -512,6 +572,54 @@ def run_calibrate(args: argparse.Namespace) -> int:
         )
         return 1
     return 0
+
+
+def _prior_spec(args: argparse.Namespace):  # noqa: ANN202
+    """The user's prior (--prior FILE, or --prior-mm / --prior-deg), None without one."""
+    import numpy as np
+
+    from pinocal.fit.prior import PriorSpec
+
+    given = [v for v in (args.prior_mm, args.prior_deg) if v is not None]
+    if any(not v > 0 for v in given):
+        raise InvalidInput("--prior-mm and --prior-deg must be > 0")
+    if args.prior is not None and given:
+        raise InvalidInput("give --prior FILE or --prior-mm/--prior-deg, not both")
+    if args.prior is None and not given:
+        return None
+    return PriorSpec(
+        None if args.prior_mm is None else args.prior_mm * 1e-3,
+        None if args.prior_deg is None else float(np.deg2rad(args.prior_deg)),
+        args.prior,
+        args.noise_mm * 1e-3,
+    )
+
+
+def prior_record(model, prior) -> dict | None:  # noqa: ANN001
+    """The prior in calibration.json: its label and tolerances [m, rad] of the parameters."""
+    if prior is None:
+        return None
+    sigmas = {
+        n: float(s) for n, s in zip(model.names, prior.sigmas, strict=True) if s < float("inf")
+    }
+    return {"label": prior.label, "scale_m": prior.scale, "tolerances": sigmas}
+
+
+def _selection_lines(selection: dict | None) -> list[str]:
+    """The ladder table of held-out errors, one line per candidate, and the pick."""
+    if not selection:
+        return []
+    how = f"{selection['folds']}-fold CV" if selection["protocol"] == "cv" else "--validate"
+    lines = [f"held-out errors per error model ({how}, score [mm] = RMS of the cost's units):"]
+    for row in selection["rows"]:
+        ori = row["orientation_rms_mrad"]
+        lines.append(
+            f"  {row['label']:<28} {row['n_estimated']:>3} parameters  score {row['score_mm']:.4f}"
+            f"  position {row['position_rms_mm']:.4f} mm"
+            + (f"  orientation {ori:.4f} mrad" if ori is not None else "")
+        )
+    lines.append(f"best by held-out error: {selection['reason']}")
+    return lines
 
 
 def _errors_text(nominal: dict, calibrated: dict) -> str:
@@ -564,6 +672,10 @@ def summary(record: dict) -> str:
                 f"against the truth, {n} reference configurations ({view}): "
                 + _errors_text(errors["nominal"][view], errors["identified"][view])
             )
+    lines += _selection_lines(record.get("model_selection"))
+    lines += [
+        f"warning: {row['warning']}" for row in record.get("parameter_table", []) if row["warning"]
+    ]
     if "corrected_urdf" in record:
         lines.append(
             f"corrected URDF: {record['corrected_urdf']} (camera frame "

@@ -14,12 +14,14 @@ paper's camera) whitens position and orientation by the measurement noise.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any, cast
 
 import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
 from pinocal.exceptions import InvalidInput, InvalidName
+from pinocal.fit.prior import Prior, prior_jacobian, prior_residuals
 from pinocal.model.batch import BatchCost
 from pinocal.model.error_models.base import ErrorModel
 from pinocal.model.kinematics import Kinematics
@@ -48,16 +50,33 @@ def make_kind(observation: str, measurements: object, formulation: str) -> Obser
         raise InvalidName("observation kind", observation, KINDS)
     check_formulation(formulation)
     if observation == TargetInCamera.name:
-        return TargetInCamera(measurements, formulation)
+        return TargetInCamera(cast(Measurements, measurements), formulation)
     if formulation != "plate":
         raise InvalidInput(
             f"the {formulation!r} formulation applies to target-in-camera data only; "
             f"{observation} is fitted with its fixed frame estimated (formulation 'plate')"
         )
-    return KINDS[observation](measurements)
+    return cast(Any, KINDS[observation])(measurements)  # each kind's own measurement type
 
 
-@dataclass(frozen=True)
+MAX_ALL_PAIRS = 400  # configurations: the all-pairs Jacobian has 3 N (N - 1) rows
+
+
+def check_size(formulation: str, n: int) -> None:
+    """Refuse an ``all-pairs`` problem too large for memory and time (O(N^2) residuals).
+
+    Raises:
+        InvalidInput: More than :data:`MAX_ALL_PAIRS` configurations with ``all-pairs``.
+    """
+    if formulation == "all-pairs" and n > MAX_ALL_PAIRS:
+        raise InvalidInput(
+            f"the all-pairs formulation compares every pair of configurations: {n} give "
+            f"{n * (n - 1) // 2} pairs, more than it can handle (at most {MAX_ALL_PAIRS} "
+            "configurations); use --formulation plate or adjacent, whose cost grows as N"
+        )
+
+
+@dataclass(frozen=True, init=False)
 class Problem:
     """Everything a solver needs; ``x`` is (identified errors, nuisance corrections if any).
 
@@ -67,37 +86,83 @@ class Problem:
             :class:`PointMeasurements` of markers).
         formulation: ``adjacent``, ``all-pairs`` or ``plate`` (absolute, fixed frame estimated;
             the only one for kinds other than target-in-camera).
-        free: Indices of the estimated parameters in the error model (default: all).
+        free: Indices of the estimated parameters in the error model.
         k_w: Orientation weight of the cost [m^2/rad^2].
-        p0: Values of the parameters that are not estimated, and the starting point (default 0).
+        p0: Values of the parameters that are not estimated, and the starting point.
+        observation: The observation kind's name.
+        row_weights: Weight of each error row (a robust loss's), shape (n_rows,); None for 1.
+        prior: Tolerances of the parameter errors (:class:`pinocal.fit.prior.Prior`), appended
+            as residual rows ``scale · p_i / s_i`` [m] after the measurement rows; None for none.
+        kinematics: Forward kinematics of the error model.
+        kind: The observation kind over the measurements.
     """
 
     error_model: ErrorModel
     measurements: Measurements | PointMeasurements
-    formulation: str = "adjacent"
-    free: tuple[int, ...] | None = None
-    k_w: float = field(default_factory=default_kw)
-    p0: np.ndarray | None = None
-    observation: str = TargetInCamera.name
+    formulation: str
+    free: tuple[int, ...]
+    k_w: float
+    p0: np.ndarray
+    observation: str
+    row_weights: np.ndarray | None
+    prior: Prior | None
     kinematics: Kinematics = field(init=False, repr=False, compare=False)
     kind: ObservationKind = field(init=False, repr=False, compare=False)
+    _reference: Nuisance = field(init=False, repr=False, compare=False)
 
-    def __post_init__(self) -> None:
-        object.__setattr__(
-            self, "kind", make_kind(self.observation, self.measurements, self.formulation)
-        )
-        if len(self.measurements) < 2:
+    def __init__(
+        self,
+        error_model: ErrorModel,
+        measurements: Measurements | PointMeasurements,
+        formulation: str = "adjacent",
+        free: npt.ArrayLike | None = None,
+        k_w: float | None = None,
+        p0: npt.ArrayLike | None = None,
+        observation: str = TargetInCamera.name,
+        row_weights: npt.ArrayLike | None = None,
+        prior: Prior | None = None,
+    ) -> None:
+        """Validate and normalise the arguments (see the attributes); None means the default:
+        every parameter free, the noise-whitening k_w, p0 = 0, unit row weights.
+
+        Raises:
+            InvalidInput: Fewer than 2 configurations, an all-pairs problem too large, or row
+                weights of the wrong shape.
+            InvalidName: Unknown observation kind or formulation.
+        """
+        check_size(formulation, len(measurements))  # before the kind builds its pairs
+        kind = make_kind(observation, measurements, formulation)
+        if len(measurements) < 2:
             raise InvalidInput(
-                f"need at least 2 calibration configurations, got {len(self.measurements)}"
+                f"need at least 2 calibration configurations, got {len(measurements)}"
             )
-        free = tuple(range(self.error_model.size)) if self.free is None else tuple(self.free)
-        object.__setattr__(self, "free", free)
-        p0 = self.error_model.zeros() if self.p0 is None else self.error_model.check(self.p0)
-        object.__setattr__(self, "p0", p0)
-        object.__setattr__(self, "kinematics", Kinematics(self.error_model))
-        poses = self.kinematics.poses(p0, self.measurements.qs)
-        object.__setattr__(self, "_reference", self.kind.reference(poses))
-        object.__setattr__(self, "_oMc0", self._reference.frame)  # the batched plate cost
+        p0_checked = error_model.zeros() if p0 is None else error_model.check(p0)
+        kinematics = Kinematics(error_model)
+        poses = kinematics.poses(p0_checked, measurements.qs)
+        self._init(
+            error_model=error_model,
+            measurements=measurements,
+            formulation=formulation,
+            free=_check_free(error_model, free),
+            k_w=default_kw() if k_w is None else float(k_w),
+            p0=p0_checked,
+            observation=observation,
+            row_weights=_check_row_weights(kind, row_weights),
+            prior=_check_prior(error_model, prior),
+            kinematics=kinematics,
+            kind=kind,
+            _reference=kind.reference(poses),
+        )
+
+    def _init(self, **values: object) -> None:
+        # The one place a frozen instance is written: once, by __init__, with checked values.
+        for name, value in values.items():
+            object.__setattr__(self, name, value)
+
+    @property
+    def _oMc0(self) -> pin.SE3 | None:
+        """The reference fixed frame (the batched plate cost starts from it)."""
+        return self._reference.frame
 
     @property
     def n_nuisance(self) -> int:
@@ -137,7 +202,10 @@ class Problem:
         return self.nuisance(x).frame
 
     def _weights(self, rows: int) -> np.ndarray:
-        return np.tile(self.kind.weights(self.k_w), rows)
+        w = np.tile(self.kind.weights(self.k_w), rows)
+        if self.row_weights is not None:
+            w = w * np.repeat(np.sqrt(self.row_weights), self.kind.dim)
+        return w
 
     def errors(self, x: npt.ArrayLike) -> np.ndarray:
         """Unweighted errors (lengths [m], then angles [rad]), shape (n_errors, kind.dim)."""
@@ -148,7 +216,10 @@ class Problem:
     def residuals(self, x: npt.ArrayLike) -> np.ndarray:
         """Weighted residual vector r with cost H = r @ r, shape (6 n_errors,)."""
         e = self.errors(x)
-        return e.ravel() * self._weights(len(e))
+        r = e.ravel() * self._weights(len(e))
+        if self.prior is None:
+            return r
+        return np.concatenate([r, prior_residuals(self.prior, self.free, x)])
 
     def cost(self, x: npt.ArrayLike) -> float:
         """The paper's cost H [m^2]."""
@@ -164,7 +235,8 @@ class Problem:
             equal
                 to the reference to ~1e-13 relative); False calls :meth:`cost` row by row.
         """
-        if not batched or self.observation != TargetInCamera.name:
+        unweighted = self.row_weights is None and self.prior is None
+        if not batched or self.observation != TargetInCamera.name or not unweighted:
             return np.array([self.cost(x) for x in np.asarray(xs, dtype=float)])
         batch = self.__dict__.get("_batch_cost")
         if batch is None:  # built on first use, then kept: it depends only on the problem
@@ -180,7 +252,12 @@ class Problem:
         e, dp, dxi = self.kind.linearise(poses, J, xi, self._reference)
         D = np.concatenate([dp[:, :, list(self.free)], dxi], axis=2)
         w = self._weights(len(e))
-        return e.ravel() * w, D.reshape(-1, self.size) * w[:, None]
+        r, J = e.ravel() * w, D.reshape(-1, self.size) * w[:, None]
+        if self.prior is None:
+            return r, J
+        r_prior = prior_residuals(self.prior, self.free, x)
+        J_prior = prior_jacobian(self.prior, self.free, self.size)
+        return np.concatenate([r, r_prior]), np.vstack([J, J_prior])
 
     def with_free(self, free: npt.ArrayLike) -> Problem:
         """The same problem estimating only the parameters ``free``."""
@@ -188,8 +265,51 @@ class Problem:
             self.error_model,
             self.measurements,
             self.formulation,
-            tuple(int(i) for i in free),
+            _check_free(self.error_model, free),
             self.k_w,
             self.p0,
             self.observation,
+            self.row_weights,
+            self.prior,
         )
+
+    def with_row_weights(self, row_weights: npt.ArrayLike | None) -> Problem:
+        """The same problem with each error row weighted (None: unit weights)."""
+        return Problem(
+            self.error_model,
+            self.measurements,
+            self.formulation,
+            self.free,
+            self.k_w,
+            self.p0,
+            self.observation,
+            row_weights,
+            self.prior,
+        )
+
+
+def _check_prior(error_model: ErrorModel, prior: Prior | None) -> Prior | None:
+    if prior is not None and prior.sigmas.shape != (error_model.size,):
+        raise InvalidInput(
+            f"prior has {len(prior.sigmas)} tolerances for {error_model.size} parameters"
+        )
+    return prior
+
+
+def _check_free(error_model: ErrorModel, free: npt.ArrayLike | None) -> tuple[int, ...]:
+    if free is None:
+        return tuple(range(error_model.size))
+    return tuple(int(i) for i in np.asarray(free, dtype=int).ravel().tolist())
+
+
+def _check_row_weights(kind: ObservationKind, w: npt.ArrayLike | None) -> np.ndarray | None:
+    if w is None:
+        return None
+    w = np.asarray(w, dtype=float)
+    n_rows = len(kind.row_configurations())
+    if w.shape != (n_rows,) or not np.all(np.isfinite(w)) or np.any(w < 0):
+        raise InvalidInput(
+            f"row weights must be {n_rows} finite values >= 0 (one per error row), got shape "
+            f"{w.shape}"
+        )
+    return w

@@ -340,6 +340,9 @@ def calibration_figures(
             out / "singular_values.png",
         )
         figures.append(("singular_values.png", "Singular values of the identification Jacobian."))
+    if record.get("model_selection"):
+        plots.model_selection(record["model_selection"], out / "model_selection.png")
+        figures.append(("model_selection.png", "Held-out score per error-model level."))
     equivalent = None
     if comparison is not None:
         equivalent = {r["name"]: r["equivalent_truth"] for r in comparison["parameters"]}
@@ -448,6 +451,8 @@ def calibration_report(
                 VIEWS_TEXT,
                 table(STATS_HEAD, stats_rows("held-out", relative)),
             ]
+    sections += selection_section(record.get("model_selection"))
+    sections += significance_section(record.get("parameter_table"))
     if comparison is not None:
         n = comparison["reference"]["n_configurations"]
         sections += [
@@ -529,6 +534,71 @@ def resolved(record: dict, folder: Path) -> dict:
     if urdf and urdf != robot.get("name") and not Path(urdf).is_absolute():
         robot["urdf"] = str((folder / urdf).resolve())
     return {**record, "robot": robot}
+
+
+def selection_section(selection: dict | None) -> list[str]:
+    """The ladder: held-out errors of each error-model level (and prior), and the pick."""
+    if not selection:
+        return []
+    how = f"{selection['folds']}-fold cross-validation" if selection["folds"] else "held-out files"
+    rows = [
+        [
+            r["label"] + (" (chosen)" if r["label"] == selection["chosen"] else ""),
+            r["n_estimated"],
+            r["score_mm"],
+            r["position_rms_mm"],
+            "" if r["orientation_rms_mrad"] is None else r["orientation_rms_mrad"],
+        ]
+        for r in selection["rows"]
+    ]
+    head = ["error model", "estimated", "score [mm]", "position RMS [mm]", "orientation RMS [mrad]"]
+    return [
+        f"<h2>Error-model levels on held-out data ({html.escape(how)})</h2>",
+        table(head, rows),
+        f"<p>Score: {html.escape(selection['score'])}; ties within "
+        f"{selection['tie_tolerance']:.0%} go to the smaller model. "
+        f"{html.escape(selection['reason'])}</p>",
+    ]
+
+
+def significance_section(rows: list[dict] | None) -> list[str]:
+    """Estimate, standard error and significance of each estimated parameter, with warnings."""
+    if not rows:
+        return []
+
+    def scaled(row: dict, key: str) -> Any:
+        value = row[key]
+        return "" if value is None else 1e3 * value
+
+    body = [
+        [
+            r["name"],
+            "mm" if r["unit"] == "m" else "mrad",
+            scaled(r, "estimate"),
+            scaled(r, "standard_error"),
+            "" if r["significance"] is None else r["significance"],
+            r["warning"] or "",
+        ]
+        for r in rows
+    ]
+    head = ["parameter", "unit", "estimate", "standard error", "|estimate| / SE", "warning"]
+    return [
+        "<h2>Parameter significance</h2>",
+        "<p>Below about 2, the data do not distinguish a parameter error from zero; an estimate "
+        "beyond 20 mm or 5 deg is more likely a wrong frame or a data problem.</p>",
+        table(head, body),
+    ]
+
+
+EQUIVALENT_TEXT = (
+    "<p>The raw truth is defined only up to the combinations the measurements cannot see (the "
+    "base pose, and errors that add up along an axis): a raw truth can lie many standard errors "
+    "from an estimate that predicts the same poses. The estimates are therefore compared with "
+    "the <b>equivalent truth</b>, the truth expressed in the identified parameters (the others "
+    "at zero), fitted to the true poses at the reference configurations; it is what a perfect "
+    "calibration would return. The last column, (estimate − equivalent truth) / standard error, "
+    "should mostly lie within ±2.</p>"
+)
 
 
 def write_calibration_report(out: str | Path) -> Path:

@@ -292,20 +292,15 @@ def _stack(qs: np.ndarray, reference: np.ndarray) -> np.ndarray:
 
 def error_model_of(calibration: dict):
     """The error model named in a calibration.json record, on its robot."""
-    from pinocal.model.error_models import GenericErrorModel, space_arm_error_model
-
     spec = calibration["robot"]
     robot = load_robot(spec.get("urdf") or spec["name"], spec.get("camera_frame"))
     if spec.get("camera_offset") is not None:
         robot = load_robot(
             spec.get("urdf") or spec["name"], spec.get("camera_frame"), spec["camera_offset"]
         )
-    kind = calibration.get("error_model", "generic")
-    if kind == "dh":
-        return space_arm_error_model(robot)
-    if kind == "generic":
-        return GenericErrorModel(robot)
-    raise InvalidName("error model", kind, ("generic", "dh"))
+    from pinocal.workflows.pipeline import make_error_model
+
+    return make_error_model(robot, calibration.get("error_model", "generic"))
 
 
 def scene_from_calibration(calibration: dict, view: str = "aligned") -> CalibrationScene:

@@ -16,17 +16,20 @@ from pinocal.fit.identifiability import (
     minimum_configurations,
     reference_identifiability,
 )
+from pinocal.fit.prior import Prior, free_with_prior
 from pinocal.fit.problem import Problem, default_kw, make_kind
 from pinocal.fit.solvers import CalibrationResult, LMOptions, PSOOptions, calibrate
 from pinocal.fit.uncertainty import Uncertainty, covariance
 from pinocal.model.error_models import GenericErrorModel, space_arm_error_model
 from pinocal.model.error_models.base import ErrorModel
+from pinocal.model.error_models.levels import LEVELS, level_model
 from pinocal.model.kinematics import Kinematics
 from pinocal.model.robot import Robot, camera_pose
 from pinocal.observations import POSE_KINDS, Nuisance
 from pinocal.observations.handeye import hand_eye_B, hand_eye_residual, solve_hand_eye
 from pinocal.observations.measurements import Measurements, PointMeasurements, average_poses
 from pinocal.observations.target_in_camera import pairs, relative_measurements, relative_residuals
+from pinocal.report.significance import parameter_table
 from pinocal.report.validation import ErrorStats
 from pinocal.simulation.camera import (
     NoiseModel,
@@ -41,18 +44,22 @@ from pinocal.simulation.camera import (
 from pinocal.simulation.sensors import simulate_sensor
 
 log = logging.getLogger(__name__)
-ERROR_MODELS = ("generic", "dh")
+ERROR_MODELS = LEVELS  # frames, offsets, dh, generic: smallest first
 
 
 def make_error_model(robot: Robot, kind: str) -> ErrorModel:
-    """The ``generic`` model of any arm, or the ``dh`` model (space arm only)."""
+    """The error model of a level (:mod:`pinocal.model.error_models.levels`) for ``robot``.
+
+    ``generic`` is the 6-D model of any arm; ``frames``, ``offsets`` and ``dh`` are reductions of
+    it, except the space arm's ``dh``, which is the paper's D-H/Hayati table.
+    """
     if kind not in ERROR_MODELS:
         raise InvalidName("error model", kind, ERROR_MODELS)
     if kind == "generic":
         return GenericErrorModel(robot)
-    if robot.name != "space_arm":
-        raise InvalidInput("--error-model dh needs the space arm's D-H table; use generic")
-    return space_arm_error_model(robot)
+    if kind == "dh" and robot.name == "space_arm":
+        return space_arm_error_model(robot)
+    return level_model(robot, kind)
 
 
 def place_plate(robot: Robot, rng: np.random.Generator, samples: int = 20000) -> Plate:
@@ -202,6 +209,7 @@ def run_calibration(
     max_iterations: int | None = None,
     observation: str = "target-in-camera",
     start: str = "hand-eye",
+    prior: Prior | None = None,
 ) -> Calibration:
     """Identify, fit, and assess a calibration from measurements.
 
@@ -218,17 +226,21 @@ def run_calibration(
         observation: The observation kind.
         start: ``hand-eye`` (mount and fixed frame from a closed-form hand-eye solution of the
             data, when it explains them better than the nominal mount) or ``nominal``.
+        prior: Tolerances of the parameter errors (MAP fit); every parameter with a tolerance
+            is then estimated, identifiable or not (:func:`pinocal.fit.prior.free_with_prior`).
 
     Raises:
         NotIdentifiable: The configurations identify fewer parameters than the arm allows.
     """
     p0 = start_parameters(model, measurements, observation, start)
-    full = Problem(model, measurements, formulation, None, default_kw(noise), p0, observation)
+    full = Problem(
+        model, measurements, formulation, None, default_kw(noise), p0, observation, None, prior
+    )
     # Identifiability from the configurations, not the residuals: at zero residual, so that
     # inconsistent data cannot create rank through the residual-dependent Jlog6 factors.
     ident = analyse(consistent_problem(full))
     check_identifiable(full, ident, rng)
-    problem = full.with_free(ident.free)
+    problem = full.with_free(free_with_prior(ident.free, prior))
     budget = {} if max_iterations is None else {"max_iterations": max_iterations}
     lm, pso = LMOptions(**budget), PSOOptions(**budget)
     result = calibrate(problem, method, rng=rng, lm=lm, pso=pso, show_progress=show_progress)
@@ -459,6 +471,13 @@ def calibration_record(calibration: Calibration, robot_info: dict, extra: dict) 
         "standard_errors": {k: float(v) for k, v in errors.items() if k in model.names},
         "plate_standard_errors": {k: float(v) for k, v in errors.items() if k.startswith("plate.")},
         "identified": list(ident.identified),
+        "estimated": [model.names[i] for i in cal.problem.free],
+        "parameter_table": parameter_table(
+            [model.names[i] for i in cal.problem.free],
+            dict(zip(model.names, model.units, strict=True)),
+            result.as_dict(),
+            errors,
+        ),
         "dropped": {name: ident.reasons[name] for name in ident.dropped},
         "rank": ident.rank,
         "rank_tol": ident.tol,

@@ -3,5 +3,15 @@
 from pinocal.model.error_models.base import ErrorModel, Parameter
 from pinocal.model.error_models.dh import DHErrorModel, space_arm_error_model
 from pinocal.model.error_models.generic import GenericErrorModel
+from pinocal.model.error_models.levels import LEVELS, LevelErrorModel, level_model
 
-__all__ = ["DHErrorModel", "ErrorModel", "GenericErrorModel", "Parameter", "space_arm_error_model"]
+__all__ = [
+    "LEVELS",
+    "DHErrorModel",
+    "ErrorModel",
+    "GenericErrorModel",
+    "LevelErrorModel",
+    "Parameter",
+    "level_model",
+    "space_arm_error_model",
+]
