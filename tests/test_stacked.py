@@ -13,7 +13,7 @@ import pytest
 
 from pinocal.fit.problem import Problem
 from pinocal.model.error_models import GenericErrorModel
-from pinocal.model.kinematics import Kinematics, PoseStack
+from pinocal.model.kinematics import BATCH_FROM, Kinematics, PoseStack
 from pinocal.model.lie import act_inv, action_inverse, log6_jlog6
 from pinocal.model.robot import load_robot
 from pinocal.observations.measurements import Measurements
@@ -103,3 +103,25 @@ def test_stacked_kinds_equal_the_loop(scenario, robot, observation, formulation,
         want_e = kind._errors_loop(list(poses), nuisance)
         np.testing.assert_allclose(kind.errors(poses, nuisance), want_e, rtol=0, atol=TOL)
         np.testing.assert_allclose(kind.errors(list(poses), nuisance), want_e, rtol=0, atol=TOL)
+
+
+@pytest.mark.parametrize("robot", ["ur5", "panda", "space_arm"])
+def test_kinematics_poses_equal_pinocchio_in_every_path(scenario, robot):
+    """The pose read off the regressor (with Jacobians) and the batched chain product (poses of
+    many configurations) equal Pinocchio's frame placement."""
+    model = scenario.error_model if robot == "space_arm" else GenericErrorModel(load_robot(robot))
+    rng = np.random.default_rng(3)
+    m = model.robot.model
+    lo, hi = np.maximum(m.lowerPositionLimit, -3), np.minimum(m.upperPositionLimit, 3)
+    qs = rng.uniform(lo, hi, (BATCH_FROM + 2, m.nq))
+    p = rng.normal(0, 1e-2, model.size)
+    pinned = model.apply(p).model
+    data = pinned.createData()
+    want = []
+    for q in qs:
+        pin.forwardKinematics(pinned, data, q)
+        want.append(pin.updateFramePlacement(pinned, data, model.robot.camera_frame_id).homogeneous)
+    kin = Kinematics(model)
+    with_jacobians, _ = kin.poses_and_jacobians(p, qs)
+    for have in (with_jacobians, kin.poses(p, qs), kin.poses(p, qs[:3])):
+        np.testing.assert_allclose(have.homogeneous, want[: len(have)], rtol=0, atol=1e-13)
