@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -228,6 +229,28 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     )
     _add_noise_arguments(cal, "assumed camera")
     _pixels().add_arguments(cal, simulate=False)
+    cal.add_argument(
+        "--robust",
+        default="huber",
+        choices=("off", "huber", "cauchy"),
+        help="robust loss against gross errors (flipped target poses, joints logged while "
+        "moving): huber (default: no change on clean data), cauchy (rejects them outright), or "
+        "off (plain least squares); down-weighted measurements are listed in calibration.json",
+    )
+    cal.add_argument(
+        "--robust-threshold",
+        type=float,
+        default=3.0,
+        metavar="U",
+        help="residual beyond which a measurement is down-weighted, in noise units (RMS "
+        "standard deviations of the assumed noise; default 3)",
+    )
+    cal.add_argument(
+        "--scale-errors",
+        action="store_true",
+        help="scale the standard errors and predicted errors by the fitted residual "
+        "(residual_scale), for a noise assumption that is only roughly right",
+    )
     cal.add_argument("--seed", type=int, default=0, help="random seed for PSO (default 0)")
     cal.add_argument(
         "--max-iterations",
@@ -459,6 +482,7 @@ def run_calibrate(args: argparse.Namespace) -> int:
 
     import numpy as np
 
+    from pinocal.fit.robust import RobustOptions
     from pinocal.io import check_output_dir, staged_output_dir, write_json_atomic, write_text_atomic
     from pinocal.model.urdf_writer import add_marker_links, corrected_urdf
     from pinocal.observations import datafile
@@ -471,13 +495,11 @@ def run_calibrate(args: argparse.Namespace) -> int:
     from pinocal.workflows.crossval import choose, concatenate
     from pinocal.workflows.pipeline import calibration_record, make_error_model, run_calibration
 
-    stages, clock = {}, time.perf_counter()  # wall time of each stage, in timing.json
+    stages, clock = {}, time.perf_counter()  # wall time of each stage [s], in timing.json
 
     def lap(stage: str) -> None:
         nonlocal clock
-        now = time.perf_counter()
-        stages[stage] = now - clock
-        clock = now
+        stages[stage], clock = time.perf_counter() - clock, time.perf_counter()
 
     robot = _robot(args)
     lap("robot")
@@ -487,6 +509,8 @@ def run_calibrate(args: argparse.Namespace) -> int:
     sessions = [(path.name, read_measurements(path, robot, kind)) for path in files]
     validation = concatenate([data for _, data in sessions]) if sessions else None
     check_output_dir(args.out, args.force)  # fail before the work, not after
+    robust = RobustOptions(args.robust, args.robust_threshold)
+    lap("read")
     spec = _prior_spec(args)
     level, spec, selection = choose(
         robot,
@@ -504,7 +528,6 @@ def run_calibrate(args: argparse.Namespace) -> int:
     model = make_error_model(robot, level)
     prior = None if spec is None else spec.build(model, measurements.repetitions)
     truth = _read_truth(args.truth, model.names)
-    lap("read")
     cal = run_calibration(
         model,
         measurements,
@@ -518,11 +541,13 @@ def run_calibrate(args: argparse.Namespace) -> int:
         kind,
         args.start,
         prior,
+        robust,
+        args.scale_errors,
     )
     extra = {
         "data": portable_path(args.data, args.out),
-        "validate": ", ".join(portable_path(p, args.out) for p in files) if files else None,
-        "validate_files": [portable_path(p, args.out) for p in files],
+        "validate": ", ".join(portable_path(f, args.out) for f in files) if files else None,
+        "validate_files": [portable_path(path, args.out) for path in files],
         "prior": prior_record(model, prior),
         "model_selection": None if selection is None else selection.as_dict(),
         "noise": {"sigma_position_mm": args.noise_mm, "sigma_angle_deg": args.noise_deg},
@@ -539,8 +564,9 @@ def run_calibrate(args: argparse.Namespace) -> int:
         )
     lap("fit")
     urdf_name = f"{robot.name}_calibrated.urdf"
+    consistent = cal.goodness is None or cal.goodness.passed
     with staged_output_dir(args.out, args.force) as staging:
-        if cal.result.success:
+        if cal.result.success and consistent:
             text, camera = corrected_urdf(robot, cal.calibrated)
             if record.get("points"):
                 text = add_marker_links(text, camera, record["points"])
@@ -552,7 +578,7 @@ def run_calibrate(args: argparse.Namespace) -> int:
         if kind == "pixels" and getattr(args, "estimate_intrinsics", False):
             from pinocal.vision.intrinsics import write_intrinsics
 
-            fitted = cal.problem.nuisance(cal.result.x).intrinsics
+            fitted = cal.problem.nuisance(cal.result.x).intrinsics  # type: ignore[attr-defined]
             write_intrinsics(staging / "camera_info.yaml", fitted)
             record["estimated_intrinsics_file"] = "camera_info.yaml"
         write_json_atomic(staging / "calibration.json", record)
@@ -563,6 +589,13 @@ def run_calibrate(args: argparse.Namespace) -> int:
             lap("report")
         timing = {"time_s": cal.result.time_s, "nit": cal.result.nit, "stages_s": stages}
         write_json_atomic(staging / "timing.json", timing)
+    if not consistent and cal.goodness is not None:
+        print(
+            f"pinocal calibrate: error: {cal.goodness.message()}\nNo corrected URDF written; "
+            f"the fit's record is in {args.out / 'calibration.json'}.",
+            file=sys.stderr,
+        )
+        return 1
     if not args.quiet:
         print(summary(record))
     if not cal.result.success:
@@ -625,15 +658,56 @@ def _selection_lines(selection: dict | None) -> list[str]:
 def _errors_text(nominal: dict, calibrated: dict) -> str:
     if "pixel_rms_px" in calibrated:  # reprojection errors
         return f"reprojection {nominal['pixel_rms_px']:.3f} -> {calibrated['pixel_rms_px']:.3f} px"
-    text = (
-        f"position {nominal['position_rms_mm']:.3f} -> {calibrated['position_rms_mm']:.3f} mm"
-    )
+    text = f"position {nominal['position_rms_mm']:.3f} -> {calibrated['position_rms_mm']:.3f} mm"
     if "orientation_rms_mrad" in calibrated:
         text += (
             f", orientation {nominal['orientation_rms_mrad']:.3f} -> "
             f"{calibrated['orientation_rms_mrad']:.3f} mrad"
         )
     return text
+
+
+def _goodness_lines(record: dict) -> list[str]:
+    """The goodness of fit and the down-weighted measurements, for the summary."""
+    lines = []
+    g = record.get("goodness_of_fit")
+    if g and g["dof"] > 0 and g["residual_scale"] == g["residual_scale"]:  # not NaN
+        assumed = g["assumed_noise"]
+        text = (
+            f"goodness of fit: residual {g['residual_scale']:.3g} x the assumed noise "
+            f"({assumed['sigma_position_mm']:g} mm, {assumed['sigma_angle_deg']:g} deg; "
+            f"chi2 {g['chi2']:.4g} / {g['dof']} dof, p = {g['p_value']:.2g})"
+        )
+        if g["estimated_noise"]:
+            estimated = g["estimated_noise"]
+            text += (
+                f"; from the repetitions: noise {estimated['sigma_position_mm']:.3g} mm, "
+                f"{estimated['sigma_angle_deg']:.3g} deg, residual "
+                f"{g['estimated_residual_scale']:.3g} x"
+            )
+        lines.append(text)
+    if record.get("standard_errors_scaled_by", 1.0) != 1.0:
+        lines.append(
+            f"standard errors scaled by the residual ({record['standard_errors_scaled_by']:.3g})"
+        )
+    robust = record.get("robust")
+    if robust and robust["loss"] != "off":
+        down = robust["downweighted"]
+        lines.append(
+            f"robust {robust['loss']} loss (threshold {robust['threshold_noise_units']:g} noise "
+            f"units): {len(down)} measurement(s) down-weighted" + (":" if down else "")
+        )
+        lines += [f"  {_downweighted_line(d)}" for d in down[:20]]
+        if len(down) > 20:
+            lines.append(f"  ... and {len(down) - 20} more (calibration.json)")
+    return lines
+
+
+def _downweighted_line(d: dict) -> str:
+    which = " & ".join(str(c) for c in d["configurations"])
+    return (
+        f"pose {which}: {d['noise_units']:.3g} noise units, weight {d['weight']:.2g}: {d['reason']}"
+    )
 
 
 def summary(record: dict) -> str:
@@ -646,6 +720,7 @@ def summary(record: dict) -> str:
         f"identified {len(record['identified'])} parameters; dropped {len(record['dropped'])}: "
         + ", ".join(record["dropped"]),
         f"fit residual RMS: {_errors_text(fit['nominal'], fit['calibrated'])}",
+        *_goodness_lines(record),
     ]
     predicted = record.get("predicted_error", {}).get("workspace")
     if predicted:

@@ -394,6 +394,50 @@ def calibration_figures(
     return figures
 
 
+def fit_quality_sections(record: dict) -> list[str]:
+    """The goodness of fit and every measurement the robust loss down-weighted."""
+    sections = []
+    g = record.get("goodness_of_fit")
+    if g:
+        estimated = g.get("estimated_noise") or {}
+        rows = [
+            ["residual / assumed noise", g["residual_scale"]],
+            ["chi2 (degrees of freedom)", f"{g['chi2']:.4g} ({g['dof']})"],
+            ["p-value", f"{g['p_value']:.3g}"],
+            ["passed (not p < 1e-6 with residual > 3x noise)", g["passed"]],
+            ["assumed noise [mm, deg]", _noise_text(g["assumed_noise"])],
+        ]
+        if estimated:
+            rows += [
+                ["noise from the repetitions [mm, deg]", _noise_text(estimated)],
+                ["residual / estimated noise", g["estimated_residual_scale"]],
+            ]
+        sections += ["<h2>Goodness of fit</h2>", table(["item", "value"], rows)]
+    robust = record.get("robust")
+    if robust and robust.get("loss") != "off":
+        down = robust.get("downweighted", [])
+        sections.append(
+            f"<h2>Down-weighted measurements ({robust['loss']} loss, threshold "
+            f"{robust['threshold_noise_units']:g} noise units): {len(down)}</h2>"
+        )
+        if down:
+            rows = [
+                [
+                    " & ".join(map(str, d["configurations"])),
+                    d["noise_units"],
+                    d["weight"],
+                    d["reason"],
+                ]
+                for d in down
+            ]
+            sections.append(table(["pose id", "noise units", "weight", "why"], rows))
+    return sections
+
+
+def _noise_text(noise: dict) -> str:
+    return f"{noise['sigma_position_mm']:.3g} mm, {noise['sigma_angle_deg']:.3g} deg"
+
+
 def calibration_report(
     record: dict, figures: list[tuple[str, str]], model: Any, comparison: dict | None
 ) -> str:
@@ -437,6 +481,7 @@ def calibration_report(
                 ),
             ),
         ]
+    sections += fit_quality_sections(record)
     held = record.get("validation")
     if held:
         sensor = {k: {"sensor": held[k]} for k in ("nominal", "calibrated")}
@@ -483,57 +528,6 @@ def calibration_report(
         *[figure(f, cap) for f, cap in figures],
     ]
     return page(f"pinocal calibrate: {robot.get('name', '')}", sections)
-
-
-EQUIVALENT_TEXT = (
-    "<p>The raw truth is defined only up to the combinations the measurements cannot see (the "
-    "base pose, and errors that add up along an axis): a raw truth can lie many standard errors "
-    "from an estimate that predicts the same poses. The estimates are therefore compared with "
-    "the <b>equivalent truth</b>, the truth expressed in the identified parameters (the others "
-    "at zero), fitted to the true poses at the reference configurations; it is what a perfect "
-    "calibration would return. The last column, (estimate − equivalent truth) / standard error, "
-    "should mostly lie within ±2.</p>"
-)
-
-
-def truth_table(rows: list[dict]) -> str:
-    """Parameters against the truth and the equivalent truth, in mm / mrad, with the difference
-    in standard errors (rows of a ``truth_comparison``)."""
-    body = []
-    for r in rows:
-        se = r["standard_error"]
-        estimate = 1e3 * r["estimate"]
-        body.append(
-            [
-                r["name"],
-                "mm" if r["unit"] == "m" else "mrad",
-                1e3 * r["truth"],
-                1e3 * r["equivalent_truth"],
-                f"{estimate:.3f} ± {1e3 * se:.3f}" if se is not None else estimate,
-                "" if r["normalised_error"] is None else r["normalised_error"],
-            ]
-        )
-    head = [
-        "parameter",
-        "unit",
-        "truth",
-        "equivalent truth",
-        "estimate ± SE",
-        "(estimate − equivalent) / SE",
-    ]
-    return table(head, body)
-
-
-def resolved(record: dict, folder: Path) -> dict:
-    """The record with its robot's URDF path taken relative to ``folder`` (where it was written).
-
-    A packaged robot is recorded by name and stays so; an absolute path stays as it is.
-    """
-    robot = dict(record["robot"])
-    urdf = robot.get("urdf")
-    if urdf and urdf != robot.get("name") and not Path(urdf).is_absolute():
-        robot["urdf"] = str((folder / urdf).resolve())
-    return {**record, "robot": robot}
 
 
 def selection_section(selection: dict | None) -> list[str]:
@@ -599,6 +593,46 @@ EQUIVALENT_TEXT = (
     "calibration would return. The last column, (estimate − equivalent truth) / standard error, "
     "should mostly lie within ±2.</p>"
 )
+
+
+def truth_table(rows: list[dict]) -> str:
+    """Parameters against the truth and the equivalent truth, in mm / mrad, with the difference
+    in standard errors (rows of a ``truth_comparison``)."""
+    body = []
+    for r in rows:
+        se = r["standard_error"]
+        estimate = 1e3 * r["estimate"]
+        body.append(
+            [
+                r["name"],
+                "mm" if r["unit"] == "m" else "mrad",
+                1e3 * r["truth"],
+                1e3 * r["equivalent_truth"],
+                f"{estimate:.3f} ± {1e3 * se:.3f}" if se is not None else estimate,
+                "" if r["normalised_error"] is None else r["normalised_error"],
+            ]
+        )
+    head = [
+        "parameter",
+        "unit",
+        "truth",
+        "equivalent truth",
+        "estimate ± SE",
+        "(estimate − equivalent) / SE",
+    ]
+    return table(head, body)
+
+
+def resolved(record: dict, folder: Path) -> dict:
+    """The record with its robot's URDF path taken relative to ``folder`` (where it was written).
+
+    A packaged robot is recorded by name and stays so; an absolute path stays as it is.
+    """
+    robot = dict(record["robot"])
+    urdf = robot.get("urdf")
+    if urdf and urdf != robot.get("name") and not Path(urdf).is_absolute():
+        robot["urdf"] = str((folder / urdf).resolve())
+    return {**record, "robot": robot}
 
 
 def write_calibration_report(out: str | Path) -> Path:

@@ -231,6 +231,40 @@ def pose_errors(errors: dict[str, tuple], title: str, xlabel: str, path: str | P
     return _save(plt, fig, path)
 
 
+def model_selection(selection: dict, path: str | Path) -> Path:
+    """Held-out score per error-model level (and prior), the pick highlighted (``auto``).
+
+    Args:
+        selection: The ``model_selection`` of a calibration.json record.
+        path: PNG to write.
+    """
+    plt = _pyplot()
+    rows = selection["rows"]
+    labels = [row["label"] for row in rows]
+    scores = [row["score_mm"] for row in rows]
+    colours = ["tab:green" if label == selection["chosen"] else "tab:gray" for label in labels]
+    fig, ax = plt.subplots(figsize=(max(5.0, 1.1 * len(rows)), 3.8))
+    ax.bar(range(len(rows)), scores, color=colours)
+    best = min(scores)
+    ax.axhline(
+        best * (1 + selection["tie_tolerance"]),
+        color="k",
+        lw=0.8,
+        ls="--",
+        label=f"lowest + {selection['tie_tolerance']:.0%} (ties)",
+    )
+    ax.set_xticks(
+        range(len(rows)),
+        [f"{lab}\n({r['n_estimated']})" for lab, r in zip(labels, rows, strict=True)],
+        fontsize=8,
+    )
+    how = f"{selection['folds']}-fold CV" if selection["protocol"] == "cv" else "held-out files"
+    ax.set(ylabel="held-out score [mm]", title=f"error-model levels ({how}); green: chosen")
+    ax.grid(True, axis="y", alpha=0.3)
+    ax.legend(fontsize=8)
+    return _save(plt, fig, path)
+
+
 def normalised_errors(values: dict[str, float | None], path: str | Path) -> Path:
     """(estimate - equivalent truth) / standard error of each parameter, with the ±2 band.
 
@@ -289,38 +323,4 @@ def plan_error_curve(curve: dict, path: str | Path, plan: dict | None = None) ->
         ax.yaxis.set_major_formatter(plt.matplotlib.ticker.ScalarFormatter())
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=8)
-    return _save(plt, fig, path)
-
-
-def model_selection(selection: dict, path: str | Path) -> Path:
-    """Held-out score per error-model level (and prior), the pick highlighted (``auto``).
-
-    Args:
-        selection: The ``model_selection`` of a calibration.json record.
-        path: PNG to write.
-    """
-    plt = _pyplot()
-    rows = selection["rows"]
-    labels = [row["label"] for row in rows]
-    scores = [row["score_mm"] for row in rows]
-    colours = ["tab:green" if label == selection["chosen"] else "tab:gray" for label in labels]
-    fig, ax = plt.subplots(figsize=(max(5.0, 1.1 * len(rows)), 3.8))
-    ax.bar(range(len(rows)), scores, color=colours)
-    best = min(scores)
-    ax.axhline(
-        best * (1 + selection["tie_tolerance"]),
-        color="k",
-        lw=0.8,
-        ls="--",
-        label=f"lowest + {selection['tie_tolerance']:.0%} (ties)",
-    )
-    ax.set_xticks(
-        range(len(rows)),
-        [f"{lab}\n({r['n_estimated']})" for lab, r in zip(labels, rows, strict=True)],
-        fontsize=8,
-    )
-    how = f"{selection['folds']}-fold CV" if selection["protocol"] == "cv" else "held-out files"
-    ax.set(ylabel="held-out score [mm]", title=f"error-model levels ({how}); green: chosen")
-    ax.grid(True, axis="y", alpha=0.3)
-    ax.legend(fontsize=8)
     return _save(plt, fig, path)

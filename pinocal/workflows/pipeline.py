@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass
+from typing import Any, cast
 
 import numpy as np
 import pinocchio as pin
 
 from pinocal.exceptions import InvalidInput, InvalidName, NotIdentifiable
+from pinocal.fit.goodness import GoodnessOfFit, assess
 from pinocal.fit.identifiability import (
     Identifiability,
     analyse,
@@ -18,6 +20,13 @@ from pinocal.fit.identifiability import (
 )
 from pinocal.fit.prior import Prior, free_with_prior
 from pinocal.fit.problem import Problem, default_kw, make_kind
+from pinocal.fit.robust import (
+    KEEP,
+    RobustFit,
+    RobustOptions,
+    configuration_weights,
+    robust_calibrate,
+)
 from pinocal.fit.solvers import CalibrationResult, LMOptions, PSOOptions, calibrate
 from pinocal.fit.uncertainty import Uncertainty, covariance
 from pinocal.model.error_models import GenericErrorModel, space_arm_error_model
@@ -176,6 +185,8 @@ class Calibration:
     validation: dict | None
     calibrated: Robot
     predicted: dict
+    goodness: GoodnessOfFit | None = None
+    robust: RobustFit | None = None
 
 
 def check_identifiable(problem: Problem, ident: Identifiability, rng: np.random.Generator) -> None:
@@ -199,7 +210,7 @@ def check_identifiable(problem: Problem, ident: Identifiability, rng: np.random.
 
 def run_calibration(
     model: ErrorModel,
-    measurements: Measurements,
+    measurements: Measurements | PointMeasurements,
     formulation: str,
     method: str,
     noise: NoiseModel,
@@ -210,6 +221,8 @@ def run_calibration(
     observation: str = "target-in-camera",
     start: str = "hand-eye",
     prior: Prior | None = None,
+    robust: RobustOptions = RobustOptions(),
+    scale_errors: bool = False,
 ) -> Calibration:
     """Identify, fit, and assess a calibration from measurements.
 
@@ -228,6 +241,8 @@ def run_calibration(
             data, when it explains them better than the nominal mount) or ``nominal``.
         prior: Tolerances of the parameter errors (MAP fit); every parameter with a tolerance
             is then estimated, identifiable or not (:func:`pinocal.fit.prior.free_with_prior`).
+        robust: The robust loss (:mod:`pinocal.fit.robust`; off: plain least squares).
+        scale_errors: Scale the covariance by the fitted residual (residual_scale^2).
 
     Raises:
         NotIdentifiable: The configurations identify fewer parameters than the arm allows.
@@ -241,10 +256,19 @@ def run_calibration(
     ident = analyse(consistent_problem(full))
     check_identifiable(full, ident, rng)
     problem = full.with_free(free_with_prior(ident.free, prior))
-    budget = {} if max_iterations is None else {"max_iterations": max_iterations}
-    lm, pso = LMOptions(**budget), PSOOptions(**budget)
-    result = calibrate(problem, method, rng=rng, lm=lm, pso=pso, show_progress=show_progress)
+    lm, pso = LMOptions(), PSOOptions()
+    if max_iterations is not None:
+        lm = LMOptions(max_iterations=max_iterations)
+        pso = PSOOptions(max_iterations=max_iterations)
+    fitted = robust_calibrate(
+        problem, noise, robust, method, rng=rng, lm=lm, pso=pso, show_progress=show_progress
+    )
+    problem, result = fitted.problem, fitted.result  # with the robust row weights, if any
     uncertainty = covariance(problem, result.x, noise)
+    outliers = fitted.units > robust.threshold if robust.loss != "off" else None
+    goodness = assess(problem, result.x, noise, uncertainty.residual_scale, outliers)
+    if scale_errors:
+        uncertainty = uncertainty.scaled()
     predicted = predicted_errors(
         problem, result.x, uncertainty, np.random.default_rng(PREDICT_SEED)
     )
@@ -256,7 +280,9 @@ def run_calibration(
     held_out = None
     if validation is not None:
         held_out = held_out_errors(problem, result.x, validation)
-    return Calibration(problem, ident, result, uncertainty, fit, held_out, calibrated, predicted)
+    return Calibration(
+        problem, ident, result, uncertainty, fit, held_out, calibrated, predicted, goodness, fitted
+    )
 
 
 START_METHODS = ("hand-eye", "nominal")
@@ -286,7 +312,7 @@ def start_parameters(
     if start == "nominal" or columns is None or observation not in POSE_KINDS or too_few:
         return p0
     A = Kinematics(model).poses(p0, measurements.qs)
-    B = hand_eye_B(observation, measurements)
+    B = hand_eye_B(observation, cast(Measurements, measurements))  # a pose kind
     try:
         X, Z = solve_hand_eye(A, B)
     except NotIdentifiable as exc:
@@ -319,8 +345,10 @@ def held_out_errors(
     if problem.observation == "target-in-camera":
         model = problem.error_model
         out["relative"] = {
-            "nominal": relative_errors(model, problem.p0, validation),
-            "calibrated": relative_errors(model, problem.parameters(x), validation),
+            "nominal": relative_errors(model, problem.p0, cast(Measurements, validation)),
+            "calibrated": relative_errors(
+                model, problem.parameters(x), cast(Measurements, validation)
+            ),
         }
     return out
 
@@ -339,13 +367,15 @@ def sensor_errors(
     nuisance = problem.nuisance(x)
     if nuisance.frame is None:  # relative formulation: place the target from the fit's data
         poses = problem.kinematics.poses(p, problem.measurements.qs)
-        measured = problem.measurements
-        nuisance = Nuisance(average_poses([T * measured.pose(k) for k, T in enumerate(poses)]))
+        measured = cast(Measurements, problem.measurements)  # relative: target-in-camera
+        kept = np.flatnonzero(configuration_weights(problem) >= KEEP).tolist()  # not outliers
+        nuisance = Nuisance(average_poses([poses[k] * measured.pose(k) for k in kept]))
     poses = problem.kinematics.poses(p, validation.qs)
     predicted = kind.measure(None, poses, nuisance)
     if hasattr(validation, "uv"):  # pixels: reprojection errors [px] of the held-out detections
         pixels = np.linalg.norm(kind.errors(poses, nuisance), axis=1)
-        per_px = [[int(k), float(e)] for k, e in zip(validation.config, pixels, strict=True)]
+        config = np.asarray(validation.config)  # type: ignore[union-attr]  # pixel entries
+        per_px = [[int(k), float(e)] for k, e in zip(config, pixels, strict=True)]
         return {
             "pixel_rms_px": float(np.sqrt(np.mean(pixels**2))),
             "pixel_max_px": float(pixels.max()),
@@ -363,7 +393,7 @@ def sensor_errors(
             for a, b in zip(predicted.tMc, validation.tMc, strict=True)
         ]
     )
-    out = ErrorStats.of(position, orientation).as_dict()
+    out: dict[str, Any] = dict(ErrorStats.of(position, orientation).as_dict())
     out["per_configuration"] = [
         [float(a) * 1e3, float(b) * 1e3] for a, b in zip(position, orientation, strict=True)
     ]
@@ -438,8 +468,9 @@ def estimated_plate_pose(calibration: Calibration) -> pin.SE3:
     direct = problem.plate_pose(result.x)
     if direct is not None:
         return direct
-    poses = problem.kinematics.poses(result.parameters, problem.measurements.qs)
-    return average_poses([T * problem.measurements.pose(k) for k, T in enumerate(poses)])
+    measured = cast(Measurements, problem.measurements)  # relative: target-in-camera
+    poses = problem.kinematics.poses(result.parameters, measured.qs)
+    return average_poses([T * measured.pose(k) for k, T in enumerate(poses)])
 
 
 def calibration_record(calibration: Calibration, robot_info: dict, extra: dict) -> dict:
@@ -491,6 +522,9 @@ def calibration_record(calibration: Calibration, robot_info: dict, extra: dict) 
             "residual_scale": cal.uncertainty.residual_scale,
             "residuals": cal.fit,
         },
+        "goodness_of_fit": None if cal.goodness is None else cal.goodness.as_dict(),
+        "robust": None if cal.robust is None else cal.robust.as_dict(),
+        "standard_errors_scaled_by": cal.uncertainty.scaled_by,
         "validation": cal.validation,
         "predicted_error": cal.predicted,
         "calibration_qs": cal.problem.measurements.qs.tolist(),
