@@ -247,10 +247,11 @@ class Problem:
     def residuals_and_jacobian(self, x: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """r and dr/dx (analytic, from Pinocchio's kinematic regressor), shape (m,), (m, size)."""
         p = self.parameters(x)
-        poses, J = self.kinematics.poses_and_jacobians(p, self.measurements.qs)
+        qs = self.measurements.qs
+        poses, J = self.kinematics.poses_and_jacobians(p, qs, self.free)  # free columns only
         xi = np.asarray(x, dtype=float)[len(self.free) :]
         e, dp, dxi = self.kind.linearise(poses, J, xi, self._reference)
-        D = np.concatenate([dp[:, :, list(self.free)], dxi], axis=2)
+        D = np.concatenate([dp, dxi], axis=2)
         w = self._weights(len(e))
         r, J = e.ravel() * w, D.reshape(-1, self.size) * w[:, None]
         if self.prior is None:

@@ -62,11 +62,19 @@ class Kinematics:
         return PoseStack(self._placements(qs))
 
     def poses_and_jacobians(
-        self, p: npt.ArrayLike, qs: npt.ArrayLike
+        self, p: npt.ArrayLike, qs: npt.ArrayLike, columns: Sequence[int] | None = None
     ) -> tuple[PoseStack, np.ndarray]:
-        """Camera poses and their LOCAL Jacobians d oMt / dp, shape (N, 6, n)."""
+        """Camera poses and their LOCAL Jacobians d oMt / dp, shape (N, 6, n).
+
+        Args:
+            p: Parameter errors, shape (n_params,).
+            qs: Configurations, shape (N, nq).
+            columns: Only these parameters' columns (n = len(columns)); None for all.
+        """
         self.error_model.write(self.model, p)
         G = self.error_model.placement_jacobian(p)
+        if columns is not None:
+            G = G[:, list(columns)]  # before the product: it then costs n / n_params
         G_joints, G_camera = G[:-6], G[-6:]
         qs = np.asarray(qs, dtype=float)
         regressors = self._regressors(qs)
