@@ -138,6 +138,7 @@ def test_ctrl_c_stops_cleanly_and_writes_nothing(tmp_path):
             break
         seen += chunk
     assert b"PSO" in seen, seen.decode(errors="replace")
+    assert proc.poll() is None, "the demo ended before it could be interrupted"
     proc.send_signal(signal.SIGINT)
     _, rest = proc.communicate(timeout=60)
     assert proc.returncode == 130
