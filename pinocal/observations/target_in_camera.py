@@ -59,7 +59,7 @@ def relative_measurements(
 
 
 def relative_residuals(
-    poses: list[pin.SE3], measured: list[pin.SE3], index: list[tuple[int, int]]
+    poses: Sequence[pin.SE3], measured: list[pin.SE3], index: list[tuple[int, int]]
 ) -> np.ndarray:
     """Errors log6(dT^-1 dT^meas) of each pair, shape (len(index), 6)."""
     return np.array(

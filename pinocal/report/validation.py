@@ -12,6 +12,7 @@ Position error is |p_true - p_model| [mm]; orientation error |log3(R_true^T R_mo
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -57,7 +58,9 @@ def _rms(values: np.ndarray) -> float:
     return float(np.sqrt(np.mean(values**2)))
 
 
-def pose_errors(true: list[pin.SE3], model: list[pin.SE3]) -> tuple[np.ndarray, np.ndarray]:
+def pose_errors(
+    true: Sequence[pin.SE3], model: Sequence[pin.SE3]
+) -> tuple[np.ndarray, np.ndarray]:
     """Per-pose position [m] and orientation [rad] errors, shapes (N,), (N,)."""
     position = np.array(
         [np.linalg.norm(a.translation - b.translation) for a, b in zip(true, model, strict=True)]
@@ -71,7 +74,7 @@ def pose_errors(true: list[pin.SE3], model: list[pin.SE3]) -> tuple[np.ndarray, 
     return position, orientation
 
 
-def relative_poses(poses: list[pin.SE3]) -> list[pin.SE3]:
+def relative_poses(poses: Sequence[pin.SE3]) -> list[pin.SE3]:
     """oMt_k^-1 oMt_l for every pair k < l."""
     return [poses[k].actInv(poses[l]) for k in range(len(poses)) for l in range(k + 1, len(poses))]
 
