@@ -65,7 +65,8 @@ def calibratable_robots() -> dict[str, tuple[str, ...]]:
 
     from pinocal.model.robot import EMBEDDED
 
-    arms, short = [], []
+    arms: list[str] = []
+    short: list[str] = []
     for name in robots_loader.ROBOTS:
         path = example_robot_path(name)
         if path is None:

@@ -20,6 +20,7 @@ import math
 import re
 import xml.etree.ElementTree as ET
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 import pinocchio as pin
@@ -90,12 +91,13 @@ def _read(path: Path) -> str:
 
 def _joint_origins(text: str, path: Path) -> dict[str, pin.SE3]:
     """The origin of every URDF joint, {name: O_j} (identity where there is no ``<origin>``)."""
-    out = {}
+    out: dict[str, pin.SE3] = {}
     for joint in ET.fromstring(text.encode("utf-8")).findall("joint"):  # not <transmission>'s
         origin = joint.find("origin")
         xyz = _floats(origin, "xyz", path) if origin is not None else np.zeros(3)
         rpy = _floats(origin, "rpy", path) if origin is not None else np.zeros(3)
-        out[joint.get("name")] = pin.SE3(pin.rpy.rpyToMatrix(*rpy), xyz)
+        name = cast(str, joint.get("name"))  # a URDF <joint> has a name (URDF schema)
+        out[name] = pin.SE3(pin.rpy.rpyToMatrix(*rpy), xyz)
     return out
 
 
@@ -123,6 +125,7 @@ def _correct(text: str, joint: str, origins: dict[str, pin.SE3], correction: pin
     tag = next((m for m in tags if not _in_comment(body, m.start())), None)
     if tag is None:  # no <origin>: identity; insert one as the joint's first child
         opening = re.match(r"<joint\b[^>]*>", body)
+        assert opening is not None  # body is the span of a <joint ...> element
         indent = _child_indent(body, text, start)
         origin = f'{indent}<origin xyz="{_xyz(new)}" rpy="{_rpy(new, np.zeros(3))}"/>'
         body = body[: opening.end()] + _newline(text) + origin + body[opening.end() :]

@@ -116,7 +116,7 @@ def parameter_rows(
 
 def per_configuration_arrays(comparison: dict) -> dict[str, dict[str, tuple]]:
     """{model: {view: (position [m], orientation [rad])}} of a ``truth_comparison`` record."""
-    out = {}
+    out: dict[str, dict[str, tuple]] = {}
     for label, by_view in comparison["per_configuration"].items():
         out[label] = {}
         for view, pairs in by_view.items():
