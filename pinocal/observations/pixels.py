@@ -90,6 +90,7 @@ class Pixels(ObservationKind):
         xi = np.asarray(xi, dtype=float)
         nuisance = self.nuisance(xi, reference)
         m, W = self.measurements, nuisance.frame
+        assert W is not None  # the absolute formulation estimates the fixed frame
         X = self._camera_points(poses, W)
         uv, dX, dK = project_with_jacobians(_intrinsics(nuisance), X)
         M = len(m.config)

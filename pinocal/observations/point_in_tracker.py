@@ -68,6 +68,7 @@ class PointInTracker(ObservationKind):
         xi = np.asarray(xi, dtype=float)
         nuisance = self.nuisance(xi, reference)
         m, W = self.measurements, nuisance.frame
+        assert W is not None  # the absolute formulation estimates the fixed frame
         y = self._model_points(poses, nuisance)
         M = len(m.config)
         # Per entry r = (k, i): d(oMw^-1 oMf_k p_i) = R_r (v - p_i x w), R_r = R_w^T R_k.
@@ -129,6 +130,7 @@ def model_points(
 ) -> np.ndarray:
     """Marker positions ``oMw^-1 oMf_k p_i`` in the tracker frame of entries (k, i), (M, 3) [m]."""
     W, p = nuisance.frame, nuisance.points
+    assert W is not None  # the absolute formulation estimates the fixed frame
     out = [W.actInv(poses[k].act(p[i])) for k, i in zip(config, point, strict=True)]
     return np.array(out).reshape(-1, 3)
 

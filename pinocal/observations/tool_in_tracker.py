@@ -83,6 +83,7 @@ class ToolInTracker(ObservationKind):
     def _errors_loop(self, poses: Sequence[pin.SE3], nuisance: Nuisance) -> np.ndarray:
         """:meth:`errors`, one configuration at a time (the reference)."""
         oMw = nuisance.frame
+        assert oMw is not None  # the absolute formulation estimates the fixed frame
         return np.array(
             [
                 pin.log6(self.measurements.pose(k).actInv(oMw.actInv(T))).vector
@@ -96,6 +97,7 @@ class ToolInTracker(ObservationKind):
         """:meth:`linearise`, one configuration at a time (the reference)."""
         xi = np.asarray(xi, dtype=float)
         oMw = self.nuisance(xi, reference).frame
+        assert oMw is not None  # the absolute formulation estimates the fixed frame
         N = len(poses)
         e, dp, dw = np.empty((N, 6)), np.empty_like(jacobians), np.empty((N, 6, 6))
         for k, T in enumerate(poses):
@@ -110,7 +112,9 @@ class ToolInTracker(ObservationKind):
     def measure(
         self, qs: np.ndarray | None, poses: Sequence[pin.SE3], nuisance: Nuisance
     ) -> Measurements:
-        wMf = np.array([nuisance.frame.actInv(T).homogeneous for T in poses])
+        oMw = nuisance.frame
+        assert oMw is not None  # the absolute formulation estimates the fixed frame
+        wMf = np.array([oMw.actInv(T).homogeneous for T in poses])
         qs = self.qs if qs is None else np.asarray(qs, dtype=float)
         return Measurements(qs, wMf, np.ones(len(wMf), dtype=int), self.measurements.joint_names)
 
@@ -118,11 +122,13 @@ class ToolInTracker(ObservationKind):
         return self.noise_blocks(poses, nuisance).dense()
 
     def noise_blocks(self, poses: Sequence[pin.SE3], nuisance: Nuisance) -> NoiseBlocks:
+        oMw = nuisance.frame
+        assert oMw is not None  # the absolute formulation estimates the fixed frame
         N = len(self)
         blocks = np.empty((N, 1, 6, 6))
         for k, T in enumerate(poses):
             M = self.measurements.pose(k)
-            blocks[k, 0] = pose_noise_block(M.actInv(nuisance.frame.actInv(T)), M)
+            blocks[k, 0] = pose_noise_block(M.actInv(oMw.actInv(T)), M)
         return NoiseBlocks(blocks, np.arange(N)[:, None], N)
 
     def noise_variances(self, sigma_position: float, sigma_angle: float) -> np.ndarray:
