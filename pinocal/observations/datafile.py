@@ -71,10 +71,10 @@ def parse_measurements(
     if "\x00" in text:
         raise InvalidInput(f"{source}: contains NUL bytes; not a CSV text file")
     try:
-        rows = list(csv.reader(io.StringIO(text)))
+        lines = list(csv.reader(io.StringIO(text)))
     except csv.Error as exc:
         raise InvalidInput(f"{source}: not a valid CSV file ({exc})") from exc
-    rows = [(n, row) for n, row in enumerate(rows, start=1) if any(c.strip() for c in row)]
+    rows = [(n, row) for n, row in enumerate(lines, start=1) if any(c.strip() for c in row)]
     if not rows:
         raise InvalidInput(f"{source}: empty file; expected a header line")
     columns = _columns(rows[0][1], robot, source, POINT_COLUMNS if points else POSE_COLUMNS)
