@@ -12,7 +12,7 @@ Position error is |p_true - p_model| [mm]; orientation error |log3(R_true^T R_mo
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -93,7 +93,7 @@ def view_errors(
 def models_view_errors(
     error_model: ErrorModel,
     p_true: npt.ArrayLike,
-    models: dict[str, npt.ArrayLike],
+    models: Mapping[str, npt.ArrayLike],
     qs: npt.ArrayLike,
     free: tuple[int, ...],
 ) -> dict[str, dict[str, tuple[np.ndarray, np.ndarray]]]:

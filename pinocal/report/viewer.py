@@ -787,9 +787,9 @@ def _draw_error_markers(
 
 def scene_bounds(scene: CalibrationScene) -> tuple[np.ndarray, float]:
     """Centre [m] and radius [m] of the base, the fixed frame and the measured-frame poses."""
-    points = [np.zeros(3), scene.fixed_frame.translation]
-    points += list(tool_positions(scene.arm, scene.calibration_qs))
-    points = np.array(points)
+    listed = [np.zeros(3), scene.fixed_frame.translation]
+    listed += list(tool_positions(scene.arm, scene.calibration_qs))
+    points = np.array(listed)
     low, high = points.min(axis=0), points.max(axis=0)
     return (low + high) / 2, float(np.linalg.norm(high - low) / 2) + 0.3
 
