@@ -2,7 +2,7 @@
 
 One process, the same simulated data for every contender, median wall time of ``--runs`` runs
 (time.perf_counter), and next to each time the accuracy it bought: the ``aligned`` reference error
-(SPEC section 3) at 20 independent reference configurations, max position [mm] / max orientation
+(the truth in the identifiable parameters) at 20 independent reference configurations, max position [mm] / max orientation
 [mrad]. Rows:
 
 - the paper's PSO (23 particles x 500 iterations) on paper case 2, evaluated by pinocal's batched
@@ -623,7 +623,7 @@ def header(runs: int) -> str:
         f"Median of {runs} runs (the per-particle and pyswarms-per-particle rows: see `runs`). "
         "Ratio: time / time of the first row of its group. Accuracy: median over the runs of the "
         "max reference errors at 20 independent configurations, aligned and relative views "
-        "(SPEC section 3)."
+        "(the 'kinds' rows: held-out RMS in the sensor frame)."
     )
 
 
