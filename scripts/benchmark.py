@@ -2,8 +2,8 @@
 
 One process, the same simulated data for every contender, median wall time of ``--runs`` runs
 (time.perf_counter), and next to each time the accuracy it bought: the ``aligned`` reference error
-(the truth in the identifiable parameters) at 20 independent reference configurations, max position [mm] / max orientation
-[mrad]. Rows:
+(the truth in the identifiable parameters) at 20 independent reference configurations, max
+position [mm] / max orientation [mrad]. Rows:
 
 - the paper's PSO (23 particles x 500 iterations) on paper case 2, evaluated by pinocal's batched
   cost (numba kernels, and the numpy fallback), by the per-particle Pinocchio reference, and by
