@@ -21,6 +21,7 @@ from __future__ import annotations
 import logging
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 
@@ -196,7 +197,8 @@ def cross_validated(
     folds: list[np.ndarray],
 ) -> tuple[dict, int]:
     """Pooled held-out errors of a candidate over the folds, and its estimated count (all data)."""
-    positions, orientations = [], []
+    positions: list[np.ndarray] = []
+    orientations: list[np.ndarray] = []
     n = len(measurements)
     for test in folds:
         train = np.setdiff1d(np.arange(n), test)
@@ -204,7 +206,8 @@ def cross_validated(
             robot, candidate, measurements.subset(train), observation, formulation, noise
         )
         p, o = held_out(problem, x, measurements.subset(test))
-        positions.append(p), orientations.append(o)
+        positions.append(p)
+        orientations.append(o)
     stats = _pooled(np.concatenate(positions), np.concatenate(orientations), default_kw(noise))
     return stats, len(problem.free)
 
@@ -240,18 +243,23 @@ def select(
     """
     if k is None and not sessions:
         raise InvalidInput("model selection needs held-out data: --cv K or --validate FILE...")
-    folds = kfold(len(measurements), k, rng) if k is not None else None
+    folds: list[np.ndarray] | None = None
+    if k is not None:
+        assert rng is not None, "K folds need a generator (rng)"
+        folds = kfold(len(measurements), k, rng)
     k_w = default_kw(noise)
     rows = []
     for candidate in candidates:
-        per_session, pooled = {}, ([], [])
+        per_session: dict[str, dict] = {}
+        pooled: tuple[list[np.ndarray], list[np.ndarray]] = ([], [])
         problem, x = fit(robot, candidate, measurements, observation, formulation, noise)
         if candidate.prior is not None and not _constrains(problem):
             continue  # the prior has no tolerance for this level: the same row as without
         for label, data in sessions:
             p, o = held_out(problem, x, data)
             per_session[label] = _pooled(p, o, k_w)
-            pooled[0].append(p), pooled[1].append(o)
+            pooled[0].append(p)
+            pooled[1].append(o)
         n_estimated = len(problem.free)
         if folds is not None:
             stats, _ = cross_validated(
@@ -318,18 +326,20 @@ def concatenate(sessions: Sequence[Data]) -> Data:
         raise InvalidInput("--validate files must all be of the --observation kind")
     qs = np.concatenate([s.qs for s in sessions])
     if isinstance(first, Measurements):
-        tMc = np.concatenate([s.tMc for s in sessions])
-        reps = np.concatenate([s.repetitions for s in sessions])
+        poses = cast(Sequence[Measurements], sessions)  # all of first's type (checked above)
+        tMc = np.concatenate([s.tMc for s in poses])
+        reps = np.concatenate([s.repetitions for s in poses])
         return Measurements(qs, tMc, reps, first.joint_names)
-    if any(s.point_ids != first.point_ids for s in sessions):
+    markers = cast(Sequence[PointMeasurements], sessions)  # all of first's type (checked above)
+    if any(s.point_ids != first.point_ids for s in markers):
         raise InvalidInput("--validate marker files must list the same markers")
     offsets = np.cumsum([0] + [len(s) for s in sessions[:-1]])
     return PointMeasurements(
         qs,
-        np.concatenate([s.config + o for s, o in zip(sessions, offsets, strict=True)]),
-        np.concatenate([s.point for s in sessions]),
-        np.concatenate([s.xyz for s in sessions]),
-        np.concatenate([s.repetitions for s in sessions]),
+        np.concatenate([s.config + o for s, o in zip(markers, offsets, strict=True)]),
+        np.concatenate([s.point for s in markers]),
+        np.concatenate([s.xyz for s in markers]),
+        np.concatenate([s.repetitions for s in markers]),
         first.joint_names,
         first.point_ids,
     )
