@@ -33,7 +33,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 import numpy.typing as npt
@@ -51,6 +51,7 @@ from pinocal.progress import stage
 
 if TYPE_CHECKING:
     from pinocal.fit.problem import Problem
+    from pinocal.observations.measurements import Measurements
 
 logger = logging.getLogger(__name__)
 
@@ -435,6 +436,11 @@ class _Compiled:
             problem.measurements.qs, chain.q_index, chain.revolute, chain.unbounded
         )
         plate = problem.formulation == "plate"
+        oMc0 = None
+        if plate:
+            frame = problem._oMc0
+            assert frame is not None  # the plate formulation estimates the fixed frame
+            oMc0 = np.ascontiguousarray(frame.homogeneous)
         return cls(
             kernels,
             np.ascontiguousarray(problem.p0, dtype=float),
@@ -444,7 +450,7 @@ class _Compiled:
             None if trivial else np.ascontiguousarray(chain.Q[:, :3, :3]),
             motion,
             revolute,
-            np.ascontiguousarray(problem._oMc0.homogeneous) if plate else None,
+            oMc0,
             np.ascontiguousarray(np.moveaxis(measured[:, :3], 0, -1)),
         )
 
@@ -499,7 +505,7 @@ def _compiled_placements(
     return other
 
 
-def _compile_message(kernel: Callable) -> str:
+def _compile_message(kernel: Any) -> str:  # a numba Dispatcher (numba ships no stubs)
     """What the first call of a numba kernel in this process will do: compile, or load."""
     try:
         cached = Path(kernel._cache._cache_file._index_path).is_file()  # numba internals
@@ -529,7 +535,8 @@ class BatchCost:
             raise InvalidInput(f"engine must be one of {ENGINES}, got {engine!r}")
         self.problem = problem
         self.chain = Chain.of(problem.error_model.robot)
-        measurements = problem.measurements
+        # BatchCost serves the target-in-camera kind only (Problem.costs): pose measurements
+        measurements = cast("Measurements", problem.measurements)
         self.motions = Motions.of(self.chain, measurements.qs)
         n = len(measurements)
         if problem.formulation == "plate":
@@ -539,6 +546,8 @@ class BatchCost:
             tMc = measurements.tMc
             self.measured = tMc[index[:, 0]] @ inverse(tMc[index[:, 1]])  # (M, 4, 4)
             self.pairs = np.ascontiguousarray(index[:, 0]), np.ascontiguousarray(index[:, 1])
+            self.k: slice | np.ndarray
+            self.l: slice | np.ndarray
             if problem.formulation == "adjacent":  # slices are views: no copies per call
                 self.k, self.l = slice(0, n - 1), slice(1, n)
             else:
@@ -569,8 +578,10 @@ class BatchCost:
     def _compiled_costs(self, xs: np.ndarray) -> np.ndarray:
         """Steps 1-4 in :mod:`pinocal.model.batch_numba`; particles whose errors turn by ~pi (which
         ``pin.log3`` handles, not the kernels) are recomputed in numpy."""
-        main = self._kernels.plate_costs if self._compiled.oMc0 is not None else None
-        main = main or self._kernels.relative_costs
+        kernels = self._kernels
+        assert kernels is not None  # only called with the numba engine
+        main = kernels.plate_costs if self._compiled.oMc0 is not None else None
+        main = main or kernels.relative_costs
         if not main.signatures:  # seconds, once per process: say so rather than show an ETA
             with stage(_compile_message(main)):
                 return self._run_kernels(xs)
@@ -578,6 +589,7 @@ class BatchCost:
 
     def _run_kernels(self, xs: np.ndarray) -> np.ndarray:
         c, kernels = self._compiled, self._kernels
+        assert kernels is not None  # only called with the numba engine
         placed = c.chain_placements(c.placements(c.parameters(xs)))
         out, near_pi = np.empty(len(xs)), np.zeros(len(xs), dtype=np.bool_)
         if self.problem.formulation == "plate":
@@ -614,7 +626,9 @@ class BatchCost:
 
     def _plate_poses(self, xs: np.ndarray) -> np.ndarray:
         """Plate poses ``oMc0 exp6(xi)`` of each row of xs (plate formulation), (P, 4, 4) [m]."""
-        return self.problem._oMc0.homogeneous @ exp6(xs[:, len(self.problem.free) :])
+        oMc0 = self.problem._oMc0
+        assert oMc0 is not None  # the plate formulation estimates the fixed frame
+        return oMc0.homogeneous @ exp6(xs[:, len(self.problem.free) :])
 
     def _check(self, xs: npt.ArrayLike) -> np.ndarray:
         xs = np.asarray(xs, dtype=float)
