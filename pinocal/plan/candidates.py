@@ -273,9 +273,9 @@ class CollisionChecker:
         """Without geometry: joint origins (below the first) and the measured frame, as points."""
         pin.forwardKinematics(self.model, self.data, q)
         pin.updateFramePlacements(self.model, self.data)
-        points = [self.data.oMi[j].translation for j in range(2, self.model.njoints)]
-        points.append(self.data.oMf[self.robot.camera_frame_id].translation)
-        points = np.array(points)
+        origins = [self.data.oMi[j].translation for j in range(2, self.model.njoints)]
+        origins.append(self.data.oMf[self.robot.camera_frame_id].translation)
+        points = np.array(origins)
         floor = self.setup.floor
         if floor is not None and np.any(points[:, 2] < floor + self.setup.clearance):
             return False
@@ -407,7 +407,7 @@ def candidate_pool(
         parents = np.array(pool.found)[rng.integers(len(pool.found), size=batch)]
         pool.offer(_steps(robot, parents, rng, step), n)
     if len(pool.found) < n:
-        worst = max(pool.rejected, key=pool.rejected.get)
+        worst = max(pool.rejected, key=lambda test: pool.rejected[test])
         raise InvalidInput(
             f"found only {len(pool.found)} of {n} safe configurations that see the target in "
             f"{pool.tried} tries (most rejected: {worst}, {pool.rejected}); move the target "

@@ -69,8 +69,9 @@ def weight(criterion: str, d: int, n_params: int, W: np.ndarray | None) -> np.nd
         return a_weight(d, n_params)
     if criterion != "pose":
         return None
-    if W is None or np.shape(W) != (d, d):
-        raise InvalidInput(f"the pose criterion needs a ({d}, {d}) weight W, got {np.shape(W)}")
+    shape = () if W is None else np.shape(W)  # np.shape(None) == ()
+    if W is None or shape != (d, d):
+        raise InvalidInput(f"the pose criterion needs a ({d}, {d}) weight W, got {shape}")
     return np.asarray(W, dtype=float)
 
 

@@ -130,7 +130,8 @@ def raw_blocks(
     Raises:
         InvalidInput: Fewer than 8 configurations (from the kind, if it cannot place its frame).
     """
-    out, names = [], ()
+    out: list[np.ndarray] = []
+    names: tuple[str, ...] = ()
     for part in _chunks(len(qs)):
         measurements = exact_measurements(error_model, observation, qs[part], nuisance)
         problem = Problem(error_model, measurements, "plate", None, 1.0, None, observation)
