@@ -17,6 +17,7 @@ import re
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -225,7 +226,7 @@ def write_intrinsics(path: str | Path, intrinsics: Intrinsics, name: str = "came
 def from_camera_info(message: object) -> Intrinsics:
     """Intrinsics of a ``sensor_msgs/CameraInfo`` message (ROS 2 ``k, d`` or ROS 1 ``K, D``)."""
 
-    def field(*names: str) -> object:
+    def field(*names: str) -> Any:  # a field of an untyped ROS message
         for n in names:
             if hasattr(message, n):
                 return getattr(message, n)

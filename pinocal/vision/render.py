@@ -56,8 +56,8 @@ def texture(target: Target, ppm: float = 4000.0) -> Texture:
         for i in range(-1, cols):
             for j in range(-1, rows):
                 if (i + j) % 2 == 0:  # the square outside corner 0 is black
-                    c0, r1 = tex.pixel(np.array([i * s, j * s]))
-                    c1, r0 = tex.pixel(np.array([(i + 1) * s, (j + 1) * s]))
+                    c0, r1 = map(float, tex.pixel(np.array([i * s, j * s])))
+                    c1, r0 = map(float, tex.pixel(np.array([(i + 1) * s, (j + 1) * s])))
                     image[int(round(r0 + 0.5)) : int(round(r1 + 0.5)),
                           int(round(c0 + 0.5)) : int(round(c1 + 0.5))] = 0  # fmt: skip
         return tex
@@ -75,7 +75,7 @@ def texture(target: Target, ppm: float = 4000.0) -> Texture:
         radius = int(round(target.marker / 2 * ppm * 16))
         for p in target.points:
             c, r = tex.pixel(p[:2])
-            centre = (int(round(c * 16)), int(round(r * 16)))  # pixel-centre units
+            centre = (int(round(float(c) * 16)), int(round(float(r) * 16)))  # pixel-centre units
             cv2.circle(image, centre, radius, 0, -1, cv2.LINE_AA, shift=4)
         return tex
     raise InvalidInput(

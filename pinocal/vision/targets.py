@@ -20,8 +20,10 @@ target file is JSON, one of:
 from __future__ import annotations
 
 import json
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, cast
 
 import numpy as np
 import numpy.typing as npt
@@ -122,7 +124,7 @@ def points_target(points: dict[int, npt.ArrayLike]) -> Target:
 
 def _grid(value: object, what: str, minimum: int = 2) -> tuple[int, int]:
     try:
-        cols, rows = (int(v) for v in value)  # type: ignore[union-attr]
+        cols, rows = (int(v) for v in cast("Iterable[Any]", value))  # TypeError if not
     except (TypeError, ValueError) as exc:
         raise InvalidInput(f"target: {what} must be [cols, rows], got {value!r}") from exc
     if cols < minimum or rows < minimum:
@@ -197,8 +199,8 @@ def circles(grid: tuple[int, int], spacing: float, diameter: float, asymmetric: 
         raise InvalidInput(
             f"target: diameter ({diameter} m) must be smaller than spacing ({spacing} m)"
         )
-    c, r = np.meshgrid(np.arange(cols), np.arange(rows))
-    c, r = c.ravel(), r.ravel()
+    c_grid, r_grid = np.meshgrid(np.arange(cols), np.arange(rows))
+    c, r = c_grid.ravel(), r_grid.ravel()
     x = (2 * c + r % 2) * spacing if asymmetric else c * spacing
     xyz = np.stack([x, r * spacing, np.zeros(len(c))], axis=1).astype(float)
     return Target(
