@@ -286,7 +286,8 @@ def detect_folder(
     import cv2
 
     names, poses, joint_names, joints = read_joints(joints_file)
-    images, detections = [], []
+    images: list[np.ndarray] = []
+    detections: list[Detection] = []
     for name in names:
         image = cv2.imread(str(Path(folder) / name), cv2.IMREAD_GRAYSCALE)
         if image is None:

@@ -210,7 +210,7 @@ def read_pixels(
 
 def format_pixels(
     joints: np.ndarray,
-    detections: Sequence[tuple[Sequence[int], np.ndarray]],
+    detections: Sequence[tuple[Sequence[int] | np.ndarray, np.ndarray]],
     joint_names: Sequence[str],
     poses: Sequence[int] | None = None,
 ) -> str:
