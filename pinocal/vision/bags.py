@@ -12,11 +12,15 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
 from pinocal.exceptions import InvalidInput, InvalidName
 from pinocal.vision.intrinsics import Intrinsics, from_camera_info
+
+if TYPE_CHECKING:
+    from rosbags.interfaces import Connection
 
 JOINT_STATE = ("sensor_msgs/msg/JointState", "sensor_msgs/JointState")
 IMAGE = ("sensor_msgs/msg/Image", "sensor_msgs/Image")
@@ -62,7 +66,9 @@ def _typestore(path: Path):  # noqa: ANN202 - rosbags type
     return get_typestore(Stores.ROS1_NOETIC if path.suffix == ".bag" else Stores.ROS2_HUMBLE)
 
 
-def _topic(connections: Sequence, types: Sequence[str], name: str | None, what: str) -> object:
+def _topic(
+    connections: Sequence[Connection], types: Sequence[str], name: str | None, what: str
+) -> Connection | None:
     if name is not None:
         match = [c for c in connections if c.topic == name]
         if not match:
@@ -72,13 +78,13 @@ def _topic(connections: Sequence, types: Sequence[str], name: str | None, what: 
     return match[0] if match else None
 
 
-def image_from_message(message: object, msgtype: str) -> np.ndarray:
+def image_from_message(message: Any, msgtype: str) -> np.ndarray:  # a deserialised rosbags msg
     """The pixels of a sensor_msgs Image (mono8/16, bgr8, rgb8) or CompressedImage."""
     import cv2
 
     data = np.asarray(message.data, dtype=np.uint8)
     if msgtype in COMPRESSED:
-        return cv2.imdecode(data, cv2.IMREAD_UNCHANGED)
+        return cast(np.ndarray, cv2.imdecode(data, cv2.IMREAD_UNCHANGED))  # None if undecodable
     h, w, encoding = int(message.height), int(message.width), str(message.encoding)
     rows = data.reshape(h, int(message.step))
     if encoding in ("mono8", "8UC1"):
@@ -134,9 +140,10 @@ def read_bag(
                 + ", ".join(f"{c.topic} ({c.msgtype})" for c in connections)
             )
         names: tuple[str, ...] = ()
-        t_joints, q = [], []
+        t_joints: list[int] = []
+        q: list[np.ndarray] = []
         for _, t, raw in reader.messages(connections=[joints_conn]):
-            message = reader.deserialize(raw, joints_conn.msgtype)
+            message: Any = reader.deserialize(raw, joints_conn.msgtype)  # a JointState
             names = names or tuple(message.name)
             order = [list(message.name).index(n) for n in names]
             t_joints.append(t)
@@ -148,14 +155,16 @@ def read_bag(
                 break
         t_images = [t for _, t, _ in reader.messages(connections=[image_conn])]
         stretches = still_stretches(np.array(t_joints), np.array(q), options)
-        wanted = {}
+        wanted: dict[int, tuple[int, int]] = {}
         times = np.array(t_images)
         for first, last in stretches:
             inside = np.flatnonzero((times >= t_joints[first]) & (times <= t_joints[last]))
             if inside.size:
                 middle = 0.5 * (t_joints[first] + t_joints[last])
                 wanted[int(inside[np.argmin(np.abs(times[inside] - middle))])] = (first, last)
-        images, stamps, joints = [], [], []
+        images: list[np.ndarray] = []
+        stamps: list[int] = []
+        joints: list[np.ndarray] = []
         for index, (_, t, raw) in enumerate(reader.messages(connections=[image_conn])):
             if index in wanted:
                 first, last = wanted[index]
