@@ -69,7 +69,8 @@ def test_noise_free_pixels_calibrate_to_zero_held_out_reprojection(tmp_path, cam
     )
     record = json.loads((out / "calibration.json").read_text())
     assert record["observation"] == "pixels"
-    assert record["validation"]["calibrated"]["pixel_max_px"] < 1e-6
+    held = record["validation"]["calibrated"]
+    assert held["pixel_max_px"] < 1e-6 and held["target_max_mm"] < 1e-6
     assert (out / "camera_info.yaml").is_file() and (out / "ur5_calibrated.urdf").is_file()
 
 

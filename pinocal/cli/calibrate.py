@@ -657,7 +657,13 @@ def _selection_lines(selection: dict | None) -> list[str]:
 
 def _errors_text(nominal: dict, calibrated: dict) -> str:
     if "pixel_rms_px" in calibrated:  # reprojection errors
-        return f"reprojection {nominal['pixel_rms_px']:.3f} -> {calibrated['pixel_rms_px']:.3f} px"
+        text = f"reprojection {nominal['pixel_rms_px']:.3f} -> {calibrated['pixel_rms_px']:.3f} px"
+        if "target_rms_mm" in calibrated:
+            text += (
+                f" (at the target {nominal['target_rms_mm']:.3f} -> "
+                f"{calibrated['target_rms_mm']:.3f} mm)"
+            )
+        return text
     text = f"position {nominal['position_rms_mm']:.3f} -> {calibrated['position_rms_mm']:.3f} mm"
     if "orientation_rms_mrad" in calibrated:
         text += (

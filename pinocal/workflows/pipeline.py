@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, cast
 
@@ -376,9 +377,12 @@ def sensor_errors(
         pixels = np.linalg.norm(kind.errors(poses, nuisance), axis=1)
         config = np.asarray(validation.config)  # type: ignore[union-attr]  # pixel entries
         per_px = [[int(k), float(e)] for k, e in zip(config, pixels, strict=True)]
+        at_target = 1e3 * pixels * _depths(poses, nuisance, validation) / _focal(nuisance)
         return {
             "pixel_rms_px": float(np.sqrt(np.mean(pixels**2))),
             "pixel_max_px": float(pixels.max()),
+            "target_rms_mm": float(np.sqrt(np.mean(at_target**2))),
+            "target_max_mm": float(at_target.max()),
             "per_entry_px": per_px,
         }
     if isinstance(validation, PointMeasurements):
@@ -398,6 +402,22 @@ def sensor_errors(
         [float(a) * 1e3, float(b) * 1e3] for a, b in zip(position, orientation, strict=True)
     ]
     return out
+
+
+def _depths(poses: Sequence[pin.SE3], nuisance: Nuisance, pixels: Any) -> np.ndarray:
+    """Depth [m] of each pixel entry's target point in its camera frame."""
+    oMt = nuisance.frame
+    assert oMt is not None  # the pixels kind always estimates the target pose
+    points = [
+        poses[k].actInv(oMt.act(P)) for k, P in zip(pixels.config, pixels.points, strict=True)
+    ]
+    return np.array([X[2] for X in points])
+
+
+def _focal(nuisance: Nuisance) -> float:
+    """Mean focal length [px] of the intrinsics of a pixels kind's nuisance."""
+    intrinsics = nuisance.intrinsics  # type: ignore[attr-defined]  # PixelNuisance
+    return 0.5 * (intrinsics.fx + intrinsics.fy)
 
 
 def _rms_mm(values: np.ndarray) -> float:
