@@ -128,8 +128,11 @@ def test_demo_is_deterministic_apart_from_timings(tmp_path):
 def test_ctrl_c_stops_cleanly_and_writes_nothing(tmp_path):
     out = tmp_path / "demo"
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+    # A job started in the background of a non-interactive shell (as a CI runner may) inherits
+    # SIGINT ignored, and Python then keeps ignoring it: give the demo a terminal's Ctrl-C.
     proc = subprocess.Popen([sys.executable, "-m", "pinocal.cli", "demo", "--out", str(out)],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env)
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     seen = b""
     deadline = time.monotonic() + 120
     while b"PSO" not in seen and time.monotonic() < deadline:  # wait for the work to start
