@@ -9,6 +9,7 @@ named: ``sensor_msgs/JointState``, ``sensor_msgs/Image`` or ``CompressedImage``,
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -18,6 +19,8 @@ import numpy as np
 
 from pinocal.exceptions import InvalidInput, InvalidName
 from pinocal.vision.intrinsics import Intrinsics, from_camera_info
+
+log = logging.getLogger(__name__)
 
 if TYPE_CHECKING:
     from rosbags.interfaces import Connection
@@ -84,7 +87,10 @@ def image_from_message(message: Any, msgtype: str) -> np.ndarray:  # a deseriali
 
     data = np.asarray(message.data, dtype=np.uint8)
     if msgtype in COMPRESSED:
-        return cast(np.ndarray, cv2.imdecode(data, cv2.IMREAD_UNCHANGED))  # None if undecodable
+        image = cv2.imdecode(data, cv2.IMREAD_UNCHANGED)
+        if image is None:
+            raise InvalidInput(f"a compressed image of type {msgtype} cannot be decoded")
+        return cast(np.ndarray, image)
     h, w, encoding = int(message.height), int(message.width), str(message.encoding)
     rows = data.reshape(h, int(message.step))
     if encoding in ("mono8", "8UC1"):
@@ -168,8 +174,12 @@ def read_bag(
         for index, (_, t, raw) in enumerate(reader.messages(connections=[image_conn])):
             if index in wanted:
                 first, last = wanted[index]
-                images.append(image_from_message(reader.deserialize(raw, image_conn.msgtype),
-                                                 image_conn.msgtype))  # fmt: skip
+                try:
+                    message = reader.deserialize(raw, image_conn.msgtype)
+                    images.append(image_from_message(message, image_conn.msgtype))
+                except InvalidInput as exc:  # one bad image is skipped, not fatal
+                    log.warning("bag %s: image at %d ns skipped: %s", path, int(t), exc)
+                    continue
                 stamps.append(int(t))
                 joints.append(np.mean(q[first : last + 1], axis=0))
     if not images:
