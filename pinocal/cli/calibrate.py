@@ -679,9 +679,12 @@ def _goodness_lines(record: dict) -> list[str]:
     g = record.get("goodness_of_fit")
     if g and g["dof"] > 0 and g["residual_scale"] == g["residual_scale"]:  # not NaN
         assumed = g["assumed_noise"]
+        noise = f"{assumed['sigma_position_mm']:g} mm, {assumed['sigma_angle_deg']:g} deg"
+        if record.get("observation") == "pixels":  # the pixel sigma travels as sigma_position
+            noise = f"{assumed['sigma_position_mm'] / 1e3:g} px"
         text = (
             f"goodness of fit: residual {g['residual_scale']:.3g} x the assumed noise "
-            f"({assumed['sigma_position_mm']:g} mm, {assumed['sigma_angle_deg']:g} deg; "
+            f"({noise}; "
             f"chi2 {g['chi2']:.4g} / {g['dof']} dof, p = {g['p_value']:.2g})"
         )
         if g["estimated_noise"]:
