@@ -71,6 +71,13 @@ class NoiseBlocks:
         """Components of one noise group."""
         return int(self.blocks.shape[3])
 
+    @classmethod
+    def per_row(cls, n_rows: int, dim: int) -> NoiseBlocks:
+        """Errors ``model - measured`` of kinds whose every row is one measured point: row i is
+        minus its own measurement's noise (marker positions, pixel coordinates)."""
+        blocks = np.broadcast_to(-np.eye(dim), (n_rows, 1, dim, dim)).copy()
+        return cls(blocks, np.arange(n_rows)[:, None], n_rows)
+
     def dense(self) -> np.ndarray:
         """The dense Jacobian, shape (n_rows * dim, n_groups * group) (tests, small data)."""
         n_rows, b, dim, g = self.blocks.shape

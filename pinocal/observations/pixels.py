@@ -28,7 +28,13 @@ import numpy.typing as npt
 import pinocchio as pin
 
 from pinocal.exceptions import NotIdentifiable
-from pinocal.observations.base import AXES, Nuisance, ObservationKind, frame_correction
+from pinocal.observations.base import (
+    AXES,
+    NoiseBlocks,
+    Nuisance,
+    ObservationKind,
+    frame_correction,
+)
 from pinocal.observations.measurements import average_poses
 from pinocal.vision.intrinsics import Intrinsics
 from pinocal.vision.pixelfile import PixelMeasurements
@@ -137,7 +143,10 @@ class Pixels(ObservationKind):
         )
 
     def noise_jacobian(self, poses: Sequence[pin.SE3], nuisance: Nuisance) -> np.ndarray:
-        return -np.eye(2 * len(self.measurements.config))
+        return self.noise_blocks(poses, nuisance).dense()
+
+    def noise_blocks(self, poses: Sequence[pin.SE3], nuisance: Nuisance) -> NoiseBlocks:
+        return NoiseBlocks.per_row(len(self.measurements.config), 2)
 
     def noise_variances(self, sigma_position: float, sigma_angle: float) -> np.ndarray:
         """Pixel noise variances [px^2]: ``sigma_position`` is the pixel sigma here [px]."""

@@ -103,9 +103,7 @@ class PointInTracker(ObservationKind):
         return self.noise_blocks(poses, nuisance).dense()
 
     def noise_blocks(self, poses: Sequence[pin.SE3], nuisance: Nuisance) -> NoiseBlocks:
-        M = len(self.measurements.config)
-        blocks = np.broadcast_to(-np.eye(3), (M, 1, 3, 3)).copy()
-        return NoiseBlocks(blocks, np.arange(M)[:, None], M)
+        return NoiseBlocks.per_row(len(self.measurements.config), 3)
 
     def noise_variances(self, sigma_position: float, sigma_angle: float) -> np.ndarray:
         return np.repeat(sigma_position**2 / self.measurements.repetitions, 3)
