@@ -1,9 +1,11 @@
-"""Writing outputs safely: atomic files, and output folders that are never silently reused."""
+"""Files: the numbers of the CSV inputs, and outputs written safely (atomic files, output folders
+that are never silently reused)."""
 
 from __future__ import annotations
 
 import contextlib
 import json
+import math
 import os
 import shutil
 import tempfile
@@ -95,3 +97,21 @@ def check_output_dir(path: str | Path, force: bool = False) -> Path:
             f"{path}: output folder exists and is not empty; use --force to overwrite"
         )
     return path
+
+
+def parse_number(cell: str, column: str, line: int, source: str) -> float:
+    """The finite number in a CSV cell of any pinocal file.
+
+    Raises:
+        InvalidInput: Naming the file, line and column: not a number, or not finite.
+    """
+    cell = cell.strip()
+    try:
+        value = float(cell)
+    except ValueError:
+        raise InvalidInput(
+            f"{source}: line {line}, column {column!r}: {cell[:30]!r} is not a number"
+        ) from None
+    if not math.isfinite(value):
+        raise InvalidInput(f"{source}: line {line}, column {column!r}: {cell!r} is not finite")
+    return value

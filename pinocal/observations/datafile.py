@@ -19,7 +19,6 @@ from __future__ import annotations
 import csv
 import io
 import logging
-import math
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -27,7 +26,7 @@ import numpy as np
 import pinocchio as pin
 
 from pinocal.exceptions import InvalidInput
-from pinocal.io import write_text_atomic
+from pinocal.io import parse_number, write_text_atomic
 from pinocal.model.robot import (
     Robot,
     angles_from_configuration,
@@ -126,16 +125,7 @@ def _values(row: list[str], columns: dict[str, int], line: int, source: str) -> 
     for name, index in columns.items():
         if index >= len(row):
             raise InvalidInput(f"{source}: line {line}: missing value in column {name!r}")
-        cell = row[index].strip()
-        try:
-            value = float(cell)
-        except ValueError:
-            raise InvalidInput(
-                f"{source}: line {line}, column {name!r}: {cell[:30]!r} is not a number"
-            ) from None
-        if not math.isfinite(value):
-            raise InvalidInput(f"{source}: line {line}, column {name!r}: {cell!r} is not finite")
-        out[name] = value
+        out[name] = parse_number(row[index], name, line, source)
     return out
 
 

@@ -11,13 +11,12 @@ from __future__ import annotations
 
 import csv
 import io
-import math
 from pathlib import Path
 
 import numpy as np
 
 from pinocal.exceptions import InvalidInput
-from pinocal.io import write_text_atomic
+from pinocal.io import parse_number, write_text_atomic
 from pinocal.model.robot import (
     Robot,
     angles_from_configuration,
@@ -88,16 +87,7 @@ def parse_plan(text: str, robot: Robot, source: str = "<text>") -> np.ndarray:
 
 
 def _number(row: list[str], column: int, name: str, line: int, source: str) -> float:
-    cell = row[column].strip() if column < len(row) else ""
-    try:
-        value = float(cell)
-    except ValueError:
-        raise InvalidInput(
-            f"{source}: line {line}, column {name!r}: {cell[:30]!r} is not a number"
-        ) from None
-    if not math.isfinite(value):
-        raise InvalidInput(f"{source}: line {line}, column {name!r}: {cell!r} is not finite")
-    return value
+    return parse_number(row[column] if column < len(row) else "", name, line, source)
 
 
 def _check_limits(angles: np.ndarray, robot: Robot, source: str) -> None:

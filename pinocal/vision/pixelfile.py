@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import csv
 import io
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -20,7 +19,7 @@ import numpy as np
 import numpy.typing as npt
 
 from pinocal.exceptions import InvalidInput
-from pinocal.io import write_text_atomic
+from pinocal.io import parse_number, write_text_atomic
 from pinocal.model.robot import (
     Robot,
     angles_from_configuration,
@@ -131,15 +130,7 @@ def _columns(header: list[str], robot: Robot, source: str) -> dict[str, int]:
 def _row(row: list[str], columns: dict[str, int], line: int, source: str) -> dict[str, float]:
     out = {}
     for name, index in columns.items():
-        cell = row[index].strip() if index < len(row) else ""
-        try:
-            value = float(cell)
-        except ValueError:
-            raise InvalidInput(
-                f"{source}: line {line}, column {name!r}: {cell[:30]!r} is not a number"
-            ) from None
-        if not math.isfinite(value):
-            raise InvalidInput(f"{source}: line {line}, column {name!r}: {cell!r} is not finite")
+        value = parse_number(row[index] if index < len(row) else "", name, line, source)
         if name in ("pose", "point") and value != int(value):
             raise InvalidInput(
                 f"{source}: line {line}, column {name!r}: {value} is not an integer id"
