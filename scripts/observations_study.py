@@ -30,7 +30,7 @@ from pinocal.fit.solvers import calibrate
 from pinocal.fit.uncertainty import covariance
 from pinocal.model.error_models import GenericErrorModel
 from pinocal.model.robot import load_robot
-from pinocal.observations.measurements import Measurements, PointMeasurements, average_poses
+from pinocal.observations.measurements import Measurements
 from pinocal.simulation.camera import NoiseModel, Plate
 from pinocal.simulation.sensors import default_tracker, random_markers
 from pinocal.workflows.pipeline import (
@@ -57,25 +57,6 @@ def model_of(robot: str) -> GenericErrorModel:
     return MODELS[robot]
 
 
-def averaged(data) -> Measurements | PointMeasurements:  # noqa: ANN001
-    """The averaged measurements of a simulated data set (as the file reader would give)."""
-    if data.observation == "point-in-tracker":
-        K = len(data.markers)
-        rows = [
-            (k, i, [x for j, x in g if j == i]) for k, g in enumerate(data.raw) for i in range(K)
-        ]
-        return PointMeasurements(
-            data.qs,
-            np.array([k for k, _, _ in rows]),
-            np.array([i for _, i, _ in rows]),
-            np.array([np.mean(v, axis=0) for _, _, v in rows]),
-            np.array([len(v) for _, _, v in rows]),
-            point_ids=tuple(range(K)),
-        )
-    T = np.array([average_poses(g).homogeneous for g in data.raw])
-    return Measurements(data.qs, T, np.array([len(g) for g in data.raw]))
-
-
 def scenario(robot: str, kind: str, seed: int, n: int = 40, reps: int = 1, noise=None):  # noqa: ANN001
     """Calibration and noise-free held-out data of one seeded robot."""
     model = model_of(robot)
@@ -89,7 +70,7 @@ def scenario(robot: str, kind: str, seed: int, n: int = 40, reps: int = 1, noise
     noise = NOISE[kind] if noise is None else noise
     data = simulate_dataset(model, p_true, frame, n, reps, noise, rng, kind, markers)
     held = simulate_dataset(model, p_true, frame, 100, 1, NoiseModel(0, 0), rng, kind, markers)
-    return model, p_true, averaged(data), averaged(held)
+    return model, p_true, data.measurements(), held.measurements()
 
 
 def fit(model, measurements, kind, noise, start="hand-eye"):  # noqa: ANN001, ANN201
@@ -216,8 +197,8 @@ def hand_eye_table() -> None:
             data = simulate_dataset(model, p_true, frame, 40, 1, NOISE[kind], rng, kind)
             held = simulate_dataset(model, p_true, frame, 100, 1, NoiseModel(0, 0), rng, kind)
             for start in ("hand-eye", "nominal"):
-                problem, result = fit(model, averaged(data), kind, NOISE[kind], start)
-                e = sensor_errors(problem, result.x, averaged(held))
+                problem, result = fit(model, data.measurements(), kind, NOISE[kind], start)
+                e = sensor_errors(problem, result.x, held.measurements())
                 print(
                     f"| {kind} | {degrees:.0f} deg | {start} | {result.nit} | {result.success} "
                     f"| {e['position_rms_mm']:.4f} |"

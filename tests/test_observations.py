@@ -14,9 +14,8 @@ from pinocal.model.error_models import GenericErrorModel
 from pinocal.model.kinematics import Kinematics
 from pinocal.model.robot import load_robot
 from pinocal.observations.handeye import hand_eye_B, solve_hand_eye
-from pinocal.observations.measurements import Measurements, PointMeasurements
 from pinocal.observations.point_in_tracker import register_points
-from pinocal.simulation.camera import NoiseModel, Plate, average_poses
+from pinocal.simulation.camera import NoiseModel, Plate
 from pinocal.simulation.sensors import default_tracker, random_markers
 from pinocal.workflows.pipeline import (
     mount_columns,
@@ -36,28 +35,6 @@ def _model(name: str) -> GenericErrorModel:
     return ROBOTS[name]
 
 
-def _measurements(data) -> Measurements | PointMeasurements:  # noqa: ANN001
-    """The averaged measurements of a simulated data set."""
-    if data.observation == "point-in-tracker":
-        config, point, xyz, reps = [], [], [], []
-        K = len(data.markers)
-        for k, group in enumerate(data.raw):
-            for i in range(K):
-                values = [x for j, x in group if j == i]
-                config.append(k), point.append(i), xyz.append(np.mean(values, axis=0))
-                reps.append(len(values))
-        return PointMeasurements(
-            data.qs,
-            np.array(config),
-            np.array(point),
-            np.array(xyz),
-            np.array(reps),
-            point_ids=tuple(range(K)),
-        )
-    T = np.array([average_poses(group).homogeneous for group in data.raw])
-    return Measurements(data.qs, T, np.array([len(g) for g in data.raw]))
-
-
 def _dataset(model, kind, n, rng, noise, p_true, frame, markers=None, repetitions=1):  # noqa: ANN001
     return simulate_dataset(model, p_true, frame, n, repetitions, noise, rng, kind, markers)
 
@@ -71,7 +48,7 @@ def _setup(robot: str, kind: str, seed: int, n: int = 30, noise: NoiseModel | No
     noise = NoiseModel(0.0, 0.0) if noise is None else noise
     data = _dataset(model, kind, n, rng, noise, p_true, frame, markers)
     held = _dataset(model, kind, 100, rng, NoiseModel(0.0, 0.0), p_true, frame, markers)
-    return model, p_true, _measurements(data), _measurements(held)
+    return model, p_true, data.measurements(), held.measurements()
 
 
 @pytest.mark.parametrize("kind", TRACKER_KINDS)
@@ -110,7 +87,7 @@ def test_one_marker_on_the_last_axis_loses_the_rotation_about_it():
         data = _dataset(
             model, "point-in-tracker", 30, rng, NoiseModel(0, 0), model.zeros(), frame, markers
         )
-        problem = Problem(model, _measurements(data), "plate", observation="point-in-tracker")
+        problem = Problem(model, data.measurements(), "plate", observation="point-in-tracker")
         dropped[name] = set(analyse(consistent_problem(problem)).dropped)
         assert {f"tool0_mount.{c}" for c in ("tx", "ty", "tz", "rx", "ry", "rz")} <= dropped[name]
     assert len(dropped["one"]) > len(dropped["three"]), dropped
@@ -125,7 +102,7 @@ def test_register_points_recovers_the_tracker_and_markers_exactly():
         model, "point-in-tracker", 10, rng, NoiseModel(0, 0), model.zeros(), frame, markers
     )
     poses = Kinematics(model).poses(model.zeros(), data.qs)
-    found = register_points(_measurements(data), poses)
+    found = register_points(data.measurements(), poses)
     assert np.linalg.norm(pin.log6(found.frame.actInv(frame.oMc)).vector) < 1e-9
     np.testing.assert_allclose(found.points, markers, atol=1e-9)
 
@@ -142,7 +119,7 @@ def test_hand_eye_solves_the_noise_free_equation(kind):
         frame = Plate(pin.SE3(np.eye(3), np.array([0.5, 0.0, 0.0])))
     qs = rng.uniform(-2.0, 2.0, (8, 6))
     data = simulate_dataset(model, p_true, frame, 8, 1, NoiseModel(0, 0), rng, kind, qs=qs)
-    measurements = _measurements(data)
+    measurements = data.measurements()
     A = Kinematics(model).poses(model.zeros(), measurements.qs)
     X, Z = solve_hand_eye(A, hand_eye_B(kind, measurements))
     assert np.linalg.norm(pin.log6(X.actInv(mount)).vector) < 1e-8
@@ -167,7 +144,7 @@ def test_hand_eye_start_reaches_the_optimum_of_a_start_at_the_truth(kind, degree
         frame = Plate(default_tracker(model.robot, rng))
     data = simulate_dataset(model, p_true, frame, 30, 1, NoiseModel(), rng, kind)
     new_qs = simulate_dataset(model, p_true, frame, 20, 1, NoiseModel(), rng, kind).qs
-    measurements = _measurements(data)
+    measurements = data.measurements()
     p_guess = start_parameters(model, measurements, kind, "hand-eye")
     off = pin.exp6(p_guess[columns]).actInv(pin.exp6(p_true[columns]))
     assert np.linalg.norm(pin.log6(off).vector) < 0.1  # within tens of mrad, not pi

@@ -140,6 +140,26 @@ class SimulatedData:
     observation: str = "target-in-camera"
     markers: np.ndarray | None = None
 
+    def measurements(self) -> Measurements | PointMeasurements:
+        """The averaged measurements, as the file reader gives them (poses on SE(3))."""
+        if self.observation == "point-in-tracker":
+            K = 0 if self.markers is None else len(self.markers)
+            rows = [
+                (k, i, [x for j, x in group if j == i])
+                for k, group in enumerate(self.raw)
+                for i in range(K)
+            ]
+            return PointMeasurements(
+                self.qs,
+                np.array([k for k, _, _ in rows], dtype=int),
+                np.array([i for _, i, _ in rows], dtype=int),
+                np.array([np.mean(v, axis=0) for _, _, v in rows]).reshape(-1, 3),
+                np.array([len(v) for _, _, v in rows], dtype=int),
+                point_ids=tuple(range(K)),
+            )
+        T = np.array([average_poses(group).homogeneous for group in self.raw])
+        return Measurements(self.qs, T, np.array([len(group) for group in self.raw]))
+
 
 def simulate_dataset(
     model: ErrorModel,
