@@ -3,19 +3,27 @@
 One process, the same simulated data for every contender, median wall time of ``--runs`` runs
 (time.perf_counter), and next to each time the accuracy it bought: the ``aligned`` reference error
 (the truth in the identifiable parameters) at 20 independent reference configurations, max
-position [mm] / max orientation [mrad]. Rows:
+position [mm] / max orientation [mrad]. Every row's data comes from explicit seeds
+(``np.random.default_rng``). Rows:
 
 - the paper's PSO (23 particles x 500 iterations) on paper case 2, evaluated by pinocal's batched
-  cost (numba kernels, and the numpy fallback), by the per-particle Pinocchio reference, and by
-  pyswarms' GlobalBestPSO;
+  cost (numba kernels, and the numpy fallback) and by the per-particle Pinocchio reference; and
+  pyswarms' GlobalBestPSO with the same settings, given a numpy cost vectorised over particles
+  (its intended use, the headline comparison), the per-particle cost, and pinocal's batched cost;
 - Levenberg-Marquardt with pinocal's analytic Jacobian vs scipy ``least_squares`` with a
-  finite-difference Jacobian, and vs FIGAROH (absolute poses with an estimated base);
-- scaling with the number of calibration configurations and with 6 vs 7 joints.
+  finite-difference Jacobian (method 'lm'), scipy ``least_squares`` given pinocal's analytic
+  Jacobian (methods 'lm' and 'trf'), and vs FIGAROH (absolute poses with an estimated base);
+- LM per observation kind on the ur5 (scripts/observations_study.py's seeded scenarios);
+- scaling with the number of calibration configurations and with 6 vs 7 joints (``--skip-scaling``
+  leaves them out);
+- end-to-end commands timed as processes (scripts/startup.py's helpers): ``pinocal calibrate`` on
+  ur5 40 x 10 with and without ``--no-report``, ``pinocal simulate`` of that file, ``pinocal demo``
+  (``--skip-cli`` leaves them out).
 
 Usage::
 
-    python scripts/benchmark.py [--runs 5] [--markdown scripts/benchmark_results.md]
-        [--readme README.md]
+    python scripts/benchmark.py [--runs 5] [--reference-runs 5] [--skip-scaling] [--skip-cli]
+        [--markdown scripts/benchmark_results.md] [--readme README.md]
 
 pyswarms and FIGAROH are optional (``pip install pinocal[bench]``, ``pip install figaroh``); a
 missing one is reported as such.
@@ -30,6 +38,7 @@ import logging
 import os
 import platform
 import statistics
+import subprocess
 import sys
 import tempfile
 import time
@@ -62,14 +71,18 @@ from pinocal.simulation.scenario import paper_scenario
 START, END = "<!-- benchmark:start -->", "<!-- benchmark:end -->"
 NOTES = """\
 How to read it:
-- All rows use the same simulated measurements (space arm, paper case 2: 40 configurations x 10
-  repetitions, seed 2) and the same cost, H = sum |dp|^2 + k_w |delta|^2 (adjacent pairs); the
-  "absolute poses" rows use the same data with the plate pose estimated (FIGAROH: base and tool).
-- "Per-particle" is pinocal's reference cost: one Pinocchio forward kinematics and one pin.log6
-  per configuration and particle (~0.2 ms per particle here; rebuilding the model per evaluation
-  costs about the same, Pinocchio's model copy is cheap), so 11,500 evaluations take seconds, not
-  tens of seconds. pyswarms' own swarm update is cheap (the row with the batched cost): its time is
-  mostly the cost it is handed, which is what separates pinocal from pyswarms.
+- The PSO and LM rows use the same simulated measurements (space arm, paper case 2: 40
+  configurations x 10 repetitions, seed 2) and the same cost, H = sum |dp|^2 + k_w |delta|^2
+  (adjacent pairs); the "absolute poses" rows use the same data with the plate pose estimated
+  (FIGAROH: base and tool). Every data set is drawn from explicit seeds (np.random.default_rng):
+  the ur5 / panda scaling rows (seed 3), the 'kinds' rows (seed 400), the CLI rows (--seed 0).
+- The headline PSO comparison is pyswarms given a numpy cost vectorised over particles, the use
+  its API invites (pinocal's own numpy batched cost, so the cost is as fast as the numpy-fallback
+  row): it separates pinocal's compiled cost from a good numpy one. "Per-particle" is pinocal's
+  reference cost: one Pinocchio forward kinematics and one pin.log6 per configuration and particle
+  (~0.2 ms per particle here), so 11,500 evaluations take seconds; pyswarms handed it is as slow
+  as pinocal handed it, which says the cost dominates, not that pinocal's optimiser is faster.
+  pyswarms' own swarm update is cheap (the row with pinocal's batched cost).
 - The batched cost runs as numba kernels (pinocal.model.batch_numba: placements, forward kinematics,
   SE(3) logs and the weighted sum in one compiled pass, serial); they are compiled on first use
   and cached on disk, and every row's untimed warm-up run absorbs that. The numpy row is the
@@ -77,16 +90,26 @@ How to read it:
   run) before its timed runs: right after the first call, PSO runs are ~1.5x slower for ~0.3 s.
   The "N=40" scaling row is the same problem as the first PSO row, timed later. On this shared
   2-core VM the first row's median has ranged from 0.045 to 0.078 s between invocations of this
-  script minutes apart (pyswarms per-particle 2.9-3.9 s), i.e. 45x to 74x: the 50x target is met
-  when the machine is quiet, not in every run.
-- pyswarms draws from numpy's global generator (seeded per run here), pinocal from an explicit
-  Generator, so their swarms differ; the accuracy columns show the paper's PSO settings are far from
-  the least-squares optimum whichever implementation runs them.
+  script minutes apart, so every ratio to it moves by as much.
+- pyswarms' initial swarm comes from np.random.default_rng(seed) here, but it draws its velocities
+  and its r1, r2 from numpy's global generator (np.random.seed(seed) per run), pinocal from an
+  explicit Generator, so their swarms differ; the accuracy columns show the paper's PSO settings
+  are far from the least-squares optimum whichever implementation runs them.
+- scipy least_squares with pinocal's analytic Jacobian: fun = Problem.residuals, jac = the
+  Jacobian of Problem.residuals_and_jacobian (residuals recomputed, as a user would write it),
+  scipy's default tolerances; it isolates pinocal's LM loop from its residual and Jacobian code.
 - FIGAROH: its own scipy least_squares(method="lm") with finite differences on its own cost
   (calc_updated_fkm + SE(3) log residuals, position weight 1, orientation weight sqrt(k_w)), after
   its own QR parameter selection (time given in the note, not in the median). Its poses live in
   the plate frame, so its aligned figure takes the best rigid fit to the true base (generous); the
   relative view needs no gauge and compares like with like.
+- CLI rows: each command run as a process (`python -m pinocal.cli ...`, the same main() as the
+  `pinocal` console script) by scripts/startup.py's helpers, wall time from start to exit, one
+  untimed run first, then the median of the runs. What was run: `pinocal simulate --robot ur5
+  --n-poses 40 --repetitions 10 --seed 0 --out ur5.csv` (once, untimed), then `pinocal calibrate
+  --robot ur5 --data ur5.csv --out cal --force -q [--no-report]`, `pinocal simulate ... --force`
+  again (timed) and `pinocal demo --out demo --seed 0 --force -q`. Their notes give calibrate's
+  stage medians from its timing.json; "start-up" is the rest (interpreter and imports).
 - Times are wall-clock on a shared machine; the load average is in the header.
 """
 
@@ -263,10 +286,12 @@ def pyswarms_rows(case: Case, runs: int, reference_runs: int) -> list[Row]:
 
     def run_with(cost: Callable[[np.ndarray], np.ndarray]) -> Callable[[int], np.ndarray]:
         def run(seed: int) -> np.ndarray:
-            np.random.seed(seed)  # pyswarms draws from the global generator
-            init = np.random.uniform(
+            # The initial swarm from this run's own Generator; pyswarms draws its velocities and
+            # its r1, r2 from numpy's global generator, which only np.random.seed can seed.
+            init = np.random.default_rng(seed).uniform(
                 -options.search_range, options.search_range, (options.n_particles, problem.size)
             )
+            np.random.seed(seed)
             optimizer = pyswarms.single.GlobalBestPSO(
                 n_particles=options.n_particles,
                 dimensions=problem.size,
@@ -298,15 +323,26 @@ def pyswarms_rows(case: Case, runs: int, reference_runs: int) -> list[Row]:
         return vector_problem.costs(centre + X * scale)
 
     version = getattr(pyswarms, "__version__", "?")
-    times, p = timed(run_with(per_particle), reference_runs)
+    times, p = timed(run_with(vectorised), runs)
     rows = [
+        Row(
+            "PSO",
+            f"pyswarms {version} GlobalBestPSO, numpy cost vectorised over particles",
+            times,
+            *accuracy(case, p, free),
+            "pyswarms' intended use: the headline comparison",
+        )
+    ]
+    times, p = timed(run_with(per_particle), reference_runs)
+    rows.append(
         Row(
             "PSO",
             f"pyswarms {version} GlobalBestPSO, per-particle cost",
             times,
             *accuracy(case, p, free),
+            "a Python loop over particles: measures the cost function, not the optimiser",
         )
-    ]
+    )
     times, p = timed(run_with(batched), runs)
     rows.append(
         Row(
@@ -315,16 +351,6 @@ def pyswarms_rows(case: Case, runs: int, reference_runs: int) -> list[Row]:
             times,
             *accuracy(case, p, free),
             "isolates pyswarms' own overhead",
-        )
-    )
-    times, p = timed(run_with(vectorised), runs)
-    rows.append(
-        Row(
-            "PSO",
-            f"pyswarms {version} GlobalBestPSO, numpy cost vectorised over particles",
-            times,
-            *accuracy(case, p, free),
-            "pyswarms' intended use: the headline comparison",
         )
     )
     return rows
@@ -363,12 +389,13 @@ def lm_rows(case: Case, runs: int, figaroh_runs: int) -> list[Row]:
     rows.append(
         Row(
             "LM",
-            "scipy least_squares(method='lm'), finite-difference Jacobian",
+            _scipy_name("lm", analytic=False),
             times,
             *accuracy(case, p, free),
             f"{calls[0]} residual evaluations (Jacobian columns included)",
         )
     )
+    rows += scipy_analytic_rows(case, runs)
     plate, plate_free = case.plate_problem, case.plate_problem.free
     result = calibrate(plate, "lm")
     times, p = timed(lambda seed: calibrate(plate, "lm").parameters, runs)
@@ -382,6 +409,48 @@ def lm_rows(case: Case, runs: int, figaroh_runs: int) -> list[Row]:
         )
     )
     rows.append(figaroh_row(case, figaroh_runs))
+    return rows
+
+
+def _scipy_name(method: str, analytic: bool) -> str:
+    jacobian = "pinocal's analytic Jacobian" if analytic else "finite-difference Jacobian"
+    return f"scipy least_squares(method='{method}'), {jacobian}"
+
+
+_SCIPY_STOP = {1: "gtol", 2: "ftol", 3: "xtol", 4: "ftol and xtol"}  # least_squares' status
+
+
+def scipy_analytic_rows(case: Case, runs: int) -> list[Row]:
+    """scipy ``least_squares`` handed pinocal's residuals and analytic Jacobian, as a user would.
+
+    ``fun`` is :meth:`Problem.residuals`, ``jac`` the Jacobian half of
+    :meth:`Problem.residuals_and_jacobian` (its residuals are recomputed and dropped: scipy asks
+    for the two separately), scipy's default tolerances.
+    """
+    problem, free = case.problem, case.problem.free
+
+    def jacobian(x: np.ndarray) -> np.ndarray:
+        return problem.residuals_and_jacobian(x)[1]
+
+    rows = []
+    for method in ("lm", "trf"):
+
+        def run(seed: int, method: str = method) -> np.ndarray:
+            fit = least_squares(problem.residuals, problem.x0(), jac=jacobian, method=method)
+            return problem.parameters(fit.x)
+
+        fit = least_squares(problem.residuals, problem.x0(), jac=jacobian, method=method)
+        times, p = timed(run, runs)
+        rows.append(
+            Row(
+                "LM",
+                _scipy_name(method, analytic=True),
+                times,
+                *accuracy(case, p, free),
+                f"{fit.nfev} residual, {fit.njev} Jacobian evaluations, "
+                f"stopped on {_SCIPY_STOP.get(fit.status, f'status {fit.status}')}",
+            )
+        )
     return rows
 
 
@@ -603,11 +672,18 @@ def table(rows: list[Row]) -> str:
         ratio = row.median / base[row.group]
         lines.append(
             f"| {row.group} | {row.name} | {_fmt(row.median)} | {len(row.times)} | "
-            f"{'' if np.isnan(ratio) else f'{ratio:.1f}x'} | {row.position_mm:.3f} / "
-            f"{row.orientation_mrad:.3f} | {row.relative_position_mm:.3f} / "
-            f"{row.relative_orientation_mrad:.3f} | {row.note} |"
+            f"{'' if np.isnan(ratio) else f'{ratio:.1f}x'} | "
+            f"{_pair(row.position_mm, row.orientation_mrad)} | "
+            f"{_pair(row.relative_position_mm, row.relative_orientation_mrad)} | {row.note} |"
         )
     return "\n".join(lines)
+
+
+def _pair(a: float, b: float) -> str:
+    """Two accuracy values as 'a / b' (3 decimals); 'n/a' for what was not measured."""
+    if np.isnan(a) and np.isnan(b):
+        return "n/a"
+    return " / ".join("n/a" if np.isnan(v) else f"{v:.3f}" for v in (a, b))
 
 
 def _fmt(t: float) -> str:
@@ -623,43 +699,63 @@ def header(runs: int) -> str:
         f"Median of {runs} runs (the per-particle and pyswarms-per-particle rows: see `runs`). "
         "Ratio: time / time of the first row of its group. Accuracy: median over the runs of the "
         "max reference errors at 20 independent configurations, aligned and relative views "
-        "(the 'kinds' rows: held-out RMS in the sensor frame)."
+        "(the 'kinds' rows: held-out RMS in the sensor frame; the 'CLI' rows: wall time of the "
+        "whole process, no accuracy)."
     )
+
+
+def _faster(ratio: float) -> str:
+    """A time ratio (theirs / ours) as "Nx faster" or "Nx slower", as measured."""
+    return f"{ratio:.1f}x faster" if ratio >= 1 else f"{1 / ratio:.1f}x slower"
 
 
 def targets(rows: list[Row]) -> str:
     """The issue's targets, checked against this run's medians."""
     by = {(row.group, row.name): row for row in rows}
     pso = next(row for row in rows if row.group == "PSO")  # pinocal's batched cost
-    swarms = [
-        r
-        for r in rows
-        if r.group == "PSO" and "per-particle cost" in r.name and "pyswarms" in r.name
-    ]
     lm = by[("LM", "pinocal LM, analytic Jacobian (adjacent pairs)")]
     plate = by[("LM", "pinocal LM, analytic Jacobian (absolute poses, estimated plate)")]
     figaroh = [r for r in rows if r.name.startswith("FIGAROH")]
+
+    def pyswarms(kind: str) -> Row | None:
+        found = [r for r in rows if r.group == "PSO" and "pyswarms" in r.name and kind in r.name]
+        return found[0] if found and not np.isnan(found[0].median) else None
+
     lines = [
         f"- PSO, paper case 2 (40 configurations, 23 x 500): {pso.median:.3f} s "
         f"(target <= 0.5 s: {'met' if pso.median <= 0.5 else 'NOT met'}).",
     ]
-    if swarms and not np.isnan(swarms[0].median):
-        ratio = swarms[0].median / pso.median
+    if vectorised := pyswarms("vectorised over particles"):
         lines.append(
-            f"- vs pyswarms on the per-particle cost: {ratio:.1f}x faster "
-            f"(target >= 50x: {'met' if ratio >= 50 else 'NOT met'}; see below)."
+            "- Headline: vs pyswarms given a numpy cost vectorised over particles (its intended "
+            f"use): pinocal {_faster(vectorised.median / pso.median)}, as measured."
         )
-    vectorised = [r for r in rows if r.group == "PSO" and "vectorised over particles" in r.name]
-    if vectorised and not np.isnan(vectorised[0].median):
-        lines.insert(
-            1,
-            f"- vs pyswarms given a numpy cost vectorised over particles (its intended use, the "
-            f"headline): {vectorised[0].median / pso.median:.1f}x faster, as measured.",
+    if per_particle := pyswarms("per-particle cost"):
+        ratio = per_particle.median / pso.median
+        lines.append(
+            f"- vs pyswarms on the per-particle cost: {_faster(ratio)} (former "
+            f"target >= 50x: {'met' if ratio >= 50 else 'NOT met'}); a Python loop over particles "
+            "against a compiled batched cost, so it compares cost functions, not optimisers."
+        )
+    if overhead := pyswarms("pinocal batched cost"):
+        lines.append(
+            f"- pyswarms given pinocal's batched cost: {overhead.median:.3f} s, "
+            f"{overhead.median / pso.median:.1f}x pinocal's time (pyswarms' own overhead)."
         )
     lines.append(
         f"- LM, paper case 2, to convergence: {lm.median * 1e3:.1f} ms "
         f"(target <= 50 ms: {'met' if lm.median <= 0.05 else 'NOT met'})."
     )
+    scipy = [
+        f"'{method}' with {'pinocal analytic Jacobian' if analytic else 'finite differences'} "
+        f"{row.median * 1e3:.1f} ms ({row.median / lm.median:.1f}x)"
+        for method, analytic in (("lm", False), ("lm", True), ("trf", True))
+        if (row := by.get(("LM", _scipy_name(method, analytic))))
+    ]
+    if scipy:
+        lines.append(
+            f"- scipy least_squares on the same problem (x pinocal LM's time): {'; '.join(scipy)}."
+        )
     if figaroh and not np.isnan(figaroh[0].median):
         f = figaroh[0]
         better = (
@@ -682,6 +778,15 @@ def targets(rows: list[Row]) -> str:
             f"- PSO cost vs configurations: {n1 / n0:.0f}x the configurations took "
             f"{last.median / first.median:.1f}x the time (linear or better: fixed per-iteration "
             "overhead is amortised)."
+        )
+    cli = [r for r in rows if r.group == "CLI"]
+    if cli:
+        first = cli[0]  # calibrate --no-report, the issue's end-to-end target
+        lines.append(
+            f"- End-to-end `{first.name}`: {first.median:.2f} s as a process (target <= 0.8 s: "
+            f"{'met' if first.median <= 0.8 else 'NOT met'}); "
+            + "; ".join(f"`{r.name}` {r.median:.2f} s" for r in cli[1:])
+            + "."
         )
     return "\n".join(lines)
 
@@ -709,6 +814,7 @@ def kind_rows(runs: int) -> list[Row]:
     for kind in study.KINDS:
         model, _, data, held = study.scenario("ur5", kind, 400)
         problem, result = study.fit(model, data, kind, study.NOISE[kind])
+
         def run(seed: int, model=model, data=data, kind=kind) -> np.ndarray:  # noqa: ANN001
             return study.fit(model, data, kind, study.NOISE[kind])[1].x
 
@@ -729,6 +835,51 @@ def kind_rows(runs: int) -> list[Row]:
     return rows
 
 
+def cli_rows(runs: int) -> list[Row]:
+    """End-to-end commands as a user runs them: one process each, wall time, ``runs`` after one
+    untimed run, with scripts/startup.py's helpers. ``calibrate`` reads ur5 40 x 10 simulated by
+    the ``simulate`` row (seed 0); ``demo`` runs the paper on the space arm (seed 0)."""
+    import startup
+
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(tmp)
+        data = folder / "ur5.csv"
+        subprocess.run(startup.simulate_command(data), check=True, capture_output=True)
+        for no_report in (True, False):
+            times, breakdown = startup.calibrate_runs(data, folder / "cal", runs, no_report)
+            stages = ", ".join(f"{name} {t:.3f}" for name, t in breakdown.items())
+            rows.append(
+                Row(
+                    "CLI",
+                    "pinocal calibrate --robot ur5 (40 x 10)" + " --no-report" * no_report,
+                    times,
+                    *[np.nan] * 4,
+                    f"median stages [s] (timing.json; start-up = the rest): {stages}",
+                )
+            )
+        simulate = startup.simulate_command(folder / "again.csv") + ["--force"]
+        rows.append(
+            Row(
+                "CLI",
+                "pinocal simulate --robot ur5 --n-poses 40 --repetitions 10 --seed 0",
+                startup.walls(simulate, runs),
+                *[np.nan] * 4,
+                "writes the measurement CSV and its truth",
+            )
+        )
+        rows.append(
+            Row(
+                "CLI",
+                "pinocal demo --seed 0",
+                startup.walls(startup.demo_command(folder / "demo"), runs),
+                *[np.nan] * 4,
+                "paper scenario, every method, report.html and figures",
+            )
+        )
+    return rows
+
+
 def all_rows(args: argparse.Namespace) -> list[Row]:
     """Every row of the table, in order."""
     case = space_arm_case(40)
@@ -737,6 +888,8 @@ def all_rows(args: argparse.Namespace) -> list[Row]:
     rows += kind_rows(args.runs)
     if not args.skip_scaling:
         rows += scaling_rows(args.runs)
+    if not args.skip_cli:
+        rows += cli_rows(args.runs)
     return rows
 
 
@@ -747,6 +900,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--markdown", type=Path, help="also write the table to this file")
     parser.add_argument("--readme", type=Path, help="replace the README's benchmark section")
     parser.add_argument("--skip-scaling", action="store_true")
+    parser.add_argument("--skip-cli", action="store_true", help="no end-to-end CLI rows")
     args = parser.parse_args(argv)
     logging.disable(logging.INFO)  # FIGAROH logs every config parse at INFO
     sys.path.insert(0, str(Path(__file__).resolve().parent))

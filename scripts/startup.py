@@ -5,7 +5,8 @@ Rows (median of ``--runs``, default 5): ``python -c pass`` (the interpreter's fl
 (simulated once first) with and without ``--no-report``. The breakdown of ``calibrate`` comes from
 the stage wall times it writes in ``timing.json`` (robot, read, fit, urdf, report); "start-up" is
 the rest (interpreter and imports). One ``python -X importtime`` run lists the heavy libraries it
-loads, with their cumulative import times.
+loads, with their cumulative import times. ``scripts/benchmark.py`` times its end-to-end CLI rows
+with the same helpers (:func:`walls`, :func:`calibrate_runs` and the ``*_command`` builders).
 
     python scripts/startup.py [--runs 5] [--out startup.md]
 """
@@ -43,27 +44,50 @@ def wall(cmd: list[str]) -> float:
     return time.perf_counter() - start
 
 
-def median_wall(cmd: list[str], runs: int) -> float:
-    wall(cmd)  # warm the file cache (and .pyc files) first
-    return statistics.median(wall(cmd) for _ in range(runs))
-
-
-def calibrate_rows(data: Path, out: Path, runs: int, no_report: bool) -> tuple[float, dict]:
-    """Median wall time of ``pinocal calibrate`` and the median of each stage in timing.json."""
-    cmd = [*PINOCAL, "calibrate", "--robot", "ur5", "--data", str(data), "--out", str(out)]
-    cmd += ["--force", "-q"] + (["--no-report"] if no_report else [])
+def walls(cmd: list[str], runs: int) -> list[float]:
+    """Wall times [s] of ``runs`` processes, after one untimed run (file cache, .pyc files)."""
     wall(cmd)
-    walls, stages = [], {name: [] for name in STAGES}
+    return [wall(cmd) for _ in range(runs)]
+
+
+def median_wall(cmd: list[str], runs: int) -> float:
+    return statistics.median(walls(cmd, runs))
+
+
+def simulate_command(out: Path, n: int = 40, repetitions: int = 10, seed: int = 0) -> list[str]:
+    """``pinocal simulate`` of the ur5 with n configurations x repetitions, seeded, to out."""
+    cmd = [*PINOCAL, "simulate", "--robot", "ur5", "--n-poses", str(n)]
+    return cmd + ["--repetitions", str(repetitions), "--seed", str(seed), "--out", str(out)]
+
+
+def calibrate_command(data: Path, out: Path, no_report: bool) -> list[str]:
+    """``pinocal calibrate`` of the ur5 from data into out (overwritten), quiet."""
+    cmd = [*PINOCAL, "calibrate", "--robot", "ur5", "--data", str(data), "--out", str(out)]
+    return cmd + ["--force", "-q"] + (["--no-report"] if no_report else [])
+
+
+def demo_command(out: Path, seed: int = 0) -> list[str]:
+    """``pinocal demo`` (the paper on the space arm, report included) into out, quiet."""
+    return [*PINOCAL, "demo", "--out", str(out), "--seed", str(seed), "--force", "-q"]
+
+
+def calibrate_runs(data: Path, out: Path, runs: int, no_report: bool) -> tuple[list[float], dict]:
+    """Wall times [s] of ``runs`` ``pinocal calibrate`` processes (after one untimed run) and the
+    median of each stage in timing.json, with "start-up" (the rest of the median wall time) first.
+    """
+    cmd = calibrate_command(data, out, no_report)
+    wall(cmd)
+    times, stages = [], {name: [] for name in STAGES}
     for _ in range(runs):
-        walls.append(wall(cmd))
+        times.append(wall(cmd))
         timing = json.loads((out / "timing.json").read_text()).get("stages_s", {})
         for name in STAGES:
             if name in timing:
                 stages[name].append(timing[name])
-    med = statistics.median(walls)
+    med = statistics.median(times)
     breakdown = {name: statistics.median(v) for name, v in stages.items() if v}
     breakdown = {"start-up": med - sum(breakdown.values()), **breakdown}
-    return med, breakdown
+    return times, breakdown
 
 
 def heavy_imports(cmd: list[str]) -> dict[str, float]:
@@ -98,21 +122,13 @@ def main() -> int:
     ]
     with tempfile.TemporaryDirectory() as tmp:
         data = Path(tmp) / "ur5.csv"
-        simulate = [*PINOCAL, "simulate", "--robot", "ur5", "--n-poses", "40"]
-        subprocess.run(
-            [*simulate, "--repetitions", "10", "--seed", "0", "--out", str(data)],
-            check=True,
-            stdout=subprocess.DEVNULL,
-        )
+        subprocess.run(simulate_command(data), check=True, stdout=subprocess.DEVNULL)
         breakdowns = {}
         for no_report in (False, True):
             label = "pinocal calibrate ur5 40 x 10" + (" --no-report" if no_report else "")
-            med, breakdowns[label] = calibrate_rows(data, Path(tmp) / "cal", args.runs, no_report)
-            rows.append((label, med, "≤ 0.8" if no_report else ""))
-        cal = [*PINOCAL, "calibrate", "--robot", "ur5", "--data", str(data)]
-        heavy = heavy_imports(
-            [*cal, "--out", str(Path(tmp) / "cal"), "--force", "-q", "--no-report"]
-        )
+            times, breakdowns[label] = calibrate_runs(data, Path(tmp) / "cal", args.runs, no_report)
+            rows.append((label, statistics.median(times), "≤ 0.8" if no_report else ""))
+        heavy = heavy_imports(calibrate_command(data, Path(tmp) / "cal", no_report=True))
     lines = [f"median of {args.runs} runs, as processes ({sys.platform}, {PYTHON})", ""]
     lines += ["| command | wall [s] | target [s] |", "|---|---:|---:|"]
     lines += [f"| `{name}` | {t:.3f} | {target} |" for name, t, target in rows]
