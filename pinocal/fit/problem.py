@@ -109,6 +109,8 @@ class Problem:
     kinematics: Kinematics = field(init=False, repr=False, compare=False)
     kind: ObservationKind = field(init=False, repr=False, compare=False)
     _reference: Nuisance = field(init=False, repr=False, compare=False)
+    _w: np.ndarray = field(init=False, repr=False, compare=False)
+    _free_index: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __init__(
         self,
@@ -139,19 +141,25 @@ class Problem:
         p0_checked = error_model.zeros() if p0 is None else error_model.check(p0)
         kinematics = Kinematics(error_model)
         poses = kinematics.poses(p0_checked, measurements.qs)
+        free_checked = _check_free(error_model, free)
+        k_w_checked = default_kw() if k_w is None else float(k_w)
+        row_weights_checked = _check_row_weights(kind, row_weights)
+        rows = len(kind.row_configurations())
         self._init(
             error_model=error_model,
             measurements=measurements,
             formulation=formulation,
-            free=_check_free(error_model, free),
-            k_w=default_kw() if k_w is None else float(k_w),
+            free=free_checked,
+            k_w=k_w_checked,
             p0=p0_checked,
             observation=observation,
-            row_weights=_check_row_weights(kind, row_weights),
+            row_weights=row_weights_checked,
             prior=_check_prior(error_model, prior),
             kinematics=kinematics,
             kind=kind,
             _reference=kind.reference(poses),
+            _w=_component_weights(kind, k_w_checked, row_weights_checked, rows),
+            _free_index=np.array(free_checked, dtype=np.int64),
         )
 
     def _init(self, **values: object) -> None:
@@ -189,7 +197,7 @@ class Problem:
         if x.shape != (self.size,):
             raise InvalidInput(f"x must have shape ({self.size},), got {x.shape}")
         p = self.p0.copy()
-        p[list(self.free)] = x[: len(self.free)]
+        p[self._free_index] = x[: len(self.free)]
         return p
 
     def nuisance(self, x: npt.ArrayLike) -> Nuisance:
@@ -202,10 +210,10 @@ class Problem:
         return self.nuisance(x).frame
 
     def _weights(self, rows: int) -> np.ndarray:
-        w = np.tile(self.kind.weights(self.k_w), rows)
-        if self.row_weights is not None:
-            w = w * np.repeat(np.sqrt(self.row_weights), self.kind.dim)
-        return w
+        """The weight of each error component, shape (rows * dim,) (read-only)."""
+        if len(self._w) == rows * self.kind.dim:
+            return self._w
+        return _component_weights(self.kind, self.k_w, self.row_weights, rows)
 
     def errors(self, x: npt.ArrayLike) -> np.ndarray:
         """Unweighted errors (lengths [m], then angles [rad]), shape (n_errors, kind.dim)."""
@@ -251,9 +259,10 @@ class Problem:
         poses, J = self.kinematics.poses_and_jacobians(p, qs, self.free)  # free columns only
         xi = np.asarray(x, dtype=float)[len(self.free) :]
         e, dp, dxi = self.kind.linearise(poses, J, xi, self._reference)
-        D = np.concatenate([dp, dxi], axis=2)
         w = self._weights(len(e))
-        r, J = e.ravel() * w, D.reshape(-1, self.size) * w[:, None]
+        D = np.concatenate([dp, dxi], axis=2).reshape(-1, self.size)
+        D *= w[:, None]  # in place: one pass less than a weighted copy
+        r, J = e.ravel() * w, D
         if self.prior is None:
             return r, J
         r_prior = prior_residuals(self.prior, self.free, x)
@@ -287,6 +296,17 @@ class Problem:
             row_weights,
             self.prior,
         )
+
+
+def _component_weights(
+    kind: ObservationKind, k_w: float, row_weights: np.ndarray | None, rows: int
+) -> np.ndarray:
+    """Weight of each error component of ``rows`` error rows, shape (rows * dim,), read-only."""
+    w = np.tile(kind.weights(k_w), rows)
+    if row_weights is not None:
+        w = w * np.repeat(np.sqrt(row_weights), kind.dim)
+    w.setflags(write=False)  # shared by every evaluation
+    return w
 
 
 def _check_prior(error_model: ErrorModel, prior: Prior | None) -> Prior | None:

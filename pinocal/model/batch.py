@@ -44,7 +44,8 @@ from pinocal.model.chain import is_unbounded
 from pinocal.model.error_models.base import ErrorModel
 from pinocal.model.error_models.dh import DHErrorModel
 from pinocal.model.error_models.generic import GenericErrorModel
-from pinocal.model.lie import PREC3, _log3, _log6
+from pinocal.model.error_models.levels import LevelErrorModel
+from pinocal.model.lie import PREC3, _log3, _log6, inverse
 from pinocal.model.robot import Robot
 from pinocal.observations.target_in_camera import pairs
 from pinocal.progress import stage
@@ -118,16 +119,6 @@ def log6(M: npt.ArrayLike) -> np.ndarray:
     M = np.asarray(M, dtype=float)
     C = np.ascontiguousarray(np.moveaxis(M[..., :3, :].reshape(-1, 3, 4), 0, -1))  # (3, 4, K)
     return _log6(C[:, :3], C[:, 3]).T.reshape(*M.shape[:-2], 6)
-
-
-def inverse(M: np.ndarray) -> np.ndarray:
-    """Inverses of rigid transforms, shape (..., 3 or 4, 4) -> (..., 4, 4)."""
-    out = np.zeros((*M.shape[:-2], 4, 4))
-    Rt = np.swapaxes(M[..., :3, :3], -1, -2)
-    out[..., :3, :3] = Rt
-    out[..., :3, 3] = -np.einsum("...ij,...j->...i", Rt, M[..., :3, 3])
-    out[..., 3, 3] = 1.0
-    return out
 
 
 # --- placements of many parameter vectors ------------------------------------------------------
@@ -469,13 +460,31 @@ class _Compiled:
         return out
 
 
+def compiled_placements(error_model: ErrorModel) -> Callable[[np.ndarray], np.ndarray]:
+    """``ps (P, size) -> (P, njoints, 3 or 4, 4)``: joint placements then the camera's [m],
+    by the numba kernels (see :func:`_compiled_placements`).
+
+    Raises:
+        InvalidInput: numba is not importable.
+    """
+    kernels = numba_kernels()
+    if kernels is None:
+        raise InvalidInput("numba is not importable")
+    return _compiled_placements(kernels, error_model)
+
+
 def _compiled_placements(
     kernels: ModuleType, error_model: ErrorModel
 ) -> Callable[[np.ndarray], np.ndarray]:
     """``ps (P, size) -> (P, njoints, 3 or 4, 4)``: joint placements then the camera's [m].
 
-    The two models of pinocal have kernels; any other goes through :func:`placements_function`.
+    The D-H and generic models have kernels, and a level model is the generic one through its
+    fixed map; any other goes through :func:`placements_function`.
     """
+    if isinstance(error_model, LevelErrorModel):
+        generic = _compiled_placements(kernels, error_model.generic)
+        Tt = np.ascontiguousarray(error_model.T.T)
+        return lambda ps: generic(ps @ Tt)
     if isinstance(error_model, DHErrorModel):
         layout = _dh_layout(error_model)
         nominal = np.ascontiguousarray(layout.nominal)

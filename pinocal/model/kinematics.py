@@ -18,6 +18,7 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
+from pinocal.exceptions import InvalidInput, InvalidName
 from pinocal.model.error_models.base import ErrorModel
 
 if TYPE_CHECKING:
@@ -31,16 +32,30 @@ class Kinematics:
     result depends only on the arguments, the caller's model is never touched, and no model is
     rebuilt per evaluation.
 
-    Per configuration, Python calls Pinocchio and copies out what it returned, and nothing else:
-    with the regressor, ``forwardKinematics`` and ``computeFrameKinematicRegressor`` (which places
-    the frame itself), the pose then read off the regressor's first block for all N at once
-    (:func:`pose_from_regressor`). Poses alone, for :data:`BATCH_FROM` configurations or more of
-    a chain of 1-DoF joints, come from the vectorised chain product of :mod:`pinocal.model.batch`
-    (equal to Pinocchio's to ~1e-15, several times faster there; slower for a few).
+    Two engines compute the same poses and Jacobians (equal to ~1e-15, tested):
+
+    - ``numba`` (the default for a chain of 1-DoF joints when numba is importable): one compiled
+      call for all N configurations (:mod:`pinocal.model.kinematics_numba`), the placements of p
+      from the error model's compiled closed form;
+    - ``pinocchio``: per configuration, Python calls Pinocchio and copies out what it returned,
+      and nothing else: with the regressor, ``forwardKinematics`` and
+      ``computeFrameKinematicRegressor`` (which places the frame itself), the pose then read off
+      the regressor's first block for all N at once (:func:`pose_from_regressor`). Poses alone,
+      for :data:`BATCH_FROM` configurations or more of a chain of 1-DoF joints, come from the
+      vectorised chain product of :mod:`pinocal.model.batch`. Any other joint (spherical,
+      planar, free-flyer) takes this engine.
+
+    Args:
+        error_model: The error model whose parameters p the poses depend on.
+        engine: ``auto`` (numba when it applies), ``numba`` (an error if it does not) or
+            ``pinocchio``.
     """
 
-    def __init__(self, error_model: ErrorModel):
+    def __init__(self, error_model: ErrorModel, engine: str = "auto"):
+        if engine not in ENGINES:
+            raise InvalidName("kinematics engine", engine, ENGINES)
         self.error_model = error_model
+        self.engine = engine
         self.model = error_model.robot.model.copy()
         self.data = self.model.createData()
         self.frame_id = error_model.robot.camera_frame_id
@@ -51,10 +66,13 @@ class Kinematics:
         # The chain and placement function on first batched use; False if the chain has none.
         self._chain: tuple[Chain, Callable[[np.ndarray], Any]] | bool | None = None
         self._motions: tuple[np.ndarray, Motions] | None = None  # last qs and its joint motions
+        self._compiled: CompiledChain | None = None if engine == "pinocchio" else _compile(self)
 
     def poses(self, p: npt.ArrayLike, qs: npt.ArrayLike) -> PoseStack:
         """Camera poses oMt [m] at configurations qs (N, nq) for parameter errors p."""
         qs = np.asarray(qs, dtype=float)
+        if self._compiled is not None:
+            return PoseStack(self._compiled.poses(np.asarray(p, dtype=float), qs))
         found = self._batch_chain() if len(qs) >= BATCH_FROM else None
         if found is not None:
             return PoseStack(self._batched_poses(found, np.asarray(p, dtype=float), qs))
@@ -71,12 +89,14 @@ class Kinematics:
             qs: Configurations, shape (N, nq).
             columns: Only these parameters' columns (n = len(columns)); None for all.
         """
-        self.error_model.write(self.model, p)
         G = self.error_model.placement_jacobian(p)
         if columns is not None:
             G = G[:, list(columns)]  # before the product: it then costs n / n_params
-        G_joints, G_camera = G[:-6], G[-6:]
         qs = np.asarray(qs, dtype=float)
+        if self._compiled is not None:
+            return self._compiled.poses_and_jacobians(np.asarray(p, dtype=float), qs, G)
+        self.error_model.write(self.model, p)
+        G_joints, G_camera = G[:-6], G[-6:]
         regressors = self._regressors(qs)
         M = self.model.jointPlacements[self._root].homogeneous  # a copy (as an array)
         poses = PoseStack(pose_from_regressor(regressors[:, :, 6 * self._root - 6 :][:, :, :6], M))
@@ -106,7 +126,6 @@ class Kinematics:
 
     def _batch_chain(self) -> tuple[Chain, Callable[[np.ndarray], Any]] | None:
         if self._chain is None:
-            from pinocal.exceptions import InvalidInput
             from pinocal.model import batch  # here: batch imports the observation kinds
 
             try:
@@ -131,8 +150,89 @@ class Kinematics:
         return out
 
 
-#: From this many configurations on, :meth:`Kinematics.poses` uses the batched chain product.
+#: From this many configurations on, :meth:`Kinematics.poses` uses the batched chain product
+#: (the ``pinocchio`` engine).
 BATCH_FROM = 128
+ENGINES = ("auto", "numba", "pinocchio")
+
+
+class CompiledChain:
+    """The ``numba`` engine of :class:`Kinematics`: what its kernels need, arranged once.
+
+    Attributes:
+        kernels: The :mod:`pinocal.model.kinematics_numba` module.
+        placements: ``ps (1, n) -> (1, njoints, 3 or 4, 4)``: the joint placements of p, then the
+            frame's (:func:`pinocal.model.batch.compiled_placements`).
+        chain: Row in those placements of each chain joint (joint id - 1), base first.
+        axes: Each chain joint's unit axis in its own frame, shape (n, 3).
+        rows: Rows of the placement Jacobian G for the chain's joints (6 per joint), then the
+            frame's.
+    """
+
+    def __init__(self, kinematics: Kinematics, chain: Chain) -> None:
+        from pinocal.model import batch, kinematics_numba
+
+        self.kernels = kinematics_numba
+        self.placements = batch.compiled_placements(kinematics.error_model)
+        self.chain = np.array([j - 1 for j in chain.joints], dtype=np.int64)
+        self.axes = np.ascontiguousarray(chain.Q[:, :3, 2])
+        njoints = kinematics.error_model.robot.model.njoints
+        rows = np.append(self.chain, njoints - 1)  # the frame's placement rows come last in G
+        self.rows = (6 * rows[:, None] + np.arange(6)).ravel()
+        self._of = chain
+        self._table: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+
+    def motion(self, qs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The kernels' joint motions of qs and revolute flags, kept for the last qs."""
+        last = self._table
+        if last is None or not (last[0] is qs or np.array_equal(last[0], qs)):
+            from pinocal.model.batch_numba import motion_table
+
+            of = self._of
+            table, revolute = motion_table(qs, of.q_index, of.revolute, of.unbounded)
+            last = self._table = (qs, table, revolute)
+        return last[1], last[2]
+
+    def poses(self, p: np.ndarray, qs: np.ndarray) -> np.ndarray:
+        """oMf at configurations qs for parameter errors p, shape (N, 4, 4) [m]."""
+        table, revolute = self.motion(qs)
+        out = np.empty((len(qs), 4, 4))
+        placed = self.placements(p[None])[0]
+        self.kernels.chain_poses(placed, self.chain, self.axes, revolute, table, out)
+        return out
+
+    def poses_and_jacobians(
+        self, p: np.ndarray, qs: np.ndarray, G: np.ndarray
+    ) -> tuple[PoseStack, np.ndarray]:
+        """oMf and its LOCAL Jacobian (the regressor times G) for placement Jacobian G."""
+        table, revolute = self.motion(qs)
+        N = len(qs)
+        poses, J = np.empty((N, 4, 4)), np.empty((N, 6, G.shape[1]))
+        placed = self.placements(p[None])[0]
+        G_chain = G[self.rows]  # the chain's joints, then the frame's
+        self.kernels.chain_jacobians(
+            placed, self.chain, self.axes, revolute, table, G_chain, poses, J
+        )
+        return PoseStack(poses), J
+
+
+def _compile(kinematics: Kinematics) -> CompiledChain | None:
+    """The numba engine for the kinematics, or None when it does not apply (``auto`` only).
+
+    Raises:
+        InvalidInput: ``engine="numba"`` and numba is not importable or the chain has a joint
+            that is not 1-DoF.
+    """
+    from pinocal.model import batch  # here: batch imports the observation kinds
+
+    try:
+        if batch.numba_kernels() is None:
+            raise InvalidInput("numba is not importable")
+        return CompiledChain(kinematics, batch.Chain.of(kinematics.error_model.robot))
+    except InvalidInput as exc:
+        if kinematics.engine == "numba":
+            raise InvalidInput(f"the numba kinematics engine does not apply: {exc}") from exc
+        return None
 
 
 def pose_from_regressor(block: np.ndarray, M: np.ndarray) -> np.ndarray:

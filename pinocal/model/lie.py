@@ -5,12 +5,23 @@ every step is one vectorised operation over the K transforms; the public ones ta
 (K, 4, 4) or (K, 3, 3) + (K, 3) layouts. Each follows Pinocchio 4's ``log.hxx`` (same branches,
 same Taylor terms): ``log6`` / ``Jlog6`` of a stack equal ``pin.log6`` / ``pin.Jlog6`` per
 transform to rounding (~1e-15).
+
+:func:`absolute_pose` and :func:`relative_pose` are the pose kinds' errors and Jacobians over all
+rows in one compiled call (:mod:`pinocal.model.lie_numba`); they return None when numba is not
+importable or a rotation is near pi, and the kinds then use the numpy functions here.
 """
 
 from __future__ import annotations
 
+import functools
+import importlib
+import logging
+from types import ModuleType
+
 import numpy as np
 import pinocchio as pin
+
+logger = logging.getLogger(__name__)
 
 EPS = np.finfo(float).eps
 #: Pinocchio's TaylorSeriesExpansion<double>::precision<2>() and precision<3>().
@@ -179,3 +190,92 @@ def _skews(p: np.ndarray) -> np.ndarray:
     S[:, 0, 1], S[:, 0, 2], S[:, 1, 2] = -p[:, 2], p[:, 1], -p[:, 0]
     S[:, 1, 0], S[:, 2, 0], S[:, 2, 1] = p[:, 2], -p[:, 1], p[:, 0]
     return S
+
+
+def inverse(M: np.ndarray) -> np.ndarray:
+    """Inverses of rigid transforms, shape (..., 3 or 4, 4) -> (..., 4, 4)."""
+    out = np.zeros((*M.shape[:-2], 4, 4))
+    Rt = np.swapaxes(M[..., :3, :3], -1, -2)
+    out[..., :3, :3] = Rt
+    out[..., :3, 3] = -np.einsum("...ij,...j->...i", Rt, M[..., :3, 3])
+    out[..., 3, 3] = 1.0
+    return out
+
+
+@functools.cache
+def compiled() -> ModuleType | None:
+    """:mod:`pinocal.model.lie_numba`, or None when numba is not importable (logged)."""
+    try:
+        return importlib.import_module("pinocal.model.lie_numba")
+    except ImportError as exc:
+        logger.debug("numba not importable (%s): the pose errors run in numpy", exc)
+        return None
+
+
+def absolute_pose(
+    T: np.ndarray,
+    F: np.ndarray,
+    Minv: np.ndarray,
+    moving_inverted: bool,
+    J: np.ndarray | None = None,
+    Jx: np.ndarray | None = None,
+) -> tuple[np.ndarray, ...] | None:
+    """Errors ``log6(M_k^-1 X_k)``, X = oMf^-1 F or F^-1 oMf, and their derivatives, compiled.
+
+    Args:
+        T: Measured-frame poses oMf, shape (K, 4, 4) [m].
+        F: The fixed frame, shape (4, 4) [m].
+        Minv: Inverses of the measurements M, shape (K, 4, 4) [m].
+        moving_inverted: X = oMf^-1 F (target-in-camera) or F^-1 oMf (tool-in-tracker).
+        J: LOCAL Jacobians of oMf, (K, 6, n), for the derivatives; None for the errors only.
+        Jx: The fixed frame's local twist per unit of its correction xi, (6, 6) (with J).
+
+    Returns:
+        (e,) or (e, d e / dp, d e / dxi), shapes (K, 6), (K, 6, n), (K, 6, 6); None when numba is
+        not importable or a rotation is near pi (then use the numpy path).
+    """
+    kernels = compiled()
+    if kernels is None:
+        return None
+    T, Minv = np.ascontiguousarray(T, dtype=float), np.ascontiguousarray(Minv, dtype=float)
+    F = np.ascontiguousarray(F, dtype=float).reshape(1, 4, 4)
+    e = np.empty((len(T), 6))
+    if J is None:
+        near_pi = kernels.absolute_errors(T, F, Minv, moving_inverted, e)
+        return None if near_pi else (e,)
+    J = np.ascontiguousarray(J, dtype=float)
+    dJ, dF = np.empty(J.shape), np.empty((len(T), 6, 6))
+    Jx = np.ascontiguousarray(Jx, dtype=float)
+    near_pi = kernels.absolute_linearise(T, F, Minv, J, Jx, moving_inverted, e, dJ, dF)
+    return None if near_pi else (e, dJ, dF)
+
+
+def relative_pose(
+    T: np.ndarray, index: np.ndarray, M: np.ndarray, J: np.ndarray | None = None
+) -> tuple[np.ndarray, ...] | None:
+    """Errors ``log6(dT^-1 M)`` of pairs, dT = oMf_k^-1 oMf_l, and d e / dp, compiled.
+
+    Args:
+        T: Measured-frame poses oMf, shape (N, 4, 4) [m].
+        index: The pairs (k, l), shape (P, 2) int.
+        M: Measured relative motions of the pairs, shape (P, 4, 4) [m].
+        J: LOCAL Jacobians of oMf, (N, 6, n), for the derivatives; None for the errors only.
+
+    Returns:
+        (e,) or (e, d e / dp), shapes (P, 6), (P, 6, n); None when numba is not importable or a
+        rotation is near pi (then use the numpy path).
+    """
+    kernels = compiled()
+    if kernels is None:
+        return None
+    T, M = np.ascontiguousarray(T, dtype=float), np.ascontiguousarray(M, dtype=float)
+    first = np.ascontiguousarray(index[:, 0], dtype=np.int64)
+    second = np.ascontiguousarray(index[:, 1], dtype=np.int64)
+    e = np.empty((len(index), 6))
+    if J is None:
+        near_pi = kernels.relative_errors(T, first, second, M, e)
+        return None if near_pi else (e,)
+    J = np.ascontiguousarray(J, dtype=float)
+    D = np.empty((len(index), 6, J.shape[2]))
+    near_pi = kernels.relative_linearise(T, first, second, M, J, e, D)
+    return None if near_pi else (e, D)

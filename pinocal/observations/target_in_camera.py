@@ -29,7 +29,14 @@ import pinocchio as pin
 
 from pinocal.exceptions import InvalidName
 from pinocal.model.kinematics import PoseStack
-from pinocal.model.lie import act_inv, action_inverse, log6_jlog6
+from pinocal.model.lie import (
+    absolute_pose,
+    act_inv,
+    action_inverse,
+    inverse,
+    log6_jlog6,
+    relative_pose,
+)
 from pinocal.observations.base import (
     AXES,
     NoiseBlocks,
@@ -177,6 +184,7 @@ class TargetInCamera(ObservationKind):
     _pairs: list[tuple[int, int]] = field(init=False, repr=False, compare=False)
     _measured: list[pin.SE3] = field(init=False, repr=False, compare=False)
     _stacked: tuple[np.ndarray, np.ndarray] = field(init=False, repr=False, compare=False)
+    _inverses: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         check_formulation(self.formulation)
@@ -189,6 +197,7 @@ class TargetInCamera(ObservationKind):
             np.array([M.homogeneous for M in measured]).reshape(-1, 4, 4),
         )
         object.__setattr__(self, "_stacked", stacked)
+        object.__setattr__(self, "_inverses", inverse(self.measurements.tMc))  # cMt, compiled path
 
     @property
     def nuisance_names(self) -> tuple[str, ...]:
@@ -206,10 +215,16 @@ class TargetInCamera(ObservationKind):
 
     def errors(self, poses: Sequence[pin.SE3], nuisance: Nuisance) -> np.ndarray:
         stack = PoseStack.of(poses)
-        if self.formulation == "plate":
-            return stacked_plate(stack, None, self.measurements.tMc, nuisance.frame)[0]
         index, measured = self._stacked
-        return stacked_relative(stack, None, measured, index)[0]
+        if self.formulation == "plate":
+            assert nuisance.frame is not None  # the plate formulation estimates the target
+            frame = nuisance.frame.homogeneous
+            fast = absolute_pose(stack.homogeneous, frame, self._inverses, True)
+            if fast is not None:
+                return fast[0]
+            return stacked_plate(stack, None, self.measurements.tMc, nuisance.frame)[0]
+        fast = relative_pose(stack.homogeneous, index, measured)
+        return fast[0] if fast is not None else stacked_relative(stack, None, measured, index)[0]
 
     def linearise(
         self, poses: Sequence[pin.SE3], jacobians: np.ndarray, xi: np.ndarray, reference: Nuisance
@@ -218,11 +233,18 @@ class TargetInCamera(ObservationKind):
         xi = np.asarray(xi, dtype=float)
         if self.formulation != "plate":
             index, measured = self._stacked
-            e, D = stacked_relative(stack, jacobians, measured, index)
+            found = relative_pose(stack.homogeneous, index, measured, jacobians)
+            e, D = found or stacked_relative(stack, jacobians, measured, index)
             return e, D, np.zeros((len(e), 6, 0))
         oMc = self.nuisance(xi, reference).frame
+        assert oMc is not None  # the plate formulation estimates the target
+        Jx = pin.Jexp6(xi)
+        T = stack.homogeneous
+        fast = absolute_pose(T, oMc.homogeneous, self._inverses, True, jacobians, Jx)
+        if fast is not None:
+            return fast[0], fast[1], fast[2]
         e, dp, dxi = stacked_plate(stack, jacobians, self.measurements.tMc, oMc)
-        return e, dp, dxi @ pin.Jexp6(xi)
+        return e, dp, dxi @ Jx
 
     def _errors_loop(self, poses: Sequence[pin.SE3], nuisance: Nuisance) -> np.ndarray:
         """:meth:`errors`, one configuration at a time (the reference)."""

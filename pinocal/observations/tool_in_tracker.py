@@ -14,7 +14,7 @@ error, so it is whitened by the tracker's own (x, y, z, roll, pitch, yaw) noise.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import ClassVar
 
 import numpy as np
@@ -22,7 +22,7 @@ import numpy.typing as npt
 import pinocchio as pin
 
 from pinocal.model.kinematics import PoseStack
-from pinocal.model.lie import act_inv, action_inverse, log6_jlog6
+from pinocal.model.lie import absolute_pose, act_inv, action_inverse, inverse, log6_jlog6
 from pinocal.observations.base import (
     AXES,
     NoiseBlocks,
@@ -46,6 +46,7 @@ class ToolInTracker(ObservationKind):
     dim: ClassVar[int] = 6
     angular: ClassVar[tuple[bool, ...]] = (False,) * 3 + (True,) * 3
     measurements: Measurements
+    _inverses: np.ndarray = field(init=False, repr=False, compare=False)
 
     @property
     def nuisance_names(self) -> tuple[str, ...]:
@@ -57,16 +58,29 @@ class ToolInTracker(ObservationKind):
     def nuisance(self, xi: npt.ArrayLike, reference: Nuisance) -> Nuisance:
         return Nuisance(frame_correction(reference.frame, np.asarray(xi, dtype=float)))
 
+    def __post_init__(self) -> None:
+        inverses = inverse(self.measurements.tMc)  # fMw, for the compiled path
+        object.__setattr__(self, "_inverses", inverses)
+
     def errors(self, poses: Sequence[pin.SE3], nuisance: Nuisance) -> np.ndarray:
-        return self._stacked(PoseStack.of(poses), None, nuisance.frame)[0]
+        stack, oMw = PoseStack.of(poses), nuisance.frame
+        assert oMw is not None  # the absolute formulation estimates the fixed frame
+        fast = absolute_pose(stack.homogeneous, oMw.homogeneous, self._inverses, False)
+        return fast[0] if fast is not None else self._stacked(stack, None, nuisance.frame)[0]
 
     def linearise(
         self, poses: Sequence[pin.SE3], jacobians: np.ndarray, xi: np.ndarray, reference: Nuisance
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         xi = np.asarray(xi, dtype=float)
         oMw = self.nuisance(xi, reference).frame
-        e, dp, dw = self._stacked(PoseStack.of(poses), jacobians, oMw)
-        return e, dp, dw @ pin.Jexp6(xi)
+        assert oMw is not None  # the absolute formulation estimates the fixed frame
+        stack, Jx = PoseStack.of(poses), pin.Jexp6(xi)
+        T = stack.homogeneous
+        fast = absolute_pose(T, oMw.homogeneous, self._inverses, False, jacobians, Jx)
+        if fast is not None:
+            return fast[0], fast[1], fast[2]
+        e, dp, dw = self._stacked(stack, jacobians, oMw)
+        return e, dp, dw @ Jx
 
     def _stacked(
         self, poses: PoseStack, jacobians: np.ndarray | None, oMw: pin.SE3
