@@ -28,6 +28,7 @@ import numpy.typing as npt
 import pinocchio as pin
 
 from pinocal.exceptions import NotIdentifiable
+from pinocal.model.kinematics import PoseStack
 from pinocal.observations.base import (
     AXES,
     NoiseBlocks,
@@ -36,6 +37,7 @@ from pinocal.observations.base import (
     frame_correction,
 )
 from pinocal.observations.measurements import average_poses
+from pinocal.observations.point_in_tracker import _skews
 from pinocal.vision.intrinsics import Intrinsics
 from pinocal.vision.pixelfile import PixelMeasurements
 from pinocal.vision.projection import project, project_with_jacobians
@@ -82,13 +84,10 @@ class Pixels(ObservationKind):
             intrinsics = intrinsics.with_vector(intrinsics.vector() + xi[6:])
         return PixelNuisance(frame_correction(reference.frame, xi[:6]), intrinsics=intrinsics)
 
-    def _camera_points(self, poses: Sequence[pin.SE3], oMt: pin.SE3) -> np.ndarray:
-        m = self.measurements
-        return camera_points(poses, oMt, m.config, m.points)
-
     def errors(self, poses: Sequence[pin.SE3], nuisance: Nuisance) -> np.ndarray:
-        X = self._camera_points(poses, nuisance.frame)
-        return project(_intrinsics(nuisance), X) - self.measurements.uv
+        m = self.measurements
+        X = camera_points(poses, nuisance.frame, m.config, m.points)
+        return project(_intrinsics(nuisance), X) - m.uv
 
     def linearise(
         self, poses: Sequence[pin.SE3], jacobians: np.ndarray, xi: np.ndarray, reference: Nuisance
@@ -97,7 +96,36 @@ class Pixels(ObservationKind):
         nuisance = self.nuisance(xi, reference)
         m, W = self.measurements, nuisance.frame
         assert W is not None  # the absolute formulation estimates the fixed frame
-        X = self._camera_points(poses, W)
+        R, t = _camera_target(PoseStack.of(poses), W)
+        R, P = R[m.config], m.points  # fMt and the target point of each row
+        X = (R @ P[..., None])[..., 0] + t[m.config]
+        uv, dX, dK = project_with_jacobians(_intrinsics(nuisance), X)
+        eye = np.broadcast_to(np.eye(3), (len(X), 3, 3))
+        # dX / d(local twist of oMf) and / d(target twist), as the loop forms them (the same
+        # products in the same order, so the same rounding)
+        d_pose = np.concatenate([-eye, _skews(X)], axis=2)  # (M, 3, 6)
+        dp = dX @ d_pose @ jacobians[m.config]
+        d_target = R @ np.concatenate([eye, -_skews(P)], axis=2)
+        dxi = dX @ d_target @ pin.Jexp6(xi[:6])
+        if m.estimate_intrinsics:
+            dxi = np.concatenate([dxi, dK], axis=2)
+        return uv - m.uv, dp, dxi
+
+    def _errors_loop(self, poses: Sequence[pin.SE3], nuisance: Nuisance) -> np.ndarray:
+        """:meth:`errors`, one configuration at a time (the reference)."""
+        m = self.measurements
+        X = _camera_points_loop(poses, nuisance.frame, m.config, m.points)
+        return project(_intrinsics(nuisance), X) - m.uv
+
+    def _linearise_loop(
+        self, poses: Sequence[pin.SE3], jacobians: np.ndarray, xi: np.ndarray, reference: Nuisance
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`linearise`, one measurement row at a time (the reference)."""
+        xi = np.asarray(xi, dtype=float)
+        nuisance = self.nuisance(xi, reference)
+        m, W = self.measurements, nuisance.frame
+        assert W is not None  # the absolute formulation estimates the fixed frame
+        X = _camera_points_loop(poses, W, m.config, m.points)
         uv, dX, dK = project_with_jacobians(_intrinsics(nuisance), X)
         M = len(m.config)
         dp = np.empty((M, 2, jacobians.shape[2]))
@@ -170,6 +198,21 @@ def camera_points(
     poses: Sequence[pin.SE3], oMt: pin.SE3, config: np.ndarray, points: np.ndarray
 ) -> np.ndarray:
     """Target points ``oMf_k^-1 oMt P`` in the camera frame of each entry, shape (M, 3) [m]."""
+    R, t = _camera_target(PoseStack.of(poses), oMt)
+    return (R[config] @ np.asarray(points, dtype=float)[..., None])[..., 0] + t[config]
+
+
+def _camera_target(poses: PoseStack, oMt: pin.SE3) -> tuple[np.ndarray, np.ndarray]:
+    """The target pose in each camera ``fMt = oMf_k^-1 oMt``: rotations (N, 3, 3), translations
+    (N, 3) [m]."""
+    RfT = np.swapaxes(poses.rotations, 1, 2)
+    return RfT @ oMt.rotation, (RfT @ (oMt.translation - poses.translations)[..., None])[..., 0]
+
+
+def _camera_points_loop(
+    poses: Sequence[pin.SE3], oMt: pin.SE3, config: np.ndarray, points: np.ndarray
+) -> np.ndarray:
+    """:func:`camera_points`, one configuration at a time (the reference)."""
     out = np.empty((len(config), 3))
     for k in np.unique(config):
         rows = np.flatnonzero(config == k)

@@ -22,6 +22,7 @@ import numpy.typing as npt
 import pinocchio as pin
 
 from pinocal.exceptions import NotIdentifiable
+from pinocal.model.kinematics import PoseStack
 from pinocal.observations.base import (
     AXES,
     NoiseBlocks,
@@ -55,12 +56,9 @@ class PointInTracker(ObservationKind):
         frame = frame_correction(reference.frame, xi[:6])
         return Nuisance(frame, reference.points + xi[6:].reshape(-1, 3))
 
-    def _model_points(self, poses: Sequence[pin.SE3], nuisance: Nuisance) -> np.ndarray:
-        m = self.measurements
-        return model_points(poses, nuisance, m.config, m.point)
-
     def errors(self, poses: Sequence[pin.SE3], nuisance: Nuisance) -> np.ndarray:
-        return self._model_points(poses, nuisance) - self.measurements.xyz
+        m = self.measurements
+        return model_points(poses, nuisance, m.config, m.point) - m.xyz
 
     def linearise(
         self, poses: Sequence[pin.SE3], jacobians: np.ndarray, xi: np.ndarray, reference: Nuisance
@@ -69,20 +67,42 @@ class PointInTracker(ObservationKind):
         nuisance = self.nuisance(xi, reference)
         m, W = self.measurements, nuisance.frame
         assert W is not None  # the absolute formulation estimates the fixed frame
-        y = self._model_points(poses, nuisance)
-        M = len(m.config)
-        # Per entry r = (k, i): d(oMw^-1 oMf_k p_i) = R_r (v - p_i x w), R_r = R_w^T R_k.
-        R = W.rotation.T @ np.array([poses[k].rotation for k in m.config])  # (M, 3, 3)
-        lever = np.concatenate(
-            [np.broadcast_to(np.eye(3), (M, 3, 3)), -_skews(nuisance.points[m.point])], axis=2
-        )
-        dp = R @ lever @ jacobians[m.config]
-        dxi = np.zeros((M, 3, self.n_nuisance))
+        R, t = _tracker_poses(PoseStack.of(poses), W)
+        R, p = R[m.config], nuisance.points[m.point]  # wMf's rotation, marker of each row
+        y = (R @ p[..., None])[..., 0] + t[m.config]
+        M, K = len(m.config), len(nuisance.points)
+        # Per entry r = (k, i): d(oMw^-1 oMf_k p_i) = R_r (v - p_i x w), R_r = R_w^T R_k; a
+        # change oMw exp6(dw) moves it by -dv + y x dw; d y / d p_i = R_r.
+        dp = np.concatenate([R, -R @ _skews(p)], axis=2) @ jacobians[m.config]
         frame = np.concatenate([np.broadcast_to(-np.eye(3), (M, 3, 3)), _skews(y)], axis=2)
-        dxi[:, :, :6] = frame @ pin.Jexp6(xi[:6])
-        for i in range(len(nuisance.points)):
-            rows = m.point == i
-            dxi[rows, :, 6 + 3 * i : 9 + 3 * i] = R[rows]
+        markers = np.zeros((M, 3, K, 3))
+        markers[np.arange(M), :, m.point] = R
+        dxi = np.concatenate([frame @ pin.Jexp6(xi[:6]), markers.reshape(M, 3, 3 * K)], axis=2)
+        return y - m.xyz, dp, dxi
+
+    def _errors_loop(self, poses: Sequence[pin.SE3], nuisance: Nuisance) -> np.ndarray:
+        """:meth:`errors`, one measurement row at a time (the reference)."""
+        m = self.measurements
+        return _model_points_loop(poses, nuisance, m.config, m.point) - m.xyz
+
+    def _linearise_loop(
+        self, poses: Sequence[pin.SE3], jacobians: np.ndarray, xi: np.ndarray, reference: Nuisance
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`linearise`, one measurement row at a time (the reference)."""
+        xi = np.asarray(xi, dtype=float)
+        nuisance = self.nuisance(xi, reference)
+        m, W = self.measurements, nuisance.frame
+        assert W is not None  # the absolute formulation estimates the fixed frame
+        y = _model_points_loop(poses, nuisance, m.config, m.point)
+        M = len(m.config)
+        dp = np.empty((M, 3, jacobians.shape[2]))
+        dxi = np.zeros((M, 3, self.n_nuisance))
+        frame_jac = pin.Jexp6(xi[:6])
+        for r, (k, i) in enumerate(zip(m.config, m.point, strict=True)):
+            R = W.rotation.T @ poses[k].rotation
+            dp[r] = R @ np.hstack([np.eye(3), -pin.skew(nuisance.points[i])]) @ jacobians[k]
+            dxi[r, :, :6] = np.hstack([-np.eye(3), pin.skew(y[r])]) @ frame_jac
+            dxi[r, :, 6 + 3 * i : 9 + 3 * i] = R
         return y - m.xyz, dp, dxi
 
     def measure(
@@ -127,6 +147,23 @@ def model_points(
     poses: Sequence[pin.SE3], nuisance: Nuisance, config: np.ndarray, point: np.ndarray
 ) -> np.ndarray:
     """Marker positions ``oMw^-1 oMf_k p_i`` in the tracker frame of entries (k, i), (M, 3) [m]."""
+    W = nuisance.frame
+    assert W is not None  # the absolute formulation estimates the fixed frame
+    R, t = _tracker_poses(PoseStack.of(poses), W)
+    return (R[config] @ nuisance.points[point][..., None])[..., 0] + t[config]
+
+
+def _tracker_poses(poses: PoseStack, oMw: pin.SE3) -> tuple[np.ndarray, np.ndarray]:
+    """The measured frame in the tracker ``wMf = oMw^-1 oMf_k``: rotations (N, 3, 3),
+    translations (N, 3) [m]."""
+    RwT = oMw.rotation.T
+    return RwT @ poses.rotations, (poses.translations - oMw.translation) @ RwT.T
+
+
+def _model_points_loop(
+    poses: Sequence[pin.SE3], nuisance: Nuisance, config: np.ndarray, point: np.ndarray
+) -> np.ndarray:
+    """:func:`model_points`, one entry at a time (the reference)."""
     W, p = nuisance.frame, nuisance.points
     assert W is not None  # the absolute formulation estimates the fixed frame
     out = [W.actInv(poses[k].act(p[i])) for k, i in zip(config, point, strict=True)]

@@ -27,7 +27,32 @@ def _coefficients(intrinsics: Intrinsics) -> np.ndarray:
 
 def project(intrinsics: Intrinsics, points: npt.ArrayLike) -> np.ndarray:
     """Pixel coordinates of camera-frame points (M, 3) [m], shape (M, 2) [px]."""
-    return project_with_jacobians(intrinsics, points)[0]
+    P = np.asarray(points, dtype=float).reshape(-1, 3)
+    xd, yd = _distorted(_coefficients(intrinsics), P)[:2]
+    return _pixels(intrinsics, xd, yd)
+
+
+def _pixels(intrinsics: Intrinsics, xd: np.ndarray, yd: np.ndarray) -> np.ndarray:
+    """u = fx x'' + cx, v = fy y'' + cy, shape (M, 2) [px]."""
+    return np.stack(
+        [intrinsics.fx * xd + intrinsics.cx, intrinsics.fy * yd + intrinsics.cy], axis=1
+    )
+
+
+def _distorted(c: np.ndarray, P: np.ndarray) -> tuple[np.ndarray, ...]:
+    """x'', y'' of points P (M, 3) and the intermediates their derivatives use: x, y, r2, r4, r6,
+    the radial factor's numerator a and denominator b, radial = a / b."""
+    k1, k2, p1, p2, k3, k4, k5, k6 = c
+    Z = P[:, 2]
+    x, y = P[:, 0] / Z, P[:, 1] / Z
+    r2 = x * x + y * y
+    r4, r6 = r2 * r2, r2 * r2 * r2
+    a = 1 + k1 * r2 + k2 * r4 + k3 * r6
+    b = 1 + k4 * r2 + k5 * r4 + k6 * r6
+    radial = a / b
+    xd = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
+    yd = y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
+    return xd, yd, x, y, r2, r4, r6, a, b, radial
 
 
 def project_with_jacobians(
@@ -44,19 +69,13 @@ def project_with_jacobians(
         (M, 2, 4 + n_distortion).
     """
     P = np.asarray(points, dtype=float).reshape(-1, 3)
-    k1, k2, p1, p2, k3, k4, k5, k6 = _coefficients(intrinsics)
+    c = _coefficients(intrinsics)
+    k1, k2, p1, p2, k3, k4, k5, k6 = c
     fx, fy = intrinsics.fx, intrinsics.fy
+    xd, yd, x, y, r2, r4, r6, a, b, radial = _distorted(c, P)
     Z = P[:, 2]
-    x, y = P[:, 0] / Z, P[:, 1] / Z
-    r2 = x * x + y * y
-    r4, r6 = r2 * r2, r2 * r2 * r2
-    a = 1 + k1 * r2 + k2 * r4 + k3 * r6
-    b = 1 + k4 * r2 + k5 * r4 + k6 * r6
-    radial = a / b
     d_radial = ((k1 + 2 * k2 * r2 + 3 * k3 * r4) * b - a * (k4 + 2 * k5 * r2 + 3 * k6 * r4)) / b**2
-    xd = x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x)
-    yd = y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y
-    uv = np.stack([fx * xd + intrinsics.cx, fy * yd + intrinsics.cy], axis=1)
+    uv = _pixels(intrinsics, xd, yd)
 
     # d(x'', y'') / d(x, y), then through d(x, y) / dX
     dxy = np.empty((len(P), 2, 2))
