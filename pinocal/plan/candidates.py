@@ -125,13 +125,67 @@ def in_view(sMg: np.ndarray, points: np.ndarray, view: View) -> np.ndarray:
 
 
 def sees(oMfs: np.ndarray, setup: Setup) -> np.ndarray:
-    """Which measured-frame poses oMf (B, 4, 4) see the fixed frame (see the module docstring)."""
+    """Which measured-frame poses oMf (B, 4, 4) see the fixed frame (see the module docstring).
+
+    The first seen point alone is tested first (range and cone: a necessary condition, cheap),
+    and the whole test runs on the poses that pass: most poses of a joint box see nothing.
+    """
+    R, t = oMfs[:, :3, :3], oMfs[:, :3, 3]
     oMt = setup.oMt.homogeneous
-    if setup.observation == CAMERA_KIND:
-        sMg = np.linalg.inv(oMfs) @ oMt
-    else:
-        sMg = np.linalg.inv(oMt) @ oMfs
-    return in_view(sMg, setup.seen_points, setup.view)
+    points = setup.seen_points
+    if setup.observation == CAMERA_KIND:  # the sensor is the camera: sMg = oMf^-1 oMt
+        first = np.einsum("bji,bj->bi", R, oMt[:3, :3] @ points[0] + oMt[:3, 3] - t)
+    else:  # the sensor is the fixed tracker: sMg = oMt^-1 oMf
+        first = (np.einsum("bij,j->bi", R, points[0]) + t - oMt[:3, 3]) @ oMt[:3, :3]
+    view = setup.view
+    distance = np.linalg.norm(first, axis=1)
+    near = (distance >= view.min_range) & (distance <= view.max_range)
+    near &= first[:, 2] >= distance * np.cos(view.fov / 2)
+    ok = np.zeros(len(oMfs), dtype=bool)
+    index = np.flatnonzero(near)
+    if len(index):
+        if setup.observation == CAMERA_KIND:
+            sMg = rigid_inverse(oMfs[index]) @ oMt
+        else:
+            sMg = rigid_inverse(oMt[None]) @ oMfs[index]
+        ok[index] = in_view(sMg, points, view)
+    return ok
+
+
+def rigid_inverse(aMb: np.ndarray) -> np.ndarray:
+    """bMa of rigid transforms aMb, homogeneous, shape (B, 4, 4)."""
+    out = np.zeros_like(aMb)
+    Rt = np.swapaxes(aMb[:, :3, :3], 1, 2)
+    out[:, :3, :3] = Rt
+    out[:, :3, 3] = -np.einsum("bij,bj->bi", Rt, aMb[:, :3, 3])
+    out[:, 3, 3] = 1.0
+    return out
+
+
+class FrameKinematics:
+    """Vectorised forward kinematics of the nominal measured frame: many configurations at once.
+
+    Pinocchio computes one configuration per call (a few microseconds of Python each); a pool
+    needs millions, of which a fraction of a percent see the target. This is the chain product of
+    :func:`pinocal.model.batch.camera_poses_batch` with the model's own placements.
+    """
+
+    def __init__(self, robot: Robot):
+        from pinocal.model.batch import Chain
+
+        model = robot.model
+        self.chain = Chain.of(robot)
+        self.joints = np.array([M.homogeneous for M in model.jointPlacements[1:]])[None]
+        self.frame = model.frames[robot.camera_frame_id].placement.homogeneous[None]
+
+    def poses(self, qs: np.ndarray) -> np.ndarray:
+        """oMf of configurations qs (B, nq), homogeneous, shape (B, 4, 4) [m]."""
+        from pinocal.model.batch import camera_poses_batch
+
+        out = np.zeros((len(qs), 4, 4))
+        out[:, :3] = camera_poses_batch(self.chain, self.joints, self.frame, qs)[0]
+        out[:, 3, 3] = 1.0
+        return out
 
 
 def target_box(setup: Setup) -> tuple[pin.SE3, np.ndarray]:
@@ -289,10 +343,11 @@ class Candidates:
 
     Attributes:
         qs: Configurations, shape (C, nq) [rad or m].
-        tried: Configurations sampled to find them.
+        tried: Configurations tested to find them (uniform samples and chain proposals).
         rejected: How many were rejected by each test (``view``, ``singular``, ``collision``).
-        uniform: The first ``uniform`` configurations were sampled uniformly (an unbiased sample
-            of the safe visible set); the others are random steps from configurations found.
+        uniform: The first ``uniform`` configurations are independent uniform samples of the
+            safe visible set; the others are later states of random-walk chains started from
+            them (uniformly distributed too, but each correlated with its chain's start).
     """
 
     qs: np.ndarray
@@ -320,50 +375,108 @@ def _bounds(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
     return np.where(unbounded, -np.pi, lower), np.where(unbounded, np.pi, upper)
 
 
-def _steps(robot: Robot, parents: np.ndarray, rng: np.random.Generator, step: float) -> np.ndarray:
-    """Random joint-space steps from ``parents`` (B, nv), clipped to the limits."""
-    lower, upper = _bounds(robot)
-    sigma = np.minimum(step, 0.1 * (upper - lower))  # [rad], or [m] for a short prismatic joint
-    moved = parents + rng.normal(0.0, 1.0, parents.shape) * sigma
-    return np.clip(moved, lower, upper)
+def reflect(values: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """Values folded back into [lower, upper] by reflection at the bounds (any distance out).
+
+    A Gaussian step followed by this fold is a symmetric proposal: the density of going from a
+    to b equals that of going from b to a, so a random walk that moves only inside a set keeps
+    the uniform distribution on it.
+    """
+    width = upper - lower
+    phase = np.mod(values - lower, 2 * width)
+    return lower + np.where(phase > width, 2 * width - phase, phase)
 
 
-class _Pool:
-    """Accumulates safe visible joint-value vectors, counting why the others were rejected."""
+class _Tester:
+    """Tests joint-value vectors, counting why the rejected ones were."""
 
     def __init__(self, robot: Robot, setup: Setup, checker: CollisionChecker):
         self.robot, self.setup, self.checker = robot, setup, checker
+        self.kinematics = FrameKinematics(robot)
         self.data = robot.model.createData()
-        self.frame = robot.camera_frame_id
-        self.found: list[np.ndarray] = []
         self.tried = 0
         self.rejected = {"view": 0, "singular": 0, "collision": 0}
 
-    def offer(self, angles: np.ndarray, n: int) -> None:
-        """Test joint-value vectors (B, nv) in order, keeping the good ones until n are kept."""
-        model, frame = self.robot.model, self.frame
+    def safe(self, angles: np.ndarray) -> np.ndarray:
+        """Which joint-value vectors (B, nv) are safe and see the target, (B,) booleans.
+
+        The view is tested on all at once; singularity and collisions (coal, the slow tests)
+        only on the few that see the target.
+        """
         qs = configuration_from_angles(self.robot, angles)
-        oMfs = np.empty((len(qs), 4, 4))
-        for k, q in enumerate(qs):
-            pin.forwardKinematics(model, self.data, q)
-            oMfs[k] = pin.updateFramePlacement(model, self.data, frame).homogeneous
-        visible = sees(oMfs, self.setup)
-        for k in range(len(qs)):
-            self.tried += 1
-            if not visible[k]:
-                self.rejected["view"] += 1
-            elif not self._far_from_singular(qs[k]):
+        ok = sees(self.kinematics.poses(qs), self.setup)
+        self.tried += len(angles)
+        self.rejected["view"] += int(len(angles) - ok.sum())
+        for k in np.flatnonzero(ok):
+            if not self._far_from_singular(qs[k]):
                 self.rejected["singular"] += 1
+                ok[k] = False
             elif not self.checker.free(qs[k]):
                 self.rejected["collision"] += 1
-            else:
-                self.found.append(angles[k])
-                if len(self.found) == n:
-                    return
+                ok[k] = False
+        return ok
 
     def _far_from_singular(self, q: np.ndarray) -> bool:
-        J = pin.computeFrameJacobian(self.robot.model, self.data, q, self.frame, pin.LOCAL)
+        model, frame = self.robot.model, self.robot.camera_frame_id
+        J = pin.computeFrameJacobian(model, self.data, q, frame, pin.LOCAL)
         return bool(np.linalg.svd(J, compute_uv=False)[-1] > self.setup.view.min_singular_value)
+
+
+def _uniform(
+    tester: _Tester, n: int, rng: np.random.Generator, max_tries: int, batch: int
+) -> np.ndarray:
+    """Up to n joint-value vectors by rejection: uniform in the joint box, kept if safe.
+
+    Batches grow from 1024 to ``batch`` as the rate of safe samples so far asks (a whole batch
+    is tested, and its collision tests cost more than its view tests when many see the target).
+    """
+    found: list[np.ndarray] = []
+    count, size = 0, 1024
+    while count < n and tester.tried < max_tries:
+        angles = sample_angles(tester.robot, size, rng)
+        kept = angles[tester.safe(angles)][: n - count]
+        found.append(kept)
+        count += len(kept)
+        rate = max(count, 1) / tester.tried
+        size = int(np.clip(1.2 * (n - count) / rate, 1024, batch))
+    return np.concatenate(found) if found else np.zeros((0, tester.robot.model.nv))
+
+
+def _walks(
+    tester: _Tester,
+    starts: np.ndarray,
+    n: int,
+    rng: np.random.Generator,
+    step: float,
+    thin: int,
+    max_tries: int,
+) -> np.ndarray:
+    """Up to n more joint-value vectors from random-walk chains inside the safe visible set.
+
+    Each chain starts at one of ``starts`` (uniform samples of the set) and proposes a Gaussian
+    step folded into the limits (:func:`reflect`, symmetric); it moves if the proposal is safe
+    and stays otherwise. That is the Metropolis chain whose stationary distribution is uniform on
+    the set, and a chain started from that distribution stays in it: every state is a uniform
+    sample. Every ``thin`` steps, each chain that moved since its last record is recorded.
+    """
+    lower, upper = _bounds(tester.robot)
+    sigma = np.minimum(step, 0.1 * (upper - lower))  # [rad], or [m] for a short prismatic joint
+    chains = starts.copy()
+    last = starts.copy()
+    found: list[np.ndarray] = []
+    count, steps = 0, 0
+    while count < n and tester.tried < max_tries:
+        proposals = reflect(chains + rng.normal(0.0, 1.0, chains.shape) * sigma, lower, upper)
+        moved = tester.safe(proposals)
+        chains[moved] = proposals[moved]
+        steps += 1
+        if steps % thin == 0:
+            new = np.any(chains != last, axis=1)
+            kept = chains[new][: n - count]
+            found.append(kept.copy())
+            count += len(kept)
+            last = chains.copy()
+    return np.concatenate(found) if found else np.zeros((0, len(lower)))
 
 
 def candidate_pool(
@@ -373,15 +486,19 @@ def candidate_pool(
     rng: np.random.Generator,
     checker: CollisionChecker | None = None,
     seeds: int | None = None,
-    step: float = 0.2,
-    max_tries: int = 2_000_000,
-    batch: int = 2048,
+    step: float = 0.3,
+    max_tries: int = 20_000_000,
+    batch: int = 65_536,
+    thin: int = 3,
 ) -> Candidates:
-    """n random configurations that are safe and see the target (see the module docstring).
+    """n configurations that are safe and see the target, distributed uniformly on that set.
 
-    The visible set is a small part of the joint box (about 0.3 % for a UR5 looking at a plate),
-    so uniform rejection sampling finds ``seeds`` configurations and random joint-space steps from
-    the configurations found so far fill the rest of the pool, with the same tests.
+    Rejection sampling finds ``seeds`` of them: configurations uniform in the joint box, forward
+    kinematics of a whole batch at once (:class:`FrameKinematics`), the view tested on all,
+    singularity and collisions on the few that see the target. The visible set is a small part
+    of the joint box (0.1-1 % for an arm looking at a plate), so random-walk chains started from
+    those seeds fill the rest (:func:`_walks`): their states are uniform on the set too, only
+    correlated along each chain.
 
     Args:
         robot: The arm.
@@ -389,29 +506,33 @@ def candidate_pool(
         n: Pool size.
         rng: Random generator.
         checker: Collision checker of ``robot`` and ``setup`` (built if None).
-        seeds: Configurations found by uniform sampling before stepping; None samples all n
-            uniformly (an unbiased random visible set).
-        step: Standard deviation of a step of each joint [rad] (at most a tenth of its range).
-        max_tries: Sampling budget.
-        batch: Configurations sampled at a time.
+        seeds: Configurations found by rejection before the chains; None samples all n by
+            rejection (independent samples).
+        step: Standard deviation of a chain's step in each joint [rad] (at most a tenth of its
+            range).
+        max_tries: Budget of configurations tested.
+        batch: Configurations sampled at a time by rejection.
+        thin: Chain steps between records.
 
     Raises:
-        InvalidInput: Fewer than n were found in ``max_tries`` samples (the message says which
+        InvalidInput: Fewer than n were found in ``max_tries`` tests (the message says which
             test rejected most of them).
     """
-    pool = _Pool(robot, setup, checker if checker is not None else CollisionChecker(robot, setup))
+    tester = _Tester(
+        robot, setup, checker if checker is not None else CollisionChecker(robot, setup)
+    )
     uniform = n if seeds is None else min(max(int(seeds), 1), n)
-    while len(pool.found) < uniform and pool.tried < max_tries:
-        pool.offer(sample_angles(robot, batch, rng), uniform)
-    while len(pool.found) < n and pool.tried < max_tries:
-        parents = np.array(pool.found)[rng.integers(len(pool.found), size=batch)]
-        pool.offer(_steps(robot, parents, rng, step), n)
-    if len(pool.found) < n:
-        worst = max(pool.rejected, key=lambda test: pool.rejected[test])
+    angles = _uniform(tester, uniform, rng, max_tries, batch)
+    if 0 < len(angles) < n:
+        angles = np.vstack(
+            [angles, _walks(tester, angles, n - len(angles), rng, step, thin, max_tries)]
+        )
+    if len(angles) < n:
+        worst = max(tester.rejected, key=lambda test: tester.rejected[test])
         raise InvalidInput(
-            f"found only {len(pool.found)} of {n} safe configurations that see the target in "
-            f"{pool.tried} tries (most rejected: {worst}, {pool.rejected}); move the target "
+            f"found only {len(angles)} of {n} safe configurations that see the target in "
+            f"{tester.tried} tries (most rejected: {worst}, {tester.rejected}); move the target "
             "(--plate), widen --fov or --range, or ask for fewer --candidates"
         )
-    qs = configuration_from_angles(robot, np.array(pool.found))
-    return Candidates(qs, pool.tried, dict(pool.rejected), uniform)
+    qs = configuration_from_angles(robot, angles)
+    return Candidates(qs, tester.tried, dict(tester.rejected), min(uniform, len(angles)))
