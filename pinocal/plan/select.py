@@ -29,6 +29,7 @@ from pinocal.plan.updates import Forms
 
 RIDGE = 1e-8  # eps of the ridge eps I, in the scaled units (unit information per configuration)
 IMPROVEMENT = 1e-9  # relative gain below which an exchange is not worth making
+CONTENDERS = 1000  # candidates an exchange pass considers (those best to add to the design)
 
 
 @dataclass(frozen=True)
@@ -123,44 +124,92 @@ def exchange(
     max_passes: int = 10,
     shortlist: int = 128,
     W: np.ndarray | None = None,
+    contenders: int = CONTENDERS,
 ) -> Selection:
     """Improve the design ``start`` by single exchanges (module docstring).
 
     The removal of a chosen block and the scores of every replacement come from one rank-r
     downdate of :class:`pinocal.plan.updates.Forms`; an accepted exchange is one more update.
-    Each pass ends by recomputing everything from scratch (no drift from the updates).
+    Each pass ends by recomputing everything from scratch (no drift from the updates). A pass
+    considers as replacements only the ``contenders`` candidates that would most improve the
+    current design if added to it (the cost of an update is proportional to the candidates kept).
     """
     index = np.array(start, dtype=int)
     base = _ridge(G.shape[2], M0)
     W = weight(criterion, G.shape[2], n_params, W)
     M = base + np.einsum("krd,kre->de", G[index], G[index])
-    forms = Forms.of(G, M, W)
-    G_x = np.ascontiguousarray(G[:, :, n_params:])
     current = score(criterion, M, n_params, W)
     first, exchanges, passes = current, 0, 0
     for passes in range(1, max_passes + 1):  # noqa: B007 - reported
-        changed = False
-        for i in rng.permutation(len(index)):
-            k = index[i]
-            M_minus = M - G[k].T @ G[k]
-            minus = forms.updated(k, -1.0)
-            allowed = np.ones(len(G), dtype=bool)
-            allowed[index] = False
-            allowed[k] = True
-            scores = _scores(criterion, minus, M_minus, G, n_params, allowed, shortlist, G_x)
-            j = int(np.argmax(scores))
-            best = float(scores[j])
-            if j != k and best > current + IMPROVEMENT * max(abs(current), 1.0):
-                index[i], current, changed = j, best, True
-                exchanges += 1
-                M = M_minus + G[j].T @ G[j]
-                forms = minus.updated(j)
+        kept = _contenders(criterion, G, M, n_params, W, index, contenders)
+        local = np.searchsorted(kept, index)
+        local, made = _pass(G[kept], n_params, local, criterion, rng, M, current, shortlist, W)
+        index = kept[local]
+        exchanges += made
         M = base + np.einsum("krd,kre->de", G[index], G[index])
-        forms = Forms.of(G, M, W)
         current = score(criterion, M, n_params, W)
-        if not changed:
+        if not made:
             break
     return Selection(index, criterion, current, first, exchanges, passes)
+
+
+def _contenders(
+    criterion: str,
+    G: np.ndarray,
+    M: np.ndarray,
+    n_params: int,
+    W: np.ndarray | None,
+    index: np.ndarray,
+    size: int,
+) -> np.ndarray:
+    """Sorted pool positions: the chosen ones and the ``size`` best others to add to M."""
+    if len(G) <= size + len(index):
+        return np.arange(len(G))
+    forms = Forms.of(G, M, W)
+    if criterion in WEIGHTED:
+        gains = -forms.weighted_traces()
+    else:
+        G_x = np.ascontiguousarray(G[:, :, n_params:])
+        gains = forms.log_det_gains() - _nuisance_gains(M, G_x, n_params)
+    gains[index] = -np.inf
+    best = np.argsort(-gains, kind="stable")[:size]
+    return np.union1d(best, index)
+
+
+def _pass(
+    G: np.ndarray,
+    n_params: int,
+    index: np.ndarray,
+    criterion: str,
+    rng: np.random.Generator,
+    M: np.ndarray,
+    current: float,
+    shortlist: int,
+    W: np.ndarray | None,
+) -> tuple[np.ndarray, int]:
+    """One exchange pass over the blocks G: the new design (positions in G) and its exchanges."""
+    index = index.copy()
+    forms = Forms.of(G, M, W)
+    G_x = np.ascontiguousarray(G[:, :, n_params:])
+    # A weighted criterion is in the units of W ([m^2] for pose): a relative threshold.
+    floor = 0.0 if criterion in WEIGHTED else 1.0
+    made = 0
+    for i in rng.permutation(len(index)):
+        k = index[i]
+        M_minus = M - G[k].T @ G[k]
+        minus = forms.updated(k, -1.0)
+        allowed = np.ones(len(G), dtype=bool)
+        allowed[index] = False
+        allowed[k] = True
+        scores = _scores(criterion, minus, M_minus, G, n_params, allowed, shortlist, G_x)
+        j = int(np.argmax(scores))
+        best = float(scores[j])
+        if j != k and best > current + IMPROVEMENT * max(abs(current), floor):
+            index[i], current = j, best
+            made += 1
+            M = M_minus + G[j].T @ G[j]
+            forms = minus.updated(j)
+    return index, made
 
 
 def select(
