@@ -16,7 +16,12 @@ import pytest
 from pinocal.cli import main
 from pinocal.exceptions import InvalidInput, InvalidName
 from pinocal.model.error_models import GenericErrorModel
-from pinocal.model.robot import angles_from_configuration, joint_limits, load_robot
+from pinocal.model.robot import (
+    angles_from_configuration,
+    configuration_from_angles,
+    joint_limits,
+    load_robot,
+)
 from pinocal.plan import (
     Setup,
     View,
@@ -26,6 +31,7 @@ from pinocal.plan import (
     read_plan,
     write_plan,
 )
+from pinocal.plan.candidates import sees
 from pinocal.plan.planfile import parse_plan
 from pinocal.plan.select import greedy
 from pinocal.plan.tour import joint_distances, path_length, tour
@@ -49,7 +55,7 @@ def setup():
 def plan(ur5, setup):
     model = GenericErrorModel(ur5)
     return plan_calibration(
-        model, setup, N_POSES, np.random.default_rng(3), n_candidates=N_CANDIDATES
+        model, setup, N_POSES, np.random.default_rng(3), "D", n_candidates=N_CANDIDATES
     )
 
 
@@ -148,11 +154,11 @@ def test_the_planner_rejects_colliding_configurations(ur5, setup):
 def test_the_plan_is_reproducible_with_its_seed(ur5, setup, plan):
     model = GenericErrorModel(ur5)
     again = plan_calibration(
-        model, setup, N_POSES, np.random.default_rng(3), n_candidates=N_CANDIDATES
+        model, setup, N_POSES, np.random.default_rng(3), "D", n_candidates=N_CANDIDATES
     )
     np.testing.assert_array_equal(again.qs, plan.qs)
     other = plan_calibration(
-        model, setup, N_POSES, np.random.default_rng(4), n_candidates=N_CANDIDATES
+        model, setup, N_POSES, np.random.default_rng(4), "D", n_candidates=N_CANDIDATES
     )
     assert not np.array_equal(other.qs, plan.qs)
 
@@ -258,7 +264,7 @@ def test_tour_is_no_longer_than_the_selection_order(ur5, plan):
 def test_existing_data_raise_the_information(ur5, setup, plan):
     model = GenericErrorModel(ur5)
     more = plan_calibration(
-        model, setup, 5, np.random.default_rng(6), n_candidates=300, existing=plan.qs
+        model, setup, 5, np.random.default_rng(6), "D", n_candidates=300, existing=plan.qs
     )
     assert more.n_existing == N_POSES
     assert more.planned.log_det > plan.planned.log_det
@@ -290,7 +296,7 @@ def test_point_in_tracker_plan(ur5):
     view = View(np.deg2rad(90.0), 0.5, 3.5, np.deg2rad(80.0))
     setup = Setup("point-in-tracker", tracker, view, markers=np.array([[0.0, 0.05, 0.05]]))
     p = plan_calibration(
-        GenericErrorModel(ur5), setup, 10, np.random.default_rng(2), n_candidates=300
+        GenericErrorModel(ur5), setup, 10, np.random.default_rng(2), "D", n_candidates=300
     )
     assert p.planned.criterion > p.random.criterion
     assert 0 < len(p.identified) < GenericErrorModel(ur5).size  # one marker: mount not seen
@@ -301,8 +307,116 @@ def test_cli_writes_plan_and_record(tmp_path):
     argv = ["plan", "--robot", "ur5", "--plate", "0.55,0,0,0,0,0", "--n-poses", "6"]
     assert main([*argv, "--candidates", "200", "--seed", "1", "--out", str(out)]) == 0
     record = json.loads((tmp_path / "plan.json").read_text())
-    assert record["criterion"] == "D" and record["n_poses"] == 6
-    assert record["planned"]["criterion"] > record["random"]["criterion"]
+    assert record["criterion"] == "pose" and record["n_poses"] == 6  # the default
+    assert record["planned"]["criterion"] < record["random"]["criterion"]  # [m^2], smaller
+    held_out = record["planned"]["predicted_held_out_error"]["position_rms_mm"]
+    assert 0 < held_out < record["random"]["predicted_held_out_error"]["position_rms_mm"]
     assert set(record["planned"]["standard_errors"]) == set(record["identified"])
     assert len(read_plan(out, load_robot("ur5"))) == 6
     assert main([*argv, "--candidates", "200", "--out", str(out)]) == 2  # exists, no --force
+
+
+def test_vectorised_frame_kinematics_equals_pinocchio(ur5):
+    from pinocal.plan.candidates import FrameKinematics, sample_angles
+
+    qs = configuration_from_angles(ur5, sample_angles(ur5, 50, np.random.default_rng(8)))
+    poses = FrameKinematics(ur5).poses(qs)
+    data = ur5.model.createData()
+    for q, oMf in zip(qs, poses, strict=True):
+        pin.forwardKinematics(ur5.model, data, q)
+        expected = pin.updateFramePlacement(ur5.model, data, ur5.camera_frame_id).homogeneous
+        np.testing.assert_allclose(oMf, expected, atol=1e-12)
+
+
+@pytest.mark.parametrize("observation", ["target-in-camera", "point-in-tracker"])
+def test_the_quick_view_test_equals_the_full_one(ur5, setup, observation):
+    """sees() tests the first point before the rest: the same answer as in_view on every pose."""
+    from pinocal.plan.candidates import FrameKinematics, in_view, sample_angles
+
+    if observation != "target-in-camera":
+        tracker = pin.SE3(pin.rpy.rpyToMatrix(0.0, -np.pi / 2, 0.0), np.array([2.0, 0.0, 0.4]))
+        view = View(np.deg2rad(90.0), 0.5, 3.5, np.deg2rad(80.0))
+        setup = Setup(observation, tracker, view, markers=np.array([[0.0, 0.05, 0.05]]))
+    rng = np.random.default_rng(9)
+    qs = configuration_from_angles(ur5, sample_angles(ur5, 4000, rng))
+    pool = candidate_pool(ur5, setup, 30, rng, seeds=10).qs  # many that do see it
+    oMfs = FrameKinematics(ur5).poses(np.vstack([qs, pool]))
+    oMt = setup.oMt.homogeneous
+    if observation == "target-in-camera":
+        sMg = np.linalg.inv(oMfs) @ oMt
+    else:
+        sMg = np.linalg.inv(oMt) @ oMfs
+    full = in_view(sMg, setup.seen_points, setup.view)
+    assert full[-30:].all() and full.sum() >= 30
+    np.testing.assert_array_equal(sees(oMfs, setup), full)
+
+
+def test_reflection_folds_into_the_limits_and_keeps_what_is_inside():
+    from pinocal.plan.candidates import reflect
+
+    lower, upper = np.array([-1.0, 0.0]), np.array([2.0, 0.5])
+    inside = np.array([[0.3, 0.2], [-1.0, 0.5]])
+    np.testing.assert_allclose(reflect(inside, lower, upper), inside, atol=1e-15)
+    out = np.array([[2.5, -0.1], [-1.5, 1.2], [8.5, -0.9]])
+    np.testing.assert_allclose(reflect(out, lower, upper), [[1.5, 0.1], [-0.5, 0.2], [1.5, 0.1]])
+
+
+def test_the_pool_is_safe_and_its_chains_are_distributed_as_its_uniform_part(ur5, setup):
+    """Chain states and independent uniform samples: same marginals (two-sample KS, each joint)."""
+    from scipy.stats import ks_2samp
+
+    from pinocal.plan.candidates import CollisionChecker, FrameKinematics
+
+    pool = candidate_pool(ur5, setup, 900, np.random.default_rng(10), seeds=300)
+    assert pool.uniform == 300 and len(pool) == 900
+    values = angles_from_configuration(ur5, pool.qs)
+    low, high = joint_limits(ur5)
+    assert np.all(values >= low) and np.all(values <= high)
+    assert sees(FrameKinematics(ur5).poses(pool.qs), setup).all()
+    checker = CollisionChecker(ur5, setup)
+    assert all(checker.free(q) for q in pool.qs[::20])
+    for j in range(ur5.model.nv):
+        assert ks_2samp(values[:300, j], values[300:, j]).pvalue > 1e-3, j
+
+
+def test_rank_k_exchange_updates_equal_a_refactorisation_to_1e_10():
+    """A removal then an addition (one exchange) by Woodbury against Forms from scratch."""
+    rng = np.random.default_rng(11)
+    G = rng.normal(size=(40, 6, 12))
+    W = criteria.reference_weight(rng.normal(size=(10, 3, 12)))
+    chosen = np.arange(5)
+    M = np.einsum("krd,kre->de", G[chosen], G[chosen])
+    forms = Forms.of(G, M, W).updated(2, -1.0).updated(17)
+    M = M - G[2].T @ G[2] + G[17].T @ G[17]
+    direct = Forms.of(G, M, W)
+    for name in ("P", "H", "Z"):
+        a, b = getattr(forms, name), getattr(direct, name)
+        assert np.max(np.abs(a - b)) <= 1e-10 * np.max(np.abs(b)), name
+    np.testing.assert_allclose(forms.weighted_traces(), direct.weighted_traces(), rtol=1e-10)
+
+
+def test_optimal_design_is_a_floor_for_every_plan():
+    """phi*/N bounds trace W M^-1 of every N-subset; at convergence max d_k = phi (equivalence)."""
+    from pinocal.plan.design import optimal_design
+    from pinocal.plan.select import select
+
+    rng = np.random.default_rng(12)
+    G = rng.normal(size=(200, 3, 6)) * rng.uniform(0.2, 2.0, size=(200, 1, 1))
+    W = criteria.reference_weight(rng.normal(size=(30, 3, 6)))
+    design = optimal_design(G, W, tolerance=1e-4)
+    assert design.lower <= design.value <= design.lower * (1 + 1e-3)
+    assert np.isclose(design.weights.sum(), 1.0)
+    n = 12
+    chosen = select(G, 6, n, "pose", np.random.default_rng(0), W=W).index
+    planned = criteria.value("pose", np.einsum("krd,kre->de", G[chosen], G[chosen]), 6, W)
+    assert planned >= design.floor(n)
+    for _ in range(20):
+        index = rng.choice(len(G), n, replace=False)
+        value = criteria.value("pose", np.einsum("krd,kre->de", G[index], G[index]), 6, W)
+        assert value >= planned * (1 - 1e-9) or value >= design.floor(n)
+
+
+def test_the_held_out_prediction_is_in_the_sensor_frame(plan, pose_plan):
+    """The predicted held-out error [m]: planned below random, and pose lowest on it."""
+    assert 0 < plan.planned.held_out_rms < plan.random.held_out_rms < 5e-3
+    assert pose_plan.planned.held_out_rms < pose_plan.random.held_out_rms

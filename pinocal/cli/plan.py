@@ -84,10 +84,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument(
         "--criterion",
-        default="D",
+        default="pose",
         choices=("D", "E", "A", "pose"),
-        help="D (default), E (O1), A, or pose: average predicted measurement variance at "
-        "uniformly sampled visible reference configurations held apart from the selection",
+        help="pose (default): the predicted held-out position error in the sensor's frame at "
+        "uniformly sampled safe visible configurations held apart; or D, E (O1), A",
     )
     p.add_argument("--candidates", type=int, default=5000, help="candidate pool (default 5000)")
     p.add_argument("--fov", type=float, help="full view-cone angle [deg] (camera 60, tracker 90)")
@@ -215,5 +215,8 @@ def summary(record: dict) -> str:
             f"predicted RMS pose error: planned {pe['position_rms_mm']:.3f} mm "
             f"{pe['orientation_rms_mrad']:.3f} mrad; random {re['position_rms_mm']:.3f} mm "
             f"{re['orientation_rms_mrad']:.3f} mrad",
+            f"predicted held-out position error in view (sensor frame): planned "
+            f"{p['predicted_held_out_error']['position_rms_mm']:.3f} mm, random "
+            f"{r['predicted_held_out_error']['position_rms_mm']:.3f} mm",
         ]
     )

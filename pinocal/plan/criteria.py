@@ -8,12 +8,12 @@ problem):
 - ``E``: ``lambda_min(F)``, the square of the smallest singular value of the whitened Jacobian
   (the O1 index of Sun & Hollerbach);
 - ``A``: ``trace F^-1``, the sum of the parameters' variances (smaller is better);
-- ``pose`` (I- or V-optimality): ``trace W M^-1`` with ``W = sum_k G_k^T G_k`` over reference
-  configurations k held apart from the selection (:func:`reference_weight`): the average
-  predicted variance of the measurement at those configurations, position and orientation
-  whitened by the sensor noise (so orientation counts with the noise ratio), with the nuisance
-  in error too, as the held-out error of a fit is judged (smaller is better). ``A`` is the same
-  with ``W`` the identity on the parameters.
+- ``pose`` (I- or V-optimality): ``trace W M^-1`` with ``W = mean_k E_k^T E_k`` over reference
+  configurations k held apart from the selection (:func:`reference_weight`), ``E_k`` the
+  derivatives of the predicted positions in the sensor's frame
+  (:attr:`pinocal.plan.information.Blocks.E`): the expected mean squared held-out position error
+  [m^2], the nuisance (fixed frame, markers) in error too, as the held-out error of a fit is
+  judged (smaller is better). ``A`` is the same with ``W`` the identity on the parameters.
 
 :func:`score` turns each into a number to maximise. The update formulas of :func:`scores_with`
 give the score of ``M + G_k^T G_k`` for every candidate k at once (Woodbury):
@@ -54,9 +54,9 @@ def a_weight(d: int, n_params: int) -> np.ndarray:
     return W
 
 
-def reference_weight(G_reference: np.ndarray) -> np.ndarray:
-    """W of the pose criterion: the average ``G_k^T G_k`` of reference blocks (K, r, d)."""
-    return np.einsum("krd,kre->de", G_reference, G_reference) / len(G_reference)
+def reference_weight(E_reference: np.ndarray) -> np.ndarray:
+    """W of the pose criterion: the average ``E_k^T E_k`` of reference rows (K, r, d)."""
+    return np.einsum("krd,kre->de", E_reference, E_reference) / len(E_reference)
 
 
 def weight(criterion: str, d: int, n_params: int, W: np.ndarray | None) -> np.ndarray | None:

@@ -92,6 +92,12 @@ class Blocks:
         free: Indices of the identified parameters in the error model.
         names: Names of the columns.
         n_params: Number of identified parameters (the first columns).
+        E: Shape (C, r_p, n_params + n_nuisance): the prediction rows, the derivatives of the
+            position of each error row in the sensor's frame (the camera's or the tracker's:
+            what a held-out check measures), unwhitened [m per scaled unknown]. A first-order
+            change ``dx`` of the unknowns (scaled) changes the predicted positions by ``E dx``,
+            so with C the covariance of the estimated unknowns the mean squared held-out
+            position error over configurations k is ``trace(W C)``, ``W = mean_k E_k^T E_k``.
     """
 
     G: np.ndarray
@@ -99,6 +105,7 @@ class Blocks:
     free: tuple[int, ...]
     names: tuple[str, ...]
     n_params: int
+    E: np.ndarray
 
     def __len__(self) -> int:
         return len(self.G)
@@ -124,13 +131,19 @@ def raw_blocks(
     qs: np.ndarray,
     nuisance: Nuisance,
     noise: NoiseModel,
-) -> tuple[np.ndarray, tuple[str, ...]]:
-    """Whitened rows of every unknown (all parameters, then nuisance), (N, r, n + n_nuisance).
+) -> tuple[np.ndarray, np.ndarray, tuple[str, ...]]:
+    """Rows of every unknown (all parameters, then nuisance) of each configuration.
+
+    Returns:
+        The whitened rows, shape (N, r, n + n_nuisance); the unwhitened position rows of the
+        errors in the sensor's frame, shape (N, r_p, n + n_nuisance) [m per unknown]
+        (:attr:`Blocks.E`); the names of the unknowns.
 
     Raises:
         InvalidInput: Fewer than 8 configurations (from the kind, if it cannot place its frame).
     """
-    out: list[np.ndarray] = []
+    whitened: list[np.ndarray] = []
+    position: list[np.ndarray] = []
     names: tuple[str, ...] = ()
     for part in _chunks(len(qs)):
         measurements = exact_measurements(error_model, observation, qs[part], nuisance)
@@ -139,14 +152,18 @@ def raw_blocks(
         _, J = problem.residuals_and_jacobian(x0)  # k_w = 1: unweighted errors
         n = len(measurements)
         rows = J.shape[0] // n
+        dim = problem.kind.dim
         config = problem.kind.row_configurations()
-        if not np.array_equal(np.repeat(np.arange(n), rows // problem.kind.dim), config):
+        if not np.array_equal(np.repeat(np.arange(n), rows // dim), config):
             raise RuntimeError("planning needs the rows of each configuration together")
         S_blocks = _noise_blocks(noise_jacobian(problem, x0), noise_covariance(problem, noise), n)
         L = np.linalg.cholesky(S_blocks)
-        out.append(np.linalg.solve(L, J.reshape(n, rows, -1)))
+        J = J.reshape(n, rows, -1)
+        whitened.append(np.linalg.solve(L, J))
+        by_row = J.reshape(n, rows // dim, dim, -1)[:, :, :3]  # (x, y, z) of each error row
+        position.append(by_row.reshape(n, -1, J.shape[2]))
         names = problem.names
-    return np.concatenate(out), names
+    return np.concatenate(whitened), np.concatenate(position), names
 
 
 def _noise_blocks(D: np.ndarray, Sigma: np.ndarray, n: int) -> np.ndarray:
@@ -183,7 +200,7 @@ def information_blocks(
         scale: Column scales to use (those of another set of blocks); None to compute them from
             these configurations.
     """
-    G_all, names = raw_blocks(error_model, observation, qs, nuisance, noise)
+    G_all, E_all, names = raw_blocks(error_model, observation, qs, nuisance, noise)
     n = error_model.size
     columns = [*free, *range(n, G_all.shape[2])]
     G = G_all[:, :, columns]
@@ -196,6 +213,7 @@ def information_blocks(
         tuple(int(i) for i in free),
         tuple(names[i] for i in columns),
         len(free),
+        E_all[:, :, columns] * scale,
     )
 
 

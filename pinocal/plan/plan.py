@@ -4,11 +4,14 @@
 (:mod:`pinocal.plan.candidates`), finds the parameters they can identify
 (:func:`pinocal.fit.identifiability.analyse`, the test ``calibrate`` applies), computes each
 candidate's information (:mod:`pinocal.plan.information`), selects N by a greedy start and
-exchanges on the chosen criterion (:mod:`pinocal.plan.select`; for ``pose``, the reference
-configurations are the pool's first, uniformly sampled ones, held apart from the selection),
-orders them for short joint motion (:mod:`pinocal.plan.tour`), and predicts the result of the plan
-and of a random set of the pool of the same size: parameter standard errors (the Cramér-Rao bound
-of the ``plate`` formulation) and the RMS pose error they leave over the joint range.
+exchanges on the chosen criterion (:mod:`pinocal.plan.select`), orders them for short joint
+motion (:mod:`pinocal.plan.tour`), and predicts the result of the plan and of a random set of the
+pool of the same size: parameter standard errors (the Cramér-Rao bound of the ``plate``
+formulation), the RMS pose error they leave over the joint range, and the held-out error: the RMS
+position error in the sensor's frame, with the fixed frame as estimated too, at the reference
+configurations (the pool's first, independent uniform samples of the safe visible set: where the
+arm will be used in view), which the ``pose`` criterion minimises (its reference configurations
+are held apart from the selection).
 """
 
 from __future__ import annotations
@@ -39,7 +42,8 @@ from pinocal.plan.select import Selection, select
 from pinocal.plan.tour import joint_distances, path_length, tour
 from pinocal.simulation.camera import NoiseModel, random_configuration
 
-REFERENCE_SIZE = 100  # reference configurations of the pose criterion (the pool's uniform part)
+REFERENCE_SIZE = 200  # reference configurations of the held-out error (the pool's uniform part)
+SEED_SHARE = 25  # one pool configuration in SEED_SHARE is found by rejection, the rest by chains
 IDENTIFY_SAMPLE = 300  # pool configurations used to find the identifiable parameters
 WORKSPACE_SEED = 20111087  # the predicted pose error's configurations (as calibrate's)
 WORKSPACE_SIZE = 100
@@ -56,6 +60,8 @@ class Assessment:
         standard_errors: Predicted standard error of each identified parameter [m or rad].
         position_rms: Predicted RMS measured-frame position error over the joint range [m].
         orientation_rms: The same for orientation [rad].
+        held_out_rms: Predicted RMS position error in the sensor's frame at the reference
+            configurations, fixed frame as estimated [m] (module docstring).
     """
 
     criterion: float
@@ -64,6 +70,7 @@ class Assessment:
     standard_errors: np.ndarray
     position_rms: float
     orientation_rms: float
+    held_out_rms: float
 
 
 @dataclass(frozen=True)
@@ -80,7 +87,7 @@ class Plan:
         random_qs: That random set, shape (N, nq).
         n_existing: Configurations of existing data the plan adds to.
         n_candidates: Size of the candidate pool (reference configurations included).
-        n_reference: Reference configurations of the pose criterion, held apart (0 for others).
+        n_reference: Reference configurations of the held-out error (held apart for ``pose``).
         tried: Configurations sampled to fill the pool.
         rejected: Sampled configurations rejected, by test.
         path_length: Joint motion along the plan [rad or m] (from the last existing configuration).
@@ -115,7 +122,8 @@ class _Context:
     noise: NoiseModel
     blocks: Blocks
     M0: np.ndarray | None
-    W: np.ndarray | None = None
+    W: np.ndarray | None  # the criterion's weight, if any
+    W_held_out: np.ndarray  # of the held-out error (the pose criterion's W)
 
 
 def identifiable(
@@ -183,6 +191,7 @@ def assess(context: _Context, criterion: str, qs: np.ndarray, index: np.ndarray)
     C_full = np.zeros((size, size))
     C_full[:n_p, :n_p] = C
     position, orientation = predicted_pose_rms(problem, problem.x0(), C_full, workspace(em))
+    held_out = criteria.value("pose", M, n_p, context.W_held_out)
     return Assessment(
         criterion=value,
         o1=criteria.o1(F),
@@ -190,21 +199,24 @@ def assess(context: _Context, criterion: str, qs: np.ndarray, index: np.ndarray)
         standard_errors=np.sqrt(np.clip(np.diag(C), 0.0, None)),
         position_rms=position,
         orientation_rms=orientation,
+        held_out_rms=float(np.sqrt(held_out)),
     )
 
 
-def _reference(candidates: Candidates, n: int) -> np.ndarray:
-    """Pool positions of the pose criterion's reference configurations: uniform ones, apart.
+def _reference(candidates: Candidates, n: int, criterion: str) -> np.ndarray:
+    """Pool positions of the reference configurations: the independent uniform ones.
 
     Raises:
-        InvalidInput: The pool has too few uniform configurations, or too few would be left.
+        InvalidInput: The pool has too few uniform configurations, or (``pose``, which holds
+            them apart) too few would be left.
     """
     size = min(candidates.uniform, REFERENCE_SIZE)
-    if size < 8 or len(candidates) - size < n:
+    left = len(candidates) - size if criterion == "pose" else len(candidates)
+    if size < 8 or left < n:
         raise InvalidInput(
-            f"the pose criterion needs at least 8 uniformly sampled reference configurations and "
-            f"{n} more to choose from; the pool has {len(candidates)} ({candidates.uniform} "
-            "uniform): ask for more --candidates"
+            f"the held-out error needs at least 8 uniformly sampled reference configurations "
+            f"(and the pose criterion {n} more to choose from); the pool has "
+            f"{len(candidates)} ({candidates.uniform} uniform): ask for more --candidates"
         )
     return np.arange(size)
 
@@ -214,7 +226,7 @@ def plan_calibration(
     setup: Setup,
     n: int,
     rng: np.random.Generator,
-    criterion: str = "D",
+    criterion: str = "pose",
     n_candidates: int = 5000,
     existing: np.ndarray | None = None,
     noise: NoiseModel = NoiseModel(),
@@ -227,8 +239,8 @@ def plan_calibration(
         setup: Observation kind, fixed frame, view, floor.
         n: Configurations to plan.
         rng: Random generator (pool, exchange order, random comparison set).
-        criterion: ``D`` (default), ``E`` (O1), ``A`` or ``pose`` (average predicted
-            measurement variance at reference configurations).
+        criterion: ``pose`` (default: the predicted held-out error, module docstring),
+            ``D``, ``E`` (O1) or ``A``.
         n_candidates: Size of the candidate pool.
         existing: Configurations already measured, shape (E, nq): the plan adds to them.
         noise: The sensor's noise.
@@ -248,7 +260,7 @@ def plan_calibration(
     robot = error_model.robot
     if candidates is None:
         checker = CollisionChecker(robot, setup)
-        seeds = max(50, n_candidates // 50)
+        seeds = max(50, n_candidates // SEED_SHARE)
         candidates = candidate_pool(robot, setup, n_candidates, rng, checker, seeds=seeds)
     times["candidates_s"], clock = time.perf_counter() - clock, time.perf_counter()
     points = setup.markers if setup.observation == "point-in-tracker" else None
@@ -262,10 +274,11 @@ def plan_calibration(
         sample = np.vstack([sample, existing])
     ident = identifiable(error_model, setup.observation, sample, nuisance, noise)
     blocks = information_blocks(error_model, setup.observation, pool, nuisance, noise, ident.free)
+    reference = _reference(candidates, n, criterion)
+    W_held_out = criteria.reference_weight(blocks.E[reference])
     selectable, W = np.arange(len(pool)), None
     if criterion == "pose":
-        reference = _reference(candidates, n)
-        W = criteria.reference_weight(blocks.G[reference])
+        W = W_held_out
         selectable = np.setdiff1d(selectable, reference)
     M0 = None
     if existing is not None and len(existing):
@@ -280,7 +293,7 @@ def plan_calibration(
     order = selection.index[tour(robot, pool[selection.index], start)]
     times["selection_s"], clock = time.perf_counter() - clock, time.perf_counter()
     random_index = selectable[rng.choice(len(selectable), n, replace=False)]
-    context = _Context(error_model, setup.observation, nuisance, noise, blocks, M0, W)
+    context = _Context(error_model, setup.observation, nuisance, noise, blocks, M0, W, W_held_out)
     planned = assess(context, criterion, pool[order], order)
     random = assess(context, criterion, pool[random_index], random_index)
     times["assessment_s"] = time.perf_counter() - clock
@@ -296,7 +309,7 @@ def plan_calibration(
         random_qs=pool[random_index],
         n_existing=0 if existing is None else len(existing),
         n_candidates=len(pool),
-        n_reference=len(pool) - len(selectable),
+        n_reference=len(reference),
         tried=candidates.tried,
         rejected=dict(candidates.rejected),
         path_length=length,
@@ -318,6 +331,7 @@ def _assessment_record(a: Assessment, names: tuple[str, ...], units: dict[str, s
             "orientation_rms_mrad": a.orientation_rms * 1e3,
             "n_configurations": WORKSPACE_SIZE,
         },
+        "predicted_held_out_error": {"position_rms_mm": a.held_out_rms * 1e3},
     }
 
 
