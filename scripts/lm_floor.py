@@ -10,9 +10,14 @@ kinds (target-in-camera with the plate estimated, tool-in-tracker), measured in 
   start on noisy data, best of ``--repeats`` (an iteration is one residual + Jacobian evaluation,
   one cost evaluation, the normal equations and an n x n solve);
 - their ratio (issue 15's target: at most 3), and where an iteration goes
-  (``residuals_and_jacobian``, ``cost``).
+  (``residuals_and_jacobian``, ``cost``);
 
-Usage: python scripts/lm_floor.py [--n 40 400 4000] [--repeats 5] [--markdown]
+for each engine (:mod:`pinocal.model.engine`): ``numba`` (compiled, all configurations in one call)
+and ``pinocchio`` (Pinocchio per configuration, numpy per kind; what ``auto`` takes below
+``COMPILED_FROM`` configurations, where numba's start-up would cost more than it saves).
+
+Usage: python scripts/lm_floor.py [--n 40 400 4000] [--engines numba pinocchio] [--repeats 5]
+    [--markdown]
 """
 
 from __future__ import annotations
@@ -50,7 +55,7 @@ def configurations(robot, plate, n: int, rng: np.random.Generator) -> np.ndarray
     return np.clip(qs, low, high)
 
 
-def problem_for(kind: str, n: int, seed: int = 0) -> Problem:
+def problem_for(kind: str, n: int, seed: int = 0, engine: str = "numba") -> Problem:
     """The identifiable UR5 problem of ``kind`` on n noisy simulated measurements."""
     robot = load_robot("ur5")
     model = make_error_model(robot, "generic")
@@ -65,7 +70,7 @@ def problem_for(kind: str, n: int, seed: int = 0) -> Problem:
         raw = simulate_sensor(kind, true, qs, default_tracker(robot, rng), rng, NoiseModel(), 1)
     T = np.array([average_poses(group).homogeneous for group in raw])
     measurements = Measurements(qs, T, np.ones(n, dtype=int))
-    full = Problem(model, measurements, "plate", observation=kind)
+    full = Problem(model, measurements, "plate", observation=kind, engine=engine)
     return full.with_free(analyse(consistent_problem(full)).free)
 
 
@@ -95,9 +100,9 @@ def best_of(f, repeats: int) -> float:  # noqa: ANN001
     return min(times)
 
 
-def measure(kind: str, n: int, repeats: int) -> dict:
+def measure(kind: str, n: int, engine: str, repeats: int) -> dict:
     """One row: floor, LM per iteration, ratio, and the parts of an iteration."""
-    problem = problem_for(kind, n)
+    problem = problem_for(kind, n, engine=engine)
     x0 = problem.x0()
     calibrate(problem, "lm")  # warm-up (first-call caches)
     results = [calibrate(problem, "lm") for _ in range(repeats)]
@@ -105,6 +110,7 @@ def measure(kind: str, n: int, repeats: int) -> dict:
     floor = floor_s(problem, repeats)
     return {
         "kind": kind,
+        "engine": engine,
         "N": n,
         "nit": results[0].nit,
         "floor_ms": 1e3 * floor,
@@ -118,13 +124,21 @@ def measure(kind: str, n: int, repeats: int) -> dict:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--n", type=int, nargs="+", default=[40, 400, 4000])
+    parser.add_argument("--engines", nargs="+", default=["numba", "pinocchio"])
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--markdown", action="store_true")
     args = parser.parse_args(argv)
-    rows = [measure(kind, n, args.repeats) for kind in KINDS for n in args.n]
-    head = ("kind", "N", "LM it.", "floor [ms]", "LM/it [ms]", "ratio", "r+J [ms]", "cost [ms]")
+    rows = [
+        measure(kind, n, engine, args.repeats)
+        for engine in args.engines
+        for kind in KINDS
+        for n in args.n
+    ]
+    head = ("kind", "engine", "N", "LM it.", "floor [ms]", "LM/it [ms]", "ratio", "r+J [ms]")
+    head += ("cost [ms]",)
     table = [
-        [r["kind"], r["N"], r["nit"], *(f"{r[k]:.3f}" for k in ("floor_ms", "lm_it_ms"))]
+        [r["kind"], r["engine"], r["N"], r["nit"]]
+        + [f"{r[k]:.3f}" for k in ("floor_ms", "lm_it_ms")]
         + [f"{r['ratio']:.2f}", f"{r['rj_ms']:.3f}", f"{r['cost_ms']:.3f}"]
         for r in rows
     ]

@@ -71,8 +71,16 @@ def test_numba_kinematics_equal_pinocchio(scenario, robot, level):
 
 
 def test_engine_names():
-    with pytest.raises(InvalidName, match="kinematics engine"):
+    with pytest.raises(InvalidName, match="engine"):
         Kinematics(GenericErrorModel(load_robot("ur5")), "fortran")
+    with pytest.raises(InvalidName, match="engine"):
+        Problem(
+            GenericErrorModel(load_robot("ur5")),
+            _tracker_problem("tool-in-tracker", "plate", False)[0].measurements,
+            "plate",
+            observation="tool-in-tracker",
+            engine="gpu",
+        )
 
 
 def _tracker_problem(observation: str, formulation: str, flip: bool) -> tuple[Problem, np.ndarray]:
@@ -86,12 +94,13 @@ def _tracker_problem(observation: str, formulation: str, flip: bool) -> tuple[Pr
         tMc = np.array([T.actInv(frame).homogeneous for T in poses])
     else:
         tMc = np.array([frame.actInv(T).homogeneous for T in poses])
-    tMc = tMc @ np.array([pin.exp6(rng.normal(0, 0.05, 6)).homogeneous for _ in qs])
+    scale = 0.0 if flip else 0.05  # noise, then the unknowns' distance from the start
+    tMc = tMc @ np.array([pin.exp6(rng.normal(0, scale, 6)).homogeneous for _ in qs])
     if flip:  # one pose turned by pi - 1e-7 about z: near pi, Pinocchio's own branch
         tMc[3] = tMc[3] @ pin.exp6(np.array([0, 0, 0, 0, 0, np.pi - 1e-7])).homogeneous
     measurements = Measurements(qs, tMc, np.ones(len(qs), dtype=int))
-    problem = Problem(model, measurements, formulation, observation=observation)
-    return problem, rng.normal(0, 1e-3, problem.size)
+    problem = Problem(model, measurements, formulation, observation=observation, engine="numba")
+    return problem, rng.normal(0, 1e-6 if flip else 1e-3, problem.size)
 
 
 CASES = [
@@ -110,10 +119,8 @@ def test_compiled_pose_kinds_equal_numpy(monkeypatch, observation, formulation, 
     compiled_cost = problem.cost(x)
     monkeypatch.setattr(lie, "compiled", lambda: None)  # as without numba: the numpy path
     numpy_r, numpy_J = problem.residuals_and_jacobian(x)
-    # Relative too: a flipped pose's rows have Jacobian entries of a few units, and rounding
-    # near a large rotation grows with them.
-    np.testing.assert_allclose(compiled_r, numpy_r, rtol=TOL, atol=TOL)
-    np.testing.assert_allclose(compiled_J, numpy_J, rtol=TOL, atol=TOL)
+    np.testing.assert_allclose(compiled_r, numpy_r, rtol=0, atol=TOL)
+    np.testing.assert_allclose(compiled_J, numpy_J, rtol=0, atol=TOL)
     assert compiled_cost == pytest.approx(problem.cost(x), rel=TOL)
     if flip:  # the flipped row really is there, and near pi
         assert np.max(np.abs(numpy_r)) > 1.0
@@ -136,4 +143,24 @@ def test_kinematics_engine_numba_refuses_without_numba(monkeypatch):
     model = GenericErrorModel(load_robot("ur5"))
     with pytest.raises(InvalidInput, match="numba kinematics engine does not apply"):
         Kinematics(model, "numba")
-    assert Kinematics(model)._compiled is None  # auto: Pinocchio
+    qs = _configurations(model.robot.model, 3, np.random.default_rng(0))
+    auto = Kinematics(model)
+    auto.poses(model.zeros(), np.repeat(qs, 400, axis=0))  # many: auto would take numba
+    assert auto._compiled is False  # not importable: Pinocchio
+
+
+def test_auto_engine_compiles_only_large_problems():
+    """auto: Pinocchio + numpy below COMPILED_FROM configurations (numba's start-up would cost
+    more than it saves), numba from there on; the same poses either way."""
+    from pinocal.model.engine import COMPILED_FROM
+    from pinocal.model.kinematics import CompiledChain
+
+    model = GenericErrorModel(load_robot("ur5"))
+    pin.seed(6)
+    qs = _configurations(model.robot.model, COMPILED_FROM, np.random.default_rng(6))
+    auto = Kinematics(model)
+    small = auto.poses(model.zeros(), qs[:10])
+    assert auto._compiled is None  # not even built
+    large = auto.poses(model.zeros(), qs)
+    assert isinstance(auto._compiled, CompiledChain)
+    np.testing.assert_allclose(small.homogeneous, large.homogeneous[:10], rtol=0, atol=TOL)

@@ -91,9 +91,7 @@ def analyse(problem: Problem, tol: float = 1e-6) -> Identifiability:
     # An = Q · compact with Q orthonormal: the same least squares and singular values as An,
     # from an n x n matrix instead of one row per residual (O(N) once, not per parameter).
     compact = R[:, np.argsort(perm)]
-    reasons = {
-        names[i]: _reason(compact, i, free, names, bool(zero[i])) for i in dropped
-    }
+    reasons = {names[i]: _reason(compact, i, free, names, bool(zero[i])) for i in dropped}
     return Identifiability(
         names=names,
         identified=tuple(names[i] for i in free),
@@ -151,6 +149,7 @@ def consistent_problem(problem: Problem, qs: np.ndarray | None = None) -> Proble
         problem.k_w,
         problem.p0,
         problem.observation,
+        engine=problem.engine,
     )
 
 

@@ -31,6 +31,7 @@ from pinocal.observations.target_in_camera import (
     TargetInCamera,
     check_formulation,
 )
+from pinocal.observations.tool_in_tracker import ToolInTracker
 from pinocal.simulation.camera import NoiseModel
 
 
@@ -39,8 +40,12 @@ def default_kw(noise: NoiseModel = NoiseModel()) -> float:
     return (noise.sigma_position / noise.sigma_angle) ** 2
 
 
-def make_kind(observation: str, measurements: object, formulation: str) -> ObservationKind:
+def make_kind(
+    observation: str, measurements: object, formulation: str, engine: str = "auto"
+) -> ObservationKind:
     """The observation kind ``observation`` over ``measurements``.
+
+    ``engine`` (:mod:`pinocal.model.engine`) goes to the pose kinds, which have a compiled path.
 
     Raises:
         InvalidName: Unknown kind (the message lists the valid ones).
@@ -50,12 +55,14 @@ def make_kind(observation: str, measurements: object, formulation: str) -> Obser
         raise InvalidName("observation kind", observation, KINDS)
     check_formulation(formulation)
     if observation == TargetInCamera.name:
-        return TargetInCamera(cast(Measurements, measurements), formulation)
+        return TargetInCamera(cast(Measurements, measurements), formulation, engine)
     if formulation != "plate":
         raise InvalidInput(
             f"the {formulation!r} formulation applies to target-in-camera data only; "
             f"{observation} is fitted with its fixed frame estimated (formulation 'plate')"
         )
+    if observation == ToolInTracker.name:
+        return ToolInTracker(cast(Measurements, measurements), engine)
     return cast(Any, KINDS[observation])(measurements)  # each kind's own measurement type
 
 
@@ -93,6 +100,8 @@ class Problem:
         row_weights: Weight of each error row (a robust loss's), shape (n_rows,); None for 1.
         prior: Tolerances of the parameter errors (:class:`pinocal.fit.prior.Prior`), appended
             as residual rows ``scale · p_i / s_i`` [m] after the measurement rows; None for none.
+        engine: What evaluates the kinematics and pose errors (:mod:`pinocal.model.engine`:
+            ``auto``, ``numba`` or ``pinocchio``; the same values, different costs).
         kinematics: Forward kinematics of the error model.
         kind: The observation kind over the measurements.
     """
@@ -106,6 +115,7 @@ class Problem:
     observation: str
     row_weights: np.ndarray | None
     prior: Prior | None
+    engine: str
     kinematics: Kinematics = field(init=False, repr=False, compare=False)
     kind: ObservationKind = field(init=False, repr=False, compare=False)
     _reference: Nuisance = field(init=False, repr=False, compare=False)
@@ -123,6 +133,7 @@ class Problem:
         observation: str = TargetInCamera.name,
         row_weights: npt.ArrayLike | None = None,
         prior: Prior | None = None,
+        engine: str = "auto",
     ) -> None:
         """Validate and normalise the arguments (see the attributes); None means the default:
         every parameter free, the noise-whitening k_w, p0 = 0, unit row weights.
@@ -133,13 +144,13 @@ class Problem:
             InvalidName: Unknown observation kind or formulation.
         """
         check_size(formulation, len(measurements))  # before the kind builds its pairs
-        kind = make_kind(observation, measurements, formulation)
+        kind = make_kind(observation, measurements, formulation, engine)
         if len(measurements) < 2:
             raise InvalidInput(
                 f"need at least 2 calibration configurations, got {len(measurements)}"
             )
         p0_checked = error_model.zeros() if p0 is None else error_model.check(p0)
-        kinematics = Kinematics(error_model)
+        kinematics = Kinematics(error_model, engine)
         poses = kinematics.poses(p0_checked, measurements.qs)
         free_checked = _check_free(error_model, free)
         k_w_checked = default_kw() if k_w is None else float(k_w)
@@ -155,6 +166,7 @@ class Problem:
             observation=observation,
             row_weights=row_weights_checked,
             prior=_check_prior(error_model, prior),
+            engine=engine,
             kinematics=kinematics,
             kind=kind,
             _reference=kind.reference(poses),
@@ -281,6 +293,7 @@ class Problem:
             self.observation,
             self.row_weights,
             self.prior,
+            self.engine,
         )
 
     def with_row_weights(self, row_weights: npt.ArrayLike | None) -> Problem:
@@ -295,6 +308,7 @@ class Problem:
             self.observation,
             row_weights,
             self.prior,
+            self.engine,
         )
 
 

@@ -163,6 +163,7 @@ def cramer_rao(problem: Problem, x: npt.ArrayLike, noise: NoiseModel) -> np.ndar
         1.0,
         problem.p0,
         problem.observation,
+        engine=problem.engine,
     )
     _, J = e_problem.residuals_and_jacobian(x)
     B = whitened_noise_blocks(e_problem, x, noise)
@@ -185,7 +186,7 @@ def predicted_pose_rms(
     This is the ``aligned`` view: only the identified parameters are in error.
     """
     n_free = len(problem.free)
-    kin = Kinematics(problem.error_model)
+    kin = Kinematics(problem.error_model, problem.engine)
     _, J = kin.poses_and_jacobians(problem.parameters(x), qs)
     J = J[:, :, list(problem.free)]
     Cp = C[:n_free, :n_free]

@@ -18,7 +18,8 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
-from pinocal.exceptions import InvalidInput, InvalidName
+from pinocal.exceptions import InvalidInput
+from pinocal.model.engine import check_engine, use_compiled
 from pinocal.model.error_models.base import ErrorModel
 
 if TYPE_CHECKING:
@@ -32,11 +33,12 @@ class Kinematics:
     result depends only on the arguments, the caller's model is never touched, and no model is
     rebuilt per evaluation.
 
-    Two engines compute the same poses and Jacobians (equal to ~1e-15, tested):
+    Two engines compute the same poses and Jacobians (equal to ~1e-15, tested; which one runs:
+    :mod:`pinocal.model.engine`):
 
-    - ``numba`` (the default for a chain of 1-DoF joints when numba is importable): one compiled
-      call for all N configurations (:mod:`pinocal.model.kinematics_numba`), the placements of p
-      from the error model's compiled closed form;
+    - ``numba``, for a chain of 1-DoF joints when numba is importable: one compiled call for all
+      N configurations (:mod:`pinocal.model.kinematics_numba`), the placements of p from the
+      error model's compiled closed form;
     - ``pinocchio``: per configuration, Python calls Pinocchio and copies out what it returned,
       and nothing else: with the regressor, ``forwardKinematics`` and
       ``computeFrameKinematicRegressor`` (which places the frame itself), the pose then read off
@@ -47,15 +49,13 @@ class Kinematics:
 
     Args:
         error_model: The error model whose parameters p the poses depend on.
-        engine: ``auto`` (numba when it applies), ``numba`` (an error if it does not) or
-            ``pinocchio``.
+        engine: ``auto`` (numba from :data:`pinocal.model.engine.COMPILED_FROM` configurations
+            on, when it applies), ``numba`` (an error if it does not apply) or ``pinocchio``.
     """
 
     def __init__(self, error_model: ErrorModel, engine: str = "auto"):
-        if engine not in ENGINES:
-            raise InvalidName("kinematics engine", engine, ENGINES)
         self.error_model = error_model
-        self.engine = engine
+        self.engine = check_engine(engine)
         self.model = error_model.robot.model.copy()
         self.data = self.model.createData()
         self.frame_id = error_model.robot.camera_frame_id
@@ -66,13 +66,18 @@ class Kinematics:
         # The chain and placement function on first batched use; False if the chain has none.
         self._chain: tuple[Chain, Callable[[np.ndarray], Any]] | bool | None = None
         self._motions: tuple[np.ndarray, Motions] | None = None  # last qs and its joint motions
-        self._compiled: CompiledChain | None = None if engine == "pinocchio" else _compile(self)
+        # The numba engine's arrangement: built on first use (numba takes time to start), at
+        # once for engine="numba" (so that it fails here if it does not apply); False if not.
+        self._compiled: CompiledChain | bool | None = None
+        if engine == "numba":
+            self._compiled = _compile(self)
 
     def poses(self, p: npt.ArrayLike, qs: npt.ArrayLike) -> PoseStack:
         """Camera poses oMt [m] at configurations qs (N, nq) for parameter errors p."""
         qs = np.asarray(qs, dtype=float)
-        if self._compiled is not None:
-            return PoseStack(self._compiled.poses(np.asarray(p, dtype=float), qs))
+        compiled = self._compiled_for(len(qs))
+        if compiled is not None:
+            return PoseStack(compiled.poses(np.asarray(p, dtype=float), qs))
         found = self._batch_chain() if len(qs) >= BATCH_FROM else None
         if found is not None:
             return PoseStack(self._batched_poses(found, np.asarray(p, dtype=float), qs))
@@ -93,8 +98,9 @@ class Kinematics:
         if columns is not None:
             G = G[:, list(columns)]  # before the product: it then costs n / n_params
         qs = np.asarray(qs, dtype=float)
-        if self._compiled is not None:
-            return self._compiled.poses_and_jacobians(np.asarray(p, dtype=float), qs, G)
+        compiled = self._compiled_for(len(qs))
+        if compiled is not None:
+            return compiled.poses_and_jacobians(np.asarray(p, dtype=float), qs, G)
         self.error_model.write(self.model, p)
         G_joints, G_camera = G[:-6], G[-6:]
         regressors = self._regressors(qs)
@@ -103,6 +109,14 @@ class Kinematics:
         J = (regressors.reshape(-1, G_joints.shape[0]) @ G_joints).reshape(len(qs), 6, -1)
         J += G_camera  # one GEMM for all N, the mount added in place
         return poses, J
+
+    def _compiled_for(self, n: int) -> CompiledChain | None:
+        """The numba engine if it evaluates n configurations, else None."""
+        if not use_compiled(self.engine, n) or self._compiled is False:
+            return None
+        if self._compiled is None:
+            self._compiled = _compile(self) or False
+        return self._compiled if isinstance(self._compiled, CompiledChain) else None
 
     def _regressors(self, qs: np.ndarray) -> np.ndarray:
         """LOCAL frame kinematic regressors at each configuration, (N, 6, 6 (njoints - 1))."""
@@ -153,7 +167,6 @@ class Kinematics:
 #: From this many configurations on, :meth:`Kinematics.poses` uses the batched chain product
 #: (the ``pinocchio`` engine).
 BATCH_FROM = 128
-ENGINES = ("auto", "numba", "pinocchio")
 
 
 class CompiledChain:

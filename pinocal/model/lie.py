@@ -7,8 +7,9 @@ same Taylor terms): ``log6`` / ``Jlog6`` of a stack equal ``pin.log6`` / ``pin.J
 transform to rounding (~1e-15).
 
 :func:`absolute_pose` and :func:`relative_pose` are the pose kinds' errors and Jacobians over all
-rows in one compiled call (:mod:`pinocal.model.lie_numba`); they return None when numba is not
-importable or a rotation is near pi, and the kinds then use the numpy functions here.
+rows in one compiled call (:mod:`pinocal.model.lie_numba`); they return None when the engine
+(:mod:`pinocal.model.engine`) does not take the compiled path, numba is not importable or a
+rotation is near pi, and the kinds then use the numpy functions here.
 """
 
 from __future__ import annotations
@@ -20,6 +21,8 @@ from types import ModuleType
 
 import numpy as np
 import pinocchio as pin
+
+from pinocal.model.engine import use_compiled
 
 logger = logging.getLogger(__name__)
 
@@ -219,6 +222,7 @@ def absolute_pose(
     moving_inverted: bool,
     J: np.ndarray | None = None,
     Jx: np.ndarray | None = None,
+    engine: str = "numba",
 ) -> tuple[np.ndarray, ...] | None:
     """Errors ``log6(M_k^-1 X_k)``, X = oMf^-1 F or F^-1 oMf, and their derivatives, compiled.
 
@@ -229,12 +233,15 @@ def absolute_pose(
         moving_inverted: X = oMf^-1 F (target-in-camera) or F^-1 oMf (tool-in-tracker).
         J: LOCAL Jacobians of oMf, (K, 6, n), for the derivatives; None for the errors only.
         Jx: The fixed frame's local twist per unit of its correction xi, (6, 6) (with J).
+        engine: :data:`pinocal.model.engine.ENGINES`; ``auto`` is compiled from
+            :data:`~pinocal.model.engine.COMPILED_FROM` rows on.
 
     Returns:
-        (e,) or (e, d e / dp, d e / dxi), shapes (K, 6), (K, 6, n), (K, 6, 6); None when numba is
-        not importable or a rotation is near pi (then use the numpy path).
+        (e,) or (e, d e / dp, d e / dxi), shapes (K, 6), (K, 6, n), (K, 6, 6); None when the
+        engine is not compiled, numba is not importable or a rotation is near pi (then use the
+        numpy path).
     """
-    kernels = compiled()
+    kernels = compiled() if use_compiled(engine, len(T)) else None
     if kernels is None:
         return None
     T, Minv = np.ascontiguousarray(T, dtype=float), np.ascontiguousarray(Minv, dtype=float)
@@ -251,7 +258,11 @@ def absolute_pose(
 
 
 def relative_pose(
-    T: np.ndarray, index: np.ndarray, M: np.ndarray, J: np.ndarray | None = None
+    T: np.ndarray,
+    index: np.ndarray,
+    M: np.ndarray,
+    J: np.ndarray | None = None,
+    engine: str = "numba",
 ) -> tuple[np.ndarray, ...] | None:
     """Errors ``log6(dT^-1 M)`` of pairs, dT = oMf_k^-1 oMf_l, and d e / dp, compiled.
 
@@ -260,12 +271,13 @@ def relative_pose(
         index: The pairs (k, l), shape (P, 2) int.
         M: Measured relative motions of the pairs, shape (P, 4, 4) [m].
         J: LOCAL Jacobians of oMf, (N, 6, n), for the derivatives; None for the errors only.
+        engine: As :func:`absolute_pose` (counting the pairs).
 
     Returns:
-        (e,) or (e, d e / dp), shapes (P, 6), (P, 6, n); None when numba is not importable or a
-        rotation is near pi (then use the numpy path).
+        (e,) or (e, d e / dp), shapes (P, 6), (P, 6, n); None when the engine is not compiled,
+        numba is not importable or a rotation is near pi (then use the numpy path).
     """
-    kernels = compiled()
+    kernels = compiled() if use_compiled(engine, len(index)) else None
     if kernels is None:
         return None
     T, M = np.ascontiguousarray(T, dtype=float), np.ascontiguousarray(M, dtype=float)

@@ -28,6 +28,7 @@ import numpy.typing as npt
 import pinocchio as pin
 
 from pinocal.exceptions import InvalidName
+from pinocal.model.engine import check_engine
 from pinocal.model.kinematics import PoseStack
 from pinocal.model.lie import (
     absolute_pose,
@@ -174,6 +175,7 @@ class TargetInCamera(ObservationKind):
         measurements: The measured target poses.
         formulation: ``plate`` (absolute, target pose estimated), ``adjacent`` or ``all-pairs``
             (relative poses of pairs: the target pose cancels).
+        engine: Compiled or numpy errors (:mod:`pinocal.model.engine`; the same values).
     """
 
     name: ClassVar[str] = "target-in-camera"
@@ -181,6 +183,7 @@ class TargetInCamera(ObservationKind):
     angular: ClassVar[tuple[bool, ...]] = (False,) * 3 + (True,) * 3
     measurements: Measurements
     formulation: str = "plate"
+    engine: str = "auto"
     _pairs: list[tuple[int, int]] = field(init=False, repr=False, compare=False)
     _measured: list[pin.SE3] = field(init=False, repr=False, compare=False)
     _stacked: tuple[np.ndarray, np.ndarray] = field(init=False, repr=False, compare=False)
@@ -188,6 +191,7 @@ class TargetInCamera(ObservationKind):
 
     def __post_init__(self) -> None:
         check_formulation(self.formulation)
+        check_engine(self.engine)
         index = [] if self.formulation == "plate" else pairs(len(self), self.formulation)
         measured = relative_measurements(self.measurements, index)
         object.__setattr__(self, "_pairs", index)
@@ -219,11 +223,11 @@ class TargetInCamera(ObservationKind):
         if self.formulation == "plate":
             assert nuisance.frame is not None  # the plate formulation estimates the target
             frame = nuisance.frame.homogeneous
-            fast = absolute_pose(stack.homogeneous, frame, self._inverses, True)
+            fast = absolute_pose(stack.homogeneous, frame, self._inverses, True, engine=self.engine)
             if fast is not None:
                 return fast[0]
             return stacked_plate(stack, None, self.measurements.tMc, nuisance.frame)[0]
-        fast = relative_pose(stack.homogeneous, index, measured)
+        fast = relative_pose(stack.homogeneous, index, measured, engine=self.engine)
         return fast[0] if fast is not None else stacked_relative(stack, None, measured, index)[0]
 
     def linearise(
@@ -233,14 +237,14 @@ class TargetInCamera(ObservationKind):
         xi = np.asarray(xi, dtype=float)
         if self.formulation != "plate":
             index, measured = self._stacked
-            found = relative_pose(stack.homogeneous, index, measured, jacobians)
+            found = relative_pose(stack.homogeneous, index, measured, jacobians, self.engine)
             e, D = found or stacked_relative(stack, jacobians, measured, index)
             return e, D, np.zeros((len(e), 6, 0))
         oMc = self.nuisance(xi, reference).frame
         assert oMc is not None  # the plate formulation estimates the target
         Jx = pin.Jexp6(xi)
         T = stack.homogeneous
-        fast = absolute_pose(T, oMc.homogeneous, self._inverses, True, jacobians, Jx)
+        fast = absolute_pose(T, oMc.homogeneous, self._inverses, True, jacobians, Jx, self.engine)
         if fast is not None:
             return fast[0], fast[1], fast[2]
         e, dp, dxi = stacked_plate(stack, jacobians, self.measurements.tMc, oMc)
@@ -299,7 +303,7 @@ class TargetInCamera(ObservationKind):
         return np.concatenate([diag / r for r in self.measurements.repetitions])
 
     def subset(self, index: npt.ArrayLike) -> TargetInCamera:
-        return TargetInCamera(self.measurements.subset(index), self.formulation)
+        return TargetInCamera(self.measurements.subset(index), self.formulation, self.engine)
 
     def row_configurations(self) -> np.ndarray:
         if self.formulation == "plate":

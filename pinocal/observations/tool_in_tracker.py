@@ -21,6 +21,7 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
+from pinocal.model.engine import check_engine
 from pinocal.model.kinematics import PoseStack
 from pinocal.model.lie import absolute_pose, act_inv, action_inverse, inverse, log6_jlog6
 from pinocal.observations.base import (
@@ -40,12 +41,14 @@ class ToolInTracker(ObservationKind):
 
     Attributes:
         measurements: The measured poses (``Measurements.tMc`` holds wMf here).
+        engine: Compiled or numpy errors (:mod:`pinocal.model.engine`; the same values).
     """
 
     name: ClassVar[str] = "tool-in-tracker"
     dim: ClassVar[int] = 6
     angular: ClassVar[tuple[bool, ...]] = (False,) * 3 + (True,) * 3
     measurements: Measurements
+    engine: str = "auto"
     _inverses: np.ndarray = field(init=False, repr=False, compare=False)
 
     @property
@@ -59,13 +62,15 @@ class ToolInTracker(ObservationKind):
         return Nuisance(frame_correction(reference.frame, np.asarray(xi, dtype=float)))
 
     def __post_init__(self) -> None:
+        check_engine(self.engine)
         inverses = inverse(self.measurements.tMc)  # fMw, for the compiled path
         object.__setattr__(self, "_inverses", inverses)
 
     def errors(self, poses: Sequence[pin.SE3], nuisance: Nuisance) -> np.ndarray:
         stack, oMw = PoseStack.of(poses), nuisance.frame
         assert oMw is not None  # the absolute formulation estimates the fixed frame
-        fast = absolute_pose(stack.homogeneous, oMw.homogeneous, self._inverses, False)
+        T = stack.homogeneous
+        fast = absolute_pose(T, oMw.homogeneous, self._inverses, False, engine=self.engine)
         return fast[0] if fast is not None else self._stacked(stack, None, nuisance.frame)[0]
 
     def linearise(
@@ -76,7 +81,7 @@ class ToolInTracker(ObservationKind):
         assert oMw is not None  # the absolute formulation estimates the fixed frame
         stack, Jx = PoseStack.of(poses), pin.Jexp6(xi)
         T = stack.homogeneous
-        fast = absolute_pose(T, oMw.homogeneous, self._inverses, False, jacobians, Jx)
+        fast = absolute_pose(T, oMw.homogeneous, self._inverses, False, jacobians, Jx, self.engine)
         if fast is not None:
             return fast[0], fast[1], fast[2]
         e, dp, dw = self._stacked(stack, jacobians, oMw)
@@ -150,4 +155,4 @@ class ToolInTracker(ObservationKind):
         return np.concatenate([diag / r for r in self.measurements.repetitions])
 
     def subset(self, index: npt.ArrayLike) -> ToolInTracker:
-        return ToolInTracker(self.measurements.subset(index))
+        return ToolInTracker(self.measurements.subset(index), self.engine)

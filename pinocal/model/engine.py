@@ -1,0 +1,42 @@
+"""Which engine evaluates the kinematics and the pose errors: compiled (numba) or Pinocchio + numpy.
+
+Both give the same poses, errors and Jacobians (to ~1e-15, tested in ``tests/test_compiled.py``);
+they differ in what they cost:
+
+- ``numba``: one compiled call for all N configurations (:mod:`pinocal.model.kinematics_numba`,
+  :mod:`pinocal.model.lie_numba`): an LM iteration within ~2x of Pinocchio's own FK + kinematic
+  regressor from Python (``scripts/lm_floor.py``). But numba's runtime costs ~0.3-0.5 s to start
+  in each process (its import and the first call of any kernel), more than it saves on one fit
+  of a few hundred configurations;
+- ``pinocchio``: Pinocchio per configuration and stacked numpy per kind: no start-up, and
+  ~0.3 ms of numpy call overhead per evaluation.
+
+``auto`` (the default) therefore takes numba from :data:`COMPILED_FROM` configurations (or error
+rows) on, where one fit repays the start-up, and Pinocchio + numpy below. Long-lived processes
+that fit many small problems (benchmarks, studies) ask for ``numba`` outright.
+"""
+
+from __future__ import annotations
+
+from pinocal.exceptions import InvalidName
+
+ENGINES = ("auto", "numba", "pinocchio")
+#: From this many configurations (or error rows) on, ``auto`` takes the compiled engine.
+COMPILED_FROM = 1000
+
+
+def check_engine(engine: str) -> str:
+    """Return ``engine`` if it is one of :data:`ENGINES`.
+
+    Raises:
+        InvalidName: Unknown engine (the message lists the valid ones).
+    """
+    if engine not in ENGINES:
+        raise InvalidName("engine", engine, ENGINES)
+    return engine
+
+
+def use_compiled(engine: str, n: int) -> bool:
+    """Whether ``engine`` evaluates n configurations (or error rows) compiled (if numba is
+    importable: the callers fall back on Pinocchio + numpy without it, unless ``numba``)."""
+    return engine == "numba" or (engine == "auto" and n >= COMPILED_FROM)
