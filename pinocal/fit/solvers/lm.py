@@ -42,11 +42,11 @@ def solve_lm(
     start = time.perf_counter()
     x = problem.x0() if x0 is None else np.asarray(x0, dtype=float).copy()
     r, J = problem.residuals_and_jacobian(x)
+    A, g = J.T @ J, J.T @ r  # the normal equations, redone only when J changes
     cost = initial = float(r @ r)
     history, lam, nfev, njev = [cost], options.damping, 1, 1
     success, message, it = False, "maximum number of iterations reached", 0
     for it in range(1, options.max_iterations + 1):  # noqa: B007 (used after the loop)
-        A, g = J.T @ J, J.T @ r
         if np.max(np.abs(g)) <= options.gtol * max(cost, 1e-300) or cost == 0.0:
             success, message = True, "gradient below gtol"
             break
@@ -56,6 +56,7 @@ def solve_lm(
             decrease = (cost - cost_new) / cost
             x, cost, lam = x_new, cost_new, max(lam / 10, 1e-12)
             r, J = problem.residuals_and_jacobian(x)
+            A, g = J.T @ J, J.T @ r
             njev += 1
             if decrease < options.ftol:
                 success, message = True, "relative cost decrease below ftol"
@@ -92,7 +93,8 @@ def solve_lm(
 def _damped_step(
     problem: Problem, x: np.ndarray, A: np.ndarray, g: np.ndarray, lam: float
 ) -> tuple[np.ndarray, np.ndarray, float]:
-    D = np.diag(np.maximum(np.diag(A), 1e-300))
-    dx = -np.linalg.solve(A + lam * D, g)
+    damped = A.copy()
+    damped.flat[:: len(A) + 1] += lam * np.maximum(np.diag(A), 1e-300)  # A + lam diag(A)
+    dx = -np.linalg.solve(damped, g)
     x_new = x + dx
     return dx, x_new, problem.cost(x_new)

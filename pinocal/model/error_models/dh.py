@@ -86,17 +86,31 @@ class DHErrorModel(ErrorModel):
         chains = self._chains(p)
         G = np.zeros((6 * len(chains), self.size))
         for row, chain in enumerate(chains):
-            for k, (kind, _, column) in enumerate(chain):
-                if column is None:
-                    continue
-                # d/dv of X_1..X_m in the body frame: Ad((X_{k+1}..X_m)^-1) xi_k.
-                suffix = pin.SE3(_product(chain[k + 1 :]))
-                G[6 * row : 6 * row + 6, column] += suffix.toActionMatrixInverse() @ TWISTS[kind]
+            suffix = np.eye(4)  # X_{k+1} .. X_m, built from the end
+            for kind, value, column in reversed(chain):
+                if column is not None:
+                    # d/dv of X_1..X_m in the body frame: Ad((X_{k+1}..X_m)^-1) xi_k.
+                    G[6 * row : 6 * row + 6, column] += _twist_in(suffix, TWISTS[kind])
+                suffix = elementary(kind, value) @ suffix
         return G
 
     def table_with(self, p: npt.ArrayLike) -> DHTable:
         """The D-H table with the errors p added."""
         return self.table.perturbed(self.as_dict(p))
+
+
+def _twist_in(S: np.ndarray, xi: np.ndarray) -> np.ndarray:
+    """``Ad(S^-1) xi`` for a transform S (4, 4) and a twist xi = (v, w): (R^T (v - p x w), R^T w)."""
+    p, (w0, w1, w2) = S[:3, 3], xi[3:]
+    pxw = np.array([p[1] * w2 - p[2] * w1, p[2] * w0 - p[0] * w2, p[0] * w1 - p[1] * w0])
+    return np.concatenate([xi[:3] - pxw, xi[3:]]) @ _block_diagonal(S[:3, :3])
+
+
+def _block_diagonal(R: np.ndarray) -> np.ndarray:
+    """diag(R, R), shape (6, 6) (so that ``u @ diag(R, R)`` is (R^T u_v, R^T u_w))."""
+    out = np.zeros((6, 6))
+    out[:3, :3] = out[3:, 3:] = R
+    return out
 
 
 def _product(chain: list[tuple[str, float, int | None]]) -> np.ndarray:
