@@ -100,7 +100,7 @@ class DHErrorModel(ErrorModel):
 
 
 def _twist_in(S: np.ndarray, xi: np.ndarray) -> np.ndarray:
-    """``Ad(S^-1) xi`` for a transform S (4, 4) and a twist xi = (v, w): (R^T (v - p x w), R^T w)."""
+    """``Ad(S^-1) xi = (R^T (v - p x w), R^T w)`` for a transform S (4, 4), a twist xi = (v, w)."""
     p, (w0, w1, w2) = S[:3, 3], xi[3:]
     pxw = np.array([p[1] * w2 - p[2] * w1, p[2] * w0 - p[0] * w2, p[0] * w1 - p[1] * w0])
     return np.concatenate([xi[:3] - pxw, xi[3:]]) @ _block_diagonal(S[:3, :3])
