@@ -12,7 +12,10 @@ position [mm] / max orientation [mrad]. Every row's data comes from explicit see
   (its intended use, the headline comparison), the per-particle cost, and pinocal's batched cost;
 - Levenberg-Marquardt with pinocal's analytic Jacobian vs scipy ``least_squares`` with a
   finite-difference Jacobian (method 'lm'), scipy ``least_squares`` given pinocal's analytic
-  Jacobian (methods 'lm' and 'trf'), and vs FIGAROH (absolute poses with an estimated base);
+  Jacobian (methods 'lm' and 'trf'), pinocal's LM with the compiled engine (numba kernels for the
+  kinematics and pose errors, ``Problem.with_engine("numba")``; ``auto`` takes it from 1000
+  configurations on, Pinocchio + numpy below), and vs FIGAROH (absolute poses with an estimated
+  base);
 - LM per observation kind on the ur5 (scripts/observations_study.py's seeded scenarios);
 - scaling with the number of calibration configurations and with 6 vs 7 joints (``--skip-scaling``
   leaves them out);
@@ -408,7 +411,29 @@ def lm_rows(case: Case, runs: int, figaroh_runs: int) -> list[Row]:
             f"{result.nit} it, {statistics.median(times) / max(result.nit, 1) * 1e3:.2f} ms/it",
         )
     )
+    rows += compiled_lm_rows(case, runs)
     rows.append(figaroh_row(case, figaroh_runs))
+    return rows
+
+
+def compiled_lm_rows(case: Case, runs: int) -> list[Row]:
+    """pinocal's LM with the compiled engine (numba kernels for the kinematics and pose errors;
+    ``auto`` takes it from 1000 configurations on), on the two problems of the rows above."""
+    rows = []
+    for problem, what in ((case.problem, "adjacent pairs"), (case.plate_problem, "absolute poses")):
+        compiled = problem.with_engine("numba")
+        result = calibrate(compiled, "lm")
+        times, p = timed(lambda seed, c=compiled: calibrate(c, "lm").parameters, runs)
+        per_it = statistics.median(times) / max(result.nit, 1)
+        rows.append(
+            Row(
+                "LM",
+                f"pinocal LM, analytic Jacobian, compiled engine ({what})",
+                times,
+                *accuracy(case, p, problem.free),
+                f"{result.nit} it, {per_it * 1e3:.2f} ms/it",
+            )
+        )
     return rows
 
 

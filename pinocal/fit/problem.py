@@ -296,6 +296,21 @@ class Problem:
             self.engine,
         )
 
+    def with_engine(self, engine: str) -> Problem:
+        """The same problem evaluated by ``engine`` (:mod:`pinocal.model.engine`)."""
+        return Problem(
+            self.error_model,
+            self.measurements,
+            self.formulation,
+            self.free,
+            self.k_w,
+            self.p0,
+            self.observation,
+            self.row_weights,
+            self.prior,
+            engine,
+        )
+
     def with_row_weights(self, row_weights: npt.ArrayLike | None) -> Problem:
         """The same problem with each error row weighted (None: unit weights)."""
         return Problem(
