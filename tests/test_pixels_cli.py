@@ -143,3 +143,4 @@ def test_rendered_images_detected_and_calibrated(tmp_path, camera):
     )
     record = json.loads((out / "calibration.json").read_text())
     assert record["fit"]["residuals"]["calibrated"]["pixel_rms_px"] < 0.5
+    assert record["goodness_of_fit"]["assumed_noise"] == {"sigma_px": 0.3}  # px, not mm

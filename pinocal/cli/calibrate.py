@@ -673,26 +673,28 @@ def _errors_text(nominal: dict, calibrated: dict) -> str:
     return text
 
 
+def _noise_words(noise: dict, spec: str) -> str:
+    """A goodness-of-fit noise record in words: ``0.5 px`` or ``0.8 mm, 0.1 deg``."""
+    if "sigma_px" in noise:
+        return f"{noise['sigma_px']:{spec}} px"
+    return f"{noise['sigma_position_mm']:{spec}} mm, {noise['sigma_angle_deg']:{spec}} deg"
+
+
 def _goodness_lines(record: dict) -> list[str]:
     """The goodness of fit and the down-weighted measurements, for the summary."""
     lines = []
     g = record.get("goodness_of_fit")
     if g and g["dof"] > 0 and g["residual_scale"] == g["residual_scale"]:  # not NaN
-        assumed = g["assumed_noise"]
-        noise = f"{assumed['sigma_position_mm']:g} mm, {assumed['sigma_angle_deg']:g} deg"
-        if record.get("observation") == "pixels":  # the pixel sigma travels as sigma_position
-            noise = f"{assumed['sigma_position_mm'] / 1e3:g} px"
+        noise = _noise_words(g["assumed_noise"], "g")
         text = (
             f"goodness of fit: residual {g['residual_scale']:.3g} x the assumed noise "
             f"({noise}; "
             f"chi2 {g['chi2']:.4g} / {g['dof']} dof, p = {g['p_value']:.2g})"
         )
         if g["estimated_noise"]:
-            estimated = g["estimated_noise"]
             text += (
-                f"; from the repetitions: noise {estimated['sigma_position_mm']:.3g} mm, "
-                f"{estimated['sigma_angle_deg']:.3g} deg, residual "
-                f"{g['estimated_residual_scale']:.3g} x"
+                f"; from the repetitions: noise {_noise_words(g['estimated_noise'], '.3g')}, "
+                f"residual {g['estimated_residual_scale']:.3g} x"
             )
         lines.append(text)
     if record.get("standard_errors_scaled_by", 1.0) != 1.0:

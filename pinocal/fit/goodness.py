@@ -65,6 +65,8 @@ class GoodnessOfFit:
             MAX_OUTLIERS of the rows are outliers.
         n_rows: Error rows.
         n_outliers: Rows left out of the test as outliers (beyond a robust loss's threshold).
+        unit: Unit of the errors that are not angles: ``m``, or ``px`` (pixels; the noise
+            models' ``sigma_position`` is then in px and their angle unused).
     """
 
     chi2: float
@@ -78,6 +80,7 @@ class GoodnessOfFit:
     passed: bool
     n_rows: int = 0
     n_outliers: int = 0
+    unit: str = "m"
 
     @property
     def too_many_outliers(self) -> bool:
@@ -93,8 +96,7 @@ class GoodnessOfFit:
             "convention (camera in target instead of target in camera)",
             "the wrong observation kind (--observation: target-in-camera, tool-in-tracker, "
             "point-in-tracker)",
-            f"the noise assumed too small (--noise-mm {1e3 * self.noise.sigma_position:g}, "
-            f"--noise-deg {np.rad2deg(self.noise.sigma_angle):g})",
+            f"the noise assumed too small ({self._noise_options()})",
         ]
         if self.estimated_scale is not None and self.estimated_scale <= SCALE_FAIL:
             causes.insert(0, causes.pop())  # the repetitions' noise explains the residual
@@ -116,16 +118,33 @@ class GoodnessOfFit:
             )
         if self.estimated_noise is not None and self.estimated_scale is not None:
             lines.append(
-                f"The repeated measurements give a noise of "
-                f"{1e3 * self.estimated_noise.sigma_position:.3g} mm, "
-                f"{np.rad2deg(self.estimated_noise.sigma_angle):.3g} deg, against which the "
-                f"residual is {self.estimated_scale:.3g} times the noise."
+                f"The repeated measurements give a noise of {self._noise_text()}, against which "
+                f"the residual is {self.estimated_scale:.3g} times the noise."
             )
         lines.append("Likely causes, most likely first:")
         lines += [f"  {i}. {cause}" for i, cause in enumerate(self.causes(), start=1)]
         worst = ", ".join(f"{c.pose_id} ({c.noise_units:.3g})" for c in self.worst)
         lines.append(f"Worst configurations (pose id, residual in noise units): {worst}.")
         return "\n".join(lines)
+
+    def _noise_options(self) -> str:
+        """The command-line options that set the assumed noise, with its values."""
+        if self.unit == "px":
+            return f"--sigma-px {self.noise.sigma_position:g}"
+        return (
+            f"--noise-mm {1e3 * self.noise.sigma_position:g}, "
+            f"--noise-deg {np.rad2deg(self.noise.sigma_angle):g}"
+        )
+
+    def _noise_text(self) -> str:
+        """The estimated noise in words and units."""
+        estimated = self.estimated_noise
+        assert estimated is not None  # called with repetitions only
+        if self.unit == "px":
+            return f"{estimated.sigma_position:.3g} px"
+        return (
+            f"{1e3 * estimated.sigma_position:.3g} mm, {np.rad2deg(estimated.sigma_angle):.3g} deg"
+        )
 
     def as_dict(self) -> dict:
         """The record of calibration.json."""
@@ -137,8 +156,8 @@ class GoodnessOfFit:
             "residual_scale": self.residual_scale,
             "passed": self.passed,
             "thresholds": {"p_value": P_FAIL, "residual_scale": SCALE_FAIL},
-            "assumed_noise": _noise_dict(self.noise),
-            "estimated_noise": None if estimated is None else _noise_dict(estimated),
+            "assumed_noise": _noise_dict(self.noise, self.unit),
+            "estimated_noise": None if estimated is None else _noise_dict(estimated, self.unit),
             "estimated_residual_scale": self.estimated_scale,
             "n_rows": self.n_rows,
             "n_outliers": self.n_outliers,
@@ -149,7 +168,10 @@ class GoodnessOfFit:
         }
 
 
-def _noise_dict(noise: NoiseModel) -> dict[str, float]:
+def _noise_dict(noise: NoiseModel, unit: str) -> dict[str, float]:
+    """The noise record: ``sigma_px`` for pixels, else ``sigma_position_mm, sigma_angle_deg``."""
+    if unit == "px":
+        return {"sigma_px": noise.sigma_position}
     return {
         "sigma_position_mm": 1e3 * noise.sigma_position,
         "sigma_angle_deg": float(np.rad2deg(noise.sigma_angle)),
@@ -221,10 +243,11 @@ def assess(
     """
     n_rows = len(problem.kind.row_configurations())
     n_out = 0 if outliers is None else int(np.count_nonzero(outliers))
+    unit = problem.kind.length_unit
     dof = (n_rows - n_out) * problem.kind.dim - problem.size
     if not _positive(noise, problem.kind.dim):  # no noise assumed: nothing to test against
         nan = float("nan")
-        return GoodnessOfFit(nan, dof, nan, nan, noise, None, None, (), True, n_rows, n_out)
+        return GoodnessOfFit(nan, dof, nan, nan, noise, None, None, (), True, n_rows, n_out, unit)
     tested = problem
     too_many = n_out > MAX_OUTLIERS * n_rows
     if outliers is not None and n_out and not too_many and dof > 0:
@@ -249,7 +272,7 @@ def assess(
     passed = not (inconsistent or too_many)
     worst = worst_configurations(problem, units)
     return GoodnessOfFit(
-        chi2, dof, p, scale, noise, estimated, estimated_scale, worst, passed, n_rows, n_out
+        chi2, dof, p, scale, noise, estimated, estimated_scale, worst, passed, n_rows, n_out, unit
     )
 
 

@@ -112,12 +112,15 @@ class ObservationKind(ABC):
     Attributes:
         name: The kind's name on the command line (``target-in-camera``, ...).
         dim: Components of one error row (6 for poses, 3 for points).
-        angular: Which components of an error row are angles [rad] (the rest are lengths [m]).
+        angular: Which components of an error row are angles [rad] (the rest are lengths).
+        length_unit: Unit of the other components: ``m``, or ``px`` for image coordinates (the
+            noise model's ``sigma_position`` is then in px).
     """
 
     name: ClassVar[str]
     dim: ClassVar[int]
     angular: ClassVar[tuple[bool, ...]]
+    length_unit: ClassVar[str] = "m"
     measurements: Any
 
     @property
@@ -168,9 +171,7 @@ class ObservationKind(ABC):
         """
 
     @abstractmethod
-    def measure(
-        self, qs: np.ndarray | None, poses: Sequence[pin.SE3], nuisance: Nuisance
-    ) -> Any:
+    def measure(self, qs: np.ndarray | None, poses: Sequence[pin.SE3], nuisance: Nuisance) -> Any:
         """Exact (noise-free) measurements of a model whose measured-frame poses are ``poses``.
 
         Args:

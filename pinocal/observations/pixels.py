@@ -63,6 +63,7 @@ class Pixels(ObservationKind):
     name: ClassVar[str] = "pixels"
     dim: ClassVar[int] = 2
     angular: ClassVar[tuple[bool, ...]] = (False, False)
+    length_unit: ClassVar[str] = "px"
     measurements: PixelMeasurements
 
     @property

@@ -435,6 +435,8 @@ def fit_quality_sections(record: dict) -> list[str]:
 
 
 def _noise_text(noise: dict) -> str:
+    if "sigma_px" in noise:  # pixels
+        return f"{noise['sigma_px']:.3g} px"
     return f"{noise['sigma_position_mm']:.3g} mm, {noise['sigma_angle_deg']:.3g} deg"
 
 
