@@ -46,18 +46,29 @@ def solve_lm(
     cost = initial = float(r @ r)
     history, lam, nfev, njev = [cost], options.damping, 1, 1
     success, message, it = False, "maximum number of iterations reached", 0
+    eager = True
     for it in range(1, options.max_iterations + 1):  # noqa: B007 (used after the loop)
         if np.max(np.abs(g)) <= options.gtol * max(cost, 1e-300) or cost == 0.0:
             success, message = True, "gradient below gtol"
             break
-        dx, x_new, cost_new = _damped_step(problem, x, A, g, lam)
+        dx = _damped_step(A, g, lam)
+        x_new = x + dx
+        # After an accepted step the next is likely accepted too: evaluate the Jacobian with
+        # the residuals at once (one kinematics pass); after a rejection, the cost alone.
+        linearised = problem.residuals_and_jacobian(x_new) if eager else None
+        if linearised is not None:
+            cost_new, njev = float(linearised[0] @ linearised[0]), njev + 1
+        else:
+            cost_new = problem.cost(x_new)
         nfev += 1
+        eager = cost_new < cost
         if cost_new < cost:
             decrease = (cost - cost_new) / cost
             x, cost, lam = x_new, cost_new, max(lam / 10, 1e-12)
-            r, J = problem.residuals_and_jacobian(x)
+            if linearised is None:
+                linearised, njev = problem.residuals_and_jacobian(x), njev + 1
+            r, J = linearised
             A, g = J.T @ J, J.T @ r
-            njev += 1
             if decrease < options.ftol:
                 success, message = True, "relative cost decrease below ftol"
                 break
@@ -90,11 +101,8 @@ def solve_lm(
     )
 
 
-def _damped_step(
-    problem: Problem, x: np.ndarray, A: np.ndarray, g: np.ndarray, lam: float
-) -> tuple[np.ndarray, np.ndarray, float]:
+def _damped_step(A: np.ndarray, g: np.ndarray, lam: float) -> np.ndarray:
+    """The step dx solving ``(A + lam diag(A)) dx = -g`` (Marquardt's scaling)."""
     damped = A.copy()
-    damped.flat[:: len(A) + 1] += lam * np.maximum(np.diag(A), 1e-300)  # A + lam diag(A)
-    dx = -np.linalg.solve(damped, g)
-    x_new = x + dx
-    return dx, x_new, problem.cost(x_new)
+    damped.flat[:: len(A) + 1] += lam * np.maximum(np.diag(A), 1e-300)
+    return -np.linalg.solve(damped, g)
