@@ -22,7 +22,7 @@ def error_curve(
     model: ErrorModel,
     setup,  # noqa: ANN001 - pinocal.plan.candidates.Setup
     rng: np.random.Generator,
-    criterion: str = "D",
+    criterion: str = "pose",
     noise=None,  # noqa: ANN001 - pinocal.simulation.camera.NoiseModel
     ns: tuple[int, ...] = CURVE_NS,
     pool: int = CURVE_POOL,
@@ -43,11 +43,11 @@ def error_curve(
         "orientation_rms_mrad": [...]}, "random": {...}}``, one value per N.
     """
     from pinocal.plan.candidates import CollisionChecker, candidate_pool
-    from pinocal.plan.plan import plan_calibration
+    from pinocal.plan.plan import SEED_SHARE, plan_calibration
 
     robot = model.robot
-    candidates = candidate_pool(
-        robot, setup, pool, rng, CollisionChecker(robot, setup), seeds=max(50, pool // 50)
+    candidates = candidate_pool(  # drawn as a plan draws its own
+        robot, setup, pool, rng, CollisionChecker(robot, setup), seeds=max(50, pool // SEED_SHARE)
     )
     kept = [n for n in ns if n <= len(candidates.qs)]
     out: dict = {"n": kept, "n_candidates": len(candidates.qs), "criterion": criterion}
