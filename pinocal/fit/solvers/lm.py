@@ -20,7 +20,8 @@ class LMOptions:
     Attributes:
         max_iterations: Iteration budget.
         xtol: Stop when |dx| <= xtol (|x| + xtol).
-        ftol: Stop when the relative cost decrease of an accepted step is below ftol.
+        ftol: Stop when the relative cost decrease of an accepted step, or the decrease the
+            linearised model predicts for the next step, is below ftol.
         gtol: Stop when the largest gradient component |J^T r| is below gtol times the cost.
         damping: Initial damping lambda.
     """
@@ -52,6 +53,11 @@ def solve_lm(
             success, message = True, "gradient below gtol"
             break
         dx = _damped_step(A, g, lam)
+        # The Gauss-Newton model's decrease for dx: H - |r + J dx|^2 = -(2 g.dx + dx.A dx).
+        predicted = -(2 * (g @ dx) + dx @ (A @ dx))
+        if predicted <= options.ftol * cost:  # no step can do better than rounding: converged
+            success, message = True, "predicted cost decrease below ftol"
+            break
         x_new = x + dx
         # After an accepted step the next is likely accepted too: evaluate the Jacobian with
         # the residuals at once (one kinematics pass); after a rejection, the cost alone.
