@@ -12,6 +12,11 @@ from pinocal.fit.problem import Problem
 from pinocal.fit.solvers.result import CalibrationResult
 from pinocal.progress import Progress
 
+#: The smallest damping: small enough that an ill-conditioned but identifiable problem (singular
+#: values down to ~1e-7 of the largest, e.g. a 5-joint arm) takes Gauss-Newton steps near the
+#: solution instead of converging linearly under lambda diag(A).
+LAMBDA_MIN = 1e-20
+
 
 @dataclass(frozen=True)
 class LMOptions:
@@ -70,7 +75,7 @@ def solve_lm(
         eager = cost_new < cost
         if cost_new < cost:
             decrease = (cost - cost_new) / cost
-            x, cost, lam = x_new, cost_new, max(lam / 10, 1e-12)
+            x, cost, lam = x_new, cost_new, max(lam / 10, LAMBDA_MIN)
             if linearised is None:
                 linearised, njev = problem.residuals_and_jacobian(x), njev + 1
             r, J = linearised
