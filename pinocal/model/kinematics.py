@@ -95,12 +95,12 @@ class Kinematics:
             columns: Only these parameters' columns (n = len(columns)); None for all.
         """
         G = self.error_model.placement_jacobian(p)
-        if columns is not None:
-            G = G[:, list(columns)]  # before the product: it then costs n / n_params
         qs = np.asarray(qs, dtype=float)
         compiled = self._compiled_for(len(qs))
         if compiled is not None:
-            return compiled.poses_and_jacobians(np.asarray(p, dtype=float), qs, G)
+            return compiled.poses_and_jacobians(np.asarray(p, dtype=float), qs, G, columns)
+        if columns is not None:
+            G = G[:, list(columns)]  # before the product: it then costs n / n_params
         self.error_model.write(self.model, p)
         G_joints, G_camera = G[:-6], G[-6:]
         regressors = self._regressors(qs)
@@ -194,6 +194,7 @@ class CompiledChain:
         self.rows = (6 * rows[:, None] + np.arange(6)).ravel()
         self._of = chain
         self._table: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._index: tuple[Sequence[int] | None, np.ndarray] | None = None
 
     def motion(self, qs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The kernels' joint motions of qs and revolute flags, kept for the last qs."""
@@ -206,6 +207,13 @@ class CompiledChain:
             last = self._table = (qs, table, revolute)
         return last[1], last[2]
 
+    def _columns(self, columns: Sequence[int] | None, n: int) -> np.ndarray:
+        """``columns`` as an index array (all n if None), kept for the last columns."""
+        if self._index is None or self._index[0] != columns:
+            chosen = np.arange(n) if columns is None else np.asarray(columns, dtype=np.int64)
+            self._index = (columns, chosen)
+        return self._index[1]
+
     def poses(self, p: np.ndarray, qs: np.ndarray) -> np.ndarray:
         """oMf at configurations qs for parameter errors p, shape (N, 4, 4) [m]."""
         table, revolute = self.motion(qs)
@@ -215,16 +223,18 @@ class CompiledChain:
         return out
 
     def poses_and_jacobians(
-        self, p: np.ndarray, qs: np.ndarray, G: np.ndarray
+        self, p: np.ndarray, qs: np.ndarray, G: np.ndarray, columns: Sequence[int] | None
     ) -> tuple[PoseStack, np.ndarray]:
-        """oMf and its LOCAL Jacobian (the regressor times G) for placement Jacobian G."""
+        """oMf and its LOCAL Jacobian (the regressor times G) for placement Jacobian G, in the
+        parameters ``columns`` (None: all)."""
         table, revolute = self.motion(qs)
+        chosen = self._columns(columns, G.shape[1])
         N = len(qs)
-        poses, J = np.empty((N, 4, 4)), np.empty((N, 6, G.shape[1]))
+        poses, J = np.empty((N, 4, 4)), np.empty((N, 6, len(chosen)))
         placed = self.placements(p[None])[0]
-        G_chain = G[self.rows]  # the chain's joints, then the frame's
+        G = np.ascontiguousarray(G, dtype=float)
         self.kernels.chain_jacobians(
-            placed, self.chain, self.axes, revolute, table, G_chain, poses, J
+            placed, self.chain, self.axes, revolute, table, G, self.rows, chosen, poses, J
         )
         return PoseStack(poses), J
 

@@ -122,7 +122,7 @@ def chain_poses(placements, chain, axes, revolute, motion, out):
 
 
 @njit(cache=True, fastmath=False)
-def chain_jacobians(placements, chain, axes, revolute, motion, G, poses, J):
+def chain_jacobians(placements, chain, axes, revolute, motion, G, rows, columns, poses, J):
     """Poses oMf and their LOCAL Jacobians ``sum_j Ad(B_j^-1 oMf)^-1 G_j + G_f``.
 
     The regressor block of joint j is never formed: for a column g = (g_v, g_w) of G_j it gives
@@ -131,12 +131,15 @@ def chain_jacobians(placements, chain, axes, revolute, motion, G, poses, J):
 
     Args:
         placements, chain, axes, revolute, motion: As :func:`_frame_pose`.
-        G: Body-frame placement Jacobians of the chain's joints in chain order (6 rows each), then
-            the frame's (6 rows), shape (6 n + 6, F).
+        G: Body-frame placement Jacobians, shape (6 njoints, n_params) (rows 6 (j - 1) .. 6 j - 1
+            for joint j, the frame's last; see ``ErrorModel.placement_jacobian``).
+        rows: The rows of G of the chain's joints in chain order (6 each), then the frame's,
+            shape (6 n + 6,).
+        columns: The columns of G (parameters) to differentiate by, shape (F,).
         poses: Poses, shape (N, 4, 4) [m], written.
         J: Jacobians, shape (N, 6, F), written.
     """
-    n, F = chain.shape[0], G.shape[1]
+    n, F = chain.shape[0], columns.shape[0]
     T, S = np.empty((3, 4)), np.empty((3, 4))
     before = np.empty((n, 3, 4))
     Rt, p = np.empty((n, 3, 3)), np.empty((n, 3))
@@ -146,7 +149,7 @@ def chain_jacobians(placements, chain, axes, revolute, motion, G, poses, J):
     for j in range(n):
         for c in range(F):
             for r in range(6):
-                if G[6 * j + r, c] != 0.0:
+                if G[rows[6 * j + r], columns[c]] != 0.0:
                     pair_joint[pairs], pair_column[pairs] = j, c
                     pairs += 1
                     break
@@ -171,15 +174,15 @@ def chain_jacobians(placements, chain, axes, revolute, motion, G, poses, J):
                     )
         for r in range(6):
             for c in range(F):
-                J[k, r, c] = G[6 * n + r, c]
+                J[k, r, c] = G[rows[6 * n + r], columns[c]]
         for i in range(pairs):
             j, c = pair_joint[i], pair_column[i]
-            g = 6 * j
-            w0, w1, w2 = G[g + 3, c], G[g + 4, c], G[g + 5, c]
+            g, gc = 6 * j, columns[c]
+            w0, w1, w2 = G[rows[g + 3], gc], G[rows[g + 4], gc], G[rows[g + 5], gc]
             p0, p1, p2 = p[j, 0], p[j, 1], p[j, 2]
-            v0 = G[g, c] - (p1 * w2 - p2 * w1)
-            v1 = G[g + 1, c] - (p2 * w0 - p0 * w2)
-            v2 = G[g + 2, c] - (p0 * w1 - p1 * w0)
+            v0 = G[rows[g], gc] - (p1 * w2 - p2 * w1)
+            v1 = G[rows[g + 1], gc] - (p2 * w0 - p0 * w2)
+            v2 = G[rows[g + 2], gc] - (p0 * w1 - p1 * w0)
             for a in range(3):
                 J[k, a, c] += Rt[j, a, 0] * v0 + Rt[j, a, 1] * v1 + Rt[j, a, 2] * v2
                 J[k, a + 3, c] += Rt[j, a, 0] * w0 + Rt[j, a, 1] * w1 + Rt[j, a, 2] * w2

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 
@@ -91,7 +92,7 @@ def solve_lm(
         history.append(cost)
         if progress:
             progress.update(1, cost=cost)
-        if np.linalg.norm(dx) <= options.xtol * (np.linalg.norm(x) + options.xtol):
+        if math.sqrt(dx @ dx) <= options.xtol * (math.sqrt(x @ x) + options.xtol):
             success, message = True, "step below xtol"
             break
     history.append(cost)
@@ -113,7 +114,19 @@ def solve_lm(
 
 
 def _damped_step(A: np.ndarray, g: np.ndarray, lam: float) -> np.ndarray:
-    """The step dx solving ``(A + lam diag(A)) dx = -g`` (Marquardt's scaling)."""
+    """The step dx solving ``(A + lam diag(A)) dx = -g`` (Marquardt's scaling).
+
+    By Cholesky (LAPACK ``dposv``: the damped matrix is positive definite when the problem is
+    identifiable, and it costs a few microseconds where ``numpy.linalg.solve`` costs ~20); by LU
+    when it is not (then singular matrices raise as numpy does).
+    """
+    from scipy.linalg.lapack import dposv  # scipy.linalg is loaded already by identifiability
+
     damped = A.copy()
     damped.flat[:: len(A) + 1] += lam * np.maximum(np.diag(A), 1e-300)
-    return -np.linalg.solve(damped, g)
+    _, dx, info = dposv(damped, g, lower=True, overwrite_a=True)
+    if info != 0:
+        damped = A.copy()
+        damped.flat[:: len(A) + 1] += lam * np.maximum(np.diag(A), 1e-300)
+        dx = np.linalg.solve(damped, g)
+    return -dx
