@@ -1,14 +1,17 @@
 """How close an LM iteration is to Pinocchio's floor: FK + kinematic regressor per configuration.
 
-For N configurations of the UR5 (generic error model, identifiable subset) and two observation
-kinds (target-in-camera with the plate estimated, tool-in-tracker), measured in one process:
+For N configurations of the UR5 (generic error model, identifiable subset) and three observation
+kinds (target-in-camera with the plate estimated, tool-in-tracker, point-in-tracker with three
+markers seen at every configuration; its errors are vectorised numpy on both engines), measured
+in one process:
 
 - the floor: ``pin.forwardKinematics; pin.updateFramePlacement; pin.computeFrameKinematicRegressor``
   in a plain Python loop over the N configurations (the least any Jacobian evaluation from Python
   must pay), best of ``--repeats``;
-- an LM iteration: ``result.time_s / result.nit`` of ``calibrate(problem, "lm")`` from the nominal
-  start on noisy data, best of ``--repeats`` (an iteration is one residual + Jacobian evaluation,
-  one cost evaluation, the normal equations and an n x n solve);
+- an LM iteration: ``result.time_s / (result.nfev - 1)`` of ``calibrate(problem, "lm")`` from
+  the nominal start on noisy data, best of ``--repeats``: the whole solve over its evaluated
+  steps (a step is one residual + Jacobian evaluation at the trial point, the normal equations
+  and an n x n solve; the first evaluation and the final convergence check are spread over them)
 - their ratio (issue 15's target: at most 3), and where an iteration goes
   (``residuals_and_jacobian``, ``cost``);
 
@@ -32,7 +35,7 @@ from pinocal.fit.identifiability import analyse, consistent_problem
 from pinocal.fit.problem import Problem
 from pinocal.fit.solvers import calibrate
 from pinocal.model.robot import load_robot
-from pinocal.observations.measurements import Measurements
+from pinocal.observations.measurements import Measurements, PointMeasurements
 from pinocal.simulation.camera import (
     NoiseModel,
     average_poses,
@@ -42,7 +45,8 @@ from pinocal.simulation.camera import (
 from pinocal.simulation.sensors import default_tracker, simulate_sensor
 from pinocal.workflows.pipeline import make_error_model, place_plate, random_errors
 
-KINDS = ("target-in-camera", "tool-in-tracker")
+KINDS = ("target-in-camera", "tool-in-tracker", "point-in-tracker")
+MARKERS = np.array([[0.05, 0.0, 0.1], [-0.04, 0.06, 0.08], [0.0, -0.05, 0.12]])  # [m]
 
 
 def configurations(robot, plate, n: int, rng: np.random.Generator) -> np.ndarray:  # noqa: ANN001
@@ -64,12 +68,21 @@ def problem_for(kind: str, n: int, seed: int = 0, engine: str = "numba") -> Prob
     plate = place_plate(robot, rng)
     qs = configurations(robot, plate, n, rng)
     true = model.apply(p_true)
+    measurements: Measurements | PointMeasurements
     if kind == "target-in-camera":
         raw = simulate_raw(true, plate, qs, rng, NoiseModel(), 1)
     else:
-        raw = simulate_sensor(kind, true, qs, default_tracker(robot, rng), rng, NoiseModel(), 1)
-    T = np.array([average_poses(group).homogeneous for group in raw])
-    measurements = Measurements(qs, T, np.ones(n, dtype=int))
+        tracker = default_tracker(robot, rng)
+        raw = simulate_sensor(kind, true, qs, tracker, rng, NoiseModel(), 1, MARKERS)
+    if kind == "point-in-tracker":  # every marker seen once at every configuration
+        K = len(MARKERS)
+        xyz = np.array([x for group in raw for _, x in group])
+        config, point = np.repeat(np.arange(n), K), np.tile(np.arange(K), n)
+        ones = np.ones(len(xyz), dtype=int)
+        measurements = PointMeasurements(qs, config, point, xyz, ones, point_ids=tuple(range(K)))
+    else:
+        T = np.array([average_poses(group).homogeneous for group in raw])
+        measurements = Measurements(qs, T, np.ones(n, dtype=int))
     full = Problem(model, measurements, "plate", observation=kind, engine=engine)
     return full.with_free(analyse(consistent_problem(full)).free)
 
@@ -106,13 +119,13 @@ def measure(kind: str, n: int, engine: str, repeats: int) -> dict:
     x0 = problem.x0()
     calibrate(problem, "lm")  # warm-up (first-call caches)
     results = [calibrate(problem, "lm") for _ in range(repeats)]
-    per_it = min(r.time_s / r.nit for r in results)
+    per_it = min(r.time_s / max(r.nfev - 1, 1) for r in results)
     floor = floor_s(problem, repeats)
     return {
         "kind": kind,
         "engine": engine,
         "N": n,
-        "nit": results[0].nit,
+        "steps": results[0].nfev - 1,
         "floor_ms": 1e3 * floor,
         "lm_it_ms": 1e3 * per_it,
         "ratio": per_it / floor,
@@ -134,10 +147,10 @@ def main(argv: list[str] | None = None) -> int:
         for kind in KINDS
         for n in args.n
     ]
-    head = ("kind", "engine", "N", "LM it.", "floor [ms]", "LM/it [ms]", "ratio", "r+J [ms]")
+    head = ("kind", "engine", "N", "LM steps", "floor [ms]", "LM/step [ms]", "ratio", "r+J [ms]")
     head += ("cost [ms]",)
     table = [
-        [r["kind"], r["engine"], r["N"], r["nit"]]
+        [r["kind"], r["engine"], r["N"], r["steps"]]
         + [f"{r[k]:.3f}" for k in ("floor_ms", "lm_it_ms")]
         + [f"{r['ratio']:.2f}", f"{r['rj_ms']:.3f}", f"{r['cost_ms']:.3f}"]
         for r in rows

@@ -164,3 +164,36 @@ def test_auto_engine_compiles_only_large_problems():
     large = auto.poses(model.zeros(), qs)
     assert isinstance(auto._compiled, CompiledChain)
     np.testing.assert_allclose(small.homogeneous, large.homogeneous[:10], rtol=0, atol=TOL)
+
+
+def _point_problem(engine: str) -> tuple[Problem, np.ndarray]:
+    """UR5 with three markers seen by a tracker, every marker at every configuration."""
+    from pinocal.observations.measurements import PointMeasurements
+
+    model = GenericErrorModel(load_robot("ur5"))
+    pin.seed(7)
+    rng = np.random.default_rng(7)
+    qs = _configurations(model.robot.model, 15, rng)
+    markers = rng.normal(0, 0.08, (3, 3))
+    tracker = pin.exp6(rng.normal(0, 0.5, 6))
+    poses = Kinematics(model).poses(model.zeros(), qs)
+    config, point = np.repeat(np.arange(len(qs)), 3), np.tile(np.arange(3), len(qs))
+    xyz = np.array([tracker.actInv(poses[k].act(markers[i])) for k, i in zip(config, point)])
+    xyz += rng.normal(0, 1e-3, xyz.shape)
+    ones = np.ones(len(xyz), dtype=int)
+    data = PointMeasurements(qs, config, point, xyz, ones, point_ids=(0, 1, 2))
+    problem = Problem(model, data, "plate", observation="point-in-tracker", engine=engine)
+    return problem, rng.normal(0, 1e-3, problem.size)
+
+
+def test_compiled_point_kind_equals_numpy():
+    """The point kind's kernel against its numpy path (and the numba kinematics against
+    Pinocchio's), the whole residual and Jacobian of a problem."""
+    fast, x = _point_problem("numba")
+    slow, _ = _point_problem("pinocchio")
+    r_fast, J_fast = fast.residuals_and_jacobian(x)
+    r_slow, J_slow = slow.residuals_and_jacobian(x)
+    np.testing.assert_allclose(r_fast, r_slow, rtol=0, atol=TOL)
+    np.testing.assert_allclose(J_fast, J_slow, rtol=0, atol=TOL)
+    assert fast.cost(x) == pytest.approx(slow.cost(x), rel=TOL)
+    assert fast.kind.subset([0, 2]).engine == "numba"  # a subset keeps its engine

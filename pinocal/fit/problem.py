@@ -27,6 +27,7 @@ from pinocal.model.error_models.base import ErrorModel
 from pinocal.model.kinematics import Kinematics
 from pinocal.observations import KINDS, Nuisance, ObservationKind
 from pinocal.observations.measurements import Measurements, PointMeasurements
+from pinocal.observations.point_in_tracker import PointInTracker
 from pinocal.observations.target_in_camera import (
     TargetInCamera,
     check_formulation,
@@ -45,7 +46,8 @@ def make_kind(
 ) -> ObservationKind:
     """The observation kind ``observation`` over ``measurements``.
 
-    ``engine`` (:mod:`pinocal.model.engine`) goes to the pose kinds, which have a compiled path.
+    ``engine`` (:mod:`pinocal.model.engine`) goes to the kinds that have a compiled path (the
+    pose kinds and the point kind).
 
     Raises:
         InvalidName: Unknown kind (the message lists the valid ones).
@@ -63,6 +65,8 @@ def make_kind(
         )
     if observation == ToolInTracker.name:
         return ToolInTracker(cast(Measurements, measurements), engine)
+    if observation == PointInTracker.name:
+        return PointInTracker(cast(PointMeasurements, measurements), engine)
     return cast(Any, KINDS[observation])(measurements)  # each kind's own measurement type
 
 

@@ -18,7 +18,14 @@ that fit many small problems (benchmarks, studies) ask for ``numba`` outright.
 
 from __future__ import annotations
 
+import functools
+import importlib
+import logging
+from types import ModuleType
+
 from pinocal.exceptions import InvalidName
+
+logger = logging.getLogger(__name__)
 
 ENGINES = ("auto", "numba", "pinocchio")
 #: From this many configurations (or error rows) on, ``auto`` takes the compiled engine.
@@ -40,3 +47,14 @@ def use_compiled(engine: str, n: int) -> bool:
     """Whether ``engine`` evaluates n configurations (or error rows) compiled (if numba is
     importable: the callers fall back on Pinocchio + numpy without it, unless ``numba``)."""
     return engine == "numba" or (engine == "auto" and n >= COMPILED_FROM)
+
+
+@functools.cache
+def compiled_module(name: str) -> ModuleType | None:
+    """The kernel module ``name`` (e.g. ``pinocal.model.lie_numba``), or None when numba is not
+    importable (logged at debug level; the callers then take the numpy path)."""
+    try:
+        return importlib.import_module(name)
+    except ImportError as exc:
+        logger.debug("numba not importable (%s): %s is not used", exc, name)
+        return None

@@ -14,17 +14,12 @@ rotation is near pi, and the kinds then use the numpy functions here.
 
 from __future__ import annotations
 
-import functools
-import importlib
-import logging
 from types import ModuleType
 
 import numpy as np
 import pinocchio as pin
 
-from pinocal.model.engine import use_compiled
-
-logger = logging.getLogger(__name__)
+from pinocal.model.engine import compiled_module, use_compiled
 
 EPS = np.finfo(float).eps
 #: Pinocchio's TaylorSeriesExpansion<double>::precision<2>() and precision<3>().
@@ -205,14 +200,9 @@ def inverse(M: np.ndarray) -> np.ndarray:
     return out
 
 
-@functools.cache
 def compiled() -> ModuleType | None:
-    """:mod:`pinocal.model.lie_numba`, or None when numba is not importable (logged)."""
-    try:
-        return importlib.import_module("pinocal.model.lie_numba")
-    except ImportError as exc:
-        logger.debug("numba not importable (%s): the pose errors run in numpy", exc)
-        return None
+    """:mod:`pinocal.model.lie_numba`, or None when numba is not importable."""
+    return compiled_module("pinocal.model.lie_numba")
 
 
 def absolute_pose(

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from types import ModuleType
 from typing import ClassVar
 
 import numpy as np
@@ -22,6 +23,7 @@ import numpy.typing as npt
 import pinocchio as pin
 
 from pinocal.exceptions import NotIdentifiable
+from pinocal.model.engine import check_engine, compiled_module, use_compiled
 from pinocal.model.kinematics import PoseStack
 from pinocal.observations.base import (
     AXES,
@@ -35,12 +37,21 @@ from pinocal.observations.measurements import PointMeasurements
 
 @dataclass(frozen=True)
 class PointInTracker(ObservationKind):
-    """Marker positions in a fixed tracker frame (CSV ``point, x, y, z``)."""
+    """Marker positions in a fixed tracker frame (CSV ``point, x, y, z``).
+
+    Attributes:
+        measurements: The measured marker positions.
+        engine: Compiled or numpy errors (:mod:`pinocal.model.engine`; the same values).
+    """
 
     name: ClassVar[str] = "point-in-tracker"
     dim: ClassVar[int] = 3
     angular: ClassVar[tuple[bool, ...]] = (False,) * 3
     measurements: PointMeasurements
+    engine: str = "auto"
+
+    def __post_init__(self) -> None:
+        check_engine(self.engine)
 
     @property
     def nuisance_names(self) -> tuple[str, ...]:
@@ -58,13 +69,43 @@ class PointInTracker(ObservationKind):
 
     def errors(self, poses: Sequence[pin.SE3], nuisance: Nuisance) -> np.ndarray:
         m = self.measurements
+        kernels = self._kernels()
+        if kernels is not None:
+            assert nuisance.frame is not None  # the absolute formulation estimates the frame
+            e = np.empty((len(m.config), 3))
+            T, W = _stacked(poses, nuisance.frame)
+            kernels.point_errors(T, W, m.config, m.point, _points(nuisance), m.xyz, e)
+            return e
         return model_points(poses, nuisance, m.config, m.point) - m.xyz
+
+    def _kernels(self) -> ModuleType | None:
+        """The compiled kernels when the engine takes them for these rows, else None."""
+        if not use_compiled(self.engine, len(self.measurements.config)):
+            return None
+        return compiled_module("pinocal.model.points_numba")
+
+    def _compiled_linearise(
+        self, kernels: ModuleType, poses: Sequence[pin.SE3], J: np.ndarray, xi: np.ndarray,
+        nuisance: Nuisance,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+        m, (M, K) = self.measurements, (len(self.measurements.config), len(nuisance.points))
+        assert nuisance.frame is not None  # the absolute formulation estimates the frame
+        T, W = _stacked(poses, nuisance.frame)
+        J = np.ascontiguousarray(J, dtype=float)
+        e, dp, dxi = np.empty((M, 3)), np.empty((M, 3, J.shape[2])), np.empty((M, 3, 6 + 3 * K))
+        Jx = pin.Jexp6(xi[:6])
+        points = _points(nuisance)
+        kernels.point_linearise(T, W, m.config, m.point, points, m.xyz, J, Jx, e, dp, dxi)
+        return e, dp, dxi
 
     def linearise(
         self, poses: Sequence[pin.SE3], jacobians: np.ndarray, xi: np.ndarray, reference: Nuisance
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         xi = np.asarray(xi, dtype=float)
         nuisance = self.nuisance(xi, reference)
+        kernels = self._kernels()
+        if kernels is not None:
+            return self._compiled_linearise(kernels, poses, jacobians, xi, nuisance)
         m, W = self.measurements, nuisance.frame
         assert W is not None  # the absolute formulation estimates the fixed frame
         R, t = _tracker_poses(PoseStack.of(poses), W)
@@ -129,7 +170,7 @@ class PointInTracker(ObservationKind):
         return np.repeat(sigma_position**2 / self.measurements.repetitions, 3)
 
     def subset(self, index: npt.ArrayLike) -> PointInTracker:
-        return PointInTracker(self.measurements.subset(index))
+        return PointInTracker(self.measurements.subset(index), self.engine)
 
     def row_configurations(self) -> np.ndarray:
         return np.asarray(self.measurements.config, dtype=int)
@@ -151,6 +192,17 @@ def model_points(
     assert W is not None  # the absolute formulation estimates the fixed frame
     R, t = _tracker_poses(PoseStack.of(poses), W)
     return (R[config] @ nuisance.points[point][..., None])[..., 0] + t[config]
+
+
+def _stacked(poses: Sequence[pin.SE3], oMw: pin.SE3) -> tuple[np.ndarray, np.ndarray]:
+    """The kernels' layout of the poses (N, 4, 4) and of the tracker pose (1, 4, 4) [m]."""
+    T = np.ascontiguousarray(PoseStack.of(poses).homogeneous, dtype=float)
+    return T, oMw.homogeneous.reshape(1, 4, 4)
+
+
+def _points(nuisance: Nuisance) -> np.ndarray:
+    """The marker positions as the kernels read them, (K, 3) [m]."""
+    return np.ascontiguousarray(nuisance.points, dtype=float)
 
 
 def _tracker_poses(poses: PoseStack, oMw: pin.SE3) -> tuple[np.ndarray, np.ndarray]:
