@@ -13,7 +13,7 @@ position [mm] / max orientation [mrad]. Every row's data comes from explicit see
 - Levenberg-Marquardt with pinocal's analytic Jacobian vs scipy ``least_squares`` with a
   finite-difference Jacobian (method 'lm'), scipy ``least_squares`` given pinocal's analytic
   Jacobian (methods 'lm' and 'trf'), pinocal's LM with the compiled engine (numba kernels for the
-  kinematics and pose errors, ``Problem.with_engine("numba")``; ``auto`` takes it from 1000
+  kinematics and pose errors, ``Problem.with_engine("numba")``; ``auto`` takes it from 10,000
   configurations on, Pinocchio + numpy below), and vs FIGAROH (absolute poses with an estimated
   base);
 - LM per observation kind on the ur5 (scripts/observations_study.py's seeded scenarios);
@@ -418,7 +418,7 @@ def lm_rows(case: Case, runs: int, figaroh_runs: int) -> list[Row]:
 
 def compiled_lm_rows(case: Case, runs: int) -> list[Row]:
     """pinocal's LM with the compiled engine (numba kernels for the kinematics and pose errors;
-    ``auto`` takes it from 1000 configurations on), on the two problems of the rows above."""
+    ``auto`` takes it from 10,000 configurations on), on the two problems of the rows above."""
     rows = []
     for problem, what in ((case.problem, "adjacent pairs"), (case.plate_problem, "absolute poses")):
         compiled = problem.with_engine("numba")

@@ -143,9 +143,12 @@ def test_kinematics_engine_numba_refuses_without_numba(monkeypatch):
     model = GenericErrorModel(load_robot("ur5"))
     with pytest.raises(InvalidInput, match="numba kinematics engine does not apply"):
         Kinematics(model, "numba")
-    qs = _configurations(model.robot.model, 3, np.random.default_rng(0))
+    from pinocal.model.engine import COMPILED_FROM
+
+    qs = _configurations(model.robot.model, 4, np.random.default_rng(0))
     auto = Kinematics(model)
-    auto.poses(model.zeros(), np.repeat(qs, 400, axis=0))  # many: auto would take numba
+    many = np.repeat(qs, COMPILED_FROM // 4, axis=0)  # auto would take numba
+    auto.poses(model.zeros(), many)
     assert auto._compiled is False  # not importable: Pinocchio
 
 
@@ -178,7 +181,8 @@ def _point_problem(engine: str) -> tuple[Problem, np.ndarray]:
     tracker = pin.exp6(rng.normal(0, 0.5, 6))
     poses = Kinematics(model).poses(model.zeros(), qs)
     config, point = np.repeat(np.arange(len(qs)), 3), np.tile(np.arange(3), len(qs))
-    xyz = np.array([tracker.actInv(poses[k].act(markers[i])) for k, i in zip(config, point)])
+    pairs = zip(config, point, strict=True)
+    xyz = np.array([tracker.actInv(poses[k].act(markers[i])) for k, i in pairs])
     xyz += rng.normal(0, 1e-3, xyz.shape)
     ones = np.ones(len(xyz), dtype=int)
     data = PointMeasurements(qs, config, point, xyz, ones, point_ids=(0, 1, 2))

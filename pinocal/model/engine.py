@@ -12,8 +12,10 @@ they differ in what they cost:
   ~0.3 ms of numpy call overhead per evaluation.
 
 ``auto`` (the default) therefore takes numba from :data:`COMPILED_FROM` configurations (or error
-rows) on, where one fit repays the start-up, and Pinocchio + numpy below. Long-lived processes
-that fit many small problems (benchmarks, studies) ask for ``numba`` outright.
+rows) on, where one ``pinocal calibrate`` breaks even (``scripts/scale.py``, UR5: the fit of 2,000
+configurations took 0.60 s with Pinocchio + numpy and 1.41 s with numba, start-up included; of
+10,000, 2.4-3.2 s either way), and Pinocchio + numpy below. Long-lived processes that fit many
+problems (scripts, notebooks, benchmarks, studies) ask for ``numba`` outright.
 """
 
 from __future__ import annotations
@@ -29,7 +31,7 @@ logger = logging.getLogger(__name__)
 
 ENGINES = ("auto", "numba", "pinocchio")
 #: From this many configurations (or error rows) on, ``auto`` takes the compiled engine.
-COMPILED_FROM = 1000
+COMPILED_FROM = 10_000
 
 
 def check_engine(engine: str) -> str:
