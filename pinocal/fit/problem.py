@@ -287,48 +287,31 @@ class Problem:
 
     def with_free(self, free: npt.ArrayLike) -> Problem:
         """The same problem estimating only the parameters ``free``."""
-        return Problem(
-            self.error_model,
-            self.measurements,
-            self.formulation,
-            _check_free(self.error_model, free),
-            self.k_w,
-            self.p0,
-            self.observation,
-            self.row_weights,
-            self.prior,
-            self.engine,
-        )
+        return self._with(free=_check_free(self.error_model, free))
 
     def with_engine(self, engine: str) -> Problem:
         """The same problem evaluated by ``engine`` (:mod:`pinocal.model.engine`)."""
-        return Problem(
-            self.error_model,
-            self.measurements,
-            self.formulation,
-            self.free,
-            self.k_w,
-            self.p0,
-            self.observation,
-            self.row_weights,
-            self.prior,
-            engine,
-        )
+        return self._with(engine=engine)
 
     def with_row_weights(self, row_weights: npt.ArrayLike | None) -> Problem:
         """The same problem with each error row weighted (None: unit weights)."""
-        return Problem(
-            self.error_model,
-            self.measurements,
-            self.formulation,
-            self.free,
-            self.k_w,
-            self.p0,
-            self.observation,
-            row_weights,
-            self.prior,
-            self.engine,
-        )
+        return self._with(row_weights=row_weights)
+
+    def _with(self, **changes: Any) -> Problem:
+        """A new problem with these constructor arguments changed (the others as here)."""
+        arguments: dict[str, Any] = {
+            "error_model": self.error_model,
+            "measurements": self.measurements,
+            "formulation": self.formulation,
+            "free": self.free,
+            "k_w": self.k_w,
+            "p0": self.p0,
+            "observation": self.observation,
+            "row_weights": self.row_weights,
+            "prior": self.prior,
+            "engine": self.engine,
+        }
+        return Problem(**{**arguments, **changes})
 
 
 def _component_weights(

@@ -103,6 +103,15 @@ def _frame_pose(placements, chain, axes, revolute, motion, k, before, keep, T, S
             T[i, c] = S[i, c]
 
 
+@njit(cache=True, fastmath=False, inline="always")
+def _write_pose(T, out, k):
+    """out[k] <- T (3, 4) as a homogeneous matrix (4, 4)."""
+    for i in range(3):
+        for c in range(4):
+            out[k, i, c] = T[i, c]
+    out[k, 3, 0], out[k, 3, 1], out[k, 3, 2], out[k, 3, 3] = 0.0, 0.0, 0.0, 1.0
+
+
 @njit(cache=True, fastmath=False)
 def chain_poses(placements, chain, axes, revolute, motion, out):
     """Poses oMf of the frame at every configuration.
@@ -115,10 +124,7 @@ def chain_poses(placements, chain, axes, revolute, motion, out):
     before = np.empty((chain.shape[0], 3, 4))
     for k in range(out.shape[0]):
         _frame_pose(placements, chain, axes, revolute, motion, k, before, False, T, S)
-        for i in range(3):
-            for c in range(4):
-                out[k, i, c] = T[i, c]
-        out[k, 3, 0], out[k, 3, 1], out[k, 3, 2], out[k, 3, 3] = 0.0, 0.0, 0.0, 1.0
+        _write_pose(T, out, k)
 
 
 @njit(cache=True, fastmath=False)
@@ -155,10 +161,7 @@ def chain_jacobians(placements, chain, axes, revolute, motion, G, rows, columns,
                     break
     for k in range(poses.shape[0]):
         _frame_pose(placements, chain, axes, revolute, motion, k, before, True, T, S)
-        for i in range(3):
-            for c in range(4):
-                poses[k, i, c] = T[i, c]
-        poses[k, 3, 0], poses[k, 3, 1], poses[k, 3, 2], poses[k, 3, 3] = 0.0, 0.0, 0.0, 1.0
+        _write_pose(T, poses, k)
         for j in range(n):
             # (R, p) = B^-1 oMf: R^T = R_f^T R_B, p = R_B^T (p_f - p_B).
             d0 = T[0, 3] - before[j, 0, 3]

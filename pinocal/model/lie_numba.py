@@ -182,6 +182,16 @@ def _scale(A, s):
             A[i, j] *= s
 
 
+@njit(cache=True, fastmath=False, inline="always")
+def _residual(T, k, F, Minv, moving_inverted, X, E):
+    """X <- the model transform of row k (oMf^-1 F or F^-1 oMf); E <- M_k^-1 X."""
+    if moving_inverted:
+        _inverse_times(T, k, F, 0, X)
+    else:
+        _inverse_times(F, 0, T, k, X)
+    _times(Minv, k, X, E)
+
+
 @njit(cache=True, fastmath=False)
 def absolute_errors(T, F, Minv, moving_inverted, e):
     """Errors ``log6(M_k^-1 X_k)`` of every row; True if a rotation was near pi.
@@ -196,11 +206,7 @@ def absolute_errors(T, F, Minv, moving_inverted, e):
     X, E, L = np.empty((3, 4)), np.empty((3, 4)), np.empty((6, 6))
     near_pi = False
     for k in range(T.shape[0]):
-        if moving_inverted:
-            _inverse_times(T, k, F, 0, X)
-        else:
-            _inverse_times(F, 0, T, k, X)
-        _times(Minv, k, X, E)
+        _residual(T, k, F, Minv, moving_inverted, X, E)
         near_pi = _log6(E, e, k, L, False) or near_pi
     return near_pi
 
@@ -221,11 +227,7 @@ def absolute_linearise(T, F, Minv, J, Jx, moving_inverted, e, dJ, dF):
     n = J.shape[2]
     near_pi = False
     for k in range(T.shape[0]):
-        if moving_inverted:
-            _inverse_times(T, k, F, 0, X)
-        else:
-            _inverse_times(F, 0, T, k, X)
-        _times(Minv, k, X, E)
+        _residual(T, k, F, Minv, moving_inverted, X, E)
         near_pi = _log6(E, e, k, L, True) or near_pi
         _times_action_inverse(L, X, LA)
         # X = oMf^-1 F: dJ = -L Ad(X^-1) J, dF = L Jx; X = F^-1 oMf: dJ = L J, dF = -L Ad Jx.
