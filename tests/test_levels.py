@@ -246,3 +246,19 @@ def test_auto_without_held_out_data_says_what_to_give(tmp_path):
     assert main(["simulate", *common, "--n-poses", "8", "--out", str(data)]) == 0
     argv = ["calibrate", *common, "--data", str(data), "--error-model", "auto"]
     assert main([*argv, "--out", str(tmp_path / "o")]) == 2
+
+
+def test_the_ladder_speaks_in_the_data_units():
+    """Scores of pixel data are reprojection errors [px]: the pick's reason, the record and its
+    score description say px (and mm for everything else)."""
+    from pinocal.workflows.crossval import Row, Selection, pick
+
+    rows = [
+        Row(Candidate("frames"), 6, 2.0, None, 2.0, {}),
+        Row(Candidate("generic"), 24, 0.5, None, 0.5, {}),
+    ]
+    chosen, reason = pick(rows, unit="px")
+    assert chosen == 1 and "0.5000 px" in reason and "mm" not in reason
+    record = Selection(tuple(rows), chosen, reason, "cv", 3, 0, unit="px").as_dict()
+    assert record["unit"] == "px" and "[px]" in record["score"]
+    assert Selection(tuple(rows), chosen, reason, "cv", 3, 0).as_dict()["unit"] == "mm"

@@ -643,12 +643,13 @@ def _selection_lines(selection: dict | None) -> list[str]:
     if not selection:
         return []
     how = f"{selection['folds']}-fold CV" if selection["protocol"] == "cv" else "--validate"
-    lines = [f"held-out errors per error model ({how}, score [mm] = RMS of the cost's units):"]
+    unit = selection.get("unit", "mm")
+    lines = [f"held-out errors per error model ({how}, score [{unit}]: {selection['score']}):"]
     for row in selection["rows"]:
         ori = row["orientation_rms_mrad"]
         lines.append(
             f"  {row['label']:<28} {row['n_estimated']:>3} parameters  score {row['score_mm']:.4f}"
-            f"  position {row['position_rms_mm']:.4f} mm"
+            f"  position {row['position_rms_mm']:.4f} {unit}"
             + (f"  orientation {ori:.4f} mrad" if ori is not None else "")
         )
     lines.append(f"best by held-out error: {selection['reason']}")

@@ -547,7 +547,9 @@ def selection_section(selection: dict | None) -> list[str]:
         ]
         for r in selection["rows"]
     ]
-    head = ["error model", "estimated", "score [mm]", "position RMS [mm]", "orientation RMS [mrad]"]
+    unit = selection.get("unit", "mm")
+    head = ["error model", "estimated", f"score [{unit}]", f"position RMS [{unit}]"]
+    head += ["orientation RMS [mrad]"]
     return [
         f"<h2>Error-model levels on held-out data ({html.escape(how)})</h2>",
         table(head, rows),

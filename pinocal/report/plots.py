@@ -259,7 +259,8 @@ def model_selection(selection: dict, path: str | Path) -> Path:
         fontsize=8,
     )
     how = f"{selection['folds']}-fold CV" if selection["protocol"] == "cv" else "held-out files"
-    ax.set(ylabel="held-out score [mm]", title=f"error-model levels ({how}); green: chosen")
+    unit = selection.get("unit", "mm")
+    ax.set(ylabel=f"held-out score [{unit}]", title=f"error-model levels ({how}); green: chosen")
     ax.grid(True, axis="y", alpha=0.3)
     ax.legend(fontsize=8)
     return _save(plt, fig, path)

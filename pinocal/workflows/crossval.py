@@ -101,6 +101,8 @@ class Selection:
         folds: K of the K-fold split (None for ``validate``).
         seed: Seed of the split.
         tolerance: The tie tolerance used.
+        unit: Unit of the scores and position RMS: ``mm``, or ``px`` for pixel data (the
+            reprojection errors; the ``*_mm`` keys of the rows then hold px).
     """
 
     rows: tuple[Row, ...]
@@ -110,6 +112,7 @@ class Selection:
     folds: int | None
     seed: int | None
     tolerance: float = TIE_TOLERANCE
+    unit: str = "mm"
 
     @property
     def best(self) -> Candidate:
@@ -122,7 +125,8 @@ class Selection:
             "protocol": self.protocol,
             "folds": self.folds,
             "seed": self.seed,
-            "score": "sqrt(mean |dp|^2 + k_w mean |dtheta|^2) of held-out data [mm]",
+            "score": SCORES[self.unit],
+            "unit": self.unit,
             "tie_tolerance": self.tolerance,
             "rows": [row.as_dict() for row in self.rows],
             "chosen": self.rows[self.chosen].as_dict()["label"],
@@ -130,6 +134,13 @@ class Selection:
             "chosen_prior": self.rows[self.chosen].as_dict()["prior"],
             "reason": self.reason,
         }
+
+
+#: The selection score in words, by unit.
+SCORES = {
+    "mm": "sqrt(mean |dp|^2 + k_w mean |dtheta|^2) of held-out data [mm]",
+    "px": "RMS reprojection error of held-out data [px]",
+}
 
 
 def kfold(n: int, k: int, rng: np.random.Generator) -> list[np.ndarray]:
@@ -248,6 +259,7 @@ def select(
         assert rng is not None, "K folds need a generator (rng)"
         folds = kfold(len(measurements), k, rng)
     k_w = default_kw(noise)
+    unit = "px" if observation == "pixels" else "mm"
     rows = []
     for candidate in candidates:
         per_session: dict[str, dict] = {}
@@ -268,10 +280,10 @@ def select(
         else:
             stats = _pooled(np.concatenate(pooled[0]), np.concatenate(pooled[1]), k_w)
         rows.append(Row(candidate, n_estimated, **stats, sessions=per_session))
-        log.info("%s: held-out score %.4f mm", candidate.label, stats["score_mm"])
-    chosen, reason = pick(rows)
+        log.info("%s: held-out score %.4f %s", candidate.label, stats["score_mm"], unit)
+    chosen, reason = pick(rows, unit=unit)
     protocol = "cv" if folds is not None else "validate"
-    return Selection(tuple(rows), chosen, reason, protocol, k, seed if folds else None)
+    return Selection(tuple(rows), chosen, reason, protocol, k, seed if folds else None, unit=unit)
 
 
 def _constrains(problem: Problem) -> bool:
@@ -280,14 +292,17 @@ def _constrains(problem: Problem) -> bool:
     return prior is not None and bool(np.any(np.isfinite(prior.sigmas[list(problem.free)])))
 
 
-def pick(rows: Sequence[Row], tolerance: float = TIE_TOLERANCE) -> tuple[int, str]:
-    """The first row (smallest model) within ``tolerance`` of the lowest score, and why."""
+def pick(
+    rows: Sequence[Row], tolerance: float = TIE_TOLERANCE, unit: str = "mm"
+) -> tuple[int, str]:
+    """The first row (smallest model) within ``tolerance`` of the lowest score, and why (the
+    scores in ``unit``)."""
     scores = np.array([row.score_mm for row in rows])
     best = int(np.nanargmin(scores))
     chosen = next(i for i, s in enumerate(scores) if s <= scores[best] * (1 + tolerance))
     row = rows[chosen]
     reason = (
-        f"{row.candidate.label}: held-out score {row.score_mm:.4f} mm "
+        f"{row.candidate.label}: held-out score {row.score_mm:.4f} {unit} "
         f"({row.n_estimated} parameters estimated)"
     )
     if chosen == best:
@@ -295,9 +310,9 @@ def pick(rows: Sequence[Row], tolerance: float = TIE_TOLERANCE) -> tuple[int, st
     else:
         reason += (
             f", within {tolerance:.0%} of the lowest ({rows[best].candidate.label}, "
-            f"{scores[best]:.4f} mm): the larger model does not predict new data better"
+            f"{scores[best]:.4f} {unit}): the larger model does not predict new data better"
         )
-    worse = [f"{r.candidate.label} {r.score_mm:.4f} mm" for r in rows[:chosen]]
+    worse = [f"{r.candidate.label} {r.score_mm:.4f} {unit}" for r in rows[:chosen]]
     if worse:
         reason += "; smaller models predict worse (" + ", ".join(worse) + ")"
     return chosen, reason
