@@ -68,6 +68,12 @@ def test_numba_kinematics_equal_pinocchio(scenario, robot, level):
     np.testing.assert_allclose(  # new configurations after the first: the motions are redone
         fast.poses(p, qs[::-1]).homogeneous, ref.poses(p, qs[::-1]).homogeneous, rtol=0, atol=TOL
     )
+    changed = qs.copy()
+    fast.poses(p, changed)
+    changed[0] = changed[1]  # the same array, changed in place: not the kept motions
+    np.testing.assert_allclose(
+        fast.poses(p, changed).homogeneous, ref.poses(p, changed).homogeneous, rtol=0, atol=TOL
+    )
 
 
 def test_engine_names():

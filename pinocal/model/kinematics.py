@@ -197,14 +197,15 @@ class CompiledChain:
         self._index: tuple[Sequence[int] | None, np.ndarray] | None = None
 
     def motion(self, qs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The kernels' joint motions of qs and revolute flags, kept for the last qs."""
+        """The kernels' joint motions of qs and revolute flags, kept for the last qs (compared
+        by value with a copy: a caller may change its array in place between calls)."""
         last = self._table
-        if last is None or not (last[0] is qs or np.array_equal(last[0], qs)):
+        if last is None or not np.array_equal(last[0], qs):
             from pinocal.model.batch_numba import motion_table
 
             of = self._of
             table, revolute = motion_table(qs, of.q_index, of.revolute, of.unbounded)
-            last = self._table = (qs, table, revolute)
+            last = self._table = (qs.copy(), table, revolute)
         return last[1], last[2]
 
     def _columns(self, columns: Sequence[int] | None, n: int) -> np.ndarray:
