@@ -210,9 +210,10 @@ class CompiledChain:
 
     def _columns(self, columns: Sequence[int] | None, n: int) -> np.ndarray:
         """``columns`` as an index array (all n if None), kept for the last columns."""
-        if self._index is None or self._index[0] != columns:
-            chosen = np.arange(n) if columns is None else np.asarray(columns, dtype=np.int64)
-            self._index = (columns, chosen)
+        key = None if columns is None else tuple(columns)  # a copy: lists change in place
+        if self._index is None or self._index[0] != key:
+            chosen = np.arange(n) if key is None else np.asarray(key, dtype=np.int64)
+            self._index = (key, chosen)
         return self._index[1]
 
     def poses(self, p: np.ndarray, qs: np.ndarray) -> np.ndarray:
