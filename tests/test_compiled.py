@@ -207,3 +207,18 @@ def test_compiled_point_kind_equals_numpy():
     np.testing.assert_allclose(J_fast, J_slow, rtol=0, atol=TOL)
     assert fast.cost(x) == pytest.approx(slow.cost(x), rel=TOL)
     assert fast.kind.subset([0, 2]).engine == "numba"  # a subset keeps its engine
+
+
+def test_compiled_placement_jacobians_equal_the_error_models():
+    """The compiled Jexp6 blocks (generic model and its levels) against ``pin.Jexp6`` through
+    the error models' own placement_jacobian, down to zero and tiny twists (Taylor branch)."""
+    from pinocal.model.batch import compiled_placement_jacobian
+
+    robot = load_robot("ur5")
+    rng = np.random.default_rng(8)
+    for model in (GenericErrorModel(robot), level_model(robot, "dh")):
+        compiled = compiled_placement_jacobian(model)
+        assert compiled is not None
+        for scale in (0.0, 1e-9, 1e-5, 1e-2, 1.0):
+            p = rng.normal(0, scale, model.size)
+            np.testing.assert_allclose(compiled(p), model.placement_jacobian(p), rtol=0, atol=TOL)

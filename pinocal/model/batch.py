@@ -473,6 +473,40 @@ def compiled_placements(error_model: ErrorModel) -> Callable[[np.ndarray], np.nd
     return _compiled_placements(kernels, error_model)
 
 
+def compiled_placement_jacobian(
+    error_model: ErrorModel,
+) -> Callable[[np.ndarray], np.ndarray] | None:
+    """``p -> error_model.placement_jacobian(p)`` by the numba kernels (equal to ~1e-16), for the
+    generic model and the levels built on it; None for any other model (it keeps its own).
+
+    Raises:
+        InvalidInput: numba is not importable.
+    """
+    kernels = numba_kernels()
+    if kernels is None:
+        raise InvalidInput("numba is not importable")
+    if isinstance(error_model, LevelErrorModel):
+        T = np.ascontiguousarray(error_model.T)
+        size = error_model.generic.size
+
+        def level(p: np.ndarray) -> np.ndarray:
+            G = np.empty((size, size))
+            kernels.jexp6_blocks((T @ p).reshape(-1, 6), G)
+            return G @ T
+
+        return level
+    if isinstance(error_model, GenericErrorModel):
+        n = error_model.size
+
+        def generic(p: np.ndarray) -> np.ndarray:
+            G = np.empty((n, n))
+            kernels.jexp6_blocks(np.ascontiguousarray(p, dtype=float).reshape(-1, 6), G)
+            return G
+
+        return generic
+    return None
+
+
 def _compiled_placements(
     kernels: ModuleType, error_model: ErrorModel
 ) -> Callable[[np.ndarray], np.ndarray]:

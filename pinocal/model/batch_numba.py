@@ -179,6 +179,77 @@ def exp6_placements(nominal, twists, out):
 
 
 @njit(cache=True, fastmath=False)
+def jexp6_blocks(twists, G):
+    """G <- the block diagonal of ``pin.Jexp6(twists[j])``: the generic error model's placement
+    Jacobian (``M_j exp6(delta_j)``), shape (6 J, 6 J), from twists (J, 6).
+
+    Pinocchio's formulas: Jexp3(w) (a I - b [w]x ... , with a = sin t / t, b = -(1 - cos t) / t^2,
+    c = (1 - a) / t^2, or their series below t = eps^(1/4)) on both diagonal blocks, and
+    ``-Jexp3(w) J`` above, J = [p]x / 2 + beta' (w.p) w w^T - (t^2 beta' + 2 beta) p w^T
+    + (w.p) beta I + beta w p^T with p = Jexp3(w)^T v.
+    """
+    for i in range(G.shape[0]):
+        for j in range(G.shape[1]):
+            G[i, j] = 0.0
+    for k in range(twists.shape[0]):
+        o = 6 * k
+        v0, v1, v2 = twists[k, 0], twists[k, 1], twists[k, 2]
+        w0, w1, w2 = twists[k, 3], twists[k, 4], twists[k, 5]
+        t2 = w0 * w0 + w1 * w1 + w2 * w2
+        t = math.sqrt(t2)
+        if t < PREC3:
+            a, b, c = 1 - t2 / 6, -0.5 - t2 / 24, 1 / 6 - t2 / 120
+            beta, beta_dot = 1 / 12 + t2 / 720, 1 / 360
+        else:
+            st, ct = math.sin(t), math.cos(t)
+            tinv = 1 / t
+            t2inv, inv_2_2ct = tinv * tinv, 1 / (2 * (1 - ct))
+            a = st * tinv
+            b, c = -(1 - ct) * t2inv, t2inv * (1 - a)
+            beta = t2inv - st * tinv * inv_2_2ct
+            beta_dot = -2 * t2inv * t2inv + (1 + st * tinv) * t2inv * inv_2_2ct
+        w = (w0, w1, w2)
+        for i in range(3):  # Jexp3, on both diagonal blocks
+            for j in range(3):
+                G[o + i, o + j] = c * w[i] * w[j]
+            G[o + i, o + i] += a
+        G[o, o + 1] -= b * w2
+        G[o + 1, o] += b * w2
+        G[o, o + 2] += b * w1
+        G[o + 2, o] -= b * w1
+        G[o + 1, o + 2] -= b * w0
+        G[o + 2, o + 1] += b * w0
+        for i in range(3):
+            for j in range(3):
+                G[o + 3 + i, o + 3 + j] = G[o + i, o + j]
+        p0 = G[o, o] * v0 + G[o + 1, o] * v1 + G[o + 2, o] * v2  # p = Jexp3^T v
+        p1 = G[o, o + 1] * v0 + G[o + 1, o + 1] * v1 + G[o + 2, o + 1] * v2
+        p2 = G[o, o + 2] * v0 + G[o + 1, o + 2] * v1 + G[o + 2, o + 2] * v2
+        p = (p0, p1, p2)
+        wTp = w0 * p0 + w1 * p1 + w2 * p2
+        J = np.empty((3, 3))
+        for i in range(3):
+            for j in range(3):
+                J[i, j] = (
+                    (beta_dot * wTp) * w[i] * w[j]
+                    - (t2 * beta_dot + 2 * beta) * p[i] * w[j]
+                    + beta * w[i] * p[j]
+                )
+            J[i, i] += wTp * beta
+        J[0, 1] -= 0.5 * p2
+        J[0, 2] += 0.5 * p1
+        J[1, 0] += 0.5 * p2
+        J[1, 2] -= 0.5 * p0
+        J[2, 0] -= 0.5 * p1
+        J[2, 1] += 0.5 * p0
+        for i in range(3):
+            for j in range(3):
+                G[o + i, o + 3 + j] = -(
+                    G[o + i, o] * J[0, j] + G[o + i, o + 1] * J[1, j] + G[o + i, o + 2] * J[2, j]
+                )
+
+
+@njit(cache=True, fastmath=False)
 def align_axes(placements, select, Q, out):
     """Chain placements with the joint axes turned into z, ``M'_j = Q_{j-1}^T M_j Q_j``.
 

@@ -94,11 +94,13 @@ class Kinematics:
             qs: Configurations, shape (N, nq).
             columns: Only these parameters' columns (n = len(columns)); None for all.
         """
-        G = self.error_model.placement_jacobian(p)
         qs = np.asarray(qs, dtype=float)
         compiled = self._compiled_for(len(qs))
         if compiled is not None:
-            return compiled.poses_and_jacobians(np.asarray(p, dtype=float), qs, G, columns)
+            p = np.asarray(p, dtype=float)
+            G = compiled.placement_jacobian(p)
+            return compiled.poses_and_jacobians(p, qs, G, columns)
+        G = self.error_model.placement_jacobian(p)
         if columns is not None:
             G = G[:, list(columns)]  # before the product: it then costs n / n_params
         self.error_model.write(self.model, p)
@@ -176,6 +178,8 @@ class CompiledChain:
         kernels: The :mod:`pinocal.model.kinematics_numba` module.
         placements: ``ps (1, n) -> (1, njoints, 3 or 4, 4)``: the joint placements of p, then the
             frame's (:func:`pinocal.model.batch.compiled_placements`).
+        placement_jacobian: ``p -> G``, the error model's placement Jacobian (compiled for the
+            generic model and its levels, :func:`pinocal.model.batch.compiled_placement_jacobian`).
         chain: Row in those placements of each chain joint (joint id - 1), base first.
         axes: Each chain joint's unit axis in its own frame, shape (n, 3).
         rows: Rows of the placement Jacobian G for the chain's joints (6 per joint), then the
@@ -187,6 +191,8 @@ class CompiledChain:
 
         self.kernels = kinematics_numba
         self.placements = batch.compiled_placements(kinematics.error_model)
+        jacobian = batch.compiled_placement_jacobian(kinematics.error_model)
+        self.placement_jacobian = jacobian or kinematics.error_model.placement_jacobian
         self.chain = np.array([j - 1 for j in chain.joints], dtype=np.int64)
         self.axes = np.ascontiguousarray(chain.Q[:, :3, 2])
         njoints = kinematics.error_model.robot.model.njoints
