@@ -7,9 +7,11 @@ in one process:
 
 - the floor: ``pin.forwardKinematics; pin.updateFramePlacement; pin.computeFrameKinematicRegressor``
   in a plain Python loop over the N configurations (the least any Jacobian evaluation from Python
-  must pay), best of ``--repeats``;
+  must pay), best over ``--repeats`` rounds (or as many as fit in 0.25 s) of three loops in a
+  row (the third runs warm), each round right after an LM run (interleaved: both see the same
+  machine);
 - an LM iteration: ``result.time_s / (result.nfev - 1)`` of ``calibrate(problem, "lm")`` from
-  the nominal start on noisy data, best of ``--repeats``: the whole solve over its evaluated
+  the nominal start on noisy data, best of the same runs: the whole solve over its evaluated
   steps (a step is one residual + Jacobian evaluation at the trial point, the normal equations
   and an n x n solve; the first evaluation and the final convergence check are spread over them)
 - their ratio (issue 15's target: at most 3), and where an iteration goes
@@ -46,6 +48,9 @@ from pinocal.simulation.sensors import default_tracker, simulate_sensor
 from pinocal.workflows.pipeline import make_error_model, place_plate, random_errors
 
 KINDS = ("target-in-camera", "tool-in-tracker", "point-in-tracker")
+#: Each timing is the best of ``--repeats`` runs, or of as many as fit in this budget [s] (the
+#: minimum over many runs is the intrinsic cost, as timeit takes it; a shared VM adds noise).
+BUDGET_S = 0.25
 MARKERS = np.array([[0.05, 0.0, 0.1], [-0.04, 0.06, 0.08], [0.0, -0.05, 0.12]])  # [m]
 
 
@@ -87,7 +92,7 @@ def problem_for(kind: str, n: int, seed: int = 0, engine: str = "numba") -> Prob
     return full.with_free(analyse(consistent_problem(full)).free)
 
 
-def floor_s(problem: Problem, repeats: int) -> float:
+def floor_s(problem: Problem, repeats: int = 1) -> float:
     """Best wall time [s] of FK + frame placement + LOCAL regressor over all configurations."""
     model = problem.error_model.robot.model
     data, fid = model.createData(), problem.error_model.robot.camera_frame_id
@@ -118,9 +123,15 @@ def measure(kind: str, n: int, engine: str, repeats: int) -> dict:
     problem = problem_for(kind, n, engine=engine)
     x0 = problem.x0()
     calibrate(problem, "lm")  # warm-up (first-call caches)
-    results = [calibrate(problem, "lm") for _ in range(repeats)]
+    first = calibrate(problem, "lm")
+    repeats = max(repeats, int(BUDGET_S / max(first.time_s, 1e-6)))  # best of many when quick
+    # Interleaved, so that the floor and the LM see the same machine (a shared VM drifts).
+    results, floors = [], []
+    for _ in range(repeats):
+        results.append(calibrate(problem, "lm"))
+        floors.append(floor_s(problem, 3))  # warm: best of three in a row
     per_it = min(r.time_s / max(r.nfev - 1, 1) for r in results)
-    floor = floor_s(problem, repeats)
+    floor = min(floors)
     return {
         "kind": kind,
         "engine": engine,
