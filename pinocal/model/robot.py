@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import importlib.resources
 import logging
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -264,6 +265,33 @@ def angles_from_configuration(robot: Robot, qs: npt.ArrayLike) -> np.ndarray:
         else:
             values[..., jmodel.idx_v] = qs[..., jmodel.idx_q]
     return values
+
+
+#: How far beyond the URDF limits a joint value read from a file may be [rad or m] (rounding).
+LIMIT_TOLERANCE = 1e-9
+
+
+def check_limits(robot: Robot, angles: npt.ArrayLike, where: Sequence[str]) -> None:
+    """Joint values (one per joint, continuous ones unlimited) within the URDF limits.
+
+    Args:
+        robot: The arm.
+        angles: Joint values, shape (K, nv) [rad or m].
+        where: Where each row comes from, for the message (``"data.csv: line 3"``), (K,).
+
+    Raises:
+        InvalidInput: A value beyond a limit by more than :data:`LIMIT_TOLERANCE` (the first one,
+            with its place, column and the limits).
+    """
+    angles = np.atleast_2d(np.asarray(angles, dtype=float))
+    low, high = joint_limits(robot)
+    bad = (angles < low - LIMIT_TOLERANCE) | (angles > high + LIMIT_TOLERANCE)
+    if bad.any():
+        k, j = (int(v) for v in np.argwhere(bad)[0])
+        raise InvalidInput(
+            f"{where[k]}, column {robot.joint_names[j]!r}: {angles[k, j]:.6g} is outside "
+            f"the URDF limits [{low[j]:.6g}, {high[j]:.6g}]"
+        )
 
 
 def joint_limits(robot: Robot) -> tuple[np.ndarray, np.ndarray]:

@@ -30,8 +30,8 @@ from pinocal.io import parse_number, write_text_atomic
 from pinocal.model.robot import (
     Robot,
     angles_from_configuration,
+    check_limits,
     configuration_from_angles,
-    joint_limits,
 )
 from pinocal.observations.measurements import Measurements, PointMeasurements, average_poses
 
@@ -40,7 +40,6 @@ POSE_COLUMNS = ("x", "y", "z", "qx", "qy", "qz", "qw")
 POINT_COLUMNS = ("x", "y", "z")
 QUATERNION_WARN = 1e-6  # |norm - 1| above this: normalised with a warning
 QUATERNION_FAIL = 1e-2  # |norm - 1| above this: rejected
-LIMIT_TOLERANCE = 1e-9  # [rad or m] beyond the URDF limits
 MAX_DISTANCE = 100.0  # [m] a larger camera-to-plate translation is a unit error, not a measurement
 
 
@@ -89,7 +88,7 @@ def parse_measurements(
             poses.append(_pose(values, line, source))
     if not ids:
         raise InvalidInput(f"{source}: header only, no measurements")
-    _check_limits(qs, [line for line, _ in rows[1:]], robot, source)
+    check_limits(robot, qs, [f"{source}: line {line}" for line, _ in rows[1:]])
     qs = list(configuration_from_angles(robot, np.array(qs)))
     if points:
         return _group_points(ids, markers, qs, poses, robot, source)
@@ -165,20 +164,6 @@ def _pose(values: dict[str, float], line: int, source: str) -> pin.SE3:
     if abs(norm - 1.0) > QUATERNION_WARN:
         log.warning("%s: line %d: quaternion norm %.9g normalised to 1", source, line, norm)
     return pin.XYZQUATToSE3(np.concatenate([xyz, q / norm]))
-
-
-def _check_limits(qs: list[np.ndarray], lines: list[int], robot: Robot, source: str) -> None:
-    """Joint values (one per joint, continuous ones unlimited) within the URDF limits."""
-    low, high = joint_limits(robot)
-    lower, upper = low - LIMIT_TOLERANCE, high + LIMIT_TOLERANCE
-    for line, q in zip(lines, qs, strict=True):
-        bad = np.flatnonzero((q < lower) | (q > upper))
-        if bad.size:
-            j = int(bad[0])
-            raise InvalidInput(
-                f"{source}: line {line}, column {robot.joint_names[j]!r}: {q[j]:.6g} is outside "
-                f"the URDF limits [{low[j]:.6g}, {high[j]:.6g}]"
-            )
 
 
 def _group(

@@ -20,11 +20,9 @@ from pinocal.io import parse_number, write_text_atomic
 from pinocal.model.robot import (
     Robot,
     angles_from_configuration,
+    check_limits,
     configuration_from_angles,
-    joint_limits,
 )
-
-LIMIT_TOLERANCE = 1e-9  # [rad or m] beyond the URDF limits
 
 
 def format_plan(robot: Robot, qs: np.ndarray) -> str:
@@ -82,20 +80,9 @@ def parse_plan(text: str, robot: Robot, source: str = "<text>") -> np.ndarray:
         values = [_number(row, c, header[c], line, source) for c in columns]
         seen.setdefault(values[0], np.array(values[1:]))
     angles = np.array(list(seen.values()))
-    _check_limits(angles, robot, source)
+    check_limits(robot, angles, [f"{source}: pose {k}" for k in range(len(angles))])
     return configuration_from_angles(robot, angles)
 
 
 def _number(row: list[str], column: int, name: str, line: int, source: str) -> float:
     return parse_number(row[column] if column < len(row) else "", name, line, source)
-
-
-def _check_limits(angles: np.ndarray, robot: Robot, source: str) -> None:
-    low, high = joint_limits(robot)
-    bad = (angles < low - LIMIT_TOLERANCE) | (angles > high + LIMIT_TOLERANCE)
-    if bad.any():
-        k, j = (int(v) for v in np.argwhere(bad)[0])
-        raise InvalidInput(
-            f"{source}: pose {k}, column {robot.joint_names[j]!r}: {angles[k, j]:.6g} is outside "
-            f"the URDF limits [{low[j]:.6g}, {high[j]:.6g}]"
-        )

@@ -23,14 +23,13 @@ from pinocal.io import parse_number, write_text_atomic
 from pinocal.model.robot import (
     Robot,
     angles_from_configuration,
+    check_limits,
     configuration_from_angles,
-    joint_limits,
 )
 from pinocal.vision.intrinsics import Intrinsics
 from pinocal.vision.targets import Target
 
 PIXEL_COLUMNS = ("point", "u", "v")
-LIMIT_TOLERANCE = 1e-9  # [rad or m] beyond the URDF limits
 
 
 @dataclass(frozen=True)
@@ -155,18 +154,11 @@ def parse_pixels(
         raise InvalidInput(f"{source}: expected a header line and detections")
     columns = _columns(rows[0][1], robot, source)
     values = [_row(row, columns, line, source) for line, row in rows[1:]]
-    low, high = joint_limits(robot)
     configs: dict[int, np.ndarray] = {}
     entries: dict[tuple[int, int], list[np.ndarray]] = {}
     for (line, _), v in zip(rows[1:], values, strict=True):
         q = np.array([v[name] for name in robot.joint_names])
-        bad = np.flatnonzero((q < low - LIMIT_TOLERANCE) | (q > high + LIMIT_TOLERANCE))
-        if bad.size:
-            j = int(bad[0])
-            raise InvalidInput(
-                f"{source}: line {line}, column {robot.joint_names[j]!r}: {q[j]:.6g} is outside "
-                f"the URDF limits [{low[j]:.6g}, {high[j]:.6g}]"
-            )
+        check_limits(robot, q, [f"{source}: line {line}"])
         pose = int(v["pose"])
         if pose in configs and np.abs(configs[pose] - q).max() > 1e-9:
             raise InvalidInput(f"{source}: pose {pose}: repeated rows have different joint values")
