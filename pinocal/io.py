@@ -1,5 +1,5 @@
-"""Files: the numbers of the CSV inputs, and outputs written safely (atomic files, output folders
-that are never silently reused)."""
+"""Files: the numbers of the CSV inputs, the poses of the JSON records, and outputs written safely
+(atomic files, output folders that are never silently reused)."""
 
 from __future__ import annotations
 
@@ -11,9 +11,12 @@ import shutil
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from pinocal.exceptions import InvalidInput
+
+if TYPE_CHECKING:
+    import pinocchio as pin
 
 
 def write_bytes_atomic(path: str | Path, data: bytes) -> Path:
@@ -115,3 +118,32 @@ def parse_number(cell: str, column: str, line: int, source: str) -> float:
     if not math.isfinite(value):
         raise InvalidInput(f"{source}: line {line}, column {column!r}: {cell!r} is not finite")
     return value
+
+
+def labelled_pose(T: pin.SE3) -> dict[str, list[float]]:
+    """A pose as the JSON records write it: ``{"xyz": [m], "quat_xyzw": [...]}``."""
+    import pinocchio as pin  # here: this module is imported before pinocchio is needed
+
+    xyzquat = pin.SE3ToXYZQUAT(T)
+    return {"xyz": [float(v) for v in xyzquat[:3]], "quat_xyzw": [float(v) for v in xyzquat[3:]]}
+
+
+def pose_from_record(value: Any, name: str = "pose") -> pin.SE3:
+    """A pose from ``{"xyz": [3], "quat_xyzw": [4]}`` or a 7-vector x, y, z, qx, qy, qz, qw [m]
+    (the quaternion normalised).
+
+    Raises:
+        InvalidInput: Not one of the two forms, or a value that is not finite.
+    """
+    import numpy as np
+    import pinocchio as pin
+
+    if isinstance(value, dict):
+        if not {"xyz", "quat_xyzw"} <= set(value):
+            raise InvalidInput(f"{name} must have 'xyz' and 'quat_xyzw'; got {sorted(value)}")
+        value = [*value["xyz"], *value["quat_xyzw"]]
+    values = np.asarray(value, dtype=float)
+    if values.shape != (7,) or not np.all(np.isfinite(values)):
+        raise InvalidInput(f"{name} must be 7 numbers x,y,z,qx,qy,qz,qw; got {values}")
+    values[3:] /= np.linalg.norm(values[3:])
+    return pin.XYZQUATToSE3(values)

@@ -13,7 +13,6 @@ from pinocal.exceptions import InvalidInput
 
 if TYPE_CHECKING:  # numpy and pinocchio load when a subcommand runs, not for --help
     import numpy as np
-    import pinocchio as pin
 
 log = logging.getLogger("pinocal")
 OBSERVATIONS = ("target-in-camera", "tool-in-tracker", "point-in-tracker", "pixels")
@@ -336,7 +335,7 @@ def run_simulate(args: argparse.Namespace) -> int:
     import numpy as np
     import pinocchio as pin
 
-    from pinocal.io import write_json_atomic, write_text_atomic
+    from pinocal.io import labelled_pose, pose_from_record, write_json_atomic, write_text_atomic
     from pinocal.observations.datafile import format_measurements, format_points
     from pinocal.simulation.camera import Plate
     from pinocal.simulation.scenario import paper_scenario
@@ -382,9 +381,9 @@ def run_simulate(args: argparse.Namespace) -> int:
         args.n_poses = len(planned)
         record = args.plan.with_name(args.plan.stem + ".json")  # written by 'pinocal plan'
         if args.plate is None and record.is_file():
-            xyzquat = json.loads(record.read_text()).get("fixed_frame_pose")
-            if xyzquat is not None:  # the target or tracker the plan was made for
-                plate = Plate(pin.XYZQUATToSE3(np.asarray(xyzquat, dtype=float)))
+            fixed = json.loads(record.read_text()).get("fixed_frame_pose")
+            if fixed is not None:  # the target or tracker the plan was made for
+                plate = Plate(pose_from_record(fixed, f"{record}: fixed_frame_pose"))
 
     def dataset(n: int, qs=None):  # noqa: ANN001, ANN202
         return simulate_dataset(
@@ -422,7 +421,7 @@ def run_simulate(args: argparse.Namespace) -> int:
             "true_parameters": model.as_dict(p_true),
             "observation": kind,
             "plate_pose": [float(v) for v in pin.SE3ToXYZQUAT(plate.oMc)],
-            "fixed_frame_pose": _labelled_pose(plate.oMc),
+            "fixed_frame_pose": labelled_pose(plate.oMc),
             "markers": None if markers is None else markers.tolist(),
             **camera_extra,
             "noise": {"sigma_position_mm": args.noise_mm, "sigma_angle_deg": args.noise_deg},
@@ -452,13 +451,6 @@ def _with_mount_error(model, p_true: np.ndarray, degrees: float | None) -> np.nd
     turn = pin.SE3(pin.rpy.rpyToMatrix(np.deg2rad(degrees), 0.0, 0.0), np.zeros(3))
     p[columns] = pin.log6(turn * pin.exp6(p[columns])).vector
     return p
-
-
-def _labelled_pose(T: pin.SE3) -> dict:
-    import pinocchio as pin
-
-    xyzquat = pin.SE3ToXYZQUAT(T)
-    return {"xyz": [float(v) for v in xyzquat[:3]], "quat_xyzw": [float(v) for v in xyzquat[3:]]}
 
 
 def _read_truth(path: Path | None, names: tuple[str, ...]) -> dict | None:

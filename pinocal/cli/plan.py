@@ -148,9 +148,8 @@ def _setup(args: argparse.Namespace, robot, rng: np.random.Generator):  # noqa: 
 def run_plan(args: argparse.Namespace) -> int:
     """``pinocal plan``: plan.csv (pose + joint columns, in visiting order) and plan.json."""
     import numpy as np
-    import pinocchio as pin
 
-    from pinocal.io import write_json_atomic
+    from pinocal.io import labelled_pose, write_json_atomic
     from pinocal.model.robot import load_robot
     from pinocal.plan.plan import plan_calibration, plan_record
     from pinocal.plan.planfile import read_plan, write_plan
@@ -183,7 +182,7 @@ def run_plan(args: argparse.Namespace) -> int:
         urdf=str(args.urdf) if args.urdf else None,
         offset=None if args.offset is None else [float(v) for v in args.offset],
         measured_frame=robot.camera_frame,
-        fixed_frame_pose=[float(v) for v in pin.SE3ToXYZQUAT(setup.oMt)],
+        fixed_frame_pose=labelled_pose(setup.oMt),
         seed=args.seed,
         existing=str(args.existing) if args.existing else None,
         noise={"sigma_position_mm": args.noise_mm, "sigma_angle_deg": args.noise_deg},

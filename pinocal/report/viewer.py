@@ -41,7 +41,7 @@ import numpy.typing as npt
 import pinocchio as pin
 
 from pinocal.exceptions import InvalidInput, InvalidName
-from pinocal.io import write_text_atomic
+from pinocal.io import pose_from_record, write_text_atomic
 from pinocal.model.robot import Robot, camera_pose, load_robot
 from pinocal.simulation.camera import Plate
 
@@ -157,19 +157,6 @@ class CalibrationScene:
 def plate_from_xyzquat(xyzquat: npt.ArrayLike) -> Plate:
     """A plate at pose (x, y, z, qx, qy, qz, qw) [m] in the base."""
     return Plate(pose_from_record(xyzquat, "plate_pose"))
-
-
-def pose_from_record(value: Any, name: str = "pose") -> pin.SE3:
-    """A pose from ``{"xyz": [3], "quat_xyzw": [4]}`` or a 7-vector x, y, z, qx, qy, qz, qw [m]."""
-    if isinstance(value, dict):
-        if not {"xyz", "quat_xyzw"} <= set(value):
-            raise InvalidInput(f"{name} must have 'xyz' and 'quat_xyzw'; got {sorted(value)}")
-        value = [*value["xyz"], *value["quat_xyzw"]]
-    values = np.asarray(value, dtype=float)
-    if values.shape != (7,) or not np.all(np.isfinite(values)):
-        raise InvalidInput(f"{name} must be 7 numbers x,y,z,qx,qy,qz,qw; got {values}")
-    values[3:] /= np.linalg.norm(values[3:])
-    return pin.XYZQUATToSE3(values)
 
 
 def load_scene(

@@ -30,6 +30,7 @@ from pinocal.fit.robust import (
 )
 from pinocal.fit.solvers import CalibrationResult, LMOptions, PSOOptions, calibrate
 from pinocal.fit.uncertainty import Uncertainty, covariance
+from pinocal.io import labelled_pose
 from pinocal.model.error_models import GenericErrorModel, space_arm_error_model
 from pinocal.model.error_models.base import ErrorModel
 from pinocal.model.error_models.levels import LEVELS, level_model
@@ -576,12 +577,6 @@ def calibration_record(calibration: Calibration, robot_info: dict, extra: dict) 
             "p0": {k: float(v) for k, v in model.as_dict(cal.problem.p0).items() if v != 0},
         },
     }
-
-
-def labelled_pose(T: pin.SE3) -> dict:
-    """A pose as ``{"xyz": [m], "quat_xyzw": [...]}``."""
-    xyzquat = pin.SE3ToXYZQUAT(T)
-    return {"xyz": [float(v) for v in xyzquat[:3]], "quat_xyzw": [float(v) for v in xyzquat[3:]]}
 
 
 def marker_points(calibration: Calibration) -> dict[str, list[float]] | None:
