@@ -19,6 +19,20 @@ if TYPE_CHECKING:
     import pinocchio as pin
 
 
+def read_text_file(path: str | Path, what: str) -> str:
+    """The text of a UTF-8 file (a byte-order mark dropped), e.g. ``what="plan file"``.
+
+    Raises:
+        InvalidInput: The file cannot be read, or is not UTF-8 (the message says which).
+    """
+    try:
+        return Path(path).read_bytes().decode("utf-8-sig")
+    except OSError as exc:
+        raise InvalidInput(f"{path}: cannot read {what} ({exc.strerror})") from exc
+    except UnicodeDecodeError as exc:
+        raise InvalidInput(f"{path}: not a UTF-8 text file (byte {exc.start})") from exc
+
+
 def write_bytes_atomic(path: str | Path, data: bytes) -> Path:
     """Write ``data`` to a temporary file beside ``path`` and rename it into place."""
     path = Path(path)

@@ -26,7 +26,7 @@ import numpy as np
 import pinocchio as pin
 
 from pinocal.exceptions import InvalidInput
-from pinocal.io import parse_number, write_text_atomic
+from pinocal.io import parse_number, read_text_file, write_text_atomic
 from pinocal.model.robot import (
     Robot,
     angles_from_configuration,
@@ -52,12 +52,7 @@ def read_measurements(
         InvalidInput: The message names the file, the line or column, and what is valid.
     """
     path = Path(path)
-    try:
-        text = path.read_bytes().decode("utf-8-sig")
-    except OSError as exc:
-        raise InvalidInput(f"{path}: cannot read measurement file ({exc.strerror})") from exc
-    except UnicodeDecodeError as exc:
-        raise InvalidInput(f"{path}: not a UTF-8 text file (byte {exc.start})") from exc
+    text = read_text_file(path, "measurement file")
     return parse_measurements(text, robot, str(path), observation)
 
 

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from pinocal.exceptions import InvalidInput
-from pinocal.io import parse_number, write_text_atomic
+from pinocal.io import parse_number, read_text_file, write_text_atomic
 from pinocal.model.robot import (
     Robot,
     angles_from_configuration,
@@ -49,12 +49,7 @@ def read_plan(path: str | Path, robot: Robot) -> np.ndarray:
             a value that is not a finite number, or a joint value outside the URDF limits.
     """
     path = Path(path)
-    try:
-        text = path.read_bytes().decode("utf-8-sig")
-    except OSError as exc:
-        raise InvalidInput(f"{path}: cannot read plan file ({exc.strerror})") from exc
-    except UnicodeDecodeError as exc:
-        raise InvalidInput(f"{path}: not a UTF-8 text file (byte {exc.start})") from exc
+    text = read_text_file(path, "plan file")
     return parse_plan(text, robot, str(path))
 
 

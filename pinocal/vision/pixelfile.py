@@ -19,7 +19,7 @@ import numpy as np
 import numpy.typing as npt
 
 from pinocal.exceptions import InvalidInput
-from pinocal.io import parse_number, write_text_atomic
+from pinocal.io import parse_number, read_text_file, write_text_atomic
 from pinocal.model.robot import (
     Robot,
     angles_from_configuration,
@@ -182,12 +182,7 @@ def read_pixels(
     path: str | Path, robot: Robot, target: Target, intrinsics: Intrinsics
 ) -> PixelMeasurements:
     """Read a pixels file for ``robot`` seeing ``target`` with a camera of ``intrinsics``."""
-    try:
-        text = Path(path).read_bytes().decode("utf-8-sig")
-    except OSError as exc:
-        raise InvalidInput(f"{path}: cannot read pixels file ({exc.strerror})") from exc
-    except UnicodeDecodeError as exc:
-        raise InvalidInput(f"{path}: not a UTF-8 text file (byte {exc.start})") from exc
+    text = read_text_file(path, "pixels file")
     return parse_pixels(text, robot, target, intrinsics, str(path))
 
 
