@@ -45,7 +45,7 @@ from pinocal.model.error_models.base import ErrorModel
 from pinocal.model.error_models.dh import DHErrorModel
 from pinocal.model.error_models.generic import GenericErrorModel
 from pinocal.model.error_models.levels import LevelErrorModel
-from pinocal.model.lie import PREC3, _log3, _log6, inverse
+from pinocal.model.lie import PREC3, _log3, _log6, inverse, skew
 from pinocal.model.robot import Robot
 from pinocal.observations.target_in_camera import pairs
 from pinocal.progress import stage
@@ -62,14 +62,6 @@ Placements = tuple[np.ndarray, np.ndarray]
 
 
 # --- SO(3) / SE(3) on stacks -------------------------------------------------------------------
-
-
-def skew(w: np.ndarray) -> np.ndarray:
-    """Cross-product matrices of vectors w, shape (..., 3) -> (..., 3, 3)."""
-    S = np.zeros((*w.shape[:-1], 3, 3))
-    S[..., 0, 1], S[..., 0, 2], S[..., 1, 2] = -w[..., 2], w[..., 1], -w[..., 0]
-    S[..., 1, 0], S[..., 2, 0], S[..., 2, 1] = w[..., 2], -w[..., 1], w[..., 0]
-    return S
 
 
 def exp6(xis: npt.ArrayLike) -> np.ndarray:

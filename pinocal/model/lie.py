@@ -179,14 +179,15 @@ def action_inverse(R: np.ndarray, p: np.ndarray) -> np.ndarray:
     RT = np.swapaxes(R, -1, -2)
     out = np.zeros((len(R), 6, 6))
     out[:, :3, :3] = out[:, 3:, 3:] = RT
-    out[:, :3, 3:] = -RT @ _skews(p)
+    out[:, :3, 3:] = -RT @ skew(p)
     return out
 
 
-def _skews(p: np.ndarray) -> np.ndarray:
-    S = np.zeros((len(p), 3, 3))
-    S[:, 0, 1], S[:, 0, 2], S[:, 1, 2] = -p[:, 2], p[:, 1], -p[:, 0]
-    S[:, 1, 0], S[:, 2, 0], S[:, 2, 1] = p[:, 2], -p[:, 1], p[:, 0]
+def skew(w: np.ndarray) -> np.ndarray:
+    """Cross-product matrices ``[w]x`` of vectors w, shape (..., 3) -> (..., 3, 3)."""
+    S = np.zeros((*w.shape[:-1], 3, 3))
+    S[..., 0, 1], S[..., 0, 2], S[..., 1, 2] = -w[..., 2], w[..., 1], -w[..., 0]
+    S[..., 1, 0], S[..., 2, 0], S[..., 2, 1] = w[..., 2], -w[..., 1], w[..., 0]
     return S
 
 

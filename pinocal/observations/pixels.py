@@ -29,6 +29,7 @@ import pinocchio as pin
 
 from pinocal.exceptions import NotIdentifiable
 from pinocal.model.kinematics import PoseStack
+from pinocal.model.lie import skew
 from pinocal.observations.base import (
     AXES,
     NoiseBlocks,
@@ -37,7 +38,6 @@ from pinocal.observations.base import (
     frame_correction,
 )
 from pinocal.observations.measurements import average_poses
-from pinocal.observations.point_in_tracker import _skews
 from pinocal.vision.intrinsics import Intrinsics
 from pinocal.vision.pixelfile import PixelMeasurements
 from pinocal.vision.projection import project, project_with_jacobians
@@ -104,9 +104,9 @@ class Pixels(ObservationKind):
         eye = np.broadcast_to(np.eye(3), (len(X), 3, 3))
         # dX / d(local twist of oMf) and / d(target twist), as the loop forms them (the same
         # products in the same order, so the same rounding)
-        d_pose = np.concatenate([-eye, _skews(X)], axis=2)  # (M, 3, 6)
+        d_pose = np.concatenate([-eye, skew(X)], axis=2)  # (M, 3, 6)
         dp = dX @ d_pose @ jacobians[m.config]
-        d_target = R @ np.concatenate([eye, -_skews(P)], axis=2)
+        d_target = R @ np.concatenate([eye, -skew(P)], axis=2)
         dxi = dX @ d_target @ pin.Jexp6(xi[:6])
         if m.estimate_intrinsics:
             dxi = np.concatenate([dxi, dK], axis=2)

@@ -25,6 +25,7 @@ import pinocchio as pin
 from pinocal.exceptions import NotIdentifiable
 from pinocal.model.engine import check_engine, compiled_module, use_compiled
 from pinocal.model.kinematics import PoseStack
+from pinocal.model.lie import skew
 from pinocal.observations.base import (
     AXES,
     NoiseBlocks,
@@ -114,8 +115,8 @@ class PointInTracker(ObservationKind):
         M, K = len(m.config), len(nuisance.points)
         # Per entry r = (k, i): d(oMw^-1 oMf_k p_i) = R_r (v - p_i x w), R_r = R_w^T R_k; a
         # change oMw exp6(dw) moves it by -dv + y x dw; d y / d p_i = R_r.
-        dp = np.concatenate([R, -R @ _skews(p)], axis=2) @ jacobians[m.config]
-        frame = np.concatenate([np.broadcast_to(-np.eye(3), (M, 3, 3)), _skews(y)], axis=2)
+        dp = np.concatenate([R, -R @ skew(p)], axis=2) @ jacobians[m.config]
+        frame = np.concatenate([np.broadcast_to(-np.eye(3), (M, 3, 3)), skew(y)], axis=2)
         markers = np.zeros((M, 3, K, 3))
         markers[np.arange(M), :, m.point] = R
         dxi = np.concatenate([frame @ pin.Jexp6(xi[:6]), markers.reshape(M, 3, 3 * K)], axis=2)
@@ -174,14 +175,6 @@ class PointInTracker(ObservationKind):
 
     def row_configurations(self) -> np.ndarray:
         return np.asarray(self.measurements.config, dtype=int)
-
-
-def _skews(v: np.ndarray) -> np.ndarray:
-    """Cross-product matrices of vectors v, shape (M, 3) -> (M, 3, 3)."""
-    S = np.zeros((len(v), 3, 3))
-    S[:, 0, 1], S[:, 0, 2], S[:, 1, 2] = -v[:, 2], v[:, 1], -v[:, 0]
-    S[:, 1, 0], S[:, 2, 0], S[:, 2, 1] = v[:, 2], -v[:, 1], v[:, 0]
-    return S
 
 
 def model_points(
