@@ -124,9 +124,7 @@ def _damped_step(A: np.ndarray, g: np.ndarray, lam: float) -> np.ndarray:
 
     damped = A.copy()
     damped.flat[:: len(A) + 1] += lam * np.maximum(np.diag(A), 1e-300)
-    _, dx, info = dposv(damped, g, lower=True, overwrite_a=True)
+    _, dx, info = dposv(damped, g, lower=True)  # damped is kept for the LU fallback
     if info != 0:
-        damped = A.copy()
-        damped.flat[:: len(A) + 1] += lam * np.maximum(np.diag(A), 1e-300)
         dx = np.linalg.solve(damped, g)
     return -dx
