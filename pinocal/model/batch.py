@@ -45,7 +45,7 @@ from pinocal.model.error_models.base import ErrorModel
 from pinocal.model.error_models.dh import DHErrorModel
 from pinocal.model.error_models.generic import GenericErrorModel
 from pinocal.model.error_models.levels import LevelErrorModel
-from pinocal.model.lie import PREC3, _log3, _log6, inverse, skew
+from pinocal.model.lie import PREC3, _log3, _log6, compiled, inverse, skew
 from pinocal.model.robot import Robot
 from pinocal.observations.target_in_camera import pairs
 from pinocal.progress import stage
@@ -474,7 +474,7 @@ def compiled_placement_jacobian(
     Raises:
         InvalidInput: numba is not importable.
     """
-    kernels = numba_kernels()
+    kernels = compiled()  # pinocal.model.lie_numba: Jexp6 beside the other SE(3) Jacobians
     if kernels is None:
         raise InvalidInput("numba is not importable")
     if isinstance(error_model, LevelErrorModel):

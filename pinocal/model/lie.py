@@ -95,17 +95,21 @@ def _jlog3(theta: np.ndarray, w: np.ndarray) -> np.ndarray:
     alpha = np.where(small, 1 / 12 + theta * theta / 720, 1 / (ts * ts) - st_1mct / (2 * ts))
     diag = np.where(small, 0.5 * (2 - theta * theta / 6), 0.5 * (ts * st_1mct))
     A = alpha * w[:, None] * w[None, :]
-    h = 0.5 * w
-    A[0, 0] += diag
-    A[1, 1] += diag
-    A[2, 2] += diag
-    A[0, 1] -= h[2]
-    A[0, 2] += h[1]
-    A[1, 0] += h[2]
-    A[1, 2] -= h[0]
-    A[2, 0] -= h[1]
-    A[2, 1] += h[0]
+    _add_diagonal_and_skew(A, diag, 0.5 * w)
     return A
+
+
+def _add_diagonal_and_skew(M: np.ndarray, d: np.ndarray, h: np.ndarray) -> None:
+    """M += d I + [h]x in place, for component-first stacks M (3, 3, K), d (K,), h (3, K)."""
+    M[0, 0] += d
+    M[1, 1] += d
+    M[2, 2] += d
+    M[0, 1] -= h[2]
+    M[0, 2] += h[1]
+    M[1, 0] += h[2]
+    M[1, 2] -= h[0]
+    M[2, 0] -= h[1]
+    M[2, 1] += h[0]
 
 
 def _jlog6_blocks(p: np.ndarray, w: np.ndarray, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -128,16 +132,7 @@ def _jlog6_blocks(p: np.ndarray, w: np.ndarray, theta: np.ndarray) -> tuple[np.n
     wTp = w[0] * p[0] + w[1] * p[1] + w[2] * p[2]
     v3 = (beta_dot * wTp) * w - (t2 * beta_dot + 2 * beta) * p
     C = v3[:, None] * w[None, :] + (beta * w)[:, None] * p[None, :]
-    d, h = wTp * beta, 0.5 * p
-    C[0, 0] += d
-    C[1, 1] += d
-    C[2, 2] += d
-    C[0, 1] -= h[2]
-    C[0, 2] += h[1]
-    C[1, 0] += h[2]
-    C[1, 2] -= h[0]
-    C[2, 0] -= h[1]
-    C[2, 1] += h[0]
+    _add_diagonal_and_skew(C, wTp * beta, 0.5 * p)
     B = np.einsum("ijk,jlk->ilk", C, A)
     return A, B
 

@@ -1,4 +1,5 @@
-"""Compiled kernels (numba) for the pose kinds' errors and Jacobians, all rows in one call.
+"""Compiled kernels (numba) for the pose kinds' errors and Jacobians, all rows in one call, and
+the SE(3) Jacobians they rest on (Jlog6, and Jexp6 for the generic model's placements).
 
 The pose kinds (:mod:`pinocal.observations.target_in_camera`,
 :mod:`pinocal.observations.tool_in_tracker`) compare a model transform X with a measured one M
@@ -56,6 +57,17 @@ def _times(A, a, B, out):
         for j in range(3):
             out[i, j] = a0 * B[0, j] + a1 * B[1, j] + a2 * B[2, j]
         out[i, 3] = a0 * B[0, 3] + a1 * B[1, 3] + a2 * B[2, 3] + A[a, i, 3]
+
+
+@njit(cache=True, fastmath=False, inline="always")
+def _add_skew(M, r, c, h0, h1, h2):
+    """M[r:r + 3, c:c + 3] += [h]x (each entry one addition: no rounding order to keep)."""
+    M[r, c + 1] -= h2
+    M[r, c + 2] += h1
+    M[r + 1, c] += h2
+    M[r + 1, c + 2] -= h0
+    M[r + 2, c] -= h1
+    M[r + 2, c + 1] += h0
 
 
 @njit(cache=True, fastmath=False, inline="always")
@@ -129,12 +141,7 @@ def _jlog6(theta, w0, w1, w2, p0, p1, p2, L):
         for j in range(3):
             L[i, j] = alpha * w[i] * w[j]
         L[i, i] += diag
-    L[0, 1] -= 0.5 * w2
-    L[0, 2] += 0.5 * w1
-    L[1, 0] += 0.5 * w2
-    L[1, 2] -= 0.5 * w0
-    L[2, 0] -= 0.5 * w1
-    L[2, 1] += 0.5 * w0
+    _add_skew(L, 0, 0, 0.5 * w0, 0.5 * w1, 0.5 * w2)
     wTp = w0 * p0 + w1 * p1 + w2 * p2
     c = t2 * beta_dot + 2 * beta
     v = ((beta_dot * wTp) * w0 - c * p0, (beta_dot * wTp) * w1 - c * p1,
@@ -144,12 +151,7 @@ def _jlog6(theta, w0, w1, w2, p0, p1, p2, L):
         for j in range(3):
             L[i + 3, j] = v[i] * w[j] + (beta * w[i]) * p[j]
         L[i + 3, i] += wTp * beta
-    L[3, 1] -= 0.5 * p2
-    L[3, 2] += 0.5 * p1
-    L[4, 0] += 0.5 * p2
-    L[4, 2] -= 0.5 * p0
-    L[5, 0] -= 0.5 * p1
-    L[5, 1] += 0.5 * p0
+    _add_skew(L, 3, 0, 0.5 * p0, 0.5 * p1, 0.5 * p2)
     for i in range(3):
         for j in range(3):  # B = C A (top right), A again (bottom right)
             L[i, j + 3] = L[i + 3, 0] * L[0, j] + L[i + 3, 1] * L[1, j] + L[i + 3, 2] * L[2, j]
@@ -302,3 +304,64 @@ def relative_linearise(T, first, second, M, J, e, D):
                 for c in range(n):
                     D[i, a, c] += x * J[k, r, c] - y * J[l, r, c]
     return near_pi
+
+
+@njit(cache=True, fastmath=False)
+def jexp6_blocks(twists, G):
+    """G <- the block diagonal of ``pin.Jexp6(twists[j])``: the generic error model's placement
+    Jacobian (``M_j exp6(delta_j)``), shape (6 J, 6 J), from twists (J, 6).
+
+    Pinocchio's formulas: Jexp3(w) (a I - b [w]x ... , with a = sin t / t, b = -(1 - cos t) / t^2,
+    c = (1 - a) / t^2, or their series below t = eps^(1/4)) on both diagonal blocks, and
+    ``-Jexp3(w) J`` above, J = [p]x / 2 + beta' (w.p) w w^T - (t^2 beta' + 2 beta) p w^T
+    + (w.p) beta I + beta w p^T with p = Jexp3(w)^T v.
+    """
+    for i in range(G.shape[0]):
+        for j in range(G.shape[1]):
+            G[i, j] = 0.0
+    for k in range(twists.shape[0]):
+        o = 6 * k
+        v0, v1, v2 = twists[k, 0], twists[k, 1], twists[k, 2]
+        w0, w1, w2 = twists[k, 3], twists[k, 4], twists[k, 5]
+        t2 = w0 * w0 + w1 * w1 + w2 * w2
+        t = math.sqrt(t2)
+        if t < PREC3:
+            a, b, c = 1 - t2 / 6, -0.5 - t2 / 24, 1 / 6 - t2 / 120
+            beta, beta_dot = 1 / 12 + t2 / 720, 1 / 360
+        else:
+            st, ct = math.sin(t), math.cos(t)
+            tinv = 1 / t
+            t2inv, inv_2_2ct = tinv * tinv, 1 / (2 * (1 - ct))
+            a = st * tinv
+            b, c = -(1 - ct) * t2inv, t2inv * (1 - a)
+            beta = t2inv - st * tinv * inv_2_2ct
+            beta_dot = -2 * t2inv * t2inv + (1 + st * tinv) * t2inv * inv_2_2ct
+        w = (w0, w1, w2)
+        for i in range(3):  # Jexp3, on both diagonal blocks
+            for j in range(3):
+                G[o + i, o + j] = c * w[i] * w[j]
+            G[o + i, o + i] += a
+        _add_skew(G, o, o, b * w0, b * w1, b * w2)
+        for i in range(3):
+            for j in range(3):
+                G[o + 3 + i, o + 3 + j] = G[o + i, o + j]
+        p0 = G[o, o] * v0 + G[o + 1, o] * v1 + G[o + 2, o] * v2  # p = Jexp3^T v
+        p1 = G[o, o + 1] * v0 + G[o + 1, o + 1] * v1 + G[o + 2, o + 1] * v2
+        p2 = G[o, o + 2] * v0 + G[o + 1, o + 2] * v1 + G[o + 2, o + 2] * v2
+        p = (p0, p1, p2)
+        wTp = w0 * p0 + w1 * p1 + w2 * p2
+        J = np.empty((3, 3))
+        for i in range(3):
+            for j in range(3):
+                J[i, j] = (
+                    (beta_dot * wTp) * w[i] * w[j]
+                    - (t2 * beta_dot + 2 * beta) * p[i] * w[j]
+                    + beta * w[i] * p[j]
+                )
+            J[i, i] += wTp * beta
+        _add_skew(J, 0, 0, 0.5 * p0, 0.5 * p1, 0.5 * p2)
+        for i in range(3):
+            for j in range(3):
+                G[o + i, o + 3 + j] = -(
+                    G[o + i, o] * J[0, j] + G[o + i, o + 1] * J[1, j] + G[o + i, o + 2] * J[2, j]
+                )
