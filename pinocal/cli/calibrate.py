@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from pinocal.cli.arguments import vector6
 from pinocal.exceptions import InvalidInput
 
 if TYPE_CHECKING:  # numpy and pinocchio load when a subcommand runs, not for --help
@@ -16,23 +17,6 @@ if TYPE_CHECKING:  # numpy and pinocchio load when a subcommand runs, not for --
 
 log = logging.getLogger("pinocal")
 OBSERVATIONS = ("target-in-camera", "tool-in-tracker", "point-in-tracker", "pixels")
-
-
-def vector6(text: str) -> np.ndarray:
-    """Parse ``x,y,z,roll,pitch,yaw`` [m, rad]."""
-    import numpy as np
-
-    try:
-        values = np.array([float(v) for v in text.split(",")])
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f"expected 6 numbers x,y,z,roll,pitch,yaw, got {text!r}"
-        ) from None
-    if values.shape != (6,) or not np.all(np.isfinite(values)):
-        raise argparse.ArgumentTypeError(
-            f"expected 6 finite numbers x,y,z,roll,pitch,yaw, got {text!r}"
-        )
-    return values
 
 
 def _add_robot_arguments(parser: argparse.ArgumentParser) -> None:

@@ -7,6 +7,7 @@ import logging
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from pinocal.cli.arguments import numbers
 from pinocal.exceptions import InvalidInput
 
 if TYPE_CHECKING:  # numpy and pinocchio load when plan runs, not for --help
@@ -14,25 +15,6 @@ if TYPE_CHECKING:  # numpy and pinocchio load when plan runs, not for --help
 
 log = logging.getLogger("pinocal")
 KIND_CHOICES = ("target-in-camera", "tool-in-tracker", "point-in-tracker")
-
-
-def numbers(count: int | None):  # noqa: ANN201 - an argparse type
-    """An argparse type: ``count`` comma-separated finite numbers (any count if None)."""
-
-    def parse(text: str) -> np.ndarray:
-        import numpy as np
-
-        try:
-            values = np.array([float(v) for v in text.split(",")])
-        except ValueError:
-            raise argparse.ArgumentTypeError(
-                f"expected comma-separated numbers, got {text!r}"
-            ) from None
-        if (count is not None and values.shape != (count,)) or not np.all(np.isfinite(values)):
-            raise argparse.ArgumentTypeError(f"expected {count} finite numbers, got {text!r}")
-        return values
-
-    return parse
 
 
 def markers(text: str) -> np.ndarray:
