@@ -27,6 +27,8 @@ permutations, so nothing is rounded.
 
 from __future__ import annotations
 
+import importlib
+import logging
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -39,7 +41,6 @@ import pinocchio as pin
 
 from pinocal.exceptions import InvalidInput
 from pinocal.model.chain import is_unbounded
-from pinocal.model.engine import compiled_module
 from pinocal.model.error_models.base import ErrorModel
 from pinocal.model.error_models.dh import DHErrorModel
 from pinocal.model.error_models.generic import GenericErrorModel
@@ -52,6 +53,8 @@ from pinocal.progress import stage
 if TYPE_CHECKING:
     from pinocal.fit.problem import Problem
     from pinocal.observations.measurements import Measurements
+
+logger = logging.getLogger(__name__)
 
 
 #: Joint placements (P, njoints - 1, 4, 4) and camera placements (P, 4, 4).
@@ -367,8 +370,12 @@ ENGINES = ("auto", "numba", "numpy")
 
 def numba_kernels() -> ModuleType | None:
     """:mod:`pinocal.model.batch_numba`, or None when numba is not importable (logged at debug
-    level; the batched cost then runs in numpy)."""
-    return compiled_module("pinocal.model.batch_numba")
+    level)."""
+    try:
+        return importlib.import_module("pinocal.model.batch_numba")
+    except ImportError as exc:
+        logger.debug("numba not importable (%s): the batched cost runs in numpy", exc)
+        return None
 
 
 @dataclass(frozen=True)
