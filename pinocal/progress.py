@@ -1,8 +1,14 @@
-"""Progress bars for long work (tqdm), silent unless asked for."""
+"""Progress bars for long work (tqdm), silent unless asked for and drawn only where they can be.
+
+A bar redraws itself with carriage returns: on a terminal that is one line updating in place, in
+a redirected stderr (``2> log``, CI output) it is a line of junk per update. So bars are shown
+only when stderr is a terminal, or in a Jupyter kernel (where ``tqdm.auto`` draws a widget).
+"""
 
 from __future__ import annotations
 
 import logging
+import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import Any
@@ -13,13 +19,37 @@ log = logging.getLogger(__name__)
 _ACTIVE: list[Progress] = []
 
 
+def _stderr_is_terminal() -> bool:
+    """Whether ``sys.stderr`` (where tqdm draws) is a terminal."""
+    try:
+        return sys.stderr is not None and sys.stderr.isatty()
+    except (AttributeError, ValueError):  # a stream without isatty, or closed
+        return False
+
+
+def _in_notebook() -> bool:
+    """Whether ``tqdm.auto`` draws widgets here (a Jupyter kernel with ipywidgets), not text."""
+    if "IPython" not in sys.modules:  # spares the import of tqdm in a plain process
+        return False
+    from tqdm import autonotebook, std
+
+    return autonotebook.tqdm is not std.tqdm
+
+
 class Progress:
-    """A thin wrapper over a tqdm bar; ``enabled=False`` makes every call a no-op."""
+    """A thin wrapper over a tqdm bar; every call is a no-op when there is no bar.
+
+    Args:
+        total: Number of steps.
+        desc: The bar's label.
+        enabled: Whether a bar is wanted (False for ``--quiet``); even then, it is drawn only on
+            a terminal or in a notebook.
+    """
 
     def __init__(self, total: int, desc: str, enabled: bool = True):
         self._bar: Any = None
         self._desc = desc
-        if enabled:
+        if enabled and (_stderr_is_terminal() or _in_notebook()):
             from tqdm.auto import tqdm
 
             self._bar = tqdm(total=total, desc=desc, leave=False, dynamic_ncols=True)

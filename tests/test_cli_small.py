@@ -50,7 +50,8 @@ def test_quiet_prints_nothing_but_errors(tmp_path, capsys, caplog):
     assert logging.getLogger("pinocal").level == logging.NOTSET  # restored after each command
 
 
-def test_stage_replaces_the_eta_then_restarts_the_clock(capsys):
+def test_stage_replaces_the_eta_then_restarts_the_clock(monkeypatch, capsys):
+    monkeypatch.setattr(progress, "_stderr_is_terminal", lambda: True)  # bars only on a terminal
     with progress.Progress(10, "PSO") as bar:
         bar._bar.start_t -= 100.0  # as if 100 s had gone into compiling
         with progress.stage("compiling kernels (first run only)"):

@@ -54,7 +54,11 @@ def use_compiled(engine: str, n: int) -> bool:
 @functools.cache
 def compiled_module(name: str) -> ModuleType | None:
     """The kernel module ``name`` (e.g. ``pinocal.model.lie_numba``), or None when numba is not
-    importable (logged at debug level; the callers then take the numpy path)."""
+    importable (logged at debug level; the callers then take the numpy path).
+
+    Its kernels cache their compiled code in the user's cache folder, never in the package
+    (:mod:`pinocal.model.numba_cache`, chosen when the first kernel module is imported).
+    """
     try:
         return importlib.import_module(name)
     except ImportError as exc:

@@ -23,7 +23,8 @@ Importing this module needs numba; :mod:`pinocal.model.kinematics` falls back on
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from pinocal.model.numba_cache import njit
 
 # The helpers index whole arrays (never slice them): a slice inside a compiled loop is a new array
 # view with its reference counting, which cost more than the arithmetic here.

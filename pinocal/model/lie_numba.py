@@ -29,7 +29,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from pinocal.model.numba_cache import njit
 
 EPS = float(np.finfo(float).eps)
 #: Pinocchio's TaylorSeriesExpansion<double>::precision<2>() and <3>() (as pinocal.model.lie).

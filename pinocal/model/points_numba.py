@@ -15,7 +15,8 @@ on disk. Importing this module needs numba.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+
+from pinocal.model.numba_cache import njit
 
 
 @njit(cache=True, fastmath=False, inline="always")
