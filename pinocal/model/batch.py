@@ -42,6 +42,7 @@ import pinocchio as pin
 from pinocal.exceptions import InvalidInput
 from pinocal.model.chain import is_unbounded
 from pinocal.model.error_models.base import ErrorModel
+from pinocal.model.error_models.compliance import CompliantErrorModel
 from pinocal.model.error_models.dh import DHErrorModel
 from pinocal.model.error_models.generic import GenericErrorModel
 from pinocal.model.error_models.levels import LevelErrorModel
@@ -600,6 +601,8 @@ class BatchCost:
     def __call__(self, xs: npt.ArrayLike) -> np.ndarray:
         """H [m^2] of each row of xs, shape (P, size) -> (P,)."""
         xs = self._check(xs)
+        if isinstance(self.problem.error_model, CompliantErrorModel):  # the batch cannot deflect
+            return np.array([self.problem.cost(x) for x in xs])
         if self._kernels is None:
             return self._numpy_costs(xs)
         return self._compiled_costs(xs)

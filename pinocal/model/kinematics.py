@@ -6,7 +6,8 @@ The Jacobian of the camera pose oMt(q, p) in its own (LOCAL) frame is
 
 with R Pinocchio's frame kinematic regressor (derivative w.r.t. ``M_j <- M_j exp6(delta_j)``) and G
 the error model's placement Jacobian. The camera mount rows enter directly because
-``oMt = oMi(q) · iMt``.
+``oMt = oMi(q) · iMt``. A compliant model (:mod:`pinocal.model.error_models.compliance`) is
+evaluated at the deflected configurations, with its compliance columns added.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ import pinocchio as pin
 from pinocal.exceptions import InvalidInput
 from pinocal.model.engine import check_engine, use_compiled
 from pinocal.model.error_models.base import ErrorModel
+from pinocal.model.error_models.compliance import CompliantErrorModel
 
 if TYPE_CHECKING:
     from pinocal.model.batch import Chain, Motions
@@ -51,11 +53,17 @@ class Kinematics:
         error_model: The error model whose parameters p the poses depend on.
         engine: ``auto`` (numba from :data:`pinocal.model.engine.COMPILED_FROM` configurations
             on, when it applies), ``numba`` (an error if it does not apply) or ``pinocchio``.
+            A compliant model always takes ``pinocchio`` (``numba`` is an error).
     """
 
     def __init__(self, error_model: ErrorModel, engine: str = "auto"):
         self.error_model = error_model
         self.engine = check_engine(engine)
+        self.compliant = error_model if isinstance(error_model, CompliantErrorModel) else None
+        if self.compliant is not None:
+            if engine == "numba":
+                raise InvalidInput("the numba kinematics engine does not support compliance")
+            self.engine = engine = "pinocchio"
         self.model = error_model.robot.model.copy()
         self.data = self.model.createData()
         self.frame_id = error_model.robot.camera_frame_id
@@ -75,6 +83,8 @@ class Kinematics:
     def poses(self, p: npt.ArrayLike, qs: npt.ArrayLike) -> PoseStack:
         """Camera poses oMt [m] at configurations qs (N, nq) for parameter errors p."""
         qs = np.asarray(qs, dtype=float)
+        if self.compliant is not None:
+            qs = self.compliant.deflect(p, qs)
         compiled = self._compiled_for(len(qs))
         if compiled is not None:
             return PoseStack(compiled.poses(np.asarray(p, dtype=float), qs))
@@ -94,7 +104,9 @@ class Kinematics:
             qs: Configurations, shape (N, nq).
             columns: Only these parameters' columns (n = len(columns)); None for all.
         """
-        qs = np.asarray(qs, dtype=float)
+        qs = readings = np.asarray(qs, dtype=float)
+        if self.compliant is not None:
+            qs = self.compliant.deflect(p, qs)
         compiled = self._compiled_for(len(qs))
         if compiled is not None:
             p = np.asarray(p, dtype=float)
@@ -110,6 +122,10 @@ class Kinematics:
         poses = PoseStack(pose_from_regressor(regressors[:, :, 6 * self._root - 6 :][:, :, :6], M))
         J = (regressors.reshape(-1, G_joints.shape[0]) @ G_joints).reshape(len(qs), 6, -1)
         J += G_camera  # one GEMM for all N, the mount added in place
+        if self.compliant is not None:
+            self.compliant.fill_compliance_columns(
+                J, self.model, self.frame_id, readings, qs, columns
+            )
         return poses, J
 
     def _compiled_for(self, n: int) -> CompiledChain | None:
