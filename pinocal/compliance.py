@@ -41,6 +41,8 @@ goal), and keep reporting the encoder readings unchanged: the joint encoders mea
 
 from __future__ import annotations
 
+import csv
+import io
 import json
 import logging
 from collections.abc import Mapping
@@ -52,7 +54,7 @@ import numpy as np
 import numpy.typing as npt
 
 from pinocal.exceptions import InvalidInput, InvalidName, NotConverged
-from pinocal.io import read_text_file
+from pinocal.io import parse_number, read_text_file
 from pinocal.model.error_models.compliance import (
     SUFFIX,
     CompliantErrorModel,
@@ -64,7 +66,15 @@ from pinocal.model.error_models.compliance import (
     gravity_torques,
 )
 from pinocal.model.kinematics import PoseStack
-from pinocal.model.robot import Robot, camera_pose
+from pinocal.model.robot import (
+    LIMIT_TOLERANCE,
+    Robot,
+    angles_from_configuration,
+    camera_pose,
+    check_limits,
+    configuration_from_angles,
+    joint_limits,
+)
 
 log = logging.getLogger(__name__)
 
@@ -86,7 +96,7 @@ class Compliance:
 
     values: Mapping[str, float]
     standard_errors: Mapping[str, float]
-    gravity: tuple[float, float, float] = (0.0, 0.0, -9.81)
+    gravity: tuple[float, ...] = (0.0, 0.0, -9.81)
     payload: Payload | None = None
 
     def vector(self, robot: Robot) -> np.ndarray:
@@ -123,7 +133,7 @@ def compliance_of(
     return Compliance(
         {joint: values[joint + SUFFIX] for joint in model.joints},
         {j: float(errors[j + SUFFIX]) for j in model.joints if j + SUFFIX in errors},
-        tuple(float(v) for v in model.gravity),  # type: ignore[arg-type]
+        tuple(float(v) for v in model.gravity),
         model.payload,
     )
 
@@ -178,7 +188,7 @@ def read_compliance_record(record: Any, source: str = "calibration.json") -> Com
             )
     except (InvalidInput, TypeError, ValueError) as exc:
         raise InvalidInput(f"{source}: compliance block: {exc}") from exc
-    return Compliance(values, errors, tuple(float(v) for v in gravity), payload)  # type: ignore[arg-type]
+    return Compliance(values, errors, tuple(float(v) for v in gravity), payload)
 
 
 def load_compliance(path: str | Path) -> Compliance:
@@ -269,3 +279,67 @@ def compensate(
         f"compensation did not converge in {max_iterations} iterations (last change {step:.3g}); "
         "the compliance is too large for a fixed-point correction"
     )
+
+
+def compensate_table(
+    text: str, robot: Robot, compliance: Compliance, source: str = "<text>"
+) -> tuple[str, np.ndarray]:
+    """``pinocal compensate``'s file: the CSV text with its joint columns compensated.
+
+    The CSV has a header and one row per configuration; the robot's joint columns [rad or m] are
+    required, any other column (``pose``, a time stamp...) is copied unchanged, in place.
+
+    Returns:
+        The output CSV text, and the corrections ``command - target`` (K, nv) [rad or m].
+
+    Raises:
+        InvalidInput: Not a CSV file, a missing joint column (the message lists the required
+            ones), a value that is not a finite number or outside the URDF limits.
+    """
+    try:
+        rows = [r for r in csv.reader(io.StringIO(text)) if any(c.strip() for c in r)]
+    except csv.Error as exc:
+        raise InvalidInput(f"{source}: not a valid CSV file ({exc})") from exc
+    if len(rows) < 2:
+        raise InvalidInput(f"{source}: no configurations; expected a header and one row each")
+    header = [h.strip() for h in rows[0]]
+    missing = [name for name in robot.joint_names if name not in header]
+    if missing:
+        raise InvalidInput(
+            f"{source}: line 1: missing column(s) {', '.join(missing)}; "
+            f"required: {', '.join(robot.joint_names)}"
+        )
+    columns = [header.index(name) for name in robot.joint_names]
+    targets = np.array(
+        [
+            [parse_number(r[c] if c < len(r) else "", header[c], line, source) for c in columns]
+            for line, r in enumerate(rows[1:], start=2)
+        ]
+    )
+    check_limits(robot, targets, [f"{source}: line {k}" for k in range(2, len(targets) + 2)])
+    commands = compensate(robot, compliance, configuration_from_angles(robot, targets))
+    values = angles_from_configuration(robot, commands)
+    _warn_beyond_limits(robot, values)
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow(rows[0])
+    for row, command in zip(rows[1:], values, strict=True):
+        out = list(row) + [""] * (len(header) - len(row))
+        for c, value in zip(columns, command, strict=True):
+            out[c] = repr(float(value))
+        writer.writerow(out)
+    return buffer.getvalue(), values - targets
+
+
+def _warn_beyond_limits(robot: Robot, values: np.ndarray) -> None:
+    low, high = joint_limits(robot)
+    beyond = (values < low - LIMIT_TOLERANCE) | (values > high + LIMIT_TOLERANCE)
+    if beyond.any():
+        k, j = (int(v) for v in np.argwhere(beyond)[0])
+        log.warning(
+            "%d compensated command(s) beyond the URDF limits (first: row %d, %s = %.6g)",
+            int(beyond.any(axis=1).sum()),
+            k + 1,
+            robot.joint_names[j],
+            values[k, j],
+        )
