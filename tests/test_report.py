@@ -1,9 +1,18 @@
-"""report.html and its figures, for a demo and for a calibrate folder."""
+"""report.html and its figures, for a demo and for a calibrate folder.
+
+A report is one self-contained file: its figures are inline SVG (valid XML), nothing is loaded
+from beside it, no raw Python value (True, None) reaches a reader, and each explanation sits under
+its own heading.
+"""
 
 from __future__ import annotations
 
 import importlib.util
 import json
+import re
+import subprocess
+import sys
+import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
@@ -13,7 +22,25 @@ from pinocal.report import html as report
 from pinocal.simulation.scenario import Case
 from pinocal.workflows.demo import case_record, run_case
 
-PNG = b"\x89PNG\r\n\x1a\n"
+
+def assert_self_contained(html: str, figures: int, links: tuple[str, ...] = ()) -> None:
+    """``figures`` inline SVGs that parse as XML; nothing fetched; no raw Python values."""
+    svgs = re.findall(r"<svg .*?</svg>", html, flags=re.S)
+    assert len(svgs) == figures, len(svgs)
+    for svg in svgs:
+        ET.fromstring(svg)  # raises on malformed SVG
+    sources = re.findall(r'(?:src|href)="([^"]*)"', html)
+    assert all(s.startswith("data:") or s in links for s in sources), sources
+    cells = re.findall(r"<t[dh][^>]*>([^<]*)</t[dh]>", html)
+    assert not {"True", "False", "None", "nan"} & set(cells), "raw Python value in a table"
+    assert not re.search(r">(True|False|None) \(", html), "raw Python value in the text"
+
+
+def section(html: str, heading: str) -> str:
+    """The text from the heading containing ``heading`` to the next h2."""
+    start = html.index(heading)
+    end = html.find("<h2>", start + len(heading))
+    return html[start : end if end >= 0 else len(html)]
 
 
 def _ur5_calibration(folder: Path) -> Path:
@@ -48,9 +75,11 @@ def test_demo_report(scenario, tmp_path):
     ):
         assert text in html, text
     assert "SPEC" not in html
-    for png in ("singular_values.png", "parameters.png"):
-        assert (tmp_path / png).read_bytes()[:8] == PNG
-        assert f'src="{png}"' in html
+    assert_self_contained(html, figures=6, links=("scene.html",))
+    assert not list(tmp_path.glob("*.png"))  # the report writes no figure files
+    first_case = section(html, "<h2>Case small")
+    assert "<b>aligned</b>:" in section(first_case, "Errors at the reference configurations")
+    assert "<td>yes</td>" in html or '<td class="t">yes</td>' in html  # solver success
 
 
 @pytest.fixture(scope="module")
@@ -70,16 +99,39 @@ def test_calibration_report_with_truth(ur5_folder):
     for view in ("absolute", "aligned", "relative"):  # defined in words, once
         assert html.count(f"<b>{view}</b>:") == 1, view
     assert "<th>equivalent truth</th>" in html and "(estimate − equivalent) / SE" in html
-    for png in (
-        "convergence.png",
-        "singular_values.png",
-        "parameters.png",
-        "normalised_errors.png",
-        "reference_errors_absolute.png",
-        "reference_errors_aligned.png",
-    ):
-        assert (ur5_folder / png).read_bytes()[:8] == PNG, png
-        assert f'src="{png}"' in html
+    # convergence, singular values, parameters, normalised errors, absolute and aligned errors
+    assert_self_contained(html, figures=6)
+    assert not list(ur5_folder.glob("*.png"))
+    truth = section(html, "random reference configurations</h2>")
+    assert all(f"<b>{view}</b>:" in truth for view in ("absolute", "aligned", "relative"))
+    assert re.search(r'converged</td><td class="t">(yes|no)', html)
+
+
+def test_explanations_under_their_headings(ur5_folder, tmp_path):
+    """Held-out relative errors carry the relative view's text; the three views stay with the
+    table that lists all three (the truth's reference configurations)."""
+    record = json.loads((ur5_folder / "calibration.json").read_text())
+    stats = record["truth_comparison"]["errors"]["identified"]["absolute"]
+    pair = {"nominal": stats, "calibrated": stats}
+    record["validation"] = {**pair, "relative": pair}
+    (tmp_path / "calibration.json").write_text(json.dumps(record))
+    html = report.write_calibration_report(tmp_path).read_text()
+    held = section(html, "Held-out configurations (relative poses, all pairs)")
+    assert report.RELATIVE_TEXT in held and report.VIEWS_TEXT not in held
+    assert report.VIEWS_TEXT in section(html, "random reference configurations</h2>")
+    assert html.count(report.VIEWS_TEXT) == 1
+    assert_self_contained(html, figures=6)
+
+
+def test_report_needs_no_matplotlib(ur5_folder, tmp_path):
+    """The report draws its figures itself: matplotlib (most of a second) is never imported."""
+    code = (
+        "import sys; from pinocal.report.html import write_calibration_report; "
+        f"write_calibration_report({str(ur5_folder)!r}); "
+        "print('matplotlib' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
 
 
 def test_calibration_report_without_truth(ur5_folder, tmp_path):
@@ -89,8 +141,8 @@ def test_calibration_report_without_truth(ur5_folder, tmp_path):
     (tmp_path / "calibration.json").write_text(json.dumps(record))
     html = report.write_calibration_report(tmp_path).read_text()
     assert "SPEC" not in html and "truth" not in html
-    assert not (tmp_path / "convergence.png").exists()
-    assert (tmp_path / "parameters.png").read_bytes()[:8] == PNG
+    assert_self_contained(html, figures=2)  # singular values and parameters, no convergence
+    assert "Cost H per iteration" not in html
 
 
 def test_equivalent_truth_explains_the_estimates(ur5_folder):
@@ -113,8 +165,24 @@ def test_equivalent_truth_explains_the_estimates(ur5_folder):
 def test_normalised_error_plot(tmp_path):
     from pinocal.report import plots
 
-    path = plots.normalised_errors({"a.tx": 0.5, "b.ry": -3.0, "c.rz": None}, tmp_path / "z.png")
-    assert path.read_bytes()[:8] == PNG
+    svg = plots.normalised_errors({"a.tx": 0.5, "b.ry": -3.0, "c.rz": None})
+    root = ET.fromstring(svg)
+    circles = root.findall(".//{http://www.w3.org/2000/svg}circle")
+    fills = [c.get("fill") for c in circles]
+    assert fills.count(plots.TAB["tab:red"]) == 2  # b.ry and its legend swatch
+    assert fills.count(plots.TAB["tab:blue"]) == 2  # a.tx and its swatch; c.rz is not drawn
+    assert "50% within ±2" in svg
+
+
+def test_chart_log_axis_and_gaps():
+    from pinocal.report import charts
+
+    assert list(charts.log_ticks(2e-3, 0.3)) == [1e-3, 1e-2, 1e-1, 1.0]
+    assert list(charts.nice_ticks(0.0, 9.0)) == [0.0, 2.0, 4.0, 6.0, 8.0, 10.0]
+    series = charts.Series("s", [0, 1, 2, 3], [1.0, np.nan, 0.0, 4.0])
+    svg = charts.figure([charts.Panel("t", (series,), log_y=True)], "t")
+    lines = ET.fromstring(svg).findall(".//{http://www.w3.org/2000/svg}polyline")
+    assert [len(p.get("points").split()) for p in lines] == [1, 1]  # NaN and 0 are gaps
 
 
 def test_plan_report(tmp_path):
@@ -147,8 +215,8 @@ def test_plan_report(tmp_path):
     record["error_curve"] = curve
     html = report.write_plan_report(out, record).read_text()
     assert out.with_name("plan.html").is_file()
-    assert (tmp_path / "plan_error_curve.png").read_bytes()[:8] == PNG
-    assert 'src="plan_error_curve.png"' in html
+    assert not list(tmp_path.glob("*.png"))
+    assert_self_contained(html, figures=1)
     assert "Planned configurations (10, in visiting order)" in html
     assert "<th>shoulder_pan_joint</th>" in html and "random / planned" in html
     assert html.count("<tr>") >= 10 + 2 + len(record["identified"])

@@ -3,12 +3,17 @@
 The report states the setup, the identifiability account (what was dropped and why), tables of
 the max / RMS / mean position [mm] and orientation [mrad] errors, nominal against identified, in
 the absolute, aligned and relative views (:data:`VIEWS_TEXT`), the estimates against the
-equivalent truth when the truth is known (:mod:`pinocal.report.truth`), and links the PNG figures
-written beside it in the same folder.
+equivalent truth when the truth is known (:mod:`pinocal.report.truth`), and its figures.
+
+Each report is one self-contained file: the figures are inline SVG (:mod:`pinocal.report.plots`),
+drawn once each and only when shown; a PNG already in the folder (the demo's) is embedded as a
+``data:`` URI. Table cells show yes / no for booleans and – for missing values, never a Python
+``True`` or ``None``.
 """
 
 from __future__ import annotations
 
+import base64
 import html
 import json
 from pathlib import Path
@@ -20,7 +25,8 @@ from pinocal.io import write_text_atomic
 
 VIEWS = ("absolute", "aligned", "relative")
 STATS = ("max", "rms", "mean")
-#: The three views, in words; the report shows it where the views first appear.
+#: The three views, in words; the report shows it once, under the heading of the table that
+#: first lists all three.
 VIEWS_TEXT = (
     "<p>Errors of the measured frame's pose are shown in three views. <b>absolute</b>: its "
     "pose in the robot base, with the parameters the data cannot identify (such as the base "
@@ -30,17 +36,31 @@ VIEWS_TEXT = (
     "ones); this is what the calibration achieved. <b>relative</b>: the relative pose between "
     "every pair of configurations, which needs no base at all.</p>"
 )
+#: The relative view alone (held-out data have no truth to align with).
+RELATIVE_TEXT = (
+    "<p>The relative pose between every pair of held-out configurations, predicted by each model "
+    "against measured: it needs neither the base nor the fixed frame, so it shows the arm's own "
+    "kinematic error.</p>"
+)
 
 
 # --- HTML pieces --------------------------------------------------------------------------------
 
 
+def text_of(value: Any) -> str:
+    """What a person reads for a value: floats with 3 decimals, yes / no, – for None."""
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if value is None:
+        return "–"
+    return f"{value:.3f}" if isinstance(value, float) else str(value)
+
+
 def table(head: list[str], rows: list[list[Any]]) -> str:
-    """An HTML table; floats are printed with 3 decimals."""
+    """An HTML table (cells as :func:`text_of`, escaped)."""
 
     def cell(value: Any) -> str:
-        text = f"{value:.3f}" if isinstance(value, float) else str(value)
-        return html.escape(text)
+        return html.escape(text_of(value))
 
     lines = ["<table>", "<tr>" + "".join(f"<th>{html.escape(h)}</th>" for h in head) + "</tr>"]
 
@@ -52,11 +72,16 @@ def table(head: list[str], rows: list[list[Any]]) -> str:
     return "\n".join(lines + ["</table>"])
 
 
-def figure(filename: str, caption: str) -> str:
-    """An image linked from the report's folder, with its caption."""
-    name = html.escape(filename)
+def figure(svg: str, caption: str) -> str:
+    """An inline SVG figure (:mod:`pinocal.report.charts`) with its caption."""
+    return f"<figure>{svg}<figcaption>{html.escape(caption)}</figcaption></figure>"
+
+
+def png_figure(path: Path, caption: str) -> str:
+    """A PNG file embedded as a ``data:`` URI (the page needs nothing beside it)."""
+    data = base64.b64encode(path.read_bytes()).decode()
     return (
-        f'<figure><a href="{name}"><img src="{name}" alt="{html.escape(caption)}"></a>'
+        f'<figure><img src="data:image/png;base64,{data}" alt="{html.escape(caption)}">'
         f"<figcaption>{html.escape(caption)}</figcaption></figure>"
     )
 
@@ -73,7 +98,8 @@ body {{ font: 15px/1.45 sans-serif; max-width: 1100px; margin: 2em auto; padding
 table {{ border-collapse: collapse; margin: 0.6em 0 1.2em; font-size: 13px; }}
 th, td {{ border: 1px solid #ccc; padding: 2px 7px; text-align: right; }}
 th {{ background: #f0f2f5; }} td.t, th:first-child {{ text-align: left; }}
-img {{ max-width: 100%; }} figure {{ margin: 1em 0; }} figcaption {{ color: #555; }}
+img, svg {{ max-width: 100%; height: auto; }}
+figure {{ margin: 1em 0; }} figcaption {{ color: #555; }}
 code {{ background: #f3f3f3; padding: 0 3px; }}
 </style></head>
 <body>
@@ -153,14 +179,13 @@ def parameter_rows(
 # --- demo ---------------------------------------------------------------------------------------
 
 
-def demo_figures(results: dict, runs: list, out: Path) -> list[tuple[str, str]]:
-    """The demo's extra figures (singular values, parameters); returns (file, caption) of all."""
+def demo_figures(results: dict, runs: list) -> list[tuple[str, str]]:
+    """The demo report's figures, each drawn once: (inline SVG, caption) of each."""
     from pinocal.model.error_models import space_arm_error_model
     from pinocal.report import plots
 
     cases = results["cases"]
     series = {c["name"]: np.asarray(c["singular_values"]) for c in cases}
-    plots.singular_values(series, cases[0]["rank_tol"], out / "singular_values.png")
     units = dict(zip(space_arm_error_model().names, space_arm_error_model().units, strict=True))
     rows = [
         {
@@ -175,14 +200,35 @@ def demo_figures(results: dict, runs: list, out: Path) -> list[tuple[str, str]]:
         }
         for c in cases
     ]
-    plots.parameter_estimates(rows, out / "parameters.png")
-    return [
-        ("convergence.png", "Cost H per iteration for each case and solver (paper Fig. 4)."),
-        ("calibration_errors.png", "Relative errors of adjacent calibration pairs, before/after."),
-        ("reference_errors.png", "Errors at the reference configurations, absolute view."),
-        ("reference_errors_aligned.png", "Errors at the reference configurations, aligned view."),
-        ("singular_values.png", "Singular values of the identification Jacobian and rank cut."),
-        ("parameters.png", "Identified parameter errors against the injected truth."),
+    figures = []
+    if runs:
+        figures += [
+            (
+                plots.convergence_chart(runs),
+                "Cost H per iteration for each case and solver (paper Fig. 4).",
+            ),
+            (
+                plots.per_configuration_chart(runs, "calibration"),
+                "Relative errors of adjacent calibration pairs, before/after.",
+            ),
+            (
+                plots.per_configuration_chart(runs, "reference"),
+                "Errors at the reference configurations, absolute view.",
+            ),
+            (
+                plots.per_configuration_chart(runs, "reference", "aligned"),
+                "Errors at the reference configurations, aligned view.",
+            ),
+        ]
+    return figures + [
+        (
+            plots.singular_values(series, cases[0]["rank_tol"]),
+            "Singular values of the identification Jacobian and rank cut.",
+        ),
+        (
+            plots.parameter_estimates(rows),
+            "Identified parameter errors against the injected truth.",
+        ),
     ]
 
 
@@ -219,14 +265,13 @@ def demo_report(results: dict, figures: list[tuple[str, str]], scene: str | None
                 for c in results["cases"]
             ],
         ),
-        VIEWS_TEXT,
     ]
     if scene:
         sections.append(
             f'<p>3-D view: <a href="{html.escape(scene)}">{html.escape(scene)}</a> '
             "(self-contained Meshcat page, works offline).</p>"
         )
-    for c in results["cases"]:
+    for i, c in enumerate(results["cases"]):
         reasons = c.get("dropped_reasons", {})
         sections += [
             f"<h2>Case {html.escape(c['name'])}</h2>",
@@ -238,6 +283,7 @@ def demo_report(results: dict, figures: list[tuple[str, str]], scene: str | None
                 c.get("rank_tol"),
             ),
             "<h3>Errors at the reference configurations</h3>",
+            *([VIEWS_TEXT] if i == 0 else []),
             table(
                 STATS_HEAD,
                 [row for m, s in c["solvers"].items() for row in stats_rows(m, s["reference"])],
@@ -286,14 +332,22 @@ def demo_report(results: dict, figures: list[tuple[str, str]], scene: str | None
                 ),
             ),
         ]
-    sections += ["<h2>Figures</h2>"] + [figure(f, cap) for f, cap in figures]
+    sections += ["<h2>Figures</h2>"] + [figure(svg, cap) for svg, cap in figures]
     return page("pinocal demo: self-calibration of the space arm", sections)
 
 
 def write_demo_report(out: str | Path, results: dict, runs: list, scene: str | None = None) -> Path:
-    """Write the demo's extra figures and ``out/report.html``."""
+    """Write ``out/report.html``, one self-contained file with its figures inline.
+
+    Args:
+        out: The demo's output folder.
+        results: The results.json content.
+        runs: The case runs (their histories and per-configuration errors are drawn; an empty
+            list leaves those figures out).
+        scene: The scene page's file name beside the report, linked if given.
+    """
     out = Path(out)
-    figures = demo_figures(results, runs, out)
+    figures = demo_figures(results, runs)
     return write_text_atomic(out / "report.html", demo_report(results, figures, scene))
 
 
@@ -320,10 +374,8 @@ def truth_of(record: dict, model: Any) -> dict | None:
     )
 
 
-def calibration_figures(
-    record: dict, out: Path, model: Any, comparison: dict | None
-) -> list[tuple[str, str]]:
-    """Figures of a calibration.json record; returns (file, caption) of each."""
+def calibration_figures(record: dict, model: Any, comparison: dict | None) -> list[tuple[str, str]]:
+    """Figures of a calibration.json record, each drawn once: (inline SVG, caption) of each."""
     from pinocal.report import plots
     from pinocal.report.truth import per_configuration_arrays
 
@@ -331,18 +383,16 @@ def calibration_figures(
     figures = []
     history = record.get("fit", {}).get("cost_history")
     if history:
-        plots.convergence_histories({method: history}, "convergence", out / "convergence.png")
-        figures.append(("convergence.png", f"Cost H per iteration ({method})."))
+        svg = plots.convergence_histories({method: history}, "convergence")
+        figures.append((svg, f"Cost H per iteration ({method})."))
     if record.get("singular_values"):
-        plots.singular_values(
-            {"calibration": np.asarray(record["singular_values"])},
-            record.get("rank_tol", 1e-6),
-            out / "singular_values.png",
+        svg = plots.singular_values(
+            {"calibration": np.asarray(record["singular_values"])}, record.get("rank_tol", 1e-6)
         )
-        figures.append(("singular_values.png", "Singular values of the identification Jacobian."))
+        figures.append((svg, "Singular values of the identification Jacobian."))
     if record.get("model_selection"):
-        plots.model_selection(record["model_selection"], out / "model_selection.png")
-        figures.append(("model_selection.png", "Held-out score per error-model level."))
+        svg = plots.model_selection(record["model_selection"])
+        figures.append((svg, "Held-out score per error-model level; green: the level chosen."))
     equivalent = None
     if comparison is not None:
         equivalent = {r["name"]: r["equivalent_truth"] for r in comparison["parameters"]}
@@ -355,23 +405,17 @@ def calibration_figures(
         "truth": equivalent,
         "truth_label": "equivalent truth",
     }
-    plots.parameter_estimates([row], out / "parameters.png")
-    figures.append(
-        (
-            "parameters.png",
-            "Identified parameter errors (± 1 standard error)"
-            + (", against the equivalent truth." if equivalent else "."),
-        )
-    )
+    caption = "Identified parameter errors (± 1 standard error)"
+    caption += ", against the equivalent truth." if equivalent else "."
+    figures.append((plots.parameter_estimates([row]), caption))
     if comparison is None:
         return figures
-    plots.normalised_errors(
-        {r["name"]: r["normalised_error"] for r in comparison["parameters"]},
-        out / "normalised_errors.png",
+    svg = plots.normalised_errors(
+        {r["name"]: r["normalised_error"] for r in comparison["parameters"]}
     )
     figures.append(
         (
-            "normalised_errors.png",
+            svg,
             "(estimate - equivalent truth) / standard error per parameter; about 95 % should "
             "fall within ±2 if the standard errors are right.",
         )
@@ -379,18 +423,12 @@ def calibration_figures(
     errors = per_configuration_arrays(comparison)
     n = comparison["reference"]["n_configurations"]
     for view in ("absolute", "aligned"):
-        plots.pose_errors(
+        svg = plots.pose_errors(
             {label: by_view[view] for label, by_view in errors.items()},
             f"reference configurations ({view})",
             "reference configuration",
-            out / f"reference_errors_{view}.png",
         )
-        figures.append(
-            (
-                f"reference_errors_{view}.png",
-                f"Errors at {n} random reference configurations, {view} view.",
-            )
-        )
+        figures.append((svg, f"Errors at {n} random reference configurations, {view} view."))
     return figures
 
 
@@ -404,7 +442,7 @@ def fit_quality_sections(record: dict) -> list[str]:
             ["residual / assumed noise", g["residual_scale"]],
             ["chi2 (degrees of freedom)", f"{g['chi2']:.4g} ({g['dof']})"],
             ["p-value", f"{g['p_value']:.3g}"],
-            ["passed (not p < 1e-6 with residual > 3x noise)", g["passed"]],
+            ["passed (not p < 1e-6 with residual > 3x noise)", g["passed"]],  # yes / no
             ["assumed noise [mm, deg]", _noise_text(g["assumed_noise"])],
         ]
         if estimated:
@@ -432,6 +470,14 @@ def fit_quality_sections(record: dict) -> list[str]:
             ]
             sections.append(table(["pose id", "noise units", "weight", "why"], rows))
     return sections
+
+
+def _converged_text(record: dict) -> str:
+    """ "yes" / "no" (or "not recorded") and the solver's message."""
+    success = record.get("success")
+    text = "not recorded" if success is None else text_of(bool(success))
+    message = record.get("message")
+    return f"{text} ({message})" if message else text
 
 
 def _noise_text(noise: dict) -> str:
@@ -462,7 +508,7 @@ def calibration_report(
                 ["method", record.get("method", "")],
                 ["calibration configurations", len(record["calibration_qs"])],
                 ["measurements", record.get("n_measurements", "")],
-                ["converged", f"{record.get('success', '')} ({record.get('message', '')})"],
+                ["converged", _converged_text(record)],
             ],
         ),
         "<h2>Identifiability</h2>",
@@ -495,7 +541,7 @@ def calibration_report(
             relative = {k: {"relative": v} for k, v in held["relative"].items()}
             sections += [
                 "<h2>Held-out configurations (relative poses, all pairs)</h2>",
-                VIEWS_TEXT,
+                RELATIVE_TEXT,
                 table(STATS_HEAD, stats_rows("held-out", relative)),
             ]
     sections += selection_section(record.get("model_selection"))
@@ -504,7 +550,7 @@ def calibration_report(
         n = comparison["reference"]["n_configurations"]
         sections += [
             f"<h2>Errors against the truth at {n} random reference configurations</h2>",
-            *([] if VIEWS_TEXT in sections else [VIEWS_TEXT]),
+            VIEWS_TEXT,
             table(STATS_HEAD, stats_rows(record.get("method", ""), comparison["errors"])),
         ]
     sections.append("<h2>Identified parameters</h2>")
@@ -527,7 +573,7 @@ def calibration_report(
     sections += [
         "<p>3-D view: <code>pinocal view DIR --static scene.html</code>.</p>",
         "<h2>Figures</h2>",
-        *[figure(f, cap) for f, cap in figures],
+        *[figure(svg, cap) for svg, cap in figures],
     ]
     return page(f"pinocal calibrate: {robot.get('name', '')}", sections)
 
@@ -640,14 +686,14 @@ def resolved(record: dict, folder: Path) -> dict:
 
 
 def write_calibration_report(out: str | Path) -> Path:
-    """Write the figures and ``report.html`` of a ``pinocal calibrate`` folder."""
+    """Write ``report.html`` of a ``pinocal calibrate`` folder: one file, its figures inline."""
     from pinocal.report.viewer import error_model_of
 
     out = Path(out)
     record = json.loads((out / "calibration.json").read_text())
     model = error_model_of(resolved(record, out))
     comparison = truth_of(record, model)
-    figures = calibration_figures(record, out, model, comparison)
+    figures = calibration_figures(record, model, comparison)
     return write_text_atomic(
         out / "report.html", calibration_report(record, figures, model, comparison)
     )
@@ -666,8 +712,12 @@ def planned_configurations(plan_csv: Path) -> tuple[list[str], list[list[Any]]]:
     return head, [[int(r[0]), *(float(v) for v in r[1:])] for r in body]
 
 
-def plan_report(record: dict, configurations: tuple[list[str], list[list[Any]]], figures) -> str:  # noqa: ANN001
-    """The report of a plan.json record and its plan file."""
+def plan_report(
+    record: dict,
+    configurations: tuple[list[str], list[list[Any]]],
+    figures: list[tuple[str, str]],
+) -> str:
+    """The report of a plan.json record and its plan file (``figures``: (inline SVG, caption))."""
     planned, random = record["planned"], record["random"]
     units = planned.get("standard_error_units", {})
     n = record["n_poses"]
@@ -709,7 +759,7 @@ def plan_report(record: dict, configurations: tuple[list[str], list[list[Any]]],
             ],
             [prediction("planned", planned), prediction("random", random)],
         ),
-        *[figure(f, cap) for f, cap in figures],
+        *[figure(svg, cap) for svg, cap in figures],
         "<h2>Predicted standard errors</h2>",
         table(
             ["parameter", "unit", "planned", "random", "random / planned"],
@@ -735,7 +785,7 @@ def plan_report(record: dict, configurations: tuple[list[str], list[list[Any]]],
 
 
 def write_plan_report(plan_csv: str | Path, record: dict | None = None) -> Path:
-    """Write ``plan.html`` (and its figure) beside a plan file and its ``plan.json``.
+    """Write ``plan.html`` (one self-contained file) beside a plan file and its ``plan.json``.
 
     Args:
         plan_csv: The plan file ``pinocal plan`` wrote.
@@ -753,11 +803,9 @@ def write_plan_report(plan_csv: str | Path, record: dict | None = None) -> Path:
         record = json.loads(plan_csv.with_name(plan_csv.stem + ".json").read_text())
     figures = []
     if record.get("error_curve"):
-        name = f"{plan_csv.stem}_error_curve.png"
-        plots.plan_error_curve(record["error_curve"], plan_csv.with_name(name), record)
         figures.append(
             (
-                name,
+                plots.plan_error_curve(record["error_curve"], record),
                 "Predicted RMS pose error against the number of configurations, planned and "
                 "random sets from one candidate pool; stars: this plan and its random set.",
             )

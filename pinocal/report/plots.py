@@ -1,4 +1,11 @@
-"""Matplotlib figures of a calibration (imported lazily: importing pinocal draws nothing)."""
+"""The figures of a calibration: SVG charts for the reports, PNG files for the demo's folder.
+
+The report's figures (:func:`convergence_histories` ... :func:`plan_error_curve`, and the demo's
+:func:`convergence_chart` and :func:`per_configuration_chart`) are inline SVG strings drawn by
+:mod:`pinocal.report.charts`, so report.html is one self-contained file and costs milliseconds.
+:func:`convergence` and :func:`per_configuration` write the demo's PNG files with matplotlib
+(imported lazily, Agg backend: importing pinocal draws nothing).
+"""
 
 from __future__ import annotations
 
@@ -8,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from pinocal.io import save_figure_atomic
+from pinocal.report.charts import HLine, Panel, Series, figure
 
 COLOURS = {
     "nominal": "tab:red",
@@ -17,6 +25,26 @@ COLOURS = {
     "identified": "tab:blue",
     "true": "tab:green",
 }
+#: matplotlib's tab10 colours by name (the SVG charts use the same).
+TAB = {
+    "tab:blue": "#1f77b4",
+    "tab:orange": "#ff7f0e",
+    "tab:green": "#2ca02c",
+    "tab:red": "#d62728",
+    "tab:purple": "#9467bd",
+    "tab:brown": "#8c564b",
+    "tab:pink": "#e377c2",
+    "tab:gray": "#7f7f7f",
+    "tab:olive": "#bcbd22",
+    "tab:cyan": "#17becf",
+}
+CYCLE = tuple(TAB.values())
+
+
+def colour(label: str, index: int = 0) -> str:
+    """CSS colour of a model or solver label (:data:`COLOURS`), else the index-th of tab10."""
+    name = COLOURS.get(label)
+    return TAB[name] if name else CYCLE[index % len(CYCLE)]
 
 
 def _pyplot() -> Any:
@@ -26,6 +54,9 @@ def _pyplot() -> Any:
     import matplotlib.pyplot as plt
 
     return plt
+
+
+# --- PNG files of the demo's folder (matplotlib) -------------------------------------------------
 
 
 def convergence(runs: list, path: str | Path) -> Path:
@@ -109,19 +140,6 @@ def per_configuration(runs: list, which: str, path: str | Path, view: str = "abs
     return _save(plt, fig, path)
 
 
-def convergence_histories(histories: dict[str, np.ndarray], title: str, path: str | Path) -> Path:
-    """Cost H [m²] per iteration of each solver (log scale), from plain histories."""
-    plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(6, 4))
-    for method, history in histories.items():
-        history = np.asarray(history, dtype=float)
-        ax.semilogy(np.arange(len(history)), history, label=method, color=COLOURS.get(method))
-    ax.set(title=title, xlabel="iteration", ylabel="cost H [m²]")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend()
-    return _save(plt, fig, path)
-
-
 def _save(plt: Any, fig: Any, path: str | Path) -> Path:
     fig.tight_layout()
     out = save_figure_atomic(fig, path)
@@ -129,199 +147,272 @@ def _save(plt: Any, fig: Any, path: str | Path) -> Path:
     return out
 
 
-def singular_values(series: dict[str, np.ndarray], tol: float, path: str | Path) -> Path:
-    """Singular values of the column-normalised identification Jacobian, with the rank cut.
+# --- SVG charts of the reports -------------------------------------------------------------------
 
-    Args:
-        series: {label: singular values, descending} (e.g. one per case).
-        tol: Relative threshold; values below ``tol * s_max`` count as zero (not identifiable).
-        path: PNG to write.
-    """
-    plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(7, 4))
-    for label, values in series.items():
-        s = np.asarray(values, dtype=float)
-        cut = tol * s[0]
-        rank = int(np.sum(s > cut))
-        floor = np.maximum(s, s[0] * 1e-18)  # exact zeros on a log axis
-        ax.semilogy(
-            np.arange(1, len(s) + 1), floor, marker="o", ms=4, label=f"{label}: rank {rank}"
-        )
-        ax.axhline(cut, color="grey", ls="--", lw=1)
-    ax.axhline(np.nan, color="grey", ls="--", lw=1, label=f"rank cut: {tol:g} × largest")
-    ax.set(
-        title="identification Jacobian (column-normalised)",
-        xlabel="index",
-        ylabel="singular value",
+
+def convergence_histories(histories: dict[str, Any], title: str) -> str:
+    """Cost H [m²] per iteration of each solver (log scale), from plain histories."""
+    series = tuple(
+        Series(method, np.arange(len(h)), np.asarray(h, dtype=float), colour(method, i))
+        for i, (method, h) in enumerate(histories.items())
     )
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=8)
-    return _save(plt, fig, path)
+    panel = Panel(title, series, "iteration", "cost H [m²]", log_y=True)
+    return figure([panel], f"{title}: cost per iteration", columns=1)
 
 
-def _scaled(names: list[str], values: dict[str, float]) -> np.ndarray:
-    """Values [m] or [rad] of ``names`` in [mm] or [mrad] (NaN where missing)."""
-    return np.array([values[n] * 1e3 if n in values else np.nan for n in names])
+def convergence_chart(runs: list) -> str:
+    """Paper Fig. 4: cost H per iteration for each case and solver of a demo (log scale)."""
+    panels = []
+    for run in runs:
+        series = []
+        for i, (method, result) in enumerate(run.results.items()):
+            history = np.asarray(result.cost_history, dtype=float)
+            marker = "o" if len(history) < 30 else ""
+            label = f"{method} ({result.nit} it)"
+            series.append(
+                Series(label, np.arange(len(history)), history, colour(method, i), marker=marker)
+            )
+        title = f"{run.case.name}: {run.case.n_calibration} x {run.case.repetitions}"
+        panels.append(Panel(title, tuple(series), "iteration", "cost H [m²]", log_y=True))
+    return figure(panels, "cost per iteration of each case and solver")
 
 
-def parameter_estimates(
-    rows: list[dict[str, Any]],
-    path: str | Path,
-) -> Path:
-    """Identified parameter errors with ±1 standard-error bars, against the truth where known.
+def _error_panels(errors: dict[str, tuple], title: str, xlabel: str, label_of) -> list[Panel]:  # noqa: ANN001
+    """Position [mm] and orientation [mrad] error per configuration, two log panels.
 
     Args:
-        rows: One subplot row each: {"title": str, "names": [...], "units": {name: "m" | "rad"},
-            "estimates": {label: {name: value}}, "standard_errors": {label: {name: value}}
-            (optional), "truth": {name: value} or None, "truth_label": legend text of the
-            truth (optional, default "truth")}. Values in [m] and [rad]; drawn in [mm] and
-            [mrad].
-        path: PNG to write.
+        errors: {label: (position errors [m], orientation errors [rad])}.
+        title, xlabel: Axis texts.
+        label_of: Legend text of a label.
     """
-    plt = _pyplot()
-    fig, axes = plt.subplots(len(rows), 2, figsize=(13, 3.8 * len(rows)), squeeze=False)
-    for row, spec in zip(axes, rows, strict=True):
-        for ax, unit, label in zip(row, ("m", "rad"), ("[mm]", "[mrad]"), strict=True):
-            names = [n for n in spec["names"] if spec["units"][n] == unit]
-            _parameter_axis(ax, names, spec)
-            ax.set(
-                title=f"{spec['title']}: {'lengths' if unit == 'm' else 'angles'}",
-                ylabel=f"error {label}",
-            )
-    return _save(plt, fig, path)
+    panels = []
+    units = ("position error [mm]", "orientation error [mrad]")
+    for component, unit in enumerate(units):
+        series = []
+        for i, (label, pair) in enumerate(errors.items()):
+            values = np.asarray(pair[component], dtype=float) * 1e3
+            x = np.arange(1, len(values) + 1)
+            series.append(Series(label_of(label), x, values, colour(label, i), marker="o"))
+        panels.append(Panel(title, tuple(series), xlabel, unit, log_y=True))
+    return panels
 
 
-def _parameter_axis(ax: Any, names: list[str], spec: dict[str, Any]) -> None:
-    x = np.arange(len(names))
-    estimates = spec["estimates"]
-    width = 0.8 / max(len(estimates), 1)
-    for i, (label, values) in enumerate(estimates.items()):
-        errors = (spec.get("standard_errors") or {}).get(label)
-        yerr = _scaled(names, errors) if errors else None
-        ax.errorbar(
-            x + (i - (len(estimates) - 1) / 2) * width,
-            _scaled(names, values),
-            yerr=yerr,
-            fmt="o",
-            ms=4,
-            capsize=3,
-            color=COLOURS.get(label),
-            label=label + (" ± 1 s.e." if yerr is not None else ""),
+def per_configuration_chart(runs: list, which: str, view: str = "absolute") -> str:
+    """Paper Figs. 5-7 (SVG): position and orientation error per configuration of a demo.
+
+    Args:
+        runs: Case runs of :mod:`pinocal.workflows.demo`.
+        which: ``calibration`` (relative errors of adjacent calibration pairs) or ``reference``
+            (errors at the reference configurations in ``view``).
+        view: View of the reference errors.
+    """
+    panels = []
+    for run in runs:
+        errors = (
+            run.calibration_errors
+            if which == "calibration"
+            else {k: v[view] for k, v in run.reference_errors.items()}
         )
-    if spec.get("truth"):
-        label = spec.get("truth_label", "truth")
-        ax.plot(x, _scaled(names, spec["truth"]), "kx", ms=7, label=label)
-    ax.axhline(0, color="grey", lw=0.8)
-    ax.set_xticks(x, names, rotation=60, ha="right", fontsize=7)
-    ax.grid(True, axis="y", alpha=0.3)
-    ax.legend(fontsize=8)
+        title = f"{run.case.name}, {which} configurations" + (
+            "" if which == "calibration" else f" ({view})"
+        )
+        xlabel = "pair k, k+1" if which == "calibration" else "reference configuration"
+        panels += _error_panels(errors, title, xlabel, _identified_label)
+    return figure(panels, f"errors per {which} configuration")
 
 
-def pose_errors(errors: dict[str, tuple], title: str, xlabel: str, path: str | Path) -> Path:
+def pose_errors(errors: dict[str, tuple], title: str, xlabel: str) -> str:
     """Position [mm] and orientation [mrad] error per configuration of each model (log scale).
 
     Args:
         errors: {label: (position errors [m], orientation errors [rad])}.
         title, xlabel: Axis texts.
-        path: PNG to write.
     """
-    plt = _pyplot()
-    fig, axes = plt.subplots(1, 2, figsize=(11, 3.6))
-    _error_axes(axes, errors, title, xlabel, str)
-    return _save(plt, fig, path)
+    return figure(_error_panels(errors, title, xlabel, str), title)
 
 
-def model_selection(selection: dict, path: str | Path) -> Path:
+def singular_values(series: dict[str, np.ndarray], tol: float) -> str:
+    """Singular values of the column-normalised identification Jacobian, with the rank cut.
+
+    Args:
+        series: {label: singular values, descending} (e.g. one per case).
+        tol: Relative threshold; values below ``tol * s_max`` count as zero (not identifiable).
+    """
+    drawn: list[Series] = []
+    cuts: list[HLine] = []
+    for i, (label, values) in enumerate(series.items()):
+        s = np.asarray(values, dtype=float)
+        rank = int(np.sum(s > tol * s[0]))
+        floor = np.maximum(s, s[0] * 1e-18)  # exact zeros on a log axis
+        drawn.append(
+            Series(
+                f"{label}: rank {rank}",
+                np.arange(1, len(s) + 1),
+                floor,
+                CYCLE[i % len(CYCLE)],
+                marker="o",
+            )
+        )
+        cuts.append(HLine(tol * s[0], label="" if cuts else f"rank cut: {tol:g} × largest"))
+    panel = Panel(
+        "identification Jacobian (column-normalised)",
+        tuple(drawn),
+        "index",
+        "singular value",
+        log_y=True,
+        hlines=tuple(cuts),
+    )
+    return figure([panel], "singular values of the identification Jacobian", columns=1, width=620)
+
+
+def _scaled(names: list[str], values: dict[str, float]) -> np.ndarray:
+    """Values [m] or [rad] of ``names`` in [mm] or [mrad] (NaN where missing)."""
+    return np.array([values[n] * 1e3 if n in values else np.nan for n in names], dtype=float)
+
+
+def parameter_estimates(rows: list[dict[str, Any]]) -> str:
+    """Identified parameter errors with ±1 standard-error bars, against the truth where known.
+
+    Args:
+        rows: One row of two panels (lengths, angles) each: {"title": str, "names": [...],
+            "units": {name: "m" | "rad"}, "estimates": {label: {name: value}},
+            "standard_errors": {label: {name: value}} (optional), "truth": {name: value} or
+            None, "truth_label": legend text of the truth (optional, default "truth")}. Values
+            in [m] and [rad]; drawn in [mm] and [mrad].
+    """
+    panels = []
+    for spec in rows:
+        for unit, label in (("m", "[mm]"), ("rad", "[mrad]")):
+            names = [n for n in spec["names"] if spec["units"][n] == unit]
+            title = f"{spec['title']}: {'lengths' if unit == 'm' else 'angles'}"
+            panels.append(_parameter_panel(names, spec, title, f"error {label}"))
+    return figure(panels, "identified parameter errors")
+
+
+def _parameter_panel(names: list[str], spec: dict[str, Any], title: str, ylabel: str) -> Panel:
+    x = np.arange(len(names), dtype=float)
+    estimates = spec["estimates"]
+    width = 0.8 / max(len(estimates), 1)
+    series = []
+    for i, (label, values) in enumerate(estimates.items()):
+        errors = (spec.get("standard_errors") or {}).get(label)
+        yerr = _scaled(names, errors) if errors else None
+        offset = (i - (len(estimates) - 1) / 2) * width
+        text = label + (" ± 1 s.e." if yerr is not None else "")
+        series.append(
+            Series(
+                text,
+                x + offset,
+                _scaled(names, values),
+                colour(label, i),
+                line=False,
+                marker="o",
+                yerr=yerr,
+            )
+        )
+    if spec.get("truth"):
+        series.append(
+            Series(
+                spec.get("truth_label", "truth"),
+                x,
+                _scaled(names, spec["truth"]),
+                "black",
+                line=False,
+                marker="x",
+            )
+        )
+    return Panel(
+        title,
+        tuple(series),
+        "",
+        ylabel,
+        hlines=(HLine(0.0, dashed=False),),
+        categories=tuple(names),
+    )
+
+
+def model_selection(selection: dict) -> str:
     """Held-out score per error-model level (and prior), the pick highlighted (``auto``).
 
     Args:
         selection: The ``model_selection`` of a calibration.json record.
-        path: PNG to write.
     """
-    plt = _pyplot()
     rows = selection["rows"]
-    labels = [row["label"] for row in rows]
-    scores = [row["score_mm"] for row in rows]
-    colours = ["tab:green" if label == selection["chosen"] else "tab:gray" for label in labels]
-    fig, ax = plt.subplots(figsize=(max(5.0, 1.1 * len(rows)), 3.8))
-    ax.bar(range(len(rows)), scores, color=colours)
-    best = min(scores)
-    ax.axhline(
-        best * (1 + selection["tie_tolerance"]),
-        color="k",
-        lw=0.8,
-        ls="--",
-        label=f"lowest + {selection['tie_tolerance']:.0%} (ties)",
+    scores = np.array([row["score_mm"] for row in rows], dtype=float)
+    chosen = np.array([row["label"] == selection["chosen"] for row in rows])
+    x = np.arange(len(rows), dtype=float)
+    series = (
+        Series("chosen", np.where(chosen, x, np.nan), scores, TAB["tab:green"], bar=True),
+        Series("", np.where(chosen, np.nan, x), scores, TAB["tab:gray"], bar=True),
     )
-    ax.set_xticks(
-        range(len(rows)),
-        [f"{lab}\n({r['n_estimated']})" for lab, r in zip(labels, rows, strict=True)],
-        fontsize=8,
+    tie = HLine(
+        np.nanmin(scores) * (1 + selection["tie_tolerance"]),
+        "black",
+        label=f"lowest + {selection['tie_tolerance']:.0%} (ties)",
     )
     how = f"{selection['folds']}-fold CV" if selection["protocol"] == "cv" else "held-out files"
     unit = selection.get("unit", "mm")
-    ax.set(ylabel=f"held-out score [{unit}]", title=f"error-model levels ({how}); green: chosen")
-    ax.grid(True, axis="y", alpha=0.3)
-    ax.legend(fontsize=8)
-    return _save(plt, fig, path)
+    categories = tuple(f"{r['label']} ({r['n_estimated']})" for r in rows)
+    panel = Panel(
+        f"error-model levels ({how})",
+        series,
+        "level (parameters estimated)",
+        f"held-out score [{unit}]",
+        hlines=(tie,),
+        categories=categories,
+    )
+    return figure([panel], "held-out score per error-model level", columns=1, width=620)
 
 
-def normalised_errors(values: dict[str, float | None], path: str | Path) -> Path:
+def normalised_errors(values: dict[str, float | None]) -> str:
     """(estimate - equivalent truth) / standard error of each parameter, with the ±2 band.
 
     Args:
         values: {parameter name: normalised error (dimensionless), None without a standard
             error (not drawn)}.
-        path: PNG to write.
     """
-    plt = _pyplot()
     names = list(values)
     z = np.array([np.nan if values[n] is None else values[n] for n in names], dtype=float)
+    x = np.arange(len(names), dtype=float)
     outside = np.abs(z) > 2
-    fig, ax = plt.subplots(figsize=(max(6.0, 0.28 * len(names) + 2), 4))
-    x = np.arange(len(names))
-    ax.plot(x[~outside], z[~outside], "o", ms=5, color="tab:blue", label="|z| <= 2")
-    ax.plot(x[outside], z[outside], "o", ms=5, color="tab:red", label="|z| > 2")
-    for level in (-2, 2):
-        ax.axhline(level, color="k", ls="--", lw=0.9)
-    ax.axhline(0, color="grey", lw=0.8)
     finite = z[np.isfinite(z)]
     share = f"{np.mean(np.abs(finite) <= 2):.0%} within ±2" if len(finite) else "no standard errors"
-    ax.set(
-        title=f"(estimate - equivalent truth) / standard error ({share})",
-        ylabel="normalised error [SE]",
+    series = (
+        Series("|z| <= 2", x, np.where(outside, np.nan, z), TAB["tab:blue"], False, "o"),
+        Series("|z| > 2", x, np.where(outside, z, np.nan), TAB["tab:red"], False, "o"),
     )
-    ax.set_xticks(x, names, rotation=60, ha="right", fontsize=7)
-    ax.grid(True, axis="y", alpha=0.3)
-    ax.legend(fontsize=8)
-    return _save(plt, fig, path)
+    rules = (HLine(-2.0, "black"), HLine(2.0, "black"), HLine(0.0, dashed=False))
+    panel = Panel(
+        f"(estimate - equivalent truth) / standard error ({share})",
+        series,
+        "",
+        "normalised error [SE]",
+        hlines=rules,
+        categories=tuple(names),
+    )
+    width = max(620.0, 11.0 * len(names) + 120)
+    return figure([panel], "normalised parameter errors", columns=1, width=width)
 
 
-def plan_error_curve(curve: dict, path: str | Path, plan: dict | None = None) -> Path:
+def plan_error_curve(curve: dict, plan: dict | None = None) -> str:
     """Predicted RMS pose error against N for planned and random sets (log scale).
 
     Args:
         curve: The ``error_curve`` of plan.json (:func:`pinocal.report.plan_curve.error_curve`).
-        path: PNG to write.
-        plan: plan.json, whose own planned and random predictions are marked at its N.
+        plan: plan.json, whose own planned and random predictions are marked (stars) at its N.
     """
-    plt = _pyplot()
-    fig, axes = plt.subplots(1, 2, figsize=(11, 3.8))
     units = (("position_rms_mm", "position [mm]"), ("orientation_rms_mrad", "orientation [mrad]"))
-    styles = {"planned": ("tab:green", "o"), "random": ("tab:grey", "s")}
-    for ax, (key, label) in zip(axes, units, strict=True):
-        for kind, (colour, marker) in styles.items():
-            ax.plot(curve["n"], curve[kind][key], marker=marker, color=colour, label=kind)
+    styles = {"planned": (TAB["tab:green"], "o"), "random": (TAB["tab:gray"], "s")}
+    panels = []
+    for key, label in units:
+        series = []
+        for kind, (hue, marker) in styles.items():
+            series.append(Series(kind, curve["n"], curve[kind][key], hue, marker=marker))
             if plan is not None:
                 value = plan[kind]["predicted_pose_error"][key]
-                ax.plot(plan["n_poses"], value, marker="*", ms=12, color=colour, ls="none")
-        ax.set(
-            xlabel="configurations N",
-            ylabel=f"predicted RMS {label}",
-            title=f"predicted {label.split()[0]} error ({curve['n_candidates']} candidates)",
+                series.append(Series("", [plan["n_poses"]], [value], hue, False, "*"))
+        title = f"predicted {label.split()[0]} error ({curve['n_candidates']} candidates)"
+        panels.append(
+            Panel(title, tuple(series), "configurations N", f"predicted RMS {label}", log_y=True)
         )
-        ax.set_yscale("log")
-        ax.yaxis.set_major_formatter(plt.matplotlib.ticker.ScalarFormatter())
-        ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=8)
-    return _save(plt, fig, path)
+    return figure(panels, "predicted RMS pose error against the number of configurations")
