@@ -248,7 +248,6 @@ class CompliantErrorModel(ErrorModel):
         into = np.array([i for i, _ in where])
         v = self._v[[k for _, k in where]]
         taus = self.gravity_torques(qs)[:, v]
-        data = model.createData()
-        for n, q in enumerate(deflected_qs):
-            Jq = pin.computeFrameJacobian(model, data, q, frame, pin.LOCAL)
-            J[n][:, into] = Jq[:, v] * taus[n]
+        data, jacobian, local = model.createData(), pin.computeFrameJacobian, pin.LOCAL
+        Jq = np.array([jacobian(model, data, q, frame, local) for q in deflected_qs])
+        J[:, :, into] = Jq[:, :, v] * taus[:, None, :]
