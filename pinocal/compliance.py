@@ -130,11 +130,14 @@ def compliance_of(
     """
     values = model.as_dict(p)
     errors = standard_errors or {}
+    payload = model.payload
+    if payload is not None and payload.frame is None:  # named, so that no --frame moves it
+        payload = Payload(payload.mass, payload.com, model.robot.camera_frame)
     return Compliance(
         {joint: values[joint + SUFFIX] for joint in model.joints},
         {j: float(errors[j + SUFFIX]) for j in model.joints if j + SUFFIX in errors},
         tuple(float(v) for v in model.gravity),
-        model.payload,
+        payload,
     )
 
 
@@ -266,8 +269,8 @@ def compensate(
             correction).
     """
     targets = np.atleast_2d(np.asarray(q_targets, dtype=float))
+    c = compliance.vector(robot)  # first: a robot without these joints is the likelier mistake
     model = gravity_model(robot, compliance.payload, compliance.gravity)
-    c = compliance.vector(robot)
     commands = targets.copy()
     for _ in range(max_iterations):
         new = deflected(robot.model, targets, -c * gravity_torques(model, commands))
