@@ -266,3 +266,13 @@ def test_batched_costs_of_a_compliant_problem_are_its_costs():
     problem = _problem(model, data, "target-in-camera")
     xs = rng.normal(0.0, 1e-5, (3, problem.size))
     assert np.allclose(problem.costs(xs), [problem.cost(x) for x in xs], rtol=1e-12, atol=0)
+
+
+def test_the_gravity_vector_is_the_models():
+    """Upside down (a ceiling mount seen from its base): every torque changes sign."""
+    qs = np.random.default_rng(10).uniform(-1.0, 1.0, (3, 6))
+    down = _model("ur10").gravity_torques(qs)
+    up = CompliantErrorModel(GenericErrorModel(_robot("ur10")), PAYLOAD, (0, 0, 9.81))
+    assert np.allclose(up.gravity_torques(qs), -down, atol=1e-12)
+    with pytest.raises(InvalidInput, match="gravity must be 3 finite numbers"):
+        CompliantErrorModel(GenericErrorModel(_robot("ur10")), None, (0, 9.81))
