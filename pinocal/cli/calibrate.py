@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from pinocal.cli import arguments
 from pinocal.cli.arguments import vector6
 from pinocal.exceptions import InvalidInput
 
@@ -17,30 +18,11 @@ if TYPE_CHECKING:  # numpy and pinocchio load when a subcommand runs, not for --
 
 log = logging.getLogger("pinocal")
 OBSERVATIONS = ("target-in-camera", "tool-in-tracker", "point-in-tracker", "pixels")
+DEFAULT_NOISE_MM, DEFAULT_NOISE_DEG = 0.8, 0.1  # the paper's camera (pinocal.simulation.camera)
 
 
 def _add_robot_arguments(parser: argparse.ArgumentParser) -> None:
-    which = parser.add_mutually_exclusive_group(required=True)
-    which.add_argument(
-        "--robot", help="robot name: space_arm or an example-robot-data name (ur5, panda, ...)"
-    )
-    which.add_argument("--urdf", type=Path, help="path of a URDF file")
-    parser.add_argument(
-        "--frame",
-        "--camera-frame",
-        dest="camera_frame",
-        help="the measured frame: camera, flange or marker body (default: the robot's tool "
-        "frame); --camera-frame is an alias",
-    )
-    parser.add_argument(
-        "--offset",
-        "--camera-offset",
-        dest="camera_offset",
-        type=vector6,
-        metavar="X,Y,Z,R,P,Y",
-        help="nominal mount of the measured frame relative to --frame [m, rad, URDF rpy]; "
-        "--camera-offset is an alias",
-    )
+    arguments.add_robot_arguments(parser)
     parser.add_argument(
         "--observation",
         default="target-in-camera",
@@ -56,23 +38,54 @@ def _add_robot_arguments(parser: argparse.ArgumentParser) -> None:
         choices=("frames", "offsets", "dh", "generic", "auto"),
         help="how much to calibrate: frames (measured-frame mount only), offsets (+ joint zero "
         "offsets), dh (+ D-H lengths and twists of each axis pair; the space arm: the paper's "
-        "table), generic (6-D error per joint placement, default), auto (calibrate: the level "
-        "with the lowest held-out error, needs --cv or --validate)",
+        "table), generic (6-D error per joint placement; simulate's default), auto (calibrate's "
+        "default: the model of the ladder with the lowest held-out error, by leave-one-"
+        "configuration-out errors, or --cv K folds, or the --validate sessions)",
     )
 
 
-def _add_noise_arguments(parser: argparse.ArgumentParser, what: str) -> None:
+def _add_noise_arguments(parser: argparse.ArgumentParser, what: str, estimated: bool) -> None:
+    """``--noise-mm`` and ``--noise-deg``; ``estimated``: without them, calibrate estimates the
+    noise (data without repetitions) or assumes the default (data with repetitions)."""
+    how = (
+        "default: estimated from the fit's residual if no configuration is measured twice, "
+        "else {} assumed and tested"
+        if estimated
+        else "default {}"
+    )
     parser.add_argument(
         "--noise-mm",
         type=float,
-        default=0.8,
-        help=f"{what} position noise sigma per axis [mm] (default 0.8)",
+        default=None if estimated else DEFAULT_NOISE_MM,
+        metavar="MM",
+        help=f"{what} position noise sigma per axis [mm] ({how.format(DEFAULT_NOISE_MM)})",
     )
     parser.add_argument(
         "--noise-deg",
         type=float,
-        default=0.1,
-        help=f"{what} angle noise sigma per rpy angle [deg] (default 0.1)",
+        default=None if estimated else DEFAULT_NOISE_DEG,
+        metavar="DEG",
+        help=f"{what} angle noise sigma per rpy angle [deg] ({how.format(DEFAULT_NOISE_DEG)})",
+    )
+
+
+def _add_tolerance_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--tolerance-mm`` and ``--tolerance-deg`` (:class:`pinocal.fit.precision.Tolerance`)."""
+    parser.add_argument(
+        "--tolerance-mm",
+        type=float,
+        default=5.0,
+        metavar="MM",
+        help="what a length error of the arm could plausibly be [mm] (default 5): a parameter "
+        "the data determine worse (standard error at the noise) is not estimated, and an "
+        "estimate beyond 10 tolerances is refused",
+    )
+    parser.add_argument(
+        "--tolerance-deg",
+        type=float,
+        default=0.5,
+        metavar="DEG",
+        help="the same for an angle error [deg] (default 0.5)",
     )
 
 
@@ -86,7 +99,7 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     sim.add_argument(
         "--repetitions", type=int, default=10, help="measurements per configuration (default 10)"
     )
-    _add_noise_arguments(sim, "camera")
+    _add_noise_arguments(sim, "camera", estimated=False)
     _pixels().add_arguments(sim, simulate=True)
     sim.add_argument(
         "--error-mm",
@@ -117,10 +130,16 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
         "use the --plate it was planned with",
     )
     sim.add_argument(
+        "--n-markers",
         "--markers",
+        dest="n_markers",
+        action=arguments.DeprecatedAlias,
+        old=("--markers",),
         type=int,
         default=3,
-        help="point-in-tracker: markers on the measured frame (default 3)",
+        metavar="N",
+        help="point-in-tracker: number of markers on the measured frame (default 3); --markers "
+        "is a deprecated alias",
     )
     sim.add_argument(
         "--mount-error-deg",
@@ -137,14 +156,10 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
         metavar="N",
         help="also write N held-out configurations of the same robot to <stem>.holdout.csv",
     )
-    sim.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    sim.add_argument(
-        "--out",
-        type=Path,
-        required=True,
-        help="measurement CSV to write; the truth goes to <stem>.truth.json",
-    )
-    sim.add_argument("--force", action="store_true", help="overwrite existing files")
+    arguments.add_seed(sim, "the injected errors, the configurations and the noise")
+    arguments.add_out(sim, "measurement CSV to write; the truth goes to <stem>.truth.json")
+    arguments.add_force(sim)
+    arguments.add_quiet(sim)
     sim.set_defaults(run=run_simulate)
 
     cal = sub.add_parser("calibrate", help="identify the geometric errors from a measurement file")
@@ -210,7 +225,15 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     cal.add_argument(
         "--truth", type=Path, help="truth file written by 'pinocal simulate' (for reports)"
     )
-    _add_noise_arguments(cal, "assumed camera")
+    _add_noise_arguments(cal, "sensor", estimated=True)
+    _add_tolerance_arguments(cal)
+    cal.add_argument(
+        "--repair-flips",
+        action="store_true",
+        help="give each cluster of rows measured in one other frame (a relabelled marker body, a "
+        "symmetric board seen turned, a body redefined mid-run) its own measured-frame "
+        "transform, so that its rows count again (the clusters are always reported)",
+    )
     _pixels().add_arguments(cal, simulate=False)
     cal.add_argument(
         "--robust",
@@ -234,21 +257,21 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
         help="scale the standard errors and predicted errors by the fitted residual "
         "(residual_scale), for a noise assumption that is only roughly right",
     )
-    cal.add_argument("--seed", type=int, default=0, help="random seed for PSO (default 0)")
+    arguments.add_seed(cal, "PSO and the --cv folds")
     cal.add_argument(
         "--max-iterations",
         type=int,
         help="iteration budget of the solver (default: LM 100, PSO 500)",
     )
-    cal.add_argument("--out", type=Path, required=True, help="output folder")
-    cal.add_argument("--force", action="store_true", help="overwrite a non-empty output folder")
-    cal.add_argument("-q", "--quiet", action="store_true", help="print nothing, no progress bars")
+    arguments.add_out(cal, "output folder (calibration.json, the corrected URDF, report.html)")
+    arguments.add_force(cal)
+    arguments.add_quiet(cal)
     cal.add_argument(
         "--no-report",
         action="store_true",
         help="write no report.html and no figures (calibration.json, URDF and timing.json only)",
     )
-    cal.set_defaults(run=run_calibrate)
+    cal.set_defaults(run=run_calibrate, error_model="auto")
 
 
 def _robot(args: argparse.Namespace):  # noqa: ANN202
@@ -286,15 +309,40 @@ def _robot_info(args: argparse.Namespace, robot, folder: str | Path = ".") -> di
 
 
 def _noise(args: argparse.Namespace):  # noqa: ANN202
+    """The noise model of the arguments (the defaults for what is not given)."""
     import numpy as np
 
     from pinocal.simulation.camera import NoiseModel
 
-    if args.noise_mm < 0 or args.noise_deg < 0:
+    mm = DEFAULT_NOISE_MM if args.noise_mm is None else args.noise_mm
+    deg = DEFAULT_NOISE_DEG if args.noise_deg is None else args.noise_deg
+    if mm < 0 or deg < 0:
         raise InvalidInput("--noise-mm and --noise-deg must be >= 0")
     if getattr(args, "observation", None) == "pixels":  # the pixels kind reads sigma_position as px
-        return NoiseModel(_pixels().sigma_px(args), float(np.deg2rad(args.noise_deg)))
-    return NoiseModel(args.noise_mm * 1e-3, float(np.deg2rad(args.noise_deg)))
+        return NoiseModel(_pixels().sigma_px(args), float(np.deg2rad(deg)))
+    return NoiseModel(mm * 1e-3, float(np.deg2rad(deg)))
+
+
+def noise_source(args: argparse.Namespace, measurements) -> str:  # noqa: ANN001
+    """``given`` (a --noise-* flag), ``assumed`` (the default, for data with repetitions or
+    pixels) or ``estimated`` (from the fit's residual: nobody measured the noise)."""
+    import numpy as np
+
+    if args.noise_mm is not None or args.noise_deg is not None:
+        return "given"
+    if args.observation == "pixels" or np.any(np.asarray(measurements.repetitions) > 1):
+        return "assumed"
+    return "estimated"
+
+
+def _tolerance(args: argparse.Namespace):  # noqa: ANN202
+    import numpy as np
+
+    from pinocal.fit.precision import Tolerance
+
+    if not (args.tolerance_mm > 0 and args.tolerance_deg > 0):
+        raise InvalidInput("--tolerance-mm and --tolerance-deg must be > 0")
+    return Tolerance(args.tolerance_mm * 1e-3, float(np.deg2rad(args.tolerance_deg)))
 
 
 def _pixels():  # noqa: ANN202
@@ -319,7 +367,13 @@ def run_simulate(args: argparse.Namespace) -> int:
     import numpy as np
     import pinocchio as pin
 
-    from pinocal.io import labelled_pose, pose_from_record, write_json_atomic, write_text_atomic
+    from pinocal.io import (
+        check_output_dir,
+        labelled_pose,
+        pose_from_record,
+        write_json_atomic,
+        write_text_atomic,
+    )
     from pinocal.observations.datafile import format_measurements, format_points
     from pinocal.simulation.camera import Plate
     from pinocal.simulation.scenario import paper_scenario
@@ -332,9 +386,10 @@ def run_simulate(args: argparse.Namespace) -> int:
     )
 
     truth, holdout = truth_path(args.out), holdout_path(args.out)
-    for path in (args.out, truth, holdout) if args.holdout else (args.out, truth):
-        if path.exists() and not args.force:
-            raise InvalidInput(f"{path}: exists; use --force to overwrite")
+    arguments.check_outputs((args.out, truth, holdout) if args.holdout else (args.out, truth),
+                            args.force)  # fmt: skip
+    if args.observation == "pixels" and args.images is not None:
+        check_output_dir(args.images, args.force)  # rendered images and joints.csv
     if args.repetitions < 1:
         raise InvalidInput(f"--repetitions must be at least 1, got {args.repetitions}")
     robot = _robot(args)
@@ -354,7 +409,7 @@ def run_simulate(args: argparse.Namespace) -> int:
         plate = place_plate(robot, rng)
     else:
         plate = Plate(default_tracker(robot, rng))
-    markers = random_markers(args.markers, rng) if kind == "point-in-tracker" else None
+    markers = random_markers(args.n_markers, rng) if kind == "point-in-tracker" else None
     noise = _noise(args)
 
     planned = None
@@ -381,22 +436,14 @@ def run_simulate(args: argparse.Namespace) -> int:
 
     args.out.parent.mkdir(parents=True, exist_ok=True)
     camera_extra: dict = {}
-    if kind == "pixels":
-        from pinocal.simulation.camera import sample_calibration_configurations
-
+    if kind == "pixels":  # samples its own configurations: the whole board in the image
         true = model.apply(p_true)
-        qs = planned
-        if qs is None:
-            qs = sample_calibration_configurations(true, plate, args.n_poses, rng)
-        held_qs = None
-        if args.holdout:
-            held_qs = sample_calibration_configurations(true, plate, args.holdout, rng)
-        camera_extra = _pixels().simulate(args, true, robot, plate, rng, qs, held_qs, holdout)
+        camera_extra = _pixels().simulate(args, true, robot, plate, rng, planned, holdout)
     else:
         write_text_atomic(args.out, text(dataset(args.n_poses, planned)))
         if args.holdout:
             write_text_atomic(holdout, text(dataset(args.holdout)))
-    if args.holdout:
+    if args.holdout and not args.quiet:
         print(f"wrote {args.holdout} held-out configurations to {holdout}")
     write_json_atomic(
         truth,
@@ -415,7 +462,9 @@ def run_simulate(args: argparse.Namespace) -> int:
         },
     )
     log.info("wrote %s and %s", args.out, truth)
-    print(f"wrote {args.n_poses} x {args.repetitions} measurements to {args.out}; truth in {truth}")
+    if not args.quiet:
+        n = f"{args.n_poses} x {args.repetitions}"
+        print(f"wrote {n} measurements to {args.out}; truth in {truth}")
     return 0
 
 
@@ -435,6 +484,28 @@ def _with_mount_error(model, p_true: np.ndarray, degrees: float | None) -> np.nd
     turn = pin.SE3(pin.rpy.rpyToMatrix(np.deg2rad(degrees), 0.0, 0.0), np.zeros(3))
     p[columns] = pin.log6(turn * pin.exp6(p[columns])).vector
     return p
+
+
+def _truth_model(model):  # noqa: ANN001, ANN202
+    """The model a truth file's parameters are in: a level's generic model (simulate injects
+    generic errors), else the model itself (the space arm's D-H table)."""
+    return getattr(model, "generic", model)
+
+
+def _in_truth_model(model, record: dict) -> tuple:  # noqa: ANN001
+    """(model, estimated parameters {name: value}, identified names) in the truth's model: a
+    level's estimate as the generic placement errors it makes (``delta = T p``, exact), its
+    identified set as the generic parameters those directions move."""
+    import numpy as np
+
+    truth_model = _truth_model(model)
+    if truth_model is model:
+        return model, record["parameters"], record["identified"]
+    p = model.vector({k: v for k, v in record["parameters"].items() if k in model.names})
+    free = [model.names.index(name) for name in record["identified"]]
+    moved = np.flatnonzero(np.any(np.abs(model.T[:, free]) > 1e-12, axis=1))
+    generic = truth_model.as_dict(model.to_generic(p))
+    return truth_model, generic, [truth_model.names[i] for i in moved]
 
 
 def _read_truth(path: Path | None, names: tuple[str, ...]) -> dict | None:
@@ -487,12 +558,18 @@ def run_calibrate(args: argparse.Namespace) -> int:
     check_output_dir(args.out, args.force)  # fail before the work, not after
     robust = RobustOptions(args.robust, args.robust_threshold)
     lap("read")
-    spec = _prior_spec(args)
-    level, spec, selection = choose(
+    source, noise = noise_source(args, measurements), _noise(args)
+    if source == "estimated":  # once, for the model selection too (the fit refines it)
+        from pinocal.workflows.pipeline import estimate_noise
+
+        noise = estimate_noise(robot, measurements, kind, args.formulation, robust, noise).noise
+    tolerance = _tolerance(args)
+    spec = _prior_spec(args, noise.sigma_position)
+    candidate, selection = choose(
         robot,
         measurements,
         kind,
-        _noise(args),
+        noise,
         args.error_model,
         spec,
         args.cv,
@@ -500,16 +577,19 @@ def run_calibrate(args: argparse.Namespace) -> int:
         sessions,
         args.formulation,
         args.seed,
+        tolerance,
+        robust,
     )
+    level, spec = candidate.level, candidate.prior
     model = make_error_model(robot, level)
     prior = None if spec is None else spec.build(model, measurements.repetitions)
-    truth = _read_truth(args.truth, model.names)
+    truth = _read_truth(args.truth, _truth_model(model).names)
     cal = run_calibration(
         model,
         measurements,
         args.formulation,
         args.method,
-        _noise(args),
+        noise,
         np.random.default_rng(args.seed),
         validation,
         not args.quiet,
@@ -519,6 +599,10 @@ def run_calibrate(args: argparse.Namespace) -> int:
         prior,
         robust,
         args.scale_errors,
+        source,
+        tolerance,
+        candidate.directions,
+        args.repair_flips,
     )
     extra = {
         "data": portable_path(args.data, args.out),
@@ -526,21 +610,31 @@ def run_calibrate(args: argparse.Namespace) -> int:
         "validate_files": [portable_path(path, args.out) for path in files],
         "prior": prior_record(model, prior),
         "model_selection": None if selection is None else selection.as_dict(),
-        "noise": {"sigma_position_mm": args.noise_mm, "sigma_angle_deg": args.noise_deg},
+        "noise": cal.noise_record(),
+        "tolerance": {"length_mm": args.tolerance_mm, "angle_deg": args.tolerance_deg},
         "seed": args.seed,
         "true_parameters": truth,
     }
     info = {**_robot_info(args, robot, args.out), "error_model": level}
+    if candidate.directions is not None:
+        info["directions"] = candidate.directions
     record = calibration_record(cal, info, extra)
     if truth is not None:  # the errors against the truth, in calibration.json
         from pinocal.report.truth import truth_comparison
 
+        truth_model, estimate, identified = _in_truth_model(model, record)
         record["truth_comparison"] = truth_comparison(
-            model, truth, record["parameters"], record["identified"], record["standard_errors"]
+            truth_model, truth, estimate, identified, record["standard_errors"]
         )
     lap("fit")
     urdf_name = f"{robot.name}_calibrated.urdf"
-    consistent = cal.goodness is None or cal.goodness.passed
+    record["frame_clusters"] = {
+        "repaired": cal.repaired,
+        "clusters": [c.as_dict() for c in cal.clusters],
+    }
+    changed = any(c.kind == "mid-run change" for c in cal.clusters) and not cal.repaired
+    consistent = (cal.goodness is None or cal.goodness.passed) and not cal.implausible
+    consistent = consistent and not changed
     with staged_output_dir(args.out, args.force) as staging:
         if cal.result.success and consistent:
             text, camera = corrected_urdf(robot, cal.calibrated)
@@ -565,6 +659,31 @@ def run_calibrate(args: argparse.Namespace) -> int:
             lap("report")
         timing = {"time_s": cal.result.time_s, "nit": cal.result.nit, "stages_s": stages}
         write_json_atomic(staging / "timing.json", timing)
+    if cal.implausible:
+        print(
+            "pinocal calibrate: error: the fit still gives physically implausible parameters "
+            "after dropping them twice: "
+            + "; ".join(f"{name}: {why}" for name, why in cal.implausible.items())
+            + ". The data cannot determine this model: use a smaller --error-model or spread "
+            f"the configurations. No corrected URDF written; the record is in "
+            f"{args.out / 'calibration.json'}.",
+            file=sys.stderr,
+        )
+        return 1
+    if cal.clusters and not cal.repaired:
+        print(
+            "pinocal calibrate: found rows measured in another frame (not a logger fault):\n"
+            + "\n".join(f"  {c.words()}" for c in cal.clusters)
+            + "\n  --repair-flips gives each cluster its own measured-frame transform.",
+            file=sys.stderr,
+        )
+    if changed:
+        print(
+            "pinocal calibrate: error: the measured frame changed during the run; a fit of "
+            "both parts as one is not a calibration. No corrected URDF written.",
+            file=sys.stderr,
+        )
+        return 1
     if not consistent and cal.goodness is not None:
         print(
             f"pinocal calibrate: error: {cal.goodness.message()}\nNo corrected URDF written; "
@@ -583,7 +702,7 @@ def run_calibrate(args: argparse.Namespace) -> int:
     return 0
 
 
-def _prior_spec(args: argparse.Namespace):  # noqa: ANN202
+def _prior_spec(args: argparse.Namespace, sigma_position: float):  # noqa: ANN202
     """The user's prior (--prior FILE, or --prior-mm / --prior-deg), None without one."""
     import numpy as np
 
@@ -600,7 +719,7 @@ def _prior_spec(args: argparse.Namespace):  # noqa: ANN202
         None if args.prior_mm is None else args.prior_mm * 1e-3,
         None if args.prior_deg is None else float(np.deg2rad(args.prior_deg)),
         args.prior,
-        args.noise_mm * 1e-3,
+        sigma_position,
     )
 
 
@@ -618,14 +737,19 @@ def _selection_lines(selection: dict | None) -> list[str]:
     """The ladder table of held-out errors, one line per candidate, and the pick."""
     if not selection:
         return []
-    how = f"{selection['folds']}-fold CV" if selection["protocol"] == "cv" else "--validate"
+    how = {
+        "cv": f"{selection['folds']}-fold CV",
+        "validate": "--validate",
+        "loo": "leave-one-configuration-out, PRESS",
+    }[selection["protocol"]]
     unit = selection.get("unit", "mm")
     lines = [f"held-out errors per error model ({how}, score [{unit}]: {selection['score']}):"]
     for row in selection["rows"]:
         ori = row["orientation_rms_mrad"]
         lines.append(
             f"  {row['label']:<28} {row['n_estimated']:>3} parameters  score {row['score_mm']:.4f}"
-            f"  position {row['position_rms_mm']:.4f} {unit}"
+            f" {unit}  {'reprojection' if unit == 'px' else 'position'}"  # px: image points
+            f" {row['position_rms_mm']:.4f} {unit}"
             + (f"  orientation {ori:.4f} mrad" if ori is not None else "")
         )
     lines.append(f"best by held-out error: {selection['reason']}")

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from pinocal.fit.noise import PLAUSIBLE, NoiseEstimate
 from pinocal.fit.problem import Problem
 from pinocal.fit.uncertainty import covariance, row_covariances
 from pinocal.simulation.camera import NoiseModel
@@ -81,6 +82,7 @@ class GoodnessOfFit:
     n_rows: int = 0
     n_outliers: int = 0
     unit: str = "m"
+    source: str = "given"
 
     @property
     def too_many_outliers(self) -> bool:
@@ -104,6 +106,8 @@ class GoodnessOfFit:
 
     def message(self) -> str:
         """Why the fit was rejected: the statistic, the likely causes, the worst configurations."""
+        if self.source == "estimated":
+            return self._estimated_message()
         kept = self.n_outliers and not self.too_many_outliers
         inliers = " on the measurements the robust loss kept" if kept else ""
         lines = [
@@ -123,6 +127,35 @@ class GoodnessOfFit:
             )
         lines.append("Likely causes, most likely first:")
         lines += [f"  {i}. {cause}" for i, cause in enumerate(self.causes(), start=1)]
+        worst = ", ".join(f"{c.pose_id} ({c.noise_units:.3g})" for c in self.worst)
+        lines.append(f"Worst configurations (pose id, residual in noise units): {worst}.")
+        return "\n".join(lines)
+
+    @property
+    def implausible_noise(self) -> bool:
+        """An estimated noise beyond what any calibration sensor has (:data:`PLAUSIBLE`)."""
+        return not NoiseEstimate(self.noise, self.source).plausible
+
+    def _estimated_message(self) -> str:
+        """Why a fit with the noise estimated from its residual was rejected."""
+        n, limit = self.noise, PLAUSIBLE
+        lines = []
+        if self.implausible_noise:
+            lines.append(
+                f"the fit does not explain the data: its residual needs a noise of "
+                f"{1e3 * n.sigma_position:.3g} mm, {np.rad2deg(n.sigma_angle):.3g} deg, more "
+                f"than any calibration sensor has (at most {1e3 * limit.sigma_position:g} mm, "
+                f"{np.rad2deg(limit.sigma_angle):g} deg)."
+            )
+        if self.too_many_outliers:
+            lines.append(
+                f"{'T' if not lines else 'And t'}he robust loss down-weighted {self.n_outliers} of "
+                f"{self.n_rows} measurements, more than {MAX_OUTLIERS:.0%}, against the noise "
+                "estimated from the others: the errors are systematic, not a few outliers."
+            )
+        lines.append("Likely causes, most likely first:")
+        causes = self.causes()[:-1]  # not the noise: it was estimated
+        lines += [f"  {i}. {cause}" for i, cause in enumerate(causes, start=1)]
         worst = ", ".join(f"{c.pose_id} ({c.noise_units:.3g})" for c in self.worst)
         lines.append(f"Worst configurations (pose id, residual in noise units): {worst}.")
         return "\n".join(lines)
@@ -157,6 +190,7 @@ class GoodnessOfFit:
             "passed": self.passed,
             "thresholds": {"p_value": P_FAIL, "residual_scale": SCALE_FAIL},
             "assumed_noise": _noise_dict(self.noise, self.unit),
+            "noise_source": self.source,
             "estimated_noise": None if estimated is None else _noise_dict(estimated, self.unit),
             "estimated_residual_scale": self.estimated_scale,
             "n_rows": self.n_rows,
@@ -230,6 +264,7 @@ def assess(
     noise: NoiseModel,
     residual_scale: float | None = None,
     outliers: np.ndarray | None = None,
+    estimate: NoiseEstimate | None = None,
 ) -> GoodnessOfFit:
     """The goodness of fit of ``problem`` at its solution x under the assumed ``noise``.
 
@@ -240,7 +275,11 @@ def assess(
         residual_scale: Under ``noise``, if already computed (``Uncertainty.residual_scale``).
         outliers: Rows a robust loss down-weighted, shape (n_rows,) bool: the test is on the
             others (and fails if they are more than MAX_OUTLIERS of the rows).
+        estimate: Where ``noise`` comes from; an ``estimated`` noise is not tested by chi-square
+            (the fit's own residual gave it) but against what a sensor can be, and the robust
+            loss's outliers are counted against it.
     """
+    source = "given" if estimate is None else estimate.source
     n_rows = len(problem.kind.row_configurations())
     n_out = 0 if outliers is None else int(np.count_nonzero(outliers))
     unit = problem.kind.length_unit
@@ -269,10 +308,24 @@ def assess(
         estimated_scale = covariance(tested, x, estimated).residual_scale
     units = noise_units(problem, x, noise)
     inconsistent = dof > 0 and p < P_FAIL and scale > SCALE_FAIL
+    if source == "estimated":
+        inconsistent = not NoiseEstimate(noise, source).plausible
     passed = not (inconsistent or too_many)
     worst = worst_configurations(problem, units)
     return GoodnessOfFit(
-        chi2, dof, p, scale, noise, estimated, estimated_scale, worst, passed, n_rows, n_out, unit
+        chi2,
+        dof,
+        p,
+        scale,
+        noise,
+        estimated,
+        estimated_scale,
+        worst,
+        passed,
+        n_rows,
+        n_out,
+        unit,
+        source,
     )
 
 

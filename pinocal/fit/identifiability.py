@@ -130,12 +130,16 @@ def reference_identifiability(
     return analyse(consistent_problem(problem, qs), tol)
 
 
-def consistent_problem(problem: Problem, qs: np.ndarray | None = None) -> Problem:
+def consistent_problem(
+    problem: Problem, qs: np.ndarray | None = None, prior: bool = False
+) -> Problem:
     """The problem with measurements the model at p0 reproduces exactly (zero residual).
 
     Args:
         problem: The calibration problem (its fixed frame is placed where its data put it).
         qs: Configurations of the synthetic measurements; None for the data's own.
+        prior: Keep the problem's prior (its standard errors are then the posterior's); without
+            it, as the algebraic analysis needs (prior rows would give every column rank).
     """
     reference = problem.nuisance(problem.x0())
     at = problem.measurements.qs if qs is None else qs
@@ -149,6 +153,7 @@ def consistent_problem(problem: Problem, qs: np.ndarray | None = None) -> Proble
         problem.k_w,
         problem.p0,
         problem.observation,
+        prior=problem.prior if prior else None,
         engine=problem.engine,
     )
 

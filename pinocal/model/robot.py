@@ -267,12 +267,37 @@ def angles_from_configuration(robot: Robot, qs: npt.ArrayLike) -> np.ndarray:
     return values
 
 
-#: How far beyond the URDF limits a joint value read from a file may be [rad or m] (rounding).
+#: How far past a URDF limit a joint reading is accepted (with a warning): encoders overshoot soft
+#: limits, and URDF limits are rounded, by a fraction of a degree or a millimetre; a joint's zero
+#: offset (what calibration corrects) is of the same order. So the slack is the larger of
+#: ``LIMIT_SLACK_RAD`` [rad] (``LIMIT_SLACK_M`` [m] for a prismatic joint) and ``LIMIT_SLACK_SHARE``
+#: of the joint's range. Degrees written as radians exceed a limit by a factor of 57, far beyond.
+LIMIT_SLACK_RAD = float(np.deg2rad(2.0))
+LIMIT_SLACK_M = 2e-3
+LIMIT_SLACK_SHARE = 0.02
+#: Below this, a reading past a limit is rounding and passes silently [rad or m].
 LIMIT_TOLERANCE = 1e-9
+
+
+def limit_slack(robot: Robot) -> np.ndarray:
+    """How far past its limits each joint's reading is accepted, shape (nv,) [rad or m]."""
+    low, high = joint_limits(robot)
+    model = robot.model
+    slack = np.empty(model.nv)
+    for jmodel in model.joints[1:]:
+        absolute = (
+            LIMIT_SLACK_M if jmodel.shortname().startswith("JointModelP") else LIMIT_SLACK_RAD
+        )
+        slack[jmodel.idx_v] = absolute
+    span = np.where(np.isfinite(high - low), high - low, 0.0)
+    return np.maximum(slack, LIMIT_SLACK_SHARE * span)
 
 
 def check_limits(robot: Robot, angles: npt.ArrayLike, where: Sequence[str]) -> None:
     """Joint values (one per joint, continuous ones unlimited) within the URDF limits.
+
+    A value past a limit by at most :func:`limit_slack` is accepted with a warning that names the
+    joint, the amount and the rows.
 
     Args:
         robot: The arm.
@@ -280,18 +305,46 @@ def check_limits(robot: Robot, angles: npt.ArrayLike, where: Sequence[str]) -> N
         where: Where each row comes from, for the message (``"data.csv: line 3"``), (K,).
 
     Raises:
-        InvalidInput: A value beyond a limit by more than :data:`LIMIT_TOLERANCE` (the first one,
-            with its place, column and the limits).
+        InvalidInput: A value beyond a limit by more than the slack (the first one, with its
+            place, column, the limits and the slack).
     """
     angles = np.atleast_2d(np.asarray(angles, dtype=float))
     low, high = joint_limits(robot)
-    bad = (angles < low - LIMIT_TOLERANCE) | (angles > high + LIMIT_TOLERANCE)
+    past = np.maximum(low - angles, angles - high)  # > 0 past a limit, by that much
+    slack = limit_slack(robot)
+    bad = past > slack + LIMIT_TOLERANCE
     if bad.any():
         k, j = (int(v) for v in np.argwhere(bad)[0])
         raise InvalidInput(
             f"{where[k]}, column {robot.joint_names[j]!r}: {angles[k, j]:.6g} is outside "
-            f"the URDF limits [{low[j]:.6g}, {high[j]:.6g}]"
+            f"the URDF limits [{low[j]:.6g}, {high[j]:.6g}] by {past[k, j]:.3g}, more than the "
+            f"{slack[j]:.3g} a reading may overshoot (degrees instead of radians? the wrong "
+            "column order?)"
         )
+    for column in np.flatnonzero(np.any(past > LIMIT_TOLERANCE, axis=0)):
+        j = int(column)
+        rows = np.flatnonzero(past[:, j] > LIMIT_TOLERANCE)
+        log.warning(
+            "joint %r: %d reading(s) past its URDF limits [%.6g, %.6g] by up to %.3g %s "
+            "(accepted: within the %.3g %s a reading may overshoot), first at %s",
+            robot.joint_names[j],
+            len(rows),
+            low[j],
+            high[j],
+            float(past[rows, j].max()),
+            _unit(robot, j),
+            float(slack[j]),
+            _unit(robot, j),
+            where[int(rows[0])],
+        )
+
+
+def _unit(robot: Robot, v: int) -> str:
+    """``m`` for a prismatic joint's value at velocity index v, else ``rad``."""
+    for jmodel in robot.model.joints[1:]:
+        if jmodel.idx_v == v:
+            return "m" if jmodel.shortname().startswith("JointModelP") else "rad"
+    return "rad"
 
 
 def joint_limits(robot: Robot) -> tuple[np.ndarray, np.ndarray]:

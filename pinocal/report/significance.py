@@ -3,7 +3,8 @@
 Significance is ``|estimate| / standard error``: below about 2 the data do not distinguish the
 parameter error from zero. An estimate beyond a physical tolerance (:data:`TOLERANCES`: 20 mm or
 5 deg) is more likely a wrong frame, a wrong joint sign or a data problem than a real geometric
-error, and is flagged.
+error, and is flagged; except the measured frame's mount (``*_mount.*``): a marker body or a tool
+may be mounted anyhow, and its mount is an unknown that may be anything.
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ def parameter_table(
     for name in names:
         value, se, unit = estimates[name], errors.get(name), units[name]
         significance = abs(value) / se if se else None
-        beyond = abs(value) > TOLERANCES[unit]
+        beyond = abs(value) > TOLERANCES[unit] and "_mount." not in name
         warning = None
         if beyond:
             shown = f"{1e3 * value:.1f} mm" if unit == "m" else f"{np.rad2deg(value):.2f} deg"

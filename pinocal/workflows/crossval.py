@@ -7,7 +7,10 @@ carried over from its fit (:func:`pinocal.workflows.pipeline.sensor_errors`):
 - ``--cv K``: K folds over the configurations (a seeded random partition); each fold's
   configurations are predicted by the fit of the other K - 1 folds, and the errors of all folds
   are pooled;
-- ``--validate FILE...``: the fit of all the data, judged on each held-out session.
+- ``--validate FILE...``: the fit of all the data, judged on each held-out session;
+- neither (the default of ``--error-model auto``): leave-one-configuration-out errors of the fit
+  of all the data, exact for the linearised problem (PRESS, :mod:`pinocal.fit.loo`), on a ladder
+  with intermediate models (:func:`default_ladder`).
 
 The score is the cost's own RMS, ``sqrt(mean |dp|² + k_w mean |dθ|²)`` [mm] (position only for
 marker data), so that position and orientation count as the fit weighted them. ``auto`` picks
@@ -27,9 +30,12 @@ import numpy as np
 
 from pinocal.exceptions import InvalidInput
 from pinocal.fit.identifiability import analyse, consistent_problem
+from pinocal.fit.loo import loo_errors
+from pinocal.fit.precision import Tolerance, precise
 from pinocal.fit.prior import PriorSpec, free_with_prior
 from pinocal.fit.problem import Problem, default_kw
-from pinocal.fit.solvers import calibrate
+from pinocal.fit.robust import KEEP, RobustOptions, configuration_weights, robust_calibrate
+from pinocal.model.error_models.directions import restricted
 from pinocal.model.error_models.levels import LEVELS
 from pinocal.model.robot import Robot
 from pinocal.observations.measurements import Measurements, PointMeasurements
@@ -44,15 +50,18 @@ Data = Measurements | PointMeasurements
 
 @dataclass(frozen=True)
 class Candidate:
-    """One row of the ladder: an error-model level and an optional prior."""
+    """One row of the ladder: an error-model level, an optional prior, and optionally only some
+    directions of the level (:data:`DIRECTIONS`)."""
 
     level: str
     prior: PriorSpec | None = None
+    directions: str | None = None
 
     @property
     def label(self) -> str:
-        """``dh`` or ``dh + prior 1 mm, 0.1 deg``."""
-        return self.level if self.prior is None else f"{self.level} + prior {self.prior.label}"
+        """``dh``, ``generic (D-H directions)`` or ``dh + prior 1 mm, 0.1 deg``."""
+        label = self.level if self.directions is None else f"{self.level} ({self.directions})"
+        return label if self.prior is None else f"{label} + prior {self.prior.label}"
 
 
 @dataclass(frozen=True)
@@ -161,15 +170,22 @@ def fit(
     observation: str,
     formulation: str,
     noise: NoiseModel,
+    tolerance: Tolerance = Tolerance(),
+    robust: RobustOptions = RobustOptions(),
 ) -> tuple[Problem, np.ndarray]:
-    """The LM fit of a candidate: identifiable set (plus the prior's), hand-eye start."""
+    """The fit of a candidate as ``calibrate`` makes it: hand-eye start, the set identifiable at
+    the noise (plus the prior's), the robust loss; the problem with its row weights."""
     model = make_error_model(robot, candidate.level)
     prior = None if candidate.prior is None else candidate.prior.build(model, _reps(measurements))
     p0 = start_parameters(model, measurements, observation, "hand-eye")
     k_w = default_kw(noise)
     full = Problem(model, measurements, formulation, None, k_w, p0, observation, None, prior)
-    problem = full.with_free(free_with_prior(analyse(consistent_problem(full)).free, prior))
-    return problem, calibrate(problem, "lm").x
+    consistent = consistent_problem(full)
+    free = restricted(model, free_with_prior(analyse(consistent).free, prior), candidate.directions)
+    held = () if prior is None else np.flatnonzero(np.isfinite(prior.sigmas)).tolist()
+    kept = precise(consistent_problem(full, prior=True), free, noise, tolerance, held).free
+    fitted = robust_calibrate(full.with_free(kept), noise, robust, "lm")
+    return fitted.problem, fitted.result.x
 
 
 def _reps(measurements: Data) -> np.ndarray:
@@ -206,6 +222,8 @@ def cross_validated(
     formulation: str,
     noise: NoiseModel,
     folds: list[np.ndarray],
+    tolerance: Tolerance = Tolerance(),
+    robust: RobustOptions = RobustOptions(),
 ) -> tuple[dict, int]:
     """Pooled held-out errors of a candidate over the folds, and its estimated count (all data)."""
     positions: list[np.ndarray] = []
@@ -214,7 +232,14 @@ def cross_validated(
     for test in folds:
         train = np.setdiff1d(np.arange(n), test)
         problem, x = fit(
-            robot, candidate, measurements.subset(train), observation, formulation, noise
+            robot,
+            candidate,
+            measurements.subset(train),
+            observation,
+            formulation,
+            noise,
+            tolerance,
+            robust,
         )
         p, o = held_out(problem, x, measurements.subset(test))
         positions.append(p)
@@ -234,6 +259,8 @@ def select(
     sessions: Sequence[tuple[str, Data]] = (),
     formulation: str = "plate",
     seed: int | None = None,
+    tolerance: Tolerance = Tolerance(),
+    robust: RobustOptions = RobustOptions(),
 ) -> Selection:
     """The ladder table of ``candidates`` (smallest first) and the one ``auto`` picks.
 
@@ -264,7 +291,9 @@ def select(
     for candidate in candidates:
         per_session: dict[str, dict] = {}
         pooled: tuple[list[np.ndarray], list[np.ndarray]] = ([], [])
-        problem, x = fit(robot, candidate, measurements, observation, formulation, noise)
+        problem, x = fit(
+            robot, candidate, measurements, observation, formulation, noise, tolerance, robust
+        )
         if candidate.prior is not None and not _constrains(problem):
             continue  # the prior has no tolerance for this level: the same row as without
         for label, data in sessions:
@@ -275,7 +304,15 @@ def select(
         n_estimated = len(problem.free)
         if folds is not None:
             stats, _ = cross_validated(
-                robot, candidate, measurements, observation, formulation, noise, folds
+                robot,
+                candidate,
+                measurements,
+                observation,
+                formulation,
+                noise,
+                folds,
+                tolerance,
+                robust,
             )
         else:
             stats = _pooled(np.concatenate(pooled[0]), np.concatenate(pooled[1]), k_w)
@@ -360,6 +397,80 @@ def concatenate(sessions: Sequence[Data]) -> Data:
     )
 
 
+def loo_row(candidate: Candidate, problem: Problem, x: np.ndarray) -> Row | None:
+    """A candidate's held-out errors by leave-one-configuration-out (:mod:`pinocal.fit.loo`),
+    its outlier configurations (robust weight below KEEP) left out; None if none predicts."""
+    e = loo_errors(problem, x)
+    kept = configuration_weights(problem) >= KEEP
+    e = e[kept[problem.kind.row_configurations()]]
+    e = e[np.all(np.isfinite(e), axis=1)]
+    if not len(e):
+        return None
+    scale = 1.0 if problem.kind.length_unit == "px" else 1e3  # px, or m -> mm and rad -> mrad
+    angular = np.asarray(problem.kind.angular, dtype=bool)
+    position = scale * np.linalg.norm(e[:, ~angular], axis=1)
+    orientation = 1e3 * np.linalg.norm(e[:, angular], axis=1) if angular.any() else np.zeros(0)
+    stats = _pooled(position, orientation, problem.k_w)
+    return Row(candidate, len(problem.free), **stats, sessions={})
+
+
+def select_loo(
+    robot: Robot,
+    measurements: Data,
+    observation: str,
+    noise: NoiseModel,
+    candidates: Sequence[Candidate],
+    tolerance: Tolerance = Tolerance(),
+    robust: RobustOptions = RobustOptions(),
+) -> Selection:
+    """The ladder table by leave-one-configuration-out errors and the candidate ``auto`` picks.
+
+    Every candidate is fitted once on all the data, with the absolute formulation (PRESS needs
+    one block of rows per configuration), as ``calibrate`` fits it.
+    """
+    rows = []
+    for candidate in candidates:
+        problem, x = fit(
+            robot, candidate, measurements, observation, "plate", noise, tolerance, robust
+        )
+        if candidate.prior is not None and not _constrains(problem):
+            continue
+        row = loo_row(candidate, problem, x)
+        if row is not None:
+            rows.append(row)
+            log.info("%s: leave-one-out score %.4f", candidate.label, row.score_mm)
+    if not rows:
+        raise InvalidInput("no candidate model predicts a left-out configuration")
+    unit = "px" if observation == "pixels" else "mm"
+    chosen, reason = pick(rows, unit=unit)
+    return Selection(tuple(rows), chosen, reason, "loo", None, None, unit=unit)
+
+
+#: Prior scales of the default ladder, as fractions of the tolerance.
+PRIOR_SCALES = (0.1, 0.3, 1.0)
+
+
+def default_ladder(
+    robot: Robot, prior: PriorSpec | None, noise: NoiseModel, tolerance: Tolerance
+) -> list[Candidate]:
+    """The candidates of ``--error-model auto``, smallest first: the levels, the generic model's
+    D-H directions, the generic model, then (without a user prior) the generic model under
+    priors at :data:`PRIOR_SCALES` of the tolerance, whose scale the held-out error chooses."""
+    out = ladder(prior, LEVELS[:-1])
+    generic = "generic"
+    out.append(Candidate(generic, prior, "D-H directions"))
+    out += ladder(prior, (generic,))
+    if prior is None:
+        out += [
+            Candidate(
+                generic,
+                PriorSpec(k * tolerance.length, k * tolerance.angle, None, noise.sigma_position),
+            )
+            for k in PRIOR_SCALES
+        ]
+    return out
+
+
 def choose(
     robot: Robot,
     measurements: Data,
@@ -372,26 +483,39 @@ def choose(
     sessions: Sequence[tuple[str, Data]] = (),
     formulation: str = "plate",
     seed: int | None = None,
-) -> tuple[str, PriorSpec | None, Selection | None]:
-    """The level and prior to fit, and the ladder table if there are held-out data.
+    tolerance: Tolerance = Tolerance(),
+    robust: RobustOptions = RobustOptions(),
+) -> tuple[Candidate, Selection | None]:
+    """The candidate to fit, and the ladder table if it was made.
 
     Args:
-        level: A level name, or ``auto`` (the table's pick; needs ``k`` or ``sessions``).
+        level: A level name, or ``auto``: the table's pick, by ``--cv K`` folds, by the held-out
+            ``sessions``, or else by leave-one-configuration-out errors of the data themselves.
         prior: The user's prior, None for none.
-
-    Raises:
-        InvalidInput: ``auto`` without held-out data.
     """
     if k is None and not sessions:
-        if level == "auto":
-            raise InvalidInput(
-                "--error-model auto picks by held-out error: give --cv K or --validate FILE..."
-            )
-        return level, prior, None
-    selection = select(
-        robot, measurements, observation, noise, ladder(prior), rng, k, sessions, formulation, seed
-    )
+        if level != "auto":
+            return Candidate(level, prior), None
+        candidates = default_ladder(robot, prior, noise, tolerance)
+        selection = select_loo(
+            robot, measurements, observation, noise, candidates, tolerance, robust
+        )
+    else:
+        selection = select(
+            robot,
+            measurements,
+            observation,
+            noise,
+            default_ladder(robot, prior, noise, tolerance),
+            rng,
+            k,
+            sessions,
+            formulation,
+            seed,
+            tolerance,
+            robust,
+        )
     if level != "auto":
-        return level, prior, selection
+        return Candidate(level, prior), selection
     log.info("auto: %s", selection.reason)
-    return selection.best.level, selection.best.prior, selection
+    return selection.best, selection

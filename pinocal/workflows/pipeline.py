@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -19,8 +20,11 @@ from pinocal.fit.identifiability import (
     minimum_configurations,
     reference_identifiability,
 )
-from pinocal.fit.prior import Prior, free_with_prior
+from pinocal.fit.noise import NoiseEstimate, residual_noise
+from pinocal.fit.precision import Precision, Tolerance, implausible, precise
+from pinocal.fit.prior import Prior, free_with_prior, prior_scale
 from pinocal.fit.problem import Problem, default_kw, make_kind
+from pinocal.fit.relabelling import Cluster, mid_run_change, relabellings, repaired
 from pinocal.fit.robust import (
     KEEP,
     RobustFit,
@@ -33,6 +37,7 @@ from pinocal.fit.uncertainty import Uncertainty, covariance
 from pinocal.io import labelled_pose
 from pinocal.model.error_models import GenericErrorModel, space_arm_error_model
 from pinocal.model.error_models.base import ErrorModel
+from pinocal.model.error_models.directions import restricted
 from pinocal.model.error_models.levels import LEVELS, level_model
 from pinocal.model.kinematics import Kinematics
 from pinocal.model.robot import Robot, camera_pose
@@ -209,6 +214,18 @@ class Calibration:
     predicted: dict
     goodness: GoodnessOfFit | None = None
     robust: RobustFit | None = None
+    noise: NoiseEstimate | None = None
+    precision: Precision | None = None
+    implausible: dict[str, str] = dataclasses.field(default_factory=dict)
+    clusters: tuple[Cluster, ...] = ()
+    repaired: bool = False
+
+    def noise_record(self) -> dict:
+        """The noise the fit used and its source, for calibration.json."""
+        unit = self.problem.kind.length_unit
+        if self.noise is None:
+            return NoiseEstimate(NoiseModel(), "assumed").as_dict(unit)
+        return self.noise.as_dict(unit)
 
 
 def check_identifiable(problem: Problem, ident: Identifiability, rng: np.random.Generator) -> None:
@@ -245,6 +262,10 @@ def run_calibration(
     prior: Prior | None = None,
     robust: RobustOptions = RobustOptions(),
     scale_errors: bool = False,
+    noise_source: str = "given",
+    tolerance: Tolerance = Tolerance(),
+    directions: str | None = None,
+    repair_flips: bool = False,
 ) -> Calibration:
     """Identify, fit, and assess a calibration from measurements.
 
@@ -253,7 +274,7 @@ def run_calibration(
         measurements: Calibration data of kind ``observation``.
         formulation: ``plate`` (absolute), or a relative one (target-in-camera only).
         method: Solver (``lm``, ``pso``, ``pso+lm``).
-        noise: The assumed sensor noise.
+        noise: The sensor noise: given, assumed, or the start of its estimate (``noise_source``).
         rng: Random generator (PSO, reference identifiability).
         validation: Held-out data of the same kind.
         show_progress: Show progress bars.
@@ -265,6 +286,15 @@ def run_calibration(
             is then estimated, identifiable or not (:func:`pinocal.fit.prior.free_with_prior`).
         robust: The robust loss (:mod:`pinocal.fit.robust`; off: plain least squares).
         scale_errors: Scale the covariance by the fitted residual (residual_scale^2).
+        noise_source: ``given`` or ``assumed`` (``noise`` is used as it is, and the fit is
+            judged against it), or ``estimated`` (from the fit's residual,
+            :mod:`pinocal.fit.noise`).
+        tolerance: What a parameter error could plausibly be: parameters the data determine
+            worse are dropped (:mod:`pinocal.fit.precision`).
+        directions: Estimate only these directions of the model
+            (:data:`pinocal.workflows.crossval.DIRECTIONS`), None for all.
+        repair_flips: Give each cluster of rows measured in one other frame
+            (:mod:`pinocal.fit.relabelling`) its own frame, and fit again.
 
     Raises:
         NotIdentifiable: The configurations identify fewer parameters than the arm allows.
@@ -277,18 +307,59 @@ def run_calibration(
     # inconsistent data cannot create rank through the residual-dependent Jlog6 factors.
     ident = analyse(consistent_problem(full))
     check_identifiable(full, ident, rng)
-    problem = full.with_free(free_with_prior(ident.free, prior))
     lm, pso = LMOptions(), PSOOptions()
     if max_iterations is not None:
         lm = LMOptions(max_iterations=max_iterations)
         pso = PSOOptions(max_iterations=max_iterations)
-    fitted = robust_calibrate(
-        problem, noise, robust, method, rng=rng, lm=lm, pso=pso, show_progress=show_progress
-    )
-    problem, result = fitted.problem, fitted.result  # with the robust row weights, if any
-    uncertainty = covariance(problem, result.x, noise)
+    estimate = NoiseEstimate(noise, noise_source)
+    if noise_source == "estimated":
+        estimate = fit_noise(full.with_free(free_with_prior(ident.free, prior)), robust, noise, lm)
+        noise = estimate.noise
+        full = renoised(full, noise)
+    held = () if full.prior is None else np.flatnonzero(np.isfinite(full.prior.sigmas)).tolist()
+    free = restricted(model, free_with_prior(ident.free, full.prior), directions)
+    precision = precise(consistent_problem(full, prior=True), free, noise, tolerance, held)
+    for _ in range(MAX_GUARD_ROUNDS):
+        problem = full.with_free(precision.free)
+        fitted = robust_calibrate(
+            problem, noise, robust, method, rng=rng, lm=lm, pso=pso, show_progress=show_progress
+        )
+        problem, result = fitted.problem, fitted.result  # with the robust row weights, if any
+        uncertainty = covariance(problem, result.x, noise)
+        implausible_ = implausible_estimates(problem, result.x, uncertainty, tolerance)
+        if not implausible_:
+            break
+        precision = without(precision, problem, implausible_)
+    clusters = frame_clusters(problem, result.x)
+    if repair_flips and clusters and isinstance(measurements, Measurements):
+        log.warning("repairing: %s", "; ".join(c.words() for c in clusters))
+        again = run_calibration(
+            model,
+            repaired(measurements, clusters),
+            formulation,
+            method,
+            noise,
+            rng,
+            validation,
+            show_progress,
+            max_iterations,
+            observation,
+            start,
+            prior,
+            robust,
+            scale_errors,
+            noise_source,
+            tolerance,
+            directions,
+        )
+        return dataclasses.replace(again, clusters=clusters, repaired=True)
+    if noise_source == "estimated":  # the noise this fit's residual gives, for its errors
+        rows = np.flatnonzero(fitted.units <= robust.threshold) if robust.loss != "off" else None
+        estimate = residual_noise(problem, result.x, rows)
+        noise = estimate.noise
+        uncertainty = covariance(problem, result.x, noise)
     outliers = fitted.units > robust.threshold if robust.loss != "off" else None
-    goodness = assess(problem, result.x, noise, uncertainty.residual_scale, outliers)
+    goodness = assess(problem, result.x, noise, uncertainty.residual_scale, outliers, estimate)
     if scale_errors:
         uncertainty = uncertainty.scaled()
     predicted = predicted_errors(
@@ -303,8 +374,144 @@ def run_calibration(
     if validation is not None:
         held_out = held_out_errors(problem, result.x, validation)
     return Calibration(
-        problem, ident, result, uncertainty, fit, held_out, calibrated, predicted, goodness, fitted
+        problem,
+        with_precision(ident, precision),
+        result,
+        uncertainty,
+        fit,
+        held_out,
+        calibrated,
+        predicted,
+        goodness,
+        fitted,
+        estimate,
+        precision,
+        implausible_,
+        clusters,
     )
+
+
+#: Fits at most, each after the implausible estimates of the one before were dropped.
+MAX_GUARD_ROUNDS = 3
+
+
+def fit_noise(
+    problem: Problem, robust: RobustOptions, noise: NoiseModel, lm: LMOptions, rounds: int = 4
+) -> NoiseEstimate:
+    """The noise the residual of ``problem``'s fit gives (its robust loss's outliers left out).
+
+    The first fit has the Cauchy loss at the starting noise (gross errors, such as flipped
+    rows, lose their influence whatever the noise), its noise from the median row (robust to up
+    to half the rows being gross errors); each next fit has the user's robust loss at the
+    estimate before it, whose inliers give the next estimate, until it moves by less than 5 %.
+    """
+    estimate = NoiseEstimate(noise, "estimated")
+    options = RobustOptions("cauchy", robust.threshold)  # gross errors lose all influence
+    for k in range(rounds):
+        weighted = renoised(problem, estimate.noise)
+        fitted = robust_calibrate(weighted, estimate.noise, options, "lm", lm=lm)
+        rows = None  # the first estimate from the median row: the noise may be far off
+        if k and options.loss != "off":
+            rows = np.flatnonzero(fitted.units <= options.threshold)
+        new = residual_noise(fitted.problem, fitted.result.x, rows, robust=rows is None)
+        close = np.allclose(
+            [new.noise.sigma_position, new.noise.sigma_angle],
+            [estimate.noise.sigma_position, estimate.noise.sigma_angle],
+            rtol=0.05,
+        )
+        estimate = new
+        if k and close:
+            break
+        options = robust
+    log.info("noise estimated from the residual: %s", estimate.words(problem.kind.length_unit))
+    return estimate
+
+
+def frame_clusters(problem: Problem, x: np.ndarray) -> tuple[Cluster, ...]:
+    """Rows of a pose kind measured in one other frame: relabelled outliers, a mid-run change."""
+    if problem.observation not in POSE_KINDS or problem.formulation != "plate":
+        return ()
+    outliers = configuration_weights(problem) < KEEP
+    clusters = relabellings(problem, x, outliers)
+    change = mid_run_change(problem, x, outliers)
+    return clusters + (() if change is None else (change,))
+
+
+def renoised(problem: Problem, noise: NoiseModel) -> Problem:
+    """``problem`` weighted for ``noise``: its k_w, and its prior's row scale."""
+    prior = problem.prior
+    if prior is not None:
+        scale = prior_scale(noise.sigma_position, problem.measurements.repetitions)
+        prior = dataclasses.replace(prior, scale=scale)
+    k_w = default_kw(noise) if noise.sigma_angle > 0 else problem.k_w
+    return problem._with(k_w=k_w, prior=prior)  # noqa: SLF001
+
+
+def implausible_estimates(
+    problem: Problem, x: np.ndarray, uncertainty: Uncertainty, tolerance: Tolerance
+) -> dict[str, str]:
+    """The estimated parameters beyond :data:`pinocal.fit.precision.BOUND_FACTOR` tolerances
+    (the measured frame's mount excepted: it may be anything)."""
+    model = problem.error_model
+    free = list(problem.free)
+    names = [model.names[i] for i in free]
+    return implausible(
+        names,
+        [model.units[i] for i in free],
+        problem.parameters(x)[free],
+        uncertainty.standard_errors[: len(free)],
+        tolerance,
+        [name for name in names if "_mount." in name],
+    )
+
+
+def without(precision: Precision, problem: Problem, bad: dict[str, str]) -> Precision:
+    """``precision`` with the parameters ``bad`` dropped, each for its reason."""
+    names = problem.error_model.names
+    drop = [names.index(name) for name in bad]
+    reasons = {
+        **precision.reasons,
+        **{
+            name: f"the fit gave an implausible value ({why}): dropped" for name, why in bad.items()
+        },
+    }
+    log.warning("dropped after the fit (implausible): %s", ", ".join(bad))
+    return dataclasses.replace(
+        precision,
+        free=tuple(i for i in precision.free if i not in drop),
+        dropped=precision.dropped + tuple(drop),
+        reasons=reasons,
+    )
+
+
+def with_precision(ident: Identifiability, precision: Precision) -> Identifiability:
+    """The identifiable set after the noise analysis: the algebraic one less what it dropped."""
+    names = ident.names
+    dropped = sorted(set(ident.dropped) | {names[i] for i in precision.dropped}, key=names.index)
+    return dataclasses.replace(
+        ident,
+        identified=tuple(names[i] for i in precision.free),
+        dropped=tuple(dropped),
+        reasons={**ident.reasons, **precision.reasons},
+        free=precision.free,
+    )
+
+
+def estimate_noise(
+    robot: Robot,
+    measurements: Measurements | PointMeasurements,
+    observation: str,
+    formulation: str,
+    robust: RobustOptions,
+    noise: NoiseModel,
+) -> NoiseEstimate:
+    """The sensor noise that explains the residual of the generic model's fit of the data
+    (:func:`fit_noise`), for data whose noise nobody measured."""
+    model = GenericErrorModel(robot)
+    p0 = start_parameters(model, measurements, observation, "hand-eye")
+    full = Problem(model, measurements, formulation, None, default_kw(noise), p0, observation)
+    free = analyse(consistent_problem(full)).free
+    return fit_noise(full.with_free(free), robust, noise, LMOptions())
 
 
 START_METHODS = ("hand-eye", "nominal")
