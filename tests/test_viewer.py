@@ -240,7 +240,7 @@ def test_view_of_a_plan(tmp_path):
     scene = viewer.load_scene(tmp_path / "plan.json")
     assert scene.plan and scene.calibration_qs.shape == (8, 6) and scene.tracker is not None
     assert viewer.load_scene(tmp_path).calibration_qs.shape == (8, 6)  # the folder works too
-    out = tmp_path / "plan.html"
+    out = tmp_path / "plan_scene.html"  # plan.html is the report plan wrote
     assert main(["view", str(tmp_path / "plan.json"), "--static", str(out)]) == 0
     assert "8 configurations" in out.read_text() and "Predicted RMS pose error" in out.read_text()
     vis, recorder = viewer.recording_visualizer()
@@ -268,3 +268,57 @@ def test_arrow_parts_span_the_vector():
     assert np.allclose(tip[:3], start + vector)
     T, scale = parts["shaft"]
     assert np.allclose((group @ T @ np.diag([*scale, 1.0]) @ [0, -0.5, 0, 1])[:3], start)
+
+
+def test_mesh_parts_one_per_material():
+    """The UR5's shoulder.dae (housing, ring, blue cap) gives three parts: every triangle of every
+    material, at the vertices Pinocchio's collision library reads from the same file."""
+    import trimesh
+
+    from pinocal.model.robot import load_robot
+
+    geometry = viewer.visual_model(load_robot("ur5"))
+    obj = next(o for o in geometry.geometryObjects if o.name.startswith("shoulder"))
+    parts = viewer.mesh_parts(obj.meshPath)
+    assert len(parts) == len({p.colour for p in parts}) == 3
+    loaded = trimesh.load(obj.meshPath, force="scene", process=False)
+    assert sum(len(p.faces) for p in parts) == sum(len(m.faces) for m in loaded.dump())
+    vertices = np.vstack([p.vertices for p in parts]).astype(float)
+    reference = np.asarray(obj.geometry.vertices())
+    assert np.allclose(vertices.min(axis=0), reference.min(axis=0), atol=1e-6)
+    assert np.allclose(vertices.max(axis=0), reference.max(axis=0), atol=1e-6)
+    for p in parts:
+        assert p.faces.dtype == np.uint16 and p.faces.max() < len(p.vertices)
+        lengths = np.linalg.norm(p.normals.astype(float), axis=1)
+        unit = lengths > 0  # a few vertices of no triangle have no normal
+        assert np.allclose(lengths[unit], 127, atol=2) and np.mean(unit) > 0.99
+    with pytest.raises(InvalidInput, match="not a mesh"):
+        viewer.mesh_parts(__file__)
+
+
+def test_ur5_static_page_sends_each_mesh_once(tmp_path):
+    """40 configurations are transforms of one arm: each material of each mesh file is sent once,
+    as a binary mesh, and the page is a few MB (it was 10 MB of Collada text)."""
+    import umsgpack
+
+    from pinocal.model.robot import load_robot
+
+    robot = load_robot("ur5")
+    rng = np.random.default_rng(0)
+    qs = rng.uniform(-2, 2, (40, 6))
+    scene = viewer.CalibrationScene("ur5", {"nominal": robot, "identified": robot}, qs)
+    vis, recorder = viewer.recording_visualizer()
+    viewer.build_scene(vis, scene)
+    commands = [umsgpack.unpackb(c) for c in recorder.commands()]
+    arm = [c for c in commands if c["type"] == "set_object" and "/arm/joint" in c["path"]]
+    geometry = viewer.visual_model(robot)
+    expected = [viewer.mesh_parts(obj.meshPath) for obj in geometry.geometryObjects]
+    assert len(arm) == sum(len(p) for p in expected)
+    kinds = {g["type"] for c in arm for g in c["object"]["geometries"]}
+    assert kinds == {"BufferGeometry"}  # no Collada text for the viewer to merge
+    page = viewer.export_static(scene, tmp_path / "ur5.html")
+    size = page.stat().st_size
+    assert size < 4e6, size
+    one = viewer.CalibrationScene("ur5", scene.models, qs[:1])
+    single = viewer.export_static(one, tmp_path / "one.html").stat().st_size
+    assert (size - single) / 39 < 8e3  # per configuration: its transforms, a triad and frustum

@@ -23,6 +23,13 @@ The scene shows, in the robot base frame Σ0:
 A plan (``pinocal plan``'s plan.json) shows the arm stepping through the planned configurations,
 a triad (and frustum) at each, the tour joining them, and the target or tracker.
 
+The arm's mesh files are sent once each, as binary triangle meshes split per material
+(:func:`mesh_parts`), and the configurations are joint transforms of the one arm: a static page
+of 40 configurations of the UR5 is about 3 MB, of which 0.85 MB is meshcat's viewer script.
+Meshcat 0.3.2's bundled viewer would parse a Collada (``.dae``) file itself and, in its
+``merge_geometries``, drop the sub-meshes that carry a second material (the UR5's shoulder and
+wrist housings; meshcat-dev/meshcat PR #170); the file's text is also 4 times the size.
+
 A scene is built into any meshcat window. :class:`SceneRecorder` is a window that only records the
 commands, so a self-contained static page is written without starting a server; :func:`serve`
 starts Meshcat's server (on 127.0.0.1) for a live view. Meshcat is imported lazily.
@@ -30,8 +37,10 @@ starts Meshcat's server (on 127.0.0.1) for a live view. Meshcat is imported lazi
 
 from __future__ import annotations
 
+import functools
 import json
 import logging
+import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -485,6 +494,149 @@ def visual_model(robot: Robot) -> pin.GeometryModel:
     )
 
 
+#: Mesh files read with trimesh and sent as binary meshes, one per material.
+MESH_SUFFIXES = (".dae", ".stl", ".obj", ".ply", ".glb", ".gltf", ".off")
+
+
+@dataclass(frozen=True)
+class MeshPart:
+    """The triangles of one material of a mesh file, as they are sent to the viewer.
+
+    Attributes:
+        vertices: Vertex positions (V, 3), float32, in the file's units (placement and
+            ``meshScale`` are applied by the node's transform).
+        normals: Unit vertex normals (V, 3) × 127, int8 (a normalised attribute).
+        faces: Vertex indices (F, 3), uint16 when V < 65536, else uint32.
+        colour: Material colour 0xRRGGBB.
+        opacity: Material opacity in [0, 1].
+    """
+
+    vertices: np.ndarray
+    normals: np.ndarray
+    faces: np.ndarray
+    colour: int
+    opacity: float
+
+
+@functools.lru_cache(maxsize=128)
+def mesh_parts(path: str) -> tuple[MeshPart, ...]:
+    """The meshes of a file (Collada, STL, OBJ, ...), one :class:`MeshPart` per material.
+
+    The file's scene graph is flattened (each sub-mesh moved by its node's transform, as the
+    viewer's own loader and Pinocchio's do), then the sub-meshes of one colour are joined, so a
+    Collada file with a housing of a second material gives two parts and both are drawn.
+
+    Raises:
+        InvalidInput: trimesh cannot read the file or it holds no triangles.
+    """
+    import trimesh
+
+    try:
+        loaded: Any = trimesh.load(path, force="scene", process=False)
+    except Exception as exc:  # trimesh raises many kinds (ValueError, KeyError, XML errors)
+        raise InvalidInput(f"{path}: not a mesh trimesh can read ({exc})") from exc
+    groups: dict[tuple[int, float], list[Any]] = {}
+    for mesh in loaded.dump(concatenate=False):
+        if isinstance(mesh, trimesh.Trimesh) and len(mesh.faces):
+            groups.setdefault(_mesh_colour(mesh), []).append(mesh)
+    if not groups:
+        raise InvalidInput(f"{path}: no triangles to draw")
+    return tuple(_joined(meshes, *key) for key, meshes in groups.items())
+
+
+def _mesh_colour(mesh: Any) -> tuple[int, float]:
+    """(0xRRGGBB, opacity) of a trimesh mesh's material (its main colour for textures)."""
+    visual = mesh.visual
+    material = getattr(visual, "material", None)
+    try:
+        rgba = np.asarray(material.main_color if material is not None else visual.main_color)
+    except (AttributeError, ValueError):
+        rgba = np.array([230, 230, 230, 255])
+    r, g, b, a = (int(v) for v in np.asarray(rgba, dtype=float).ravel()[:4])
+    return (r << 16) | (g << 8) | b, round(a / 255, 3)
+
+
+def _joined(meshes: list[Any], colour: int, opacity: float) -> MeshPart:
+    vertices, normals, faces, offset = [], [], [], 0
+    for mesh in meshes:
+        vertices.append(np.asarray(mesh.vertices, dtype=np.float32))
+        normals.append(np.asarray(mesh.vertex_normals, dtype=float))
+        faces.append(np.asarray(mesh.faces, dtype=np.int64) + offset)
+        offset += len(mesh.vertices)
+    index = np.vstack(faces)
+    packed = MeshPart(
+        np.vstack(vertices),
+        np.round(np.clip(np.vstack(normals), -1, 1) * 127).astype(np.int8),
+        index.astype(np.uint16 if offset < 2**16 else np.uint32),
+        colour,
+        opacity,
+    )
+    for array in (packed.vertices, packed.normals, packed.faces):
+        array.setflags(write=False)  # shared through the cache
+    return packed
+
+
+#: msgpack extension codes and three.js array types of the viewer's typed arrays.
+_TYPED = {
+    np.dtype(np.int8): (0x11, "Int8Array"),
+    np.dtype(np.uint16): (0x14, "Uint16Array"),
+    np.dtype(np.uint32): (0x16, "Uint32Array"),
+    np.dtype(np.float32): (0x17, "Float32Array"),
+}
+
+
+class MeshPartGeometry:
+    """A :class:`MeshPart` as a three.js ``BufferGeometry`` for ``meshcat.geometry.Mesh``.
+
+    meshcat's own ``TriangularMeshGeometry`` sends no normals (a lit material needs them) and
+    only 32-bit arrays; this sends int8 normals and 16-bit indices, 15 + 6 bytes per vertex and
+    face where the Collada text takes about 80.
+    """
+
+    def __init__(self, part: MeshPart) -> None:
+        self.part = part
+        self.uuid = str(uuid.uuid1())
+
+    # The interface of meshcat.geometry.Geometry, whose module is imported only when drawing.
+    def intrinsic_transform(self) -> np.ndarray:
+        """The geometry's own pose in its object (none: the identity)."""
+        return np.eye(4)
+
+    def lower_in_object(self, object_data: dict) -> str:
+        """Add the geometry to a ``set_object`` command's data; its uuid."""
+        object_data.setdefault("geometries", []).append(self.lower(object_data))
+        return self.uuid
+
+    def lower(self, object_data: Any) -> dict:
+        """The geometry's entry of a meshcat ``set_object`` command."""
+        part = self.part
+        return {
+            "uuid": self.uuid,
+            "type": "BufferGeometry",
+            "data": {
+                "attributes": {
+                    "position": _typed_array(part.vertices, 3),
+                    "normal": _typed_array(part.normals, 3, normalized=True),
+                },
+                "index": _typed_array(part.faces, 1),
+            },
+        }
+
+
+def _typed_array(array: np.ndarray, item_size: int, normalized: bool = False) -> dict:
+    import umsgpack
+
+    code, name = _TYPED[array.dtype]
+    data = umsgpack.Ext(code, np.ascontiguousarray(array).tobytes())
+    return {"itemSize": item_size, "type": name, "array": data, "normalized": normalized}
+
+
+def has_mesh_file(obj: Any) -> bool:
+    """Whether a geometry object is drawn from a mesh file :func:`mesh_parts` reads."""
+    path = Path(obj.meshPath) if obj.meshPath else None
+    return path is not None and path.suffix.lower() in MESH_SUFFIXES and path.is_file()
+
+
 def joint_poses(robot: Robot, q: npt.ArrayLike) -> list[np.ndarray]:
     """Homogeneous poses oMi (4x4) [m] of joints 1..njoints-1 at q."""
     data = robot.model.createData()
@@ -599,10 +751,12 @@ def _draw_arm(vis: Any, animation: Any, scene: CalibrationScene, options: ViewOp
     loader = MeshcatVisualizer(robot.model, None, geometry)
     loader.viewer = vis
     for obj in geometry.geometryObjects:
-        loader.viewerVisualGroupName = f"joint{obj.parentJoint}"
-        loader.loadViewerGeometryObject(obj, pin.GeometryType.VISUAL)
+        node = vis[f"joint{obj.parentJoint}"][obj.name]
+        if not _draw_mesh_file(node, obj):  # primitives, and files trimesh cannot read
+            loader.viewerVisualGroupName = f"joint{obj.parentJoint}"
+            loader.loadViewerGeometryObject(obj, pin.GeometryType.VISUAL)
         T = applyScalingOnHomegeneousTransform(obj.placement.homogeneous, obj.meshScale)
-        vis[f"joint{obj.parentJoint}"][obj.name].set_transform(T)
+        node.set_transform(T)
     shown = shown_configuration(scene, options)
     for j, T in enumerate(joint_poses(robot, qs[shown]), start=1):
         vis[f"joint{j}"].set_transform(T)
@@ -614,6 +768,34 @@ def _draw_arm(vis: Any, animation: Any, scene: CalibrationScene, options: ViewOp
             frame["sensor"].set_transform(poses[k])
     _draw_sensor(vis["sensor"], scene, options, 0xFF7F0E, 0.1)
     vis["sensor"].set_transform(poses[shown])
+
+
+def _draw_mesh_file(node: Any, obj: Any) -> bool:
+    """Draw a geometry object's mesh file as one mesh per material under ``node``.
+
+    The URDF's own colour, when it gives one, paints every part. False (nothing drawn) when the
+    object has no mesh file :func:`mesh_parts` reads.
+    """
+    import meshcat.geometry as mg
+
+    if not has_mesh_file(obj):
+        return False
+    try:
+        parts = mesh_parts(str(obj.meshPath))
+    except InvalidInput as exc:
+        log.warning("%s: drawn by meshcat's own loader (%s)", obj.name, exc)
+        return False
+    for i, part in enumerate(parts):
+        colour, opacity = part.colour, part.opacity
+        if obj.overrideMaterial:
+            rgba = np.asarray(obj.meshColor, dtype=float)
+            colour = (int(255 * rgba[0]) << 16) | (int(255 * rgba[1]) << 8) | int(255 * rgba[2])
+            opacity = float(rgba[3])
+        material = mg.MeshPhongMaterial(
+            color=colour, opacity=opacity, transparent=opacity < 1, shininess=30
+        )
+        node[f"part{i}"].set_object(mg.Mesh(MeshPartGeometry(part), material))
+    return True
 
 
 def _draw_sensor(
