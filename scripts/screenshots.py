@@ -78,7 +78,7 @@ def readme_calibration(work: Path, robot: str, observation: str = "target-in-cam
     name = robot if observation == "target-in-camera" else f"{robot}-{observation}"
     data, folder = work / f"{name}.csv", work / f"{name}-cal"
     kind = ["--observation", observation]
-    kind += ["--markers", "3"] if observation == "point-in-tracker" else []
+    kind += ["--n-markers", "3"] if observation == "point-in-tracker" else []
     simulate = ["simulate", "--robot", robot, *kind, "--n-poses", "40", "--repetitions", "10"]
     simulate += ["--holdout", "20", "--seed", "1", "--force", "--out", str(data)]
     if pinocal(simulate) != 0:

@@ -60,7 +60,7 @@ def test_plan_markers_default_is_the_origin():
     from pinocal.cli import build_parser
 
     args = build_parser().parse_args(["plan", "--robot", "ur5", "--out", "x.csv"])
-    assert np.array_equal(args.markers, np.zeros((1, 3)))
+    assert np.array_equal(args.marker_positions, np.zeros((1, 3)))
 
 
 def test_calibrate_no_report_writes_no_report(tmp_path):

@@ -15,6 +15,14 @@ from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 
+from pinocal.cli.arguments import (
+    add_force,
+    add_out,
+    add_quiet,
+    add_seed,
+    check_outputs,
+    subcommands,
+)
 from pinocal.exceptions import PinocalError
 
 log = logging.getLogger("pinocal")
@@ -58,21 +66,26 @@ def _view(args: argparse.Namespace) -> int:
 
     from pinocal.report import viewer
 
+    if args.static is not None:
+        check_outputs([args.static], args.force)  # before the scene is built
     scene = viewer.load_scene(args.folder, args.case, args.solver)
     options = viewer.ViewOptions(error_scale=args.error_scale)
     if args.static is not None:
         path = viewer.export_static(scene, args.static, options)
-        print(f"wrote {path}")
+        if not args.quiet:
+            print(f"wrote {path}")
         return 0
     vis = viewer.serve(scene, options)
-    print(f"Meshcat view of {args.folder}: {vis.url()} (Ctrl-C to stop)", flush=True)
+    if not args.quiet:
+        print(f"Meshcat view of {args.folder}: {vis.url()} (Ctrl-C to stop)", flush=True)
     # A SIGTERM would otherwise leave meshcat's server running on its ports (STACK.md).
     signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))
     try:
         while True:
             time.sleep(1.0)
     except KeyboardInterrupt:
-        print(f"stopped the Meshcat view of {args.folder}", file=sys.stderr)
+        if not args.quiet:
+            print(f"stopped the Meshcat view of {args.folder}", file=sys.stderr)
         return 130  # the shell's code for Ctrl-C, as every other subcommand
     finally:
         viewer.stop(vis)
@@ -83,9 +96,12 @@ def _add_view_parser(sub: argparse._SubParsersAction) -> None:
     view.add_argument("folder", type=Path, help="folder with results.json or calibration.json")
     view.add_argument(
         "--static",
+        "--out",
+        dest="static",
         type=Path,
         metavar="FILE.html",
-        help="write a self-contained offline page instead of serving",
+        help="write a self-contained offline page to FILE.html instead of serving (--out is the "
+        "same option)",
     )
     view.add_argument("--case", help="demo case to show (default: the last)")
     view.add_argument("--solver", help="demo solver whose result is shown (default: lm)")
@@ -95,6 +111,8 @@ def _add_view_parser(sub: argparse._SubParsersAction) -> None:
         default=50.0,
         help="factor on the drawn position errors (default 50)",
     )
+    add_force(view)
+    add_quiet(view)
     view.set_defaults(run=_view)
 
 
@@ -131,10 +149,12 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action=_VersionAction)
     sub = parser.add_subparsers(dest="command", required=True)
     demo = sub.add_parser("demo", help="reproduce the paper on the embedded space arm")
-    demo.add_argument("--out", type=Path, default=Path("pinocal-demo"), help="output folder")
-    demo.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    demo.add_argument("--force", action="store_true", help="overwrite a non-empty output folder")
-    demo.add_argument("-q", "--quiet", action="store_true", help="print nothing, no progress bars")
+    add_out(
+        demo, "output folder (default pinocal-demo)", required=False, default=Path("pinocal-demo")
+    )
+    add_seed(demo, "the simulated errors, noise and configurations")
+    add_force(demo)
+    add_quiet(demo)
     demo.set_defaults(run=_demo)
     _add_view_parser(sub)
     from pinocal.cli import calibrate
@@ -169,11 +189,33 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI; returns the exit code."""
     _single_threaded_blas()
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args = parse_args(parser, argv)
     level = _log_level(args)
     logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
     with _logging_at(level):
+        for note in getattr(args, "_deprecated", ()):
+            log.warning("%s", note)
         return _run(args)
+
+
+def parse_args(parser: argparse.ArgumentParser, argv: Sequence[str] | None) -> argparse.Namespace:
+    """``parser.parse_args(argv)``, but an unknown option after the subcommand is reported with
+    that subcommand's usage.
+
+    argparse's subparsers collect the arguments they do not know and hand them back to the
+    top-level parser, whose ``parse_args`` then fails with its own usage (``pinocal [-h] ...``),
+    which does not show the options of the subcommand that was run.
+    """
+    args, extra = parser.parse_known_args(argv)
+    if extra:
+        given = list(sys.argv[1:] if argv is None else argv)
+        # The top level takes no option values, so the first bare word is the subcommand.
+        first = next((k for k, a in enumerate(given) if a == args.command), len(given))
+        before = set(given[:first])
+        if not any(a in before for a in extra):
+            subcommands(parser)[args.command].error(f"unrecognized arguments: {' '.join(extra)}")
+        parser.error(f"unrecognized arguments: {' '.join(extra)}")
+    return args
 
 
 def _run(args: argparse.Namespace) -> int:

@@ -1,10 +1,12 @@
-"""Argument types of the command line shared by the subcommands (no numpy until one is parsed)."""
+"""Argument types and options of the command line shared by the subcommands (no numpy until one
+is parsed): one spelling, one meaning and one help text of each common option."""
 
 from __future__ import annotations
 
 import argparse
-from collections.abc import Callable
-from typing import TYPE_CHECKING
+from collections.abc import Callable, Iterable, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     import numpy as np
@@ -38,3 +40,135 @@ def numbers(count: int | None, labels: str = "") -> Callable[[str], np.ndarray]:
 
 #: ``x,y,z,roll,pitch,yaw`` [m, rad].
 vector6 = numbers(6, "x,y,z,roll,pitch,yaw")
+
+
+# The options every subcommand spells and explains the same way (tests/test_cli_grammar.py,
+# scripts/cli_grammar.py). Each add_* helper is the only place its option is defined.
+FORCE_HELP = "overwrite existing output files (without it, nothing that exists is replaced)"
+QUIET_HELP = "print nothing but errors (no summary, no warnings, no progress bars)"
+SEED_HELP = "random seed (default 0)"
+ROBOT_HELP = "robot name: space_arm or an example-robot-data name (ur5, panda, ...)"
+URDF_HELP = "path of a URDF file"
+FRAME_HELP = (
+    "the measured frame: camera, flange or marker body (default: the robot's tool frame); "
+    "--camera-frame is an alias"
+)
+OFFSET_HELP = (
+    "nominal mount of the measured frame relative to --frame [m, rad, URDF rpy]; "
+    "--camera-offset is an alias"
+)
+#: What each error-model level calibrates, in the words of every ``--error-model`` help.
+LEVEL_WORDS = {
+    "frames": "measured-frame mount only",
+    "offsets": "+ joint zero offsets",
+    "dh": "+ D-H lengths and twists of each axis pair; the space arm: the paper's table",
+    "generic": "6-D error per joint placement",
+}
+
+
+def add_out(parser: argparse.ArgumentParser, what: str, **kwargs: object) -> None:
+    """``--out``: what the subcommand writes (a file or a folder, said in ``what``)."""
+    kwargs.setdefault("required", True)
+    parser.add_argument("--out", type=Path, help=what, **kwargs)  # type: ignore[arg-type]
+
+
+def add_force(parser: argparse.ArgumentParser) -> None:
+    """``--force``: the only way a writer replaces what exists."""
+    parser.add_argument("--force", action="store_true", help=FORCE_HELP)
+
+
+def add_quiet(parser: argparse.ArgumentParser) -> None:
+    """``-q/--quiet``: errors only (the log level is set from it in :func:`pinocal.cli.main`)."""
+    parser.add_argument("-q", "--quiet", action="store_true", help=QUIET_HELP)
+
+
+def add_seed(parser: argparse.ArgumentParser, uses: str = "") -> None:
+    """``--seed``: the one integer all randomness of the subcommand derives from."""
+    parser.add_argument(
+        "--seed", type=int, default=0, help=SEED_HELP + (f"; seeds {uses}" if uses else "")
+    )
+
+
+def add_robot_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--robot | --urdf`` (one required), ``--frame`` and ``--offset`` (dest ``camera_frame``,
+    ``camera_offset``), as :func:`pinocal.model.robot.load_robot` takes them."""
+    which = parser.add_mutually_exclusive_group(required=True)
+    which.add_argument("--robot", help=ROBOT_HELP)
+    which.add_argument("--urdf", type=Path, help=URDF_HELP)
+    parser.add_argument(
+        "--frame", "--camera-frame", dest="camera_frame", metavar="FRAME", help=FRAME_HELP
+    )
+    parser.add_argument(
+        "--offset",
+        "--camera-offset",
+        dest="camera_offset",
+        type=vector6,
+        metavar="X,Y,Z,R,P,Y",
+        help=OFFSET_HELP,
+    )
+
+
+def error_model_help(choices: Sequence[str], default: str) -> str:
+    """The ``--error-model`` help over ``choices``, each level in :data:`LEVEL_WORDS`."""
+    levels = ", ".join(
+        f"{c} ({LEVEL_WORDS[c]}{', default' if c == default else ''})" for c in choices
+    )
+    return f"how much to calibrate: {levels}"
+
+
+def add_error_model(
+    parser: argparse.ArgumentParser, choices: Sequence[str], default: str = "generic"
+) -> None:
+    """``--error-model`` over the levels ``choices`` (keys of :data:`LEVEL_WORDS`)."""
+    parser.add_argument(
+        "--error-model",
+        default=default,
+        choices=tuple(choices),
+        help=error_model_help(choices, default),
+    )
+
+
+class DeprecatedAlias(argparse.Action):
+    """A stored option whose old spellings still work but are noted (``args._deprecated``, logged
+    as a warning by :func:`pinocal.cli.main` once logging is set up, so ``--quiet`` hides it)."""
+
+    def __init__(
+        self, option_strings: Sequence[str], dest: str, old: Sequence[str] = (), **kwargs: Any
+    ) -> None:
+        super().__init__(option_strings, dest, **kwargs)
+        self.old = tuple(old)
+
+    def __call__(
+        self,
+        parser: argparse.ArgumentParser,
+        namespace: argparse.Namespace,
+        values: Any,
+        option_string: str | None = None,
+    ) -> None:
+        setattr(namespace, self.dest, values)
+        if option_string in self.old:
+            note = f"{option_string} is deprecated; use {self.option_strings[0]} (same meaning)"
+            namespace._deprecated = [*getattr(namespace, "_deprecated", []), note]
+
+
+def subcommands(parser: argparse.ArgumentParser) -> dict[str, argparse.ArgumentParser]:
+    """The subcommand parsers of ``parser`` by name (empty without subcommands)."""
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            return dict(action.choices)
+    return {}
+
+
+def check_outputs(files: Iterable[Path], force: bool) -> None:
+    """Refuse (before any work) to replace an existing output file without ``--force``.
+
+    Raises:
+        InvalidInput: Naming the first existing file.
+    """
+    from pinocal.exceptions import InvalidInput
+
+    for path in files:
+        if path.is_dir():
+            raise InvalidInput(f"{path}: is a folder; give a file name")
+        if path.exists() and not force:
+            raise InvalidInput(f"{path}: exists; use --force to overwrite")

@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from pinocal.cli.arguments import add_force, add_out, add_quiet, check_outputs
+
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register ``detect``."""
@@ -40,13 +42,25 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     det.add_argument(
         "--min-still", type=float, default=0.5, help="shortest still stretch [s] (default 0.5)"
     )
-    det.add_argument("--out", type=Path, required=True, help="pixels CSV to write")
-    det.add_argument("-q", "--quiet", action="store_true", help="print nothing")
+    add_out(det, "pixels CSV to write; <stem>_report.json and <stem>_sheet.png go beside it")
+    add_force(det)
+    add_quiet(det)
     det.set_defaults(run=run_detect)
+
+
+def output_paths(args: argparse.Namespace) -> list[Path]:
+    """Every file ``detect`` writes: the pixels CSV, its report and contact sheet (and a bag's
+    camera_info when no --intrinsics are given)."""
+    out = args.out
+    paths = [out, out.with_name(out.stem + "_report.json"), out.with_name(out.stem + "_sheet.png")]
+    if args.bag is not None and args.intrinsics is None:
+        paths.append(out.with_name(out.stem + "_camera_info.yaml"))
+    return paths
 
 
 def run_detect(args: argparse.Namespace) -> int:
     """Detect, write the outputs, print a one-line summary."""
+    check_outputs(output_paths(args), args.force)  # before the images are read
     from pinocal.exceptions import InvalidInput
     from pinocal.vision import detect as vision
     from pinocal.vision.intrinsics import read_intrinsics, write_intrinsics

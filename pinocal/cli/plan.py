@@ -7,7 +7,17 @@ import logging
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from pinocal.cli.arguments import numbers
+from pinocal.cli.arguments import (
+    DeprecatedAlias,
+    add_error_model,
+    add_force,
+    add_out,
+    add_quiet,
+    add_robot_arguments,
+    add_seed,
+    check_outputs,
+    numbers,
+)
 from pinocal.exceptions import InvalidInput
 
 if TYPE_CHECKING:  # numpy and pinocchio load when plan runs, not for --help
@@ -15,6 +25,8 @@ if TYPE_CHECKING:  # numpy and pinocchio load when plan runs, not for --help
 
 log = logging.getLogger("pinocal")
 KIND_CHOICES = ("target-in-camera", "tool-in-tracker", "point-in-tracker")
+#: The levels a plan can be made for (``auto`` needs data to choose: calibrate only).
+ERROR_MODELS = ("frames", "offsets", "dh", "generic")
 
 
 def markers(text: str) -> np.ndarray:
@@ -35,19 +47,8 @@ def floor(text: str) -> float | None:
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register ``plan``."""
     p = sub.add_parser("plan", help="plan the calibration configurations: safe and informative")
-    which = p.add_mutually_exclusive_group(required=True)
-    which.add_argument("--robot", help="robot name: space_arm or an example-robot-data name")
-    which.add_argument("--urdf", type=Path, help="path of a URDF file")
-    p.add_argument("--frame", "--camera-frame", dest="frame", help="measured frame (camera/tool)")
-    p.add_argument(
-        "--offset",
-        "--camera-offset",
-        dest="offset",
-        type=numbers(6),
-        metavar="X,Y,Z,R,P,Y",
-        help="nominal camera/tool mount relative to --frame [m, rad, URDF rpy]",
-    )
-    p.add_argument("--error-model", default="generic", choices=("generic", "dh"))
+    add_robot_arguments(p)
+    add_error_model(p, ERROR_MODELS)
     p.add_argument("--observation", default="target-in-camera", choices=KIND_CHOICES)
     p.add_argument(
         "--plate",
@@ -56,14 +57,19 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="target (or tracker) pose in the base [m, rad] (default: chosen automatically)",
     )
     p.add_argument(
+        "--marker-positions",
         "--markers",
+        dest="marker_positions",
+        action=DeprecatedAlias,
+        old=("--markers",),
         type=markers,
         default="0,0,0",  # a string default goes through type=markers: no numpy at import
         metavar="X,Y,Z;...",
-        help="point-in-tracker: marker positions in the measured frame [m] (default 0,0,0)",
+        help="point-in-tracker: marker positions in the measured frame [m] (default 0,0,0); "
+        "--markers is a deprecated alias",
     )
     p.add_argument("--n-poses", type=int, default=20, help="configurations to plan (default 20)")
-    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    add_seed(p, "the candidates, the fixed frame and the random set compared with")
     p.add_argument(
         "--criterion",
         default="pose",
@@ -86,20 +92,27 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--existing", type=Path, help="measurement or plan file to add to")
     p.add_argument("--noise-mm", type=float, default=0.8, help="sensor position noise [mm]")
     p.add_argument("--noise-deg", type=float, default=0.1, help="sensor angle noise [deg]")
-    p.add_argument("--out", type=Path, required=True, help="plan CSV; plan.json goes beside it")
+    add_out(p, "plan CSV to write; <stem>.json and the report <stem>.html go beside it")
     p.add_argument(
         "--error-curve",
         action="store_true",
         help="also plan 10, 15, 20, 30, 40 configurations and plot the predicted error against N "
         "for planned and random sets in plan.html (about 20 s)",
     )
-    p.add_argument("--force", action="store_true", help="overwrite existing files")
+    add_force(p)
+    add_quiet(p)
     p.set_defaults(run=run_plan)
 
 
 def json_path(out: Path) -> Path:
     """Where ``plan`` writes its record: ``<stem>.json`` beside the plan CSV."""
     return out.with_name(out.stem + ".json")
+
+
+def output_paths(out: Path, error_curve: bool = False) -> list[Path]:
+    """Every file ``plan --out OUT`` writes: the plan, its record, its report (and figure)."""
+    paths = [out, json_path(out), out.with_name(out.stem + ".html")]
+    return paths + ([out.with_name(out.stem + "_error_curve.png")] if error_curve else [])
 
 
 def _setup(args: argparse.Namespace, robot, rng: np.random.Generator):  # noqa: ANN001, ANN202
@@ -124,7 +137,7 @@ def _setup(args: argparse.Namespace, robot, rng: np.random.Generator):  # noqa: 
         max_range=float(high),
         max_tilt=np.deg2rad(args.max_tilt) if args.max_tilt is not None else defaults.max_tilt,
     )
-    return Setup(args.observation, oMt, view, markers=args.markers, floor=args.floor)
+    return Setup(args.observation, oMt, view, markers=args.marker_positions, floor=args.floor)
 
 
 def run_plan(args: argparse.Namespace) -> int:
@@ -139,12 +152,10 @@ def run_plan(args: argparse.Namespace) -> int:
     from pinocal.workflows.pipeline import make_error_model
 
     record_path = json_path(args.out)
-    for path in (args.out, record_path):
-        if path.exists() and not args.force:
-            raise InvalidInput(f"{path}: exists; use --force to overwrite")
+    check_outputs(output_paths(args.out, args.error_curve), args.force)
     if args.noise_mm <= 0 or args.noise_deg <= 0:
         raise InvalidInput("--noise-mm and --noise-deg must be > 0 to plan")
-    robot = load_robot(args.robot or args.urdf, args.frame, args.offset)
+    robot = load_robot(args.robot or args.urdf, args.camera_frame, args.camera_offset)
     model = make_error_model(robot, args.error_model)
     rng = np.random.default_rng(args.seed)
     setup = _setup(args, robot, rng)
@@ -162,7 +173,7 @@ def run_plan(args: argparse.Namespace) -> int:
     record.update(
         robot=robot.name,
         urdf=str(args.urdf) if args.urdf else None,
-        offset=None if args.offset is None else [float(v) for v in args.offset],
+        offset=None if args.camera_offset is None else [float(v) for v in args.camera_offset],
         measured_frame=robot.camera_frame,
         fixed_frame_pose=labelled_pose(setup.oMt),
         seed=args.seed,
@@ -175,9 +186,10 @@ def run_plan(args: argparse.Namespace) -> int:
     from pinocal.report.html import write_plan_report
 
     report = write_plan_report(args.out, record)
-    print(summary(record))
-    print(f"plan report: {report}")
-    print(f"wrote {len(plan.qs)} configurations to {args.out}; predictions in {record_path}")
+    if not args.quiet:
+        print(summary(record))
+        print(f"plan report: {report}")
+        print(f"wrote {len(plan.qs)} configurations to {args.out}; predictions in {record_path}")
     return 0
 
 

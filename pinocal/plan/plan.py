@@ -273,6 +273,11 @@ def plan_calibration(
     if existing is not None and len(existing):
         sample = np.vstack([sample, existing])
     ident = identifiable(error_model, setup.observation, sample, nuisance, noise)
+    if not ident.free:
+        raise InvalidInput(
+            f"nothing to plan: no parameter of this error model is identifiable from "
+            f"{setup.observation} measurements; use a larger --error-model level"
+        )
     blocks = information_blocks(error_model, setup.observation, pool, nuisance, noise, ident.free)
     reference = _reference(candidates, n, criterion)
     W_held_out = criteria.reference_weight(blocks.E[reference])

@@ -37,7 +37,7 @@ def default_tracker(robot: Robot, rng: np.random.Generator, samples: int = 2000)
 def random_markers(n: int, rng: np.random.Generator, radius: float = 0.08) -> np.ndarray:
     """n marker positions in the measured frame, uniform in a cube of half-width radius [m]."""
     if n < 1:
-        raise InvalidInput(f"--markers must be at least 1, got {n}")
+        raise InvalidInput(f"--n-markers must be at least 1, got {n}")
     return rng.uniform(-radius, radius, (n, 3))
 
 

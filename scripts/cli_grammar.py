@@ -1,0 +1,143 @@
+"""The grammar of pinocal's command line, read from the parsers themselves: one row per subcommand.
+
+Columns: ``--out`` (what it writes), ``--force``, ``--quiet``, ``--seed``, ``--robot/--urdf``,
+``--frame/--offset``, ``--error-model`` (its levels), and which usage a wrong flag prints. "shared"
+means the option is defined by its one helper in ``pinocal.cli.arguments`` (same spelling, same
+help); "n/a" says why the option has no meaning there. The usage column runs
+``pinocal <sub> <its required arguments> --no-such-flag`` and reports whose usage came out.
+
+    python scripts/cli_grammar.py
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import io
+
+from pinocal.cli import arguments as shared
+from pinocal.cli import build_parser, main
+
+#: Why an option is absent where it is (a missing option without a reason is a defect).
+NOT_APPLICABLE = {
+    ("demo", "--robot"): "n/a: the paper's space arm",
+    ("demo", "--error-model"): "n/a: the paper's two cases",
+    ("view", "--seed"): "n/a: nothing random",
+    ("view", "--robot"): "n/a: read from the folder",
+    ("view", "--error-model"): "n/a: read from the folder",
+    ("detect", "--seed"): "n/a: nothing random",
+    ("detect", "--robot"): "n/a: joints file or bag",
+    ("detect", "--error-model"): "n/a: no model fitted",
+    ("compensate", "--seed"): "n/a: nothing random",
+    ("compensate", "--error-model"): "n/a: read from the calibration",
+}
+NOT_APPLICABLE.update({(name, "--frame"): why for (name, flag), why in NOT_APPLICABLE.items()
+                       if flag == "--robot"})  # fmt: skip
+COLUMNS = ("--out", "--force", "--quiet", "--seed", "--robot", "--frame", "--error-model")
+HEADERS = (
+    "--out",
+    "--force",
+    "--quiet",
+    "--seed",
+    "--robot/--urdf",
+    "--frame/--offset",
+    "--error-model",
+    "bad flag prints",
+)
+
+
+def option(parser: argparse.ArgumentParser, flag: str) -> argparse.Action | None:
+    """The action of ``flag`` in ``parser`` (None if absent)."""
+    return parser._option_string_actions.get(flag)
+
+
+def _out(action: argparse.Action) -> str:
+    what = action.help or ""
+    kind = "folder" if "folder" in what.split(";")[0] else "file"
+    flags = "/".join(action.option_strings)
+    when = "required" if action.required else "optional"
+    when += f", default {action.default}" if action.default is not None else ""
+    return f"{kind} ({when}; {flags})" if flags != "--out" else f"{kind} ({when})"
+
+
+def cell(name: str, parser: argparse.ArgumentParser, flag: str) -> str:
+    """One table cell: how ``flag`` is defined in subcommand ``name``."""
+    action = option(parser, flag)
+    if action is None:
+        return NOT_APPLICABLE.get((name, flag), "MISSING")
+    if flag == "--out":
+        return _out(action)
+    if flag == "--force":
+        return "shared" if action.help == shared.FORCE_HELP else "DIFFERENT"
+    if flag == "--quiet":
+        same = action.help == shared.QUIET_HELP and "-q" in action.option_strings
+        return "shared (-q)" if same else "DIFFERENT"
+    if flag == "--seed":
+        same = (action.help or "").startswith(shared.SEED_HELP) and action.default == 0
+        return "shared (0)" if same else "DIFFERENT"
+    if flag == "--robot":
+        urdf = option(parser, "--urdf")
+        same = action.help == shared.ROBOT_HELP and urdf is not None
+        return "shared" if same and urdf.help == shared.URDF_HELP else "DIFFERENT"
+    if flag == "--frame":
+        offset = option(parser, "--offset")
+        same = action.help == shared.FRAME_HELP and offset is not None
+        return "shared" if same and offset.help == shared.OFFSET_HELP else "DIFFERENT"
+    levels = [c for c in action.choices or () if c != "auto"]
+    described = all(f"{c} ({shared.LEVEL_WORDS[c]}" in (action.help or "") for c in levels)
+    extra = "+auto" if "auto" in (action.choices or ()) else ""
+    return f"{len(levels)} levels{extra}" if described else "DIFFERENT"
+
+
+def required_argv(parser: argparse.ArgumentParser) -> list[str]:
+    """Placeholder values of ``parser``'s required arguments (enough to get past them)."""
+    argv: list[str] = []
+    grouped = {a for g in parser._mutually_exclusive_groups for a in g._group_actions}
+    for group in parser._mutually_exclusive_groups:
+        if group.required:
+            argv += _placeholder(group._group_actions[0])
+    for action in parser._actions:
+        if action not in grouped and (action.required or not action.option_strings):
+            argv += _placeholder(action)
+    return argv
+
+
+def _placeholder(action: argparse.Action) -> list[str]:
+    value = "1" if action.type is int else "x"
+    return [value] if not action.option_strings else [action.option_strings[0], value]
+
+
+def bad_flag_usage(name: str, parser: argparse.ArgumentParser) -> str:
+    """``usage: pinocal <name>`` if a wrong flag prints the subcommand's usage, else what came."""
+    err = io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.suppress(SystemExit):
+        main([name, *required_argv(parser), "--no-such-flag"])
+    lines = err.getvalue().splitlines()
+    usage = " ".join(lines[0].split()[:3]) if lines else "(nothing)"
+    ok = "unrecognized arguments: --no-such-flag" in err.getvalue()
+    return usage if ok else f"{usage} (other error)"
+
+
+def rows() -> list[list[str]]:
+    """The table: one row per subcommand, in the order ``pinocal --help`` lists them."""
+    table = []
+    for name, parser in shared.subcommands(build_parser()).items():
+        cells = [cell(name, parser, flag) for flag in COLUMNS]
+        table.append([name, *cells, bad_flag_usage(name, parser)])
+    return table
+
+
+def markdown(table: list[list[str]]) -> str:
+    """The table as Markdown."""
+    header = ["subcommand", *HEADERS]
+    widths = [max(len(r[k]) for r in [header, *table]) for k in range(len(header))]
+
+    def line(row: list[str]) -> str:
+        return "| " + " | ".join(c.ljust(w) for c, w in zip(row, widths, strict=True)) + " |"
+
+    rule = "|" + "|".join("-" * (w + 2) for w in widths) + "|"
+    return "\n".join([line(header), rule, *(line(r) for r in table)])
+
+
+if __name__ == "__main__":
+    print(markdown(rows()))
