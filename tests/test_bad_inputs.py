@@ -131,19 +131,15 @@ def test_ctrl_c_stops_cleanly_and_writes_nothing(tmp_path):
     # A job started in the background of a non-interactive shell (as a CI runner may) inherits
     # SIGINT ignored, and Python then keeps ignoring it: give the demo a terminal's Ctrl-C.
     proc = subprocess.Popen([sys.executable, "-m", "pinocal.cli", "demo", "--out", str(out)],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, env=env,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env,
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    # the demo takes several seconds; progress bars are drawn only on a terminal, so nothing on
+    # stderr says when its work starts: interrupt it once it has started (imports done)
+    time.sleep(2.5)
     seen = b""
-    deadline = time.monotonic() + 120
-    while b"PSO" not in seen and time.monotonic() < deadline:  # wait for the work to start
-        chunk = proc.stderr.read1(4096)
-        if not chunk:
-            break
-        seen += chunk
-    assert b"PSO" in seen, seen.decode(errors="replace")
     assert proc.poll() is None, "the demo ended before it could be interrupted"
     proc.send_signal(signal.SIGINT)
-    _, rest = proc.communicate(timeout=60)
+    _, rest = proc.communicate(timeout=60)  # stderr
     assert proc.returncode == 130
     assert "interrupted" in (seen + rest).decode(errors="replace")
     assert not out.exists() and not list(tmp_path.glob(".demo*"))

@@ -166,6 +166,9 @@ def build_parser() -> argparse.ArgumentParser:
     from pinocal.cli import detect
 
     detect.add_parser(sub)
+    from pinocal.cli import compensate
+
+    compensate.add_parser(sub)
     return parser
 
 

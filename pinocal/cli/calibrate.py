@@ -558,6 +558,12 @@ def run_calibrate(args: argparse.Namespace) -> int:
     check_output_dir(args.out, args.force)  # fail before the work, not after
     robust = RobustOptions(args.robust, args.robust_threshold)
     lap("read")
+    if args.error_model == "auto":  # the data must identify what the arm allows, first
+        from pinocal.workflows.pipeline import check_configurations
+
+        check_configurations(
+            robot, measurements, kind, args.formulation, np.random.default_rng(args.seed)
+        )
     source, noise = noise_source(args, measurements), _noise(args)
     if source == "estimated":  # once, for the model selection too (the fit refines it)
         from pinocal.workflows.pipeline import estimate_noise
@@ -644,6 +650,12 @@ def run_calibrate(args: argparse.Namespace) -> int:
             record.update(
                 corrected_urdf=urdf_name, corrected_camera_frame=camera, corrected_frame=camera
             )
+            from pinocal.model.ur_kinematics import ur_kinematics_yaml
+
+            ur_yaml = ur_kinematics_yaml(cal.calibrated, robot)
+            if ur_yaml is not None:  # what ROS ur_description reads (kinematics_params)
+                write_text_atomic(staging / f"{robot.name}_kinematics.yaml", ur_yaml)
+                record["ur_kinematics"] = f"{robot.name}_kinematics.yaml"
         lap("urdf")
         if kind == "pixels" and getattr(args, "estimate_intrinsics", False):
             from pinocal.vision.intrinsics import write_intrinsics
@@ -785,6 +797,14 @@ def _goodness_lines(record: dict) -> list[str]:
     """The goodness of fit and the down-weighted measurements, for the summary."""
     lines = []
     g = record.get("goodness_of_fit")
+    noise = record.get("noise") or {}
+    if g and noise.get("source") == "estimated":
+        lines.append(
+            f"noise: {_noise_words(noise, '.3g')}, estimated from the fit's residual "
+            f"({noise.get('n_rows')} rows; no --noise-* given and no repeated measurements): "
+            "the standard errors use it"
+        )
+        g = None  # the chi-square test of a noise the residual gave says nothing
     if g and g["dof"] > 0 and g["residual_scale"] == g["residual_scale"]:  # not NaN
         noise = _noise_words(g["assumed_noise"], "g")
         text = (

@@ -514,6 +514,20 @@ def estimate_noise(
     return fit_noise(full.with_free(free), robust, noise, LMOptions())
 
 
+def check_configurations(
+    robot: Robot,
+    measurements: Measurements | PointMeasurements,
+    observation: str,
+    formulation: str,
+    rng: np.random.Generator,
+) -> None:
+    """Raise NotIdentifiable if the configurations identify less of the generic model than the
+    arm allows (before a model is chosen: the message then names the arm's parameters)."""
+    model = GenericErrorModel(robot)
+    full = Problem(model, measurements, formulation, None, None, None, observation)
+    check_identifiable(full, analyse(consistent_problem(full)), rng)
+
+
 START_METHODS = ("hand-eye", "nominal")
 
 

@@ -1,0 +1,60 @@
+"""``pinocal compensate``: joint targets in, commands that reach them under gravity out (CSV).
+
+The arm twists under gravity by ``c ⊙ τ_g(q)`` (the ``compliance`` block of calibration.json,
+:mod:`pinocal.compliance`); the commands are the targets minus that deflection, so the arm reaches
+the configuration the (corrected) geometric model was asked for. Give the robot as to ``pinocal
+calibrate`` (its torques are the ones the fit used).
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from pinocal.cli.arguments import add_force, add_out, add_quiet, add_robot_arguments, check_outputs
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Register ``compensate``."""
+    p = sub.add_parser(
+        "compensate",
+        help="compensate joint commands for the calibrated joint compliance under gravity",
+        description="Read joint targets (CSV: a header with the robot's joint names [rad or m]; "
+        "other columns are copied), write the commands that reach them once the joints twist "
+        "under gravity as the calibration's compliance block says.",
+    )
+    add_robot_arguments(p)
+    p.add_argument(
+        "--calibration",
+        type=Path,
+        required=True,
+        help="calibration.json with a compliance block (or a file with the block alone)",
+    )
+    p.add_argument("--in", dest="input", type=Path, required=True, help="joint targets (CSV)")
+    add_out(p, "compensated commands (CSV, the input's columns)")
+    add_force(p)
+    add_quiet(p)
+    p.set_defaults(run=run_compensate)
+
+
+def run_compensate(args: argparse.Namespace) -> int:
+    """Compensate, write the CSV, print a one-line summary."""
+    import numpy as np
+
+    from pinocal.compliance import compensate_table, load_compliance
+    from pinocal.io import read_text_file, write_text_atomic
+    from pinocal.model.robot import load_robot
+
+    check_outputs([args.out], args.force)
+    robot = load_robot(args.robot or args.urdf, args.camera_frame, args.camera_offset)
+    compliance = load_compliance(args.calibration)
+    text = read_text_file(args.input, "joints file")
+    out, corrections = compensate_table(text, robot, compliance, str(args.input))
+    write_text_atomic(args.out, out)
+    if not args.quiet:
+        k, j = np.unravel_index(int(np.argmax(np.abs(corrections))), corrections.shape)
+        print(
+            f"compensated {len(corrections)} configurations; largest correction "
+            f"{corrections[k, j]:.3g} ({robot.joint_names[j]}, row {k + 1}); wrote {args.out}"
+        )
+    return 0
