@@ -82,8 +82,8 @@ def test_pixels_need_a_target_and_intrinsics(tmp_path, capsys):
     assert "needs --target and --intrinsics" in capsys.readouterr().err
 
 
-def test_rendered_images_detected_and_calibrated(tmp_path, camera):
-    """simulate --images -> detect -> calibrate: the image chain end to end."""
+def test_rendered_images_detected_and_calibrated(tmp_path, camera, capsys):
+    """simulate --images -> detect -> calibrate: the image chain end to end, every image found."""
     data, images = tmp_path / "px.csv", tmp_path / "images"
     kind = ["--robot", "ur5", "--observation", "pixels", *camera]
     assert (
@@ -94,11 +94,11 @@ def test_rendered_images_detected_and_calibrated(tmp_path, camera):
                 "--sigma-px",
                 "0",
                 "--n-poses",
-                "12",
+                "8",
                 "--repetitions",
-                "1",
+                "2",
                 "--seed",
-                "5",
+                "6",
                 "--images",
                 str(images),
                 "--out",
@@ -123,6 +123,11 @@ def test_rendered_images_detected_and_calibrated(tmp_path, camera):
         )
         == 0
     )
+    printed = capsys.readouterr().out
+    assert "rendered 8 x 2 images (16 files)" in printed and "wrote 8 x 2 measurements" in printed
+    assert "detected the target in 16 of 16 images" in printed  # whole boards only
+    rows = detected.read_text().splitlines()[1:]
+    assert len(rows) == 8 * 2 * 54  # two shots of each configuration, rows sharing its pose id
     out = tmp_path / "out"
     assert (
         main(

@@ -9,9 +9,12 @@ reads, so that the whole image -> detection -> calibration chain can be run).
 from __future__ import annotations
 
 import argparse
+import logging
 from pathlib import Path
 
 from pinocal.exceptions import InvalidInput
+
+log = logging.getLogger(__name__)
 
 
 def add_arguments(parser: argparse.ArgumentParser, simulate: bool) -> None:
@@ -29,15 +32,38 @@ def add_arguments(parser: argparse.ArgumentParser, simulate: bool) -> None:
         "--sigma-px",
         type=float,
         default=0.5 if simulate else None,
-        help="pixels: detection noise per image coordinate [px]"
-        + " (default 0.5)",
+        help="pixels: detection noise per image coordinate [px]" + " (default 0.5)",
     )
     if simulate:
         parser.add_argument(
             "--images",
             type=Path,
             metavar="DIR",
-            help="pixels: also render the camera's images of the target into DIR, with joints.csv",
+            help="pixels: also render the camera's images of the target into DIR, with joints.csv "
+            "(--repetitions shots per configuration, rows sharing its pose id)",
+        )
+        parser.add_argument(
+            "--margin-px",
+            type=float,
+            default=20.0,
+            metavar="PX",
+            help="pixels: only configurations whose whole board (white border included) is at "
+            "least PX inside the image (default 20)",
+        )
+        parser.add_argument(
+            "--min-corner-angle",
+            type=float,
+            default=40.0,
+            metavar="DEG",
+            help="pixels: only configurations that see the board's squares with corners of at "
+            "least DEG (not too obliquely for the detector; default 40)",
+        )
+        parser.add_argument(
+            "--all-views",
+            action="store_true",
+            help="pixels: keep every configuration that sees the target, ignoring --margin-px and "
+            "--min-corner-angle (the points in view are simulated; 'pinocal detect' fails on "
+            "images of boards partly outside the image or seen too obliquely)",
         )
     else:
         parser.add_argument(
@@ -79,8 +105,11 @@ def read(path: Path, robot, args: argparse.Namespace):  # noqa: ANN001, ANN201
     return measurements
 
 
-def simulate(args, true_robot, robot, plate, rng, qs, holdout_qs, holdout: Path) -> dict:  # noqa: ANN001
+def simulate(args, true_robot, robot, plate, rng, planned, holdout: Path) -> dict:  # noqa: ANN001
     """Write simulated detections (and images); returns the truth file's extra entries.
+
+    The calibration and held-out files both hold ``--repetitions`` noisy detections (``--sigma-px``
+    each) of every target point in view, as rows sharing the pose id.
 
     Args:
         args: The simulate arguments.
@@ -88,35 +117,92 @@ def simulate(args, true_robot, robot, plate, rng, qs, holdout_qs, holdout: Path)
         robot: The nominal robot (column names).
         plate: Where the target's centre is (``plate.oMc``).
         rng: Random generator.
-        qs: Calibration configurations, shape (N, nq).
-        holdout_qs: Held-out configurations (None without --holdout).
-        holdout: Path of the held-out file.
+        planned: Configurations of a plan, shape (N, nq) (None: ``--n-poses`` sampled ones).
+        holdout: Path of the held-out file (written with ``--holdout N``).
     """
+    import pinocchio as pin
+
     from pinocal.io import write_text_atomic
+    from pinocal.model.robot import camera_pose
+    from pinocal.simulation.camera import sample_calibration_configurations
     from pinocal.vision.pixelfile import measurements_csv
-    from pinocal.vision.simulate import centred, simulate_pixels
+    from pinocal.vision.simulate import centred, exact_pixels, noisy_detections
 
     target, intrinsics = _camera(args)
     oMt = centred(target, plate.oMc)
     noise = sigma_px(args)
-    m = simulate_pixels(true_robot, oMt, target, intrinsics, qs, rng, noise)
-    write_text_atomic(args.out, measurements_csv(m, robot))
-    if holdout_qs is not None:
-        held = simulate_pixels(true_robot, oMt, target, intrinsics, holdout_qs, rng, 0.0)
-        write_text_atomic(holdout, measurements_csv(held, robot))
-    if args.images is not None:
-        render_images(args.images, true_robot, robot, oMt, target, intrinsics, qs, rng)
-    import pinocchio as pin
+    accept = _board_test(args, target, intrinsics, oMt)
 
+    def sample(n: int):  # noqa: ANN202
+        return sample_calibration_configurations(true_robot, plate, n, rng, accept=accept)
+
+    qs = sample(args.n_poses) if planned is None else planned
+    if planned is not None and accept is not None:
+        data = true_robot.model.createData()
+        cut = sum(not accept(camera_pose(true_robot, data, q)) for q in planned)
+        if cut:
+            log.warning("%d of %d planned configurations: board not wholly in view", cut, len(qs))
+    held_qs = sample(args.holdout) if args.holdout else None
+    for path, configurations in ((args.out, qs), (holdout, held_qs)):
+        if configurations is not None:
+            exact = exact_pixels(true_robot, oMt, target, intrinsics, configurations)
+            uvs = noisy_detections(exact.uv, rng, noise, args.repetitions)
+            write_text_atomic(path, measurements_csv(exact, robot, uvs))
+    if args.images is not None:
+        n = render_images(
+            args.images, true_robot, robot, oMt, target, intrinsics, qs, rng, args.repetitions
+        )
+        print(
+            f"rendered {len(qs)} x {args.repetitions} images ({n} files) and joints.csv "
+            f"into {args.images}"
+        )
     xyzquat = pin.SE3ToXYZQUAT(oMt)
     return {
         "target_pose": {"xyz": xyzquat[:3].tolist(), "quat_xyzw": xyzquat[3:].tolist()},
         "sigma_px": noise,
+        "views": "all"
+        if args.all_views
+        else {"margin_px": args.margin_px, "min_corner_angle_deg": args.min_corner_angle},
     }
 
 
-def render_images(folder: Path, true_robot, robot, oMt, target, intrinsics, qs, rng) -> None:  # noqa: ANN001
-    """One PNG per configuration and ``joints.csv`` (``image, pose, <joints>``) in ``folder``."""
+def _board_test(args, target, intrinsics, oMt):  # noqa: ANN001, ANN202
+    """The test of a camera pose oMc that keeps detectable boards only (None with --all-views)."""
+    from pinocal.vision.simulate import detectable_view
+
+    if args.all_views:
+        return None
+    if args.margin_px < 0:
+        raise InvalidInput(f"--margin-px must be >= 0, got {args.margin_px}")
+    if not 0 <= args.min_corner_angle < 90:
+        raise InvalidInput(f"--min-corner-angle must be in [0, 90), got {args.min_corner_angle}")
+    if intrinsics.width <= 0 or intrinsics.height <= 0:
+        raise InvalidInput(
+            f"{args.intrinsics}: no image size (image_width, image_height) to keep the board "
+            "inside the image; add it, or pass --all-views"
+        )
+    return detectable_view(target, intrinsics, oMt, args.margin_px, args.min_corner_angle)
+
+
+def render_images(
+    folder: Path,
+    true_robot,  # noqa: ANN001
+    robot,  # noqa: ANN001
+    oMt,  # noqa: ANN001
+    target,  # noqa: ANN001
+    intrinsics,  # noqa: ANN001
+    qs,  # noqa: ANN001
+    rng,  # noqa: ANN001
+    shots: int = 1,
+) -> int:
+    """``shots`` PNGs per configuration and ``joints.csv`` (``image, pose, <joints>``) in folder.
+
+    The shots of one configuration share its pose id (a still camera taking several images: the
+    same scene, independent sensor noise), so the detections are averaged as repetitions.
+
+    Returns:
+        The number of images written.
+    """
     import csv
     import io
 
@@ -124,7 +210,7 @@ def render_images(folder: Path, true_robot, robot, oMt, target, intrinsics, qs, 
 
     from pinocal.io import write_bytes_atomic, write_text_atomic
     from pinocal.model.robot import angles_from_configuration, camera_pose
-    from pinocal.vision.render import render, texture
+    from pinocal.vision.render import render_shots, texture
 
     folder.mkdir(parents=True, exist_ok=True)
     board = texture(target)
@@ -132,13 +218,16 @@ def render_images(folder: Path, true_robot, robot, oMt, target, intrinsics, qs, 
     buffer = io.StringIO()
     writer = csv.writer(buffer, lineterminator="\n")
     writer.writerow(["image", "pose", *robot.joint_names])
+    count = 0
     for k, (q, angles) in enumerate(zip(qs, angles_from_configuration(robot, qs), strict=True)):
         cMt = camera_pose(true_robot, data, q).actInv(oMt)
-        image = render(target, intrinsics, cMt, rng, board=board)
-        name = f"image_{k:04d}.png"
-        ok, png = cv2.imencode(".png", image)
-        if not ok:
-            raise InvalidInput(f"cannot encode image {name}")
-        write_bytes_atomic(folder / name, png.tobytes())
-        writer.writerow([name, k, *(repr(float(v)) for v in angles)])
+        for s, image in enumerate(render_shots(target, intrinsics, cMt, rng, shots, board=board)):
+            name = f"image_{k:04d}.png" if shots == 1 else f"image_{k:04d}_{s:02d}.png"
+            ok, png = cv2.imencode(".png", image)
+            if not ok:
+                raise InvalidInput(f"cannot encode image {name}")
+            write_bytes_atomic(folder / name, png.tobytes())
+            writer.writerow([name, k, *(repr(float(v)) for v in angles)])
+            count += 1
     write_text_atomic(folder / "joints.csv", buffer.getvalue())
+    return count

@@ -207,7 +207,7 @@ def downweighted_rows(
         if units[r] <= threshold:
             break
         configurations = tuple(int(ids[k]) for k in pairs[r])
-        why = _why(errors[r])
+        why = _why(errors[r], problem.kind.length_unit)
         out.append(Downweighted(configurations, float(units[r]), float(weights[r]), why))
     return tuple(out)
 
@@ -231,8 +231,15 @@ def _row_pairs(problem: Problem) -> list[tuple[int, ...]]:
     return [(int(k),) for k in problem.kind.row_configurations()]
 
 
-def _why(error: np.ndarray) -> str:
-    """What a gross residual row looks like: a flip, or a position and angle off."""
+def _why(error: np.ndarray, unit: str = "m") -> str:
+    """What a gross residual row looks like: a flip, or a position and angle off.
+
+    ``unit`` is the kind's length unit: ``m``, or ``px`` for an image point (u, v).
+    """
+    if unit == "px":
+        return (
+            f"{float(np.linalg.norm(error)):.3g} px from the model (a wrong detection or point id?)"
+        )
     position_mm = 1e3 * float(np.linalg.norm(error[:3]))
     if len(error) != 6:
         return f"{position_mm:.3g} mm from the model (a wrong or swapped marker id?)"

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -115,8 +116,19 @@ def sample_calibration_configurations(
     rng: np.random.Generator,
     visibility: Visibility = Visibility(),
     max_tries: int = 2_000_000,
+    accept: Callable[[pin.SE3], bool] | None = None,
 ) -> np.ndarray:
     """n random configurations from which the camera sees the plate, shape (n, nq).
+
+    Args:
+        robot: The robot whose camera looks.
+        plate: The plate it must see.
+        n: How many configurations.
+        rng: Random generator.
+        visibility: Distance and angle limits.
+        max_tries: Configurations drawn at most.
+        accept: A further test of the camera pose oMc [m] (e.g. the whole target inside the
+            image, :func:`pinocal.vision.simulate.board_in_image`).
 
     Raises:
         InvalidInput: If fewer than n were found in ``max_tries`` samples.
@@ -125,8 +137,11 @@ def sample_calibration_configurations(
     found: list[np.ndarray] = []
     for _ in range(max_tries):
         q = random_configuration(robot, rng)
-        if sees_plate(camera_pose(robot, data, q), plate, visibility) and far_from_singular(
-            robot, data, q, visibility.min_singular_value
+        oMc = camera_pose(robot, data, q)
+        if (
+            sees_plate(oMc, plate, visibility)
+            and far_from_singular(robot, data, q, visibility.min_singular_value)
+            and (accept is None or accept(oMc))
         ):
             found.append(q)
             if len(found) == n:

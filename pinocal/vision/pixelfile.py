@@ -212,14 +212,33 @@ def format_pixels(
     return buffer.getvalue()
 
 
-def measurements_csv(m: PixelMeasurements, robot: Robot) -> str:
-    """CSV text of pixel measurements (one row per entry, repetitions already averaged)."""
+def measurements_csv(
+    m: PixelMeasurements, robot: Robot, detections: npt.ArrayLike | None = None
+) -> str:
+    """CSV text of pixel measurements.
+
+    Args:
+        m: The measurements (one row per entry, repetitions already averaged).
+        robot: The robot (joint columns).
+        detections: Instead of ``m.uv``, R detections of every entry, shape (R, M, 2) [px]:
+            written as R rows sharing the entry's pose and point, which :func:`parse_pixels`
+            averages back (R per configuration, one after the other).
+    """
+    uvs = m.uv[None] if detections is None else np.asarray(detections, dtype=float)
+    if uvs.ndim != 3 or uvs.shape[1:] != m.uv.shape:
+        raise InvalidInput(f"detections: expected shape (R, {len(m.uv)}, 2), got {uvs.shape}")
     joints = angles_from_configuration(robot, m.qs)
-    detections = []
+    rows, configs, out = [], [], []
     for k in range(len(m)):
-        rows = np.flatnonzero(m.config == k)
-        detections.append(([m.target.ids[i] for i in m.point[rows]], m.uv[rows]))
-    return format_pixels(joints, detections, robot.joint_names)
+        entries = np.flatnonzero(m.config == k)
+        ids = [m.target.ids[i] for i in m.point[entries]]
+        for uv in uvs:
+            rows.append(joints[k])
+            configs.append(k)
+            out.append((ids, uv[entries]))
+    return format_pixels(
+        np.array(rows).reshape(-1, joints.shape[1]), out, robot.joint_names, configs
+    )
 
 
 def write_pixels(path: str | Path, m: PixelMeasurements, robot: Robot) -> Path:

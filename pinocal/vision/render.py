@@ -83,6 +83,22 @@ def texture(target: Target, ppm: float = 4000.0) -> Texture:
     )
 
 
+def outline(board: Texture, per_side: int = 16) -> np.ndarray:
+    """Points along the edge of the drawn board (its white border included), (4 per_side, 3) [m].
+
+    In the target frame, z = 0; the edges are sampled because the lens bends their images.
+    """
+    h, w = board.image.shape
+    x0, x1 = board.x0, board.x0 + w / board.ppm
+    y0, y1 = board.y1 - h / board.ppm, board.y1
+    t = np.arange(per_side) / per_side
+    xs = np.concatenate([x0 + t * (x1 - x0), np.full(per_side, x1), x1 - t * (x1 - x0),
+                         np.full(per_side, x0)])  # fmt: skip
+    ys = np.concatenate([np.full(per_side, y0), y0 + t * (y1 - y0), np.full(per_side, y1),
+                         y1 - t * (y1 - y0)])  # fmt: skip
+    return np.stack([xs, ys, np.zeros_like(xs)], axis=1)
+
+
 def _blank(x0: float, x1: float, y0: float, y1: float, ppm: float) -> np.ndarray:
     return np.full((int(np.ceil((y1 - y0) * ppm)), int(np.ceil((x1 - x0) * ppm))), 255, np.uint8)
 
@@ -137,6 +153,52 @@ def render(
     Returns:
         Grey image, shape (height, width), uint8.
     """
+    return render_shots(
+        target, intrinsics, cMt, rng, 1, blur_sigma, noise_sigma, supersample, board, background
+    )[0]
+
+
+def render_shots(
+    target: Target,
+    intrinsics: Intrinsics,
+    cMt: pin.SE3,
+    rng: np.random.Generator,
+    shots: int,
+    blur_sigma: float = 0.7,
+    noise_sigma: float = 2.0,
+    supersample: int = 2,
+    board: Texture | None = None,
+    background: int = 128,
+) -> list[np.ndarray]:
+    """``shots`` images of a still camera: the same scene, independent sensor noise.
+
+    The arguments are those of :func:`render`; the scene is drawn once (most of the cost) and each
+    shot adds its own grey-level noise.
+
+    Raises:
+        InvalidInput: No image size, or fewer than one shot.
+    """
+    if shots < 1:
+        raise InvalidInput(f"shots must be at least 1, got {shots}")
+    clean = _clean_image(target, intrinsics, cMt, blur_sigma, supersample, board, background)
+    return [
+        np.clip(np.round(clean + rng.normal(0.0, noise_sigma, clean.shape)), 0, 255).astype(
+            np.uint8
+        )
+        for _ in range(shots)
+    ]
+
+
+def _clean_image(
+    target: Target,
+    intrinsics: Intrinsics,
+    cMt: pin.SE3,
+    blur_sigma: float,
+    supersample: int,
+    board: Texture | None,
+    background: int,
+) -> np.ndarray:
+    """The noise-free, blurred image (float grey levels, shape (height, width))."""
     import cv2
 
     if intrinsics.width <= 0 or intrinsics.height <= 0:
@@ -162,5 +224,4 @@ def render(
     image = sampled.reshape(h, n, w, n).mean(axis=(1, 3))
     if blur_sigma > 0:
         image = cv2.GaussianBlur(image, (0, 0), blur_sigma)
-    image = image + rng.normal(0.0, noise_sigma, image.shape)
-    return np.clip(np.round(image), 0, 255).astype(np.uint8)
+    return image
