@@ -505,14 +505,16 @@ class MeshPart:
     Attributes:
         vertices: Vertex positions (V, 3), float32, in the file's units (placement and
             ``meshScale`` are applied by the node's transform).
-        normals: Unit vertex normals (V, 3) × 127, int8 (a normalised attribute).
+        normals: Unit vertex normals (V, 3) × 127, int8 (a normalised attribute), or None for a
+            faceted part (the file gives each triangle its own normal): it is drawn with flat
+            shading, and its vertices are shared between triangles.
         faces: Vertex indices (F, 3), uint16 when V < 65536, else uint32.
         colour: Material colour 0xRRGGBB.
         opacity: Material opacity in [0, 1].
     """
 
     vertices: np.ndarray
-    normals: np.ndarray
+    normals: np.ndarray | None
     faces: np.ndarray
     colour: int
     opacity: float
@@ -563,16 +565,37 @@ def _joined(meshes: list[Any], colour: int, opacity: float) -> MeshPart:
         normals.append(np.asarray(mesh.vertex_normals, dtype=float))
         faces.append(np.asarray(mesh.faces, dtype=np.int64) + offset)
         offset += len(mesh.vertices)
-    index = np.vstack(faces)
+    positions, index = np.vstack(vertices), np.vstack(faces)
+    unit = np.clip(np.vstack(normals), -1, 1)
+    corners = np.round(unit * 127).astype(np.int8)[index]  # (F, 3, 3)
+    faceted = bool(np.mean(np.all(corners == corners[:, :1], axis=(1, 2))) > 0.99)
+    # Collada files repeat a vertex for each triangle with its own normal (the Panda's, 2.7 per
+    # triangle, normals a few degrees apart): a faceted part needs no normals (flat shading) and
+    # shares its vertices; a smooth one merges the vertices of one position whose normals fall in
+    # one bin of 1/4 per component (about 15 deg: sharper edges stay sharp), normals averaged.
+    keys = positions.view(np.uint8)
+    if not faceted:
+        keys = np.hstack([keys, np.round(unit * 4).astype(np.int8).view(np.uint8)])
+    _, first, inverse = np.unique(keys, axis=0, return_index=True, return_inverse=True)
+    inverse = inverse.ravel()
+    index = inverse[index]
+    directions = None
+    if not faceted:
+        summed = np.zeros((len(first), 3))
+        np.add.at(summed, inverse, unit)
+        lengths = np.linalg.norm(summed, axis=1, keepdims=True)
+        summed = np.divide(summed, lengths, out=np.zeros_like(summed), where=lengths > 0)
+        directions = np.round(summed * 127).astype(np.int8)
     packed = MeshPart(
-        np.vstack(vertices),
-        np.round(np.clip(np.vstack(normals), -1, 1) * 127).astype(np.int8),
-        index.astype(np.uint16 if offset < 2**16 else np.uint32),
+        positions[first],
+        directions,
+        index.astype(np.uint16 if len(first) < 2**16 else np.uint32),
         colour,
         opacity,
     )
     for array in (packed.vertices, packed.normals, packed.faces):
-        array.setflags(write=False)  # shared through the cache
+        if array is not None:
+            array.setflags(write=False)  # shared through the cache
     return packed
 
 
@@ -588,9 +611,9 @@ _TYPED = {
 class MeshPartGeometry:
     """A :class:`MeshPart` as a three.js ``BufferGeometry`` for ``meshcat.geometry.Mesh``.
 
-    meshcat's own ``TriangularMeshGeometry`` sends no normals (a lit material needs them) and
-    only 32-bit arrays; this sends int8 normals and 16-bit indices, 15 + 6 bytes per vertex and
-    face where the Collada text takes about 80.
+    meshcat's own ``TriangularMeshGeometry`` sends no normals (the viewer then averages them
+    over shared vertices, rounding every edge) and only 32-bit arrays; this sends int8 normals
+    (none for a faceted part) and 16-bit indices: 12-15 bytes per vertex and 6 per triangle.
     """
 
     def __init__(self, part: MeshPart) -> None:
@@ -610,16 +633,13 @@ class MeshPartGeometry:
     def lower(self, object_data: Any) -> dict:
         """The geometry's entry of a meshcat ``set_object`` command."""
         part = self.part
+        attributes = {"position": _typed_array(part.vertices, 3)}
+        if part.normals is not None:
+            attributes["normal"] = _typed_array(part.normals, 3, normalized=True)
         return {
             "uuid": self.uuid,
             "type": "BufferGeometry",
-            "data": {
-                "attributes": {
-                    "position": _typed_array(part.vertices, 3),
-                    "normal": _typed_array(part.normals, 3, normalized=True),
-                },
-                "index": _typed_array(part.faces, 1),
-            },
+            "data": {"attributes": attributes, "index": _typed_array(part.faces, 1)},
         }
 
 
@@ -792,7 +812,11 @@ def _draw_mesh_file(node: Any, obj: Any) -> bool:
             colour = (int(255 * rgba[0]) << 16) | (int(255 * rgba[1]) << 8) | int(255 * rgba[2])
             opacity = float(rgba[3])
         material = mg.MeshPhongMaterial(
-            color=colour, opacity=opacity, transparent=opacity < 1, shininess=30
+            color=colour,
+            opacity=opacity,
+            transparent=opacity < 1,
+            shininess=30,
+            flatShading=part.normals is None,
         )
         node[f"part{i}"].set_object(mg.Mesh(MeshPartGeometry(part), material))
     return True
