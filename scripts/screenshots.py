@@ -91,10 +91,10 @@ def readme_calibration(work: Path, robot: str, observation: str = "target-in-cam
     return folder
 
 
-def ur5_calibration(folder: Path, n: int = 40) -> Path:
+def ur5_calibration(folder: Path, n: int = 40, error_model: str | None = None) -> Path:
     """A UR5 calibration with its truth written straight into ``folder`` (n poses x 10): the
     README's workflow, without the held-out file, at a size of one's choice (the report test
-    uses n = 10)."""
+    uses n = 10), with calibrate's default error model or ``error_model``."""
     from pinocal.cli import main as pinocal
 
     folder.mkdir(parents=True, exist_ok=True)
@@ -105,6 +105,7 @@ def ur5_calibration(folder: Path, n: int = 40) -> Path:
         raise RuntimeError("pinocal simulate failed (ur5)")
     calibrate = ["calibrate", "--robot", "ur5", "--data", str(data), "--quiet", "--force"]
     calibrate += ["--truth", str(folder / "data.truth.json"), "--out", str(folder)]
+    calibrate += ["--error-model", error_model] if error_model else []
     if pinocal(calibrate) != 0:
         raise RuntimeError("pinocal calibrate failed (ur5)")
     return folder

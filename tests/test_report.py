@@ -36,6 +36,14 @@ def assert_self_contained(html: str, figures: int, links: tuple[str, ...] = ()) 
     assert not re.search(r">(True|False|None) \(", html), "raw Python value in the text"
 
 
+def figures_of(record: dict) -> int:
+    """How many figures the report of a calibration.json shows."""
+    shown = ["singular_values", "model_selection"]
+    n = sum(bool(record.get(key)) for key in shown) + 1  # + parameters
+    n += bool(record.get("fit", {}).get("cost_history"))
+    return n + (3 if record.get("true_parameters") else 0)  # normalised, absolute, aligned
+
+
 def section(html: str, heading: str) -> str:
     """The text from the heading containing ``heading`` to the next h2."""
     start = html.index(heading)
@@ -44,11 +52,13 @@ def section(html: str, heading: str) -> str:
 
 
 def _ur5_calibration(folder: Path) -> Path:
+    """10 poses x 10 with the truth, the generic model without a prior: the parameters the data
+    cannot see are dropped, which is what the equivalent truth is about."""
     path = Path(__file__).resolve().parents[1] / "scripts" / "screenshots.py"
     spec = importlib.util.spec_from_file_location("screenshots", path)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
-    return module.ur5_calibration(folder, n=10)
+    return module.ur5_calibration(folder, n=10, error_model="generic")
 
 
 def test_table_escapes_and_formats():
@@ -100,7 +110,8 @@ def test_calibration_report_with_truth(ur5_folder):
         assert html.count(f"<b>{view}</b>:") == 1, view
     assert "<th>equivalent truth</th>" in html and "(estimate − equivalent) / SE" in html
     # convergence, singular values, parameters, normalised errors, absolute and aligned errors
-    assert_self_contained(html, figures=6)
+    assert figures_of(record) >= 6
+    assert_self_contained(html, figures=figures_of(record))
     assert not list(ur5_folder.glob("*.png"))
     truth = section(html, "random reference configurations</h2>")
     assert all(f"<b>{view}</b>:" in truth for view in ("absolute", "aligned", "relative"))
@@ -120,7 +131,7 @@ def test_explanations_under_their_headings(ur5_folder, tmp_path):
     assert report.RELATIVE_TEXT in held and report.VIEWS_TEXT not in held
     assert report.VIEWS_TEXT in section(html, "random reference configurations</h2>")
     assert html.count(report.VIEWS_TEXT) == 1
-    assert_self_contained(html, figures=6)
+    assert_self_contained(html, figures=figures_of(record))
 
 
 def test_report_needs_no_matplotlib(ur5_folder, tmp_path):
@@ -141,7 +152,7 @@ def test_calibration_report_without_truth(ur5_folder, tmp_path):
     (tmp_path / "calibration.json").write_text(json.dumps(record))
     html = report.write_calibration_report(tmp_path).read_text()
     assert "SPEC" not in html and "truth" not in html
-    assert_self_contained(html, figures=2)  # singular values and parameters, no convergence
+    assert_self_contained(html, figures=figures_of(record))  # no convergence, no truth
     assert "Cost H per iteration" not in html
 
 

@@ -152,8 +152,11 @@ def test_import_pinocal_does_not_import_meshcat():
     assert out.stdout.split() == ["False", "False"]
 
 
-def _simulate_calibrate(folder, observation: str, extra: tuple[str, ...] = ()) -> dict:
-    """A UR5 simulated and calibrated through the CLI (15 configurations), its calibration.json."""
+def _simulate_calibrate(
+    folder, observation: str, extra: tuple[str, ...] = (), error_model: str = "generic"
+) -> dict:
+    """A UR5 simulated and calibrated through the CLI (15 configurations), its calibration.json
+    (the generic model by default: it can represent the simulated truth)."""
     import json
 
     data = folder / "data.csv"
@@ -163,6 +166,7 @@ def _simulate_calibrate(folder, observation: str, extra: tuple[str, ...] = ()) -
     out = folder / "cal"
     calibrate = ["calibrate", "--robot", "ur5", "--observation", observation, "--quiet"]
     calibrate += ["--data", str(data), "--truth", str(folder / "data.truth.json")]
+    calibrate += ["--error-model", error_model]
     assert main([*calibrate, "--no-report", "--out", str(out)]) == 0
     return json.loads((out / "calibration.json").read_text())
 
@@ -322,3 +326,16 @@ def test_ur5_static_page_sends_each_mesh_once(tmp_path):
     one = viewer.CalibrationScene("ur5", scene.models, qs[:1])
     single = viewer.export_static(one, tmp_path / "one.html").stat().st_size
     assert (size - single) / 39 < 8e3  # per configuration: its transforms, a triad and frustum
+
+
+def test_scene_of_a_reduced_level_shows_the_generic_truth(tmp_path):
+    """A dh fit's truth file holds generic errors (what simulate injects): the scene draws it
+    with the level's generic model, the aligned truth in the directions the level identified."""
+    record = _simulate_calibrate(tmp_path, "target-in-camera", error_model="dh")
+    assert record["error_model"] == "dh"
+    assert not set(record["true_parameters"]) <= set(record["parameters"])
+    for view in ("aligned", "absolute"):
+        scene = viewer.scene_from_calibration(record, view)
+        assert set(scene.models) == {"nominal", "identified", "true"}
+        errors = {k: np.linalg.norm(v, axis=1) for k, v in viewer.error_vectors(scene).items()}
+        assert errors["identified"].mean() < errors["nominal"].mean(), view

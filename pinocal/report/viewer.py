@@ -311,11 +311,7 @@ def scene_from_calibration(calibration: dict, view: str = "aligned") -> Calibrat
         "identified": model.apply(model.vector(calibration["parameters"])),
     }
     if calibration.get("true_parameters"):
-        free = calibration.get("estimated") or calibration.get("identified") or list(model.names)
-        p_true = model.vector(calibration["true_parameters"])
-        models["true"] = model.apply(
-            truth_in_view(model, p_true, free, _stack(qs, reference), view)
-        )
+        models["true"] = true_robot(model, calibration, _stack(qs, reference), view)
     observation = calibration.get("observation", "target-in-camera")
     fixed = calibration.get("fixed_frame_pose", calibration.get("plate_pose"))
     oMf = pose_from_record(fixed, "fixed_frame_pose") if fixed is not None else None
@@ -335,6 +331,31 @@ def scene_from_calibration(calibration: dict, view: str = "aligned") -> Calibrat
         markers_from_record(calibration.get("points")),
         view,
     )
+
+
+def true_robot(model: Any, calibration: dict, qs: np.ndarray, view: str) -> Robot:
+    """The true robot of a calibration.json in ``view`` (see :func:`truth_in_view`).
+
+    ``pinocal simulate`` injects generic errors, so with a reduced level (frames, offsets, dh)
+    the truth is in the level's generic model; the aligned truth is then fitted to the generic
+    parameters that the level's identified directions move (``delta = T p``).
+
+    Raises:
+        InvalidInput: The truth's parameters are neither the model's nor its generic model's.
+    """
+    truth = calibration["true_parameters"]
+    free = calibration.get("estimated") or calibration.get("identified") or list(model.names)
+    truth_model = model
+    if not set(truth) <= set(model.names):
+        truth_model = getattr(model, "generic", None)
+        if truth_model is None or not set(truth) <= set(truth_model.names):
+            unknown = sorted(set(truth) - set(model.names))
+            raise InvalidInput(f"true_parameters {', '.join(unknown[:5])} are not in this model")
+        columns = [model.names.index(name) for name in free if name in model.names]
+        moved = np.flatnonzero(np.any(np.abs(model.T[:, columns]) > 1e-12, axis=1))
+        free = [truth_model.names[i] for i in moved]
+    p_true = truth_model.vector(truth)
+    return truth_model.apply(truth_in_view(truth_model, p_true, free, qs, view))
 
 
 def markers_from_record(points: dict | None) -> np.ndarray:
