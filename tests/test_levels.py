@@ -235,17 +235,23 @@ def test_calibrate_auto_with_cv_and_prior_writes_the_ladder(tmp_path):
     assert all("significance" in row for row in record["parameter_table"])
     report = (out / "report.html").read_text()
     assert "Error-model levels on held-out data" in report and "Parameter significance" in report
-    assert (out / "model_selection.png").exists()
+    assert "<svg" in report and not list(out.glob("*.png"))  # figures embedded, none beside
 
 
-def test_auto_without_held_out_data_says_what_to_give(tmp_path):
+def test_auto_without_held_out_data_chooses_by_leave_one_out(tmp_path):
+    import json
+
     from pinocal.cli import main
 
     data = tmp_path / "d.csv"
     common = ["--robot", "ur5", "--observation", "tool-in-tracker"]
-    assert main(["simulate", *common, "--n-poses", "8", "--out", str(data)]) == 0
-    argv = ["calibrate", *common, "--data", str(data), "--error-model", "auto"]
-    assert main([*argv, "--out", str(tmp_path / "o")]) == 2
+    assert main(["simulate", *common, "--n-poses", "20", "--out", str(data), "-q"]) == 0
+    argv = ["calibrate", *common, "--data", str(data), "--error-model", "auto", "--no-report"]
+    assert main([*argv, "--out", str(tmp_path / "o"), "-q"]) == 0
+    selection = json.loads((tmp_path / "o" / "calibration.json").read_text())["model_selection"]
+    assert selection["protocol"] == "loo" and selection["folds"] is None
+    labels = [row["label"] for row in selection["rows"]]
+    assert labels[:5] == ["frames", "offsets", "dh", "generic (D-H directions)", "generic"]
 
 
 def test_the_ladder_speaks_in_the_data_units():
