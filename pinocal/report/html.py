@@ -571,7 +571,10 @@ def calibration_report(
             )
         )
     sections += [
-        "<p>3-D view: <code>pinocal view DIR --static scene.html</code>.</p>",
+        "<h2>3-D view</h2>",
+        "<p><code>pinocal view DIR --static scene.html</code> (DIR: this folder) writes a "
+        "self-contained Meshcat page of the arm at each calibration configuration, with the "
+        "errors as arrows; <code>pinocal view DIR</code> serves it live.</p>",
         "<h2>Figures</h2>",
         *[figure(svg, cap) for svg, cap in figures],
     ]
