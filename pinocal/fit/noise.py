@@ -113,7 +113,8 @@ def residual_noise(
     if not angular.any():  # marker positions, pixels: one variance
         sp2 = _squares(e, robust) / (dof * np.trace(S_p, axis1=1, axis2=2).sum())
         position = max(float(np.sqrt(sp2)), FLOOR.sigma_position)
-        return NoiseEstimate(NoiseModel(position, 0.0), "estimated", len(keep))
+        angle = position / np.sqrt(problem.k_w)  # unused by these kinds: keeps their k_w
+        return NoiseEstimate(NoiseModel(position, float(angle)), "estimated", len(keep))
     S_t = row_covariances(unweighted, x, NoiseModel(0.0, 1.0))[keep]
     lin, ang = ~angular, angular
     A = np.array(
