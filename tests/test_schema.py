@@ -24,6 +24,7 @@ def _run(folder: Path, robot: list[str], kind: str, truth: bool = True) -> tuple
     assert main([*simulate, "--repetitions", "2", "--seed", "3", "--out", str(data)]) == 0
     out = folder / "results" / "cal"
     calibrate = ["calibrate", *robot, "--observation", kind, "--data", str(data), "--quiet"]
+    calibrate += ["--error-model", "generic"]  # the truth's own model: rows named as identified
     extra = ["--truth", str(data.with_name("d.truth.json"))] if truth else []
     assert main([*calibrate, *extra, "--out", str(out)]) == 0
     return out, json.loads((out / "calibration.json").read_text())
