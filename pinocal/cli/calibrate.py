@@ -486,28 +486,6 @@ def _with_mount_error(model, p_true: np.ndarray, degrees: float | None) -> np.nd
     return p
 
 
-def _truth_model(model):  # noqa: ANN001, ANN202
-    """The model a truth file's parameters are in: a level's generic model (simulate injects
-    generic errors), else the model itself (the space arm's D-H table)."""
-    return getattr(model, "generic", model)
-
-
-def _in_truth_model(model, record: dict) -> tuple:  # noqa: ANN001
-    """(model, estimated parameters {name: value}, identified names) in the truth's model: a
-    level's estimate as the generic placement errors it makes (``delta = T p``, exact), its
-    identified set as the generic parameters those directions move."""
-    import numpy as np
-
-    truth_model = _truth_model(model)
-    if truth_model is model:
-        return model, record["parameters"], record["identified"]
-    p = model.vector({k: v for k, v in record["parameters"].items() if k in model.names})
-    free = [model.names.index(name) for name in record["identified"]]
-    moved = np.flatnonzero(np.any(np.abs(model.T[:, free]) > 1e-12, axis=1))
-    generic = truth_model.as_dict(model.to_generic(p))
-    return truth_model, generic, [truth_model.names[i] for i in moved]
-
-
 def _read_truth(path: Path | None, names: tuple[str, ...]) -> dict | None:
     if path is None:
         return None
@@ -589,7 +567,9 @@ def run_calibrate(args: argparse.Namespace) -> int:
     level, spec = candidate.level, candidate.prior
     model = make_error_model(robot, level)
     prior = None if spec is None else spec.build(model, measurements.repetitions)
-    truth = _read_truth(args.truth, _truth_model(model).names)
+    from pinocal.report.truth import in_truth_model, truth_comparison, truth_model
+
+    truth = _read_truth(args.truth, truth_model(model).names)
     cal = run_calibration(
         model,
         measurements,
@@ -626,11 +606,11 @@ def run_calibrate(args: argparse.Namespace) -> int:
         info["directions"] = candidate.directions
     record = calibration_record(cal, info, extra)
     if truth is not None:  # the errors against the truth, in calibration.json
-        from pinocal.report.truth import truth_comparison
-
-        truth_model, estimate, identified = _in_truth_model(model, record)
+        compared, estimate, identified = in_truth_model(
+            model, record["parameters"], record["identified"]
+        )
         record["truth_comparison"] = truth_comparison(
-            truth_model, truth, estimate, identified, record["standard_errors"]
+            compared, truth, estimate, identified, record["standard_errors"]
         )
     lap("fit")
     urdf_name = f"{robot.name}_calibrated.urdf"

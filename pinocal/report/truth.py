@@ -26,6 +26,38 @@ N_REFERENCE, REFERENCE_SEED = 20, 0
 PER_CONFIGURATION_VIEWS = ("absolute", "aligned")
 
 
+def truth_model(model: ErrorModel) -> ErrorModel:
+    """The model a truth file's parameters are in: a level's generic model (``pinocal simulate``
+    injects generic errors), else the model itself (the space arm's D-H table, the generic
+    model)."""
+    return getattr(model, "generic", model)
+
+
+def moved_parameters(model: ErrorModel, names: list[str]) -> list[str]:
+    """The generic parameters that a level's parameters ``names`` move (``delta = T p``); the
+    names themselves for a model that is not a level."""
+    T = getattr(model, "T", None)
+    if T is None:
+        return list(names)
+    columns = [model.names.index(name) for name in names if name in model.names]
+    moved = np.flatnonzero(np.any(np.abs(T[:, columns]) > 1e-12, axis=1))
+    return [truth_model(model).names[i] for i in moved]
+
+
+def in_truth_model(
+    model: ErrorModel, parameters: dict[str, float], identified: list[str]
+) -> tuple[ErrorModel, dict[str, float], list[str]]:
+    """(model, estimate {name: value}, identified names) in the truth's model: a level's estimate
+    as the generic placement errors it makes (exact), its identified set as the generic
+    parameters those directions move."""
+    generic = truth_model(model)
+    if generic is model:
+        return model, parameters, identified
+    p = model.vector({k: v for k, v in parameters.items() if k in model.names})
+    estimate = generic.as_dict(model.to_generic(p))  # type: ignore[attr-defined]  # a level
+    return generic, estimate, moved_parameters(model, identified)
+
+
 def truth_comparison(
     model: ErrorModel,
     true_parameters: dict[str, float],

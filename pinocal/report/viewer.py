@@ -52,6 +52,8 @@ import pinocchio as pin
 from pinocal.exceptions import InvalidInput, InvalidName
 from pinocal.io import pose_from_record, write_text_atomic
 from pinocal.model.robot import Robot, camera_pose, load_robot
+from pinocal.report.truth import moved_parameters
+from pinocal.report.truth import truth_model as generic_of
 from pinocal.simulation.camera import Plate
 
 log = logging.getLogger(__name__)
@@ -347,13 +349,11 @@ def true_robot(model: Any, calibration: dict, qs: np.ndarray, view: str) -> Robo
     free = calibration.get("estimated") or calibration.get("identified") or list(model.names)
     truth_model = model
     if not set(truth) <= set(model.names):
-        truth_model = getattr(model, "generic", None)
-        if truth_model is None or not set(truth) <= set(truth_model.names):
+        truth_model = generic_of(model)
+        if truth_model is model or not set(truth) <= set(truth_model.names):
             unknown = sorted(set(truth) - set(model.names))
             raise InvalidInput(f"true_parameters {', '.join(unknown[:5])} are not in this model")
-        columns = [model.names.index(name) for name in free if name in model.names]
-        moved = np.flatnonzero(np.any(np.abs(model.T[:, columns]) > 1e-12, axis=1))
-        free = [truth_model.names[i] for i in moved]
+        free = moved_parameters(model, free)
     p_true = truth_model.vector(truth)
     return truth_model.apply(truth_in_view(truth_model, p_true, free, qs, view))
 
