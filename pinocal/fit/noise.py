@@ -25,8 +25,6 @@ from pinocal.fit.problem import Problem
 from pinocal.fit.uncertainty import row_covariances
 from pinocal.simulation.camera import NoiseModel
 
-#: Sources of the noise, as calibration.json and the summary name them.
-SOURCES = ("given", "assumed", "estimated")
 #: The largest noise a calibration sensor plausibly has (10 mm, 2 deg per axis): beyond it the
 #: residual is a set-up or data error. Motion capture is ~0.1 mm, laser trackers ~0.05 mm, a
 #: camera tracker or hand-eye PnP 1-5 mm and 0.1-1 deg.

@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pinocal.exceptions import InvalidInput
+from pinocal.fit.identifiability import consistent_problem
 from pinocal.fit.problem import Problem
 from pinocal.fit.uncertainty import covariance
 from pinocal.simulation.camera import NoiseModel
@@ -75,17 +76,11 @@ class Precision:
         free: Kept parameter indices (of the error model), sorted.
         dropped: Dropped indices, in the order they were dropped.
         reasons: For each dropped parameter name, its standard error and partners, in words.
-        standard_errors: Marginal standard error of each kept parameter [m or rad], by name.
-        tolerance: The tolerance used.
-        noise: The noise the standard errors are for.
     """
 
     free: tuple[int, ...]
     dropped: tuple[int, ...]
     reasons: dict[str, str] = field(default_factory=dict)
-    standard_errors: dict[str, float] = field(default_factory=dict)
-    tolerance: Tolerance = Tolerance()
-    noise: NoiseModel = NoiseModel()
 
 
 def precise(
@@ -109,7 +104,6 @@ def precise(
     model = problem.error_model
     limits = tolerance.of(model.units)
     kept, dropped, reasons = sorted(int(i) for i in free), [], {}
-    se: np.ndarray = np.zeros(0)
     while kept:
         sub = problem.with_free(kept)
         C = covariance(sub, sub.x0(), noise).covariance
@@ -123,8 +117,18 @@ def precise(
         reasons[model.names[i]] = _reason(sub, C, worst, se[worst], model.units[i], tolerance)
         dropped.append(i)
         kept.pop(worst)
-    errors = {model.names[i]: float(s) for i, s in zip(kept, se, strict=False)}
-    return Precision(tuple(kept), tuple(dropped), reasons, errors, tolerance, noise)
+    return Precision(tuple(kept), tuple(dropped), reasons)
+
+
+def precise_set(
+    problem: Problem, free: Sequence[int], noise: NoiseModel, tolerance: Tolerance = Tolerance()
+) -> Precision:
+    """:func:`precise` of the calibration ``problem`` (any data): judged at zero residual at its
+    configurations, with its prior, whose parameters are never dropped (their standard error is
+    bounded by the prior)."""
+    prior = problem.prior
+    held = () if prior is None else np.flatnonzero(np.isfinite(prior.sigmas)).tolist()
+    return precise(consistent_problem(problem, prior=True), free, noise, tolerance, held)
 
 
 def _reason(

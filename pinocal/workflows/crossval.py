@@ -31,7 +31,7 @@ import numpy as np
 from pinocal.exceptions import InvalidInput
 from pinocal.fit.identifiability import analyse, consistent_problem
 from pinocal.fit.loo import loo_errors
-from pinocal.fit.precision import Tolerance, precise
+from pinocal.fit.precision import Tolerance, precise_set
 from pinocal.fit.prior import PriorSpec, free_with_prior
 from pinocal.fit.problem import Problem, default_kw
 from pinocal.fit.robust import KEEP, RobustOptions, configuration_weights, robust_calibrate
@@ -180,10 +180,9 @@ def fit(
     p0 = start_parameters(model, measurements, observation, "hand-eye")
     k_w = default_kw(noise)
     full = Problem(model, measurements, formulation, None, k_w, p0, observation, None, prior)
-    consistent = consistent_problem(full)
-    free = restricted(model, free_with_prior(analyse(consistent).free, prior), candidate.directions)
-    held = () if prior is None else np.flatnonzero(np.isfinite(prior.sigmas)).tolist()
-    kept = precise(consistent_problem(full, prior=True), free, noise, tolerance, held).free
+    identified = analyse(consistent_problem(full)).free
+    free = restricted(model, free_with_prior(identified, prior), candidate.directions)
+    kept = precise_set(full, free, noise, tolerance).free
     fitted = robust_calibrate(full.with_free(kept), noise, robust, "lm")
     return fitted.problem, fitted.result.x
 
@@ -451,7 +450,7 @@ PRIOR_SCALES = (0.1, 0.3, 1.0)
 
 
 def default_ladder(
-    robot: Robot, prior: PriorSpec | None, noise: NoiseModel, tolerance: Tolerance
+    prior: PriorSpec | None, noise: NoiseModel, tolerance: Tolerance
 ) -> list[Candidate]:
     """The candidates of ``--error-model auto``, smallest first: the levels, the generic model's
     D-H directions, the generic model, then (without a user prior) the generic model under
@@ -493,10 +492,10 @@ def choose(
             ``sessions``, or else by leave-one-configuration-out errors of the data themselves.
         prior: The user's prior, None for none.
     """
+    if k is None and not sessions and level != "auto":
+        return Candidate(level, prior), None
+    candidates = default_ladder(prior, noise, tolerance)
     if k is None and not sessions:
-        if level != "auto":
-            return Candidate(level, prior), None
-        candidates = default_ladder(robot, prior, noise, tolerance)
         selection = select_loo(
             robot, measurements, observation, noise, candidates, tolerance, robust
         )
@@ -506,7 +505,7 @@ def choose(
             measurements,
             observation,
             noise,
-            default_ladder(robot, prior, noise, tolerance),
+            candidates,
             rng,
             k,
             sessions,

@@ -21,7 +21,7 @@ from pinocal.fit.identifiability import (
     reference_identifiability,
 )
 from pinocal.fit.noise import NoiseEstimate, residual_noise
-from pinocal.fit.precision import Precision, Tolerance, implausible, precise
+from pinocal.fit.precision import Precision, Tolerance, implausible, precise_set
 from pinocal.fit.prior import Prior, free_with_prior, prior_scale
 from pinocal.fit.problem import Problem, default_kw, make_kind
 from pinocal.fit.relabelling import Cluster, mid_run_change, relabellings, repaired
@@ -215,7 +215,6 @@ class Calibration:
     goodness: GoodnessOfFit | None = None
     robust: RobustFit | None = None
     noise: NoiseEstimate | None = None
-    precision: Precision | None = None
     implausible: dict[str, str] = dataclasses.field(default_factory=dict)
     clusters: tuple[Cluster, ...] = ()
     repaired: bool = False
@@ -316,9 +315,8 @@ def run_calibration(
         estimate = fit_noise(full.with_free(free_with_prior(ident.free, prior)), robust, noise, lm)
         noise = estimate.noise
         full = renoised(full, noise)
-    held = () if full.prior is None else np.flatnonzero(np.isfinite(full.prior.sigmas)).tolist()
     free = restricted(model, free_with_prior(ident.free, full.prior), directions)
-    precision = precise(consistent_problem(full, prior=True), free, noise, tolerance, held)
+    precision = precise_set(full, free, noise, tolerance)
     for _ in range(MAX_GUARD_ROUNDS):
         problem = full.with_free(precision.free)
         fitted = robust_calibrate(
@@ -385,7 +383,6 @@ def run_calibration(
         goodness,
         fitted,
         estimate,
-        precision,
         implausible_,
         clusters,
     )
