@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from pinocal.fit.goodness import configuration_ids
 from pinocal.fit.problem import Problem
 from pinocal.observations.measurements import Measurements, average_poses
 
@@ -122,7 +123,7 @@ def relabellings(
     if problem.kind.dim != 6 or problem.formulation != "plate":
         return ()
     F = residual_transforms(problem, x)
-    ids = _ids(problem)
+    ids = [int(i) for i in configuration_ids(problem)]
     left = [int(k) for k in np.flatnonzero(outliers)]
     clusters = []
     while left:
@@ -158,7 +159,7 @@ def mid_run_change(problem: Problem, x: np.ndarray, outliers: np.ndarray) -> Clu
         return None
     part = rows[:split] if split <= len(rows) - split else rows[split:]
     rest = [k for k in rows if k not in part]
-    ids = _ids(problem)
+    ids = [int(i) for i in configuration_ids(problem)]
     step = average_poses([F[k] for k in rest]).inverse() * average_poses([F[k] for k in part])
     return Cluster(tuple(part), tuple(ids[k] for k in part), step, "mid-run change")
 
@@ -172,8 +173,3 @@ def repaired(measurements: Measurements, clusters: tuple[Cluster, ...]) -> Measu
         for k in cluster.rows:
             tMc[k] = tMc[k] @ back
     return dataclasses.replace(measurements, tMc=tMc)
-
-
-def _ids(problem: Problem) -> list[int]:
-    ids = getattr(problem.measurements, "pose_ids", None)
-    return list(range(len(problem.measurements))) if ids is None else [int(i) for i in ids]

@@ -18,6 +18,7 @@ import pinocchio as pin
 
 from pinocal.exceptions import InvalidInput, InvalidName
 from pinocal.model.chain import (
+    PRISMATIC_JOINTS,
     SUPPORTED_JOINTS,
     default_measured_frame,
     frame_id,
@@ -282,15 +283,17 @@ LIMIT_TOLERANCE = 1e-9
 def limit_slack(robot: Robot) -> np.ndarray:
     """How far past its limits each joint's reading is accepted, shape (nv,) [rad or m]."""
     low, high = joint_limits(robot)
-    model = robot.model
-    slack = np.empty(model.nv)
-    for jmodel in model.joints[1:]:
-        absolute = (
-            LIMIT_SLACK_M if jmodel.shortname().startswith("JointModelP") else LIMIT_SLACK_RAD
-        )
-        slack[jmodel.idx_v] = absolute
+    absolute = np.where(prismatic(robot), LIMIT_SLACK_M, LIMIT_SLACK_RAD)
     span = np.where(np.isfinite(high - low), high - low, 0.0)
-    return np.maximum(slack, LIMIT_SLACK_SHARE * span)
+    return np.maximum(absolute, LIMIT_SLACK_SHARE * span)
+
+
+def prismatic(robot: Robot) -> np.ndarray:
+    """Whether each joint value (velocity index) is a prismatic joint's [m], shape (nv,) bool."""
+    out = np.zeros(robot.model.nv, dtype=bool)
+    for jmodel in robot.model.joints[1:]:
+        out[jmodel.idx_v] = jmodel.shortname() in PRISMATIC_JOINTS
+    return out
 
 
 def check_limits(robot: Robot, angles: npt.ArrayLike, where: Sequence[str]) -> None:
@@ -321,6 +324,7 @@ def check_limits(robot: Robot, angles: npt.ArrayLike, where: Sequence[str]) -> N
             f"{slack[j]:.3g} a reading may overshoot (degrees instead of radians? the wrong "
             "column order?)"
         )
+    units = np.where(prismatic(robot), "m", "rad")
     for column in np.flatnonzero(np.any(past > LIMIT_TOLERANCE, axis=0)):
         j = int(column)
         rows = np.flatnonzero(past[:, j] > LIMIT_TOLERANCE)
@@ -332,19 +336,11 @@ def check_limits(robot: Robot, angles: npt.ArrayLike, where: Sequence[str]) -> N
             low[j],
             high[j],
             float(past[rows, j].max()),
-            _unit(robot, j),
+            units[j],
             float(slack[j]),
-            _unit(robot, j),
+            units[j],
             where[int(rows[0])],
         )
-
-
-def _unit(robot: Robot, v: int) -> str:
-    """``m`` for a prismatic joint's value at velocity index v, else ``rad``."""
-    for jmodel in robot.model.joints[1:]:
-        if jmodel.idx_v == v:
-            return "m" if jmodel.shortname().startswith("JointModelP") else "rad"
-    return "rad"
 
 
 def joint_limits(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
