@@ -54,7 +54,7 @@ import numpy as np
 import numpy.typing as npt
 
 from pinocal.exceptions import InvalidInput, InvalidName, NotConverged
-from pinocal.io import parse_number, read_text_file
+from pinocal.io import csv_table, parse_number, read_text_file
 from pinocal.model.error_models.compliance import (
     SUFFIX,
     CompliantErrorModel,
@@ -299,19 +299,7 @@ def compensate_table(
         InvalidInput: Not a CSV file, a missing joint column (the message lists the required
             ones), a value that is not a finite number or outside the URDF limits.
     """
-    try:
-        rows = [r for r in csv.reader(io.StringIO(text)) if any(c.strip() for c in r)]
-    except csv.Error as exc:
-        raise InvalidInput(f"{source}: not a valid CSV file ({exc})") from exc
-    if len(rows) < 2:
-        raise InvalidInput(f"{source}: no configurations; expected a header and one row each")
-    header = [h.strip() for h in rows[0]]
-    missing = [name for name in robot.joint_names if name not in header]
-    if missing:
-        raise InvalidInput(
-            f"{source}: line 1: missing column(s) {', '.join(missing)}; "
-            f"required: {', '.join(robot.joint_names)}"
-        )
+    header, rows = csv_table(text, source, robot.joint_names, "one row each")
     columns = [header.index(name) for name in robot.joint_names]
     targets = np.array(
         [

@@ -4,12 +4,14 @@
 from __future__ import annotations
 
 import contextlib
+import csv
+import io
 import json
 import math
 import os
 import shutil
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -114,6 +116,38 @@ def check_output_dir(path: str | Path, force: bool = False) -> Path:
             f"{path}: output folder exists and is not empty; use --force to overwrite"
         )
     return path
+
+
+def csv_table(
+    text: str, source: str, required: Sequence[str], each: str
+) -> tuple[list[str], list[list[str]]]:
+    """The header (cells stripped) and the non-blank rows (the header first, as written) of a CSV
+    text that must have the columns ``required`` and at least one row after the header.
+
+    Args:
+        text: The CSV text.
+        source: Where it comes from, for the messages.
+        required: Column names that must be in the header.
+        each: What one row is, for the message of a file without rows (``one row per pose``).
+
+    Raises:
+        InvalidInput: Not CSV, no row after the header, or missing columns (listed with the
+            required ones).
+    """
+    try:
+        rows = [r for r in csv.reader(io.StringIO(text)) if any(c.strip() for c in r)]
+    except csv.Error as exc:
+        raise InvalidInput(f"{source}: not a valid CSV file ({exc})") from exc
+    if len(rows) < 2:
+        raise InvalidInput(f"{source}: no configurations; expected a header and {each}")
+    header = [h.strip() for h in rows[0]]
+    missing = [name for name in required if name not in header]
+    if missing:
+        raise InvalidInput(
+            f"{source}: line 1: missing column(s) {', '.join(missing)}; "
+            f"required: {', '.join(required)}"
+        )
+    return header, rows
 
 
 def parse_number(cell: str, column: str, line: int, source: str) -> float:

@@ -15,8 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from pinocal.exceptions import InvalidInput
-from pinocal.io import parse_number, read_text_file, write_text_atomic
+from pinocal.io import csv_table, parse_number, read_text_file, write_text_atomic
 from pinocal.model.robot import (
     Robot,
     angles_from_configuration,
@@ -55,20 +54,8 @@ def read_plan(path: str | Path, robot: Robot) -> np.ndarray:
 
 def parse_plan(text: str, robot: Robot, source: str = "<text>") -> np.ndarray:
     """Configurations of the CSV text of a plan (see :func:`read_plan`)."""
-    try:
-        rows = [r for r in csv.reader(io.StringIO(text)) if any(c.strip() for c in r)]
-    except csv.Error as exc:
-        raise InvalidInput(f"{source}: not a valid CSV file ({exc})") from exc
-    if len(rows) < 2:
-        raise InvalidInput(f"{source}: no configurations; expected a header and one row per pose")
-    header = [h.strip() for h in rows[0]]
     required = ("pose", *robot.joint_names)
-    missing = [name for name in required if name not in header]
-    if missing:
-        raise InvalidInput(
-            f"{source}: line 1: missing column(s) {', '.join(missing)}; "
-            f"required: {', '.join(required)}"
-        )
+    header, rows = csv_table(text, source, required, "one row per pose")
     columns = [header.index(name) for name in required]
     seen: dict[float, np.ndarray] = {}
     for line, row in enumerate(rows[1:], start=2):
