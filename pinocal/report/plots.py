@@ -127,16 +127,7 @@ def per_configuration(runs: list, which: str, path: str | Path, view: str = "abs
     plt = _pyplot()
     fig, axes = plt.subplots(len(runs), 2, figsize=(11, 3.4 * len(runs)), squeeze=False)
     for row, run in zip(axes, runs, strict=True):
-        errors = (
-            run.calibration_errors
-            if which == "calibration"
-            else {k: v[view] for k, v in run.reference_errors.items()}
-        )
-        title = f"{run.case.name}, {which} configurations" + (
-            "" if which == "calibration" else f" ({view})"
-        )
-        xlabel = "pair k, k+1" if which == "calibration" else "reference configuration"
-        _error_axes(row, errors, title, xlabel, _identified_label)
+        _error_axes(row, *_run_errors(run, which, view), _identified_label)
     return _save(plt, fig, path)
 
 
@@ -197,6 +188,21 @@ def _error_panels(errors: dict[str, tuple], title: str, xlabel: str, label_of) -
     return panels
 
 
+def _run_errors(run: Any, which: str, view: str) -> tuple[dict, str, str]:
+    """A demo case's errors per configuration (``calibration`` pairs or ``reference``
+    configurations in ``view``), the panel's title and its x label."""
+    errors = (
+        run.calibration_errors
+        if which == "calibration"
+        else {k: v[view] for k, v in run.reference_errors.items()}
+    )
+    title = f"{run.case.name}, {which} configurations" + (
+        "" if which == "calibration" else f" ({view})"
+    )
+    xlabel = "pair k, k+1" if which == "calibration" else "reference configuration"
+    return errors, title, xlabel
+
+
 def per_configuration_chart(runs: list, which: str, view: str = "absolute") -> str:
     """Paper Figs. 5-7 (SVG): position and orientation error per configuration of a demo.
 
@@ -208,16 +214,7 @@ def per_configuration_chart(runs: list, which: str, view: str = "absolute") -> s
     """
     panels = []
     for run in runs:
-        errors = (
-            run.calibration_errors
-            if which == "calibration"
-            else {k: v[view] for k, v in run.reference_errors.items()}
-        )
-        title = f"{run.case.name}, {which} configurations" + (
-            "" if which == "calibration" else f" ({view})"
-        )
-        xlabel = "pair k, k+1" if which == "calibration" else "reference configuration"
-        panels += _error_panels(errors, title, xlabel, _identified_label)
+        panels += _error_panels(*_run_errors(run, which, view), _identified_label)
     return figure(panels, f"errors per {which} configuration")
 
 
