@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
@@ -63,3 +65,23 @@ def assert_jacobian_matches_central_differences(problem, x, h: float = 1e-6, tol
         ]
     ).T
     assert np.abs(J - fd).max() < tol * max(1.0, np.abs(fd).max())
+
+
+#: The pixels kind's test target and camera (tests/test_pixels_cli.py, test_pixels_simulation.py).
+PIXEL_TARGET = {"type": "chessboard", "inner_corners": [9, 6], "square": 0.03}
+PIXEL_CAMERA = """image_width: 960
+image_height: 720
+camera_name: cam
+camera_matrix: {rows: 3, cols: 3, data: [800.0, 0.0, 480.0, 0.0, 800.0, 360.0, 0.0, 0.0, 1.0]}
+distortion_model: plumb_bob
+distortion_coefficients: {rows: 1, cols: 5, data: [0.05, -0.1, 0.0, 0.0, 0.0]}
+"""
+
+
+@pytest.fixture
+def camera(tmp_path):
+    """--target and --intrinsics of a 9 x 6 chessboard and a 960 x 720 camera (files in tmp)."""
+    target, intrinsics = tmp_path / "target.json", tmp_path / "cam.yaml"
+    target.write_text(json.dumps(PIXEL_TARGET))
+    intrinsics.write_text(PIXEL_CAMERA)
+    return ["--target", str(target), "--intrinsics", str(intrinsics)]

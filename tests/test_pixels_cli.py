@@ -2,26 +2,7 @@
 
 import json
 
-import pytest
-
 from pinocal.cli import main
-
-TARGET = {"type": "chessboard", "inner_corners": [9, 6], "square": 0.03}
-CAMERA = """image_width: 960
-image_height: 720
-camera_name: cam
-camera_matrix: {rows: 3, cols: 3, data: [800.0, 0.0, 480.0, 0.0, 800.0, 360.0, 0.0, 0.0, 1.0]}
-distortion_model: plumb_bob
-distortion_coefficients: {rows: 1, cols: 5, data: [0.05, -0.1, 0.0, 0.0, 0.0]}
-"""
-
-
-@pytest.fixture
-def camera(tmp_path):
-    target, intrinsics = tmp_path / "target.json", tmp_path / "cam.yaml"
-    target.write_text(json.dumps(TARGET))
-    intrinsics.write_text(CAMERA)
-    return ["--target", str(target), "--intrinsics", str(intrinsics)]
 
 
 def test_noise_free_pixels_calibrate_to_zero_held_out_reprojection(tmp_path, camera):

@@ -31,26 +31,11 @@ from pinocal.vision.targets import chessboard
 pytest.importorskip("cv2")
 
 CAMERA = Intrinsics(960, 720, 800.0, 800.0, 480.0, 360.0, "plumb_bob", (0.05, -0.1, 0, 0, 0))
-TARGET = {"type": "chessboard", "inner_corners": [9, 6], "square": 0.03}
-CAMERA_YAML = """image_width: 960
-image_height: 720
-camera_matrix: {rows: 3, cols: 3, data: [800.0, 0.0, 480.0, 0.0, 800.0, 360.0, 0.0, 0.0, 1.0]}
-distortion_model: plumb_bob
-distortion_coefficients: {rows: 1, cols: 5, data: [0.05, -0.1, 0.0, 0.0, 0.0]}
-"""
 
 
 @pytest.fixture(scope="module")
 def board():
     return chessboard((9, 6), 0.03)
-
-
-@pytest.fixture
-def camera(tmp_path):
-    target, intrinsics = tmp_path / "target.json", tmp_path / "cam.yaml"
-    target.write_text(json.dumps(TARGET))
-    intrinsics.write_text(CAMERA_YAML)
-    return ["--target", str(target), "--intrinsics", str(intrinsics)]
 
 
 def _simulate(tmp_path, camera, name: str, *extra: str) -> int:
