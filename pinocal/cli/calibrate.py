@@ -619,8 +619,8 @@ def run_calibrate(args: argparse.Namespace) -> int:
         "clusters": [c.as_dict() for c in cal.clusters],
     }
     changed = any(c.kind == "mid-run change" for c in cal.clusters) and not cal.repaired
-    consistent = (cal.goodness is None or cal.goodness.passed) and not cal.implausible
-    consistent = consistent and not changed
+    passed = cal.goodness is None or cal.goodness.passed
+    consistent = passed and not cal.implausible and not changed
     with staged_output_dir(args.out, args.force) as staging:
         if cal.result.success and consistent:
             text, camera = corrected_urdf(robot, cal.calibrated)
