@@ -34,6 +34,14 @@ _SOURCES = {
     "load_robot": "pinocal.model.robot",
     "Measurements": "pinocal.observations.measurements",
     "NoiseModel": "pinocal.simulation.camera",
+    "FileCalibration": "pinocal.workflows.files",
+    "calibrate_files": "pinocal.workflows.files",
+    "SimulatedFiles": "pinocal.workflows.files",
+    "simulate_files": "pinocal.workflows.files",
+    "paper_scenario": "pinocal.simulation.scenario",
+    "sample_calibration_configurations": "pinocal.simulation.camera",
+    "simulate_measurements": "pinocal.simulation.camera",
+    "view_stats": "pinocal.report.validation",
     "Plate": "pinocal.simulation.camera",
     "Visibility": "pinocal.simulation.camera",
 }
@@ -42,6 +50,7 @@ __all__ = [
     "CalibrationResult",
     "DHErrorModel",
     "ErrorModel",
+    "FileCalibration",
     "GenericErrorModel",
     "Identifiability",
     "InvalidInput",
@@ -58,10 +67,17 @@ __all__ = [
     "Plate",
     "Problem",
     "Robot",
+    "SimulatedFiles",
     "Visibility",
     "analyse",
     "calibrate",
+    "calibrate_files",
     "load_robot",
+    "paper_scenario",
+    "sample_calibration_configurations",
+    "simulate_files",
+    "simulate_measurements",
+    "view_stats",
 ]
 
 if TYPE_CHECKING:  # for type checkers and IDEs; at run time the names come from __getattr__
@@ -79,7 +95,21 @@ if TYPE_CHECKING:  # for type checkers and IDEs; at run time the names come from
     from pinocal.model.kinematics import Kinematics
     from pinocal.model.robot import Robot, load_robot
     from pinocal.observations.measurements import Measurements
-    from pinocal.simulation.camera import NoiseModel, Plate, Visibility
+    from pinocal.report.validation import view_stats
+    from pinocal.simulation.camera import (
+        NoiseModel,
+        Plate,
+        Visibility,
+        sample_calibration_configurations,
+        simulate_measurements,
+    )
+    from pinocal.simulation.scenario import paper_scenario
+    from pinocal.workflows.files import (
+        FileCalibration,
+        SimulatedFiles,
+        calibrate_files,
+        simulate_files,
+    )
 
 
 def __getattr__(name: str) -> Any:  # noqa: ANN401 - any public object

@@ -12,13 +12,16 @@ from typing import TYPE_CHECKING
 from pinocal.cli import arguments
 from pinocal.cli.arguments import vector6
 from pinocal.exceptions import InvalidInput
+from pinocal.workflows.options import DEFAULT_NOISE_DEG, DEFAULT_NOISE_MM
+from pinocal.workflows.options import noise_of as _noise
+from pinocal.workflows.options import robot_of as _robot
+from pinocal.workflows.options import robot_record as _robot_info
 
 if TYPE_CHECKING:  # numpy and pinocchio load when a subcommand runs, not for --help
     import numpy as np
 
 log = logging.getLogger("pinocal")
 OBSERVATIONS = ("target-in-camera", "tool-in-tracker", "point-in-tracker", "pixels")
-DEFAULT_NOISE_MM, DEFAULT_NOISE_DEG = 0.8, 0.1  # the paper's camera (pinocal.simulation.camera)
 
 
 def _add_robot_arguments(parser: argparse.ArgumentParser) -> None:
@@ -274,77 +277,6 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     cal.set_defaults(run=run_calibrate, error_model="auto")
 
 
-def _robot(args: argparse.Namespace):  # noqa: ANN202
-    from pinocal.model.robot import load_robot
-
-    return load_robot(args.robot or args.urdf, args.camera_frame, args.camera_offset)
-
-
-def portable_path(path: str | Path, folder: str | Path) -> str:
-    """``path`` as a file in ``folder`` refers to it: relative to ``folder`` (absolute only when
-    no relative path exists, such as another drive)."""
-    import os
-
-    try:
-        return os.path.relpath(Path(path).resolve(), Path(folder).resolve())
-    except ValueError:
-        return str(Path(path).resolve())
-
-
-def _robot_info(args: argparse.Namespace, robot, folder: str | Path = ".") -> dict:  # noqa: ANN001
-    """The robot as a record in ``folder`` refers to it: a packaged robot by name, a URDF file
-    by its path relative to ``folder``."""
-    offset = None if args.camera_offset is None else [float(v) for v in args.camera_offset]
-    frame = robot.camera_frame  # with an offset, the frame that carries the added camera frame
-    if offset is not None:
-        frame = robot.model.frames[robot.model.frames[robot.camera_frame_id].parentFrame].name
-    by_name = args.urdf is None and not (Path(args.robot).suffix or "/" in args.robot)
-    return {
-        "name": robot.name,
-        "urdf": robot.name if by_name else portable_path(args.urdf or args.robot, folder),
-        "camera_frame": frame,
-        "camera_offset": offset,
-        "error_model": args.error_model,
-    }
-
-
-def _noise(args: argparse.Namespace):  # noqa: ANN202
-    """The noise model of the arguments (the defaults for what is not given)."""
-    import numpy as np
-
-    from pinocal.simulation.camera import NoiseModel
-
-    mm = DEFAULT_NOISE_MM if args.noise_mm is None else args.noise_mm
-    deg = DEFAULT_NOISE_DEG if args.noise_deg is None else args.noise_deg
-    if mm < 0 or deg < 0:
-        raise InvalidInput("--noise-mm and --noise-deg must be >= 0")
-    if getattr(args, "observation", None) == "pixels":  # the pixels kind reads sigma_position as px
-        return NoiseModel(_pixels().sigma_px(args), float(np.deg2rad(deg)))
-    return NoiseModel(mm * 1e-3, float(np.deg2rad(deg)))
-
-
-def noise_source(args: argparse.Namespace, measurements) -> str:  # noqa: ANN001
-    """``given`` (a --noise-* flag), ``assumed`` (the default, for data with repetitions or
-    pixels) or ``estimated`` (from the fit's residual: nobody measured the noise)."""
-    import numpy as np
-
-    if args.noise_mm is not None or args.noise_deg is not None:
-        return "given"
-    if args.observation == "pixels" or np.any(np.asarray(measurements.repetitions) > 1):
-        return "assumed"
-    return "estimated"
-
-
-def _tolerance(args: argparse.Namespace):  # noqa: ANN202
-    import numpy as np
-
-    from pinocal.fit.precision import Tolerance
-
-    if not (args.tolerance_mm > 0 and args.tolerance_deg > 0):
-        raise InvalidInput("--tolerance-mm and --tolerance-deg must be > 0")
-    return Tolerance(args.tolerance_mm * 1e-3, float(np.deg2rad(args.tolerance_deg)))
-
-
 def _pixels():  # noqa: ANN202
     """The pixels kind's CLI module (imported when used)."""
     from pinocal.cli import pixels
@@ -486,181 +418,19 @@ def _with_mount_error(model, p_true: np.ndarray, degrees: float | None) -> np.nd
     return p
 
 
-def _read_truth(path: Path | None, names: tuple[str, ...]) -> dict | None:
-    if path is None:
-        return None
-    try:
-        truth = json.loads(path.read_text())["true_parameters"]
-    except (OSError, ValueError, KeyError, TypeError) as exc:
-        raise InvalidInput(f"{path}: not a truth file of 'pinocal simulate' ({exc})") from exc
-    unknown = sorted(set(truth) - set(names))
-    if unknown:
-        raise InvalidInput(
-            f"{path}: parameters {', '.join(unknown[:5])} are not in this error model"
-        )
-    return {k: float(v) for k, v in truth.items()}
-
-
 def run_calibrate(args: argparse.Namespace) -> int:
-    """``pinocal calibrate``: identify, write calibration.json and the corrected URDF."""
-    import time
+    """``pinocal calibrate``: identify, write calibration.json and the corrected URDF
+    (the job is :func:`pinocal.workflows.files.calibrate_args`; this prints and exits)."""
+    from pinocal.io import check_output_dir
+    from pinocal.workflows.files import calibrate_args
 
-    import numpy as np
-
-    from pinocal.fit.robust import RobustOptions
-    from pinocal.io import check_output_dir, staged_output_dir, write_json_atomic, write_text_atomic
-    from pinocal.model.urdf_writer import add_marker_links, corrected_urdf
-    from pinocal.observations import datafile
-
-    def read_measurements(path: Path, robot, kind: str):  # noqa: ANN001, ANN202
-        if kind == "pixels":  # the pixels file needs the target and the intrinsics
-            return _pixels().read(path, robot, args)
-        return datafile.read_measurements(path, robot, kind)
-
-    from pinocal.workflows.crossval import choose, concatenate
-    from pinocal.workflows.pipeline import calibration_record, make_error_model, run_calibration
-
-    stages, clock = {}, time.perf_counter()  # wall time of each stage [s], in timing.json
-
-    def lap(stage: str) -> None:
-        nonlocal clock
-        stages[stage], clock = time.perf_counter() - clock, time.perf_counter()
-
-    robot = _robot(args)
-    lap("robot")
-    kind = args.observation
-    measurements = read_measurements(args.data, robot, kind)
-    files = args.validate or []
-    sessions = [(path.name, read_measurements(path, robot, kind)) for path in files]
-    validation = concatenate([data for _, data in sessions]) if sessions else None
     check_output_dir(args.out, args.force)  # fail before the work, not after
-    robust = RobustOptions(args.robust, args.robust_threshold)
-    lap("read")
-    if args.error_model == "auto":  # the data must identify what the arm allows, first
-        from pinocal.workflows.pipeline import check_configurations
-
-        check_configurations(
-            robot, measurements, kind, args.formulation, np.random.default_rng(args.seed)
-        )
-    source, noise = noise_source(args, measurements), _noise(args)
-    if source == "estimated":  # once, for the model selection too (the fit refines it)
-        from pinocal.workflows.pipeline import estimate_noise
-
-        noise = estimate_noise(robot, measurements, kind, args.formulation, robust, noise).noise
-    tolerance = _tolerance(args)
-    spec = _prior_spec(args, noise.sigma_position)
-    candidate, selection = choose(
-        robot,
-        measurements,
-        kind,
-        noise,
-        args.error_model,
-        spec,
-        args.cv,
-        np.random.default_rng(args.seed),
-        sessions,
-        args.formulation,
-        args.seed,
-        tolerance,
-        robust,
-    )
-    level, spec = candidate.level, candidate.prior
-    model = make_error_model(robot, level)
-    prior = None if spec is None else spec.build(model, measurements.repetitions)
-    from pinocal.report.truth import in_truth_model, truth_comparison, truth_model
-
-    truth = _read_truth(args.truth, truth_model(model).names)
-    cal = run_calibration(
-        model,
-        measurements,
-        args.formulation,
-        args.method,
-        noise,
-        np.random.default_rng(args.seed),
-        validation,
-        not args.quiet,
-        args.max_iterations,
-        kind,
-        args.start,
-        prior,
-        robust,
-        args.scale_errors,
-        source,
-        tolerance,
-        candidate.directions,
-        args.repair_flips,
-    )
-    extra = {
-        "data": portable_path(args.data, args.out),
-        "validate": ", ".join(portable_path(f, args.out) for f in files) if files else None,
-        "validate_files": [portable_path(path, args.out) for path in files],
-        "prior": prior_record(model, prior),
-        "model_selection": None if selection is None else selection.as_dict(),
-        "noise": cal.noise_record(),
-        "tolerance": {"length_mm": args.tolerance_mm, "angle_deg": args.tolerance_deg},
-        "seed": args.seed,
-        "true_parameters": truth,
-    }
-    info = {**_robot_info(args, robot, args.out), "error_model": level}
-    if candidate.directions is not None:
-        info["directions"] = candidate.directions
-    record = calibration_record(cal, info, extra)
-    if truth is not None:  # the errors against the truth, in calibration.json
-        compared, estimate, identified = in_truth_model(
-            model, record["parameters"], record["identified"]
-        )
-        record["truth_comparison"] = truth_comparison(
-            compared, truth, estimate, identified, record["standard_errors"]
-        )
-    lap("fit")
-    urdf_name = f"{robot.name}_calibrated.urdf"
-    record["frame_clusters"] = {
-        "repaired": cal.repaired,
-        "clusters": [c.as_dict() for c in cal.clusters],
-    }
-    changed = any(c.kind == "mid-run change" for c in cal.clusters) and not cal.repaired
-    passed = cal.goodness is None or cal.goodness.passed
-    consistent = passed and not cal.implausible and not changed
-    with staged_output_dir(args.out, args.force) as staging:
-        if cal.result.success and consistent:
-            text, camera = corrected_urdf(robot, cal.calibrated)
-            if record.get("points"):
-                text = add_marker_links(text, camera, record["points"])
-            write_text_atomic(staging / urdf_name, text)
-            record.update(
-                corrected_urdf=urdf_name, corrected_camera_frame=camera, corrected_frame=camera
-            )
-            from pinocal.model.ur_kinematics import ur_kinematics_yaml
-
-            ur_yaml = ur_kinematics_yaml(cal.calibrated, robot)
-            if ur_yaml is not None:  # what ROS ur_description reads (kinematics_params)
-                write_text_atomic(staging / f"{robot.name}_kinematics.yaml", ur_yaml)
-                record["ur_kinematics"] = f"{robot.name}_kinematics.yaml"
-        lap("urdf")
-        if kind == "pixels" and getattr(args, "estimate_intrinsics", False):
-            from pinocal.vision.intrinsics import write_intrinsics
-
-            fitted = cal.problem.nuisance(cal.result.x).intrinsics  # type: ignore[attr-defined]
-            write_intrinsics(staging / "camera_info.yaml", fitted)
-            record["estimated_intrinsics_file"] = "camera_info.yaml"
-        write_json_atomic(staging / "calibration.json", record)
-        if not args.no_report:
-            from pinocal.report.html import write_calibration_report
-
-            write_calibration_report(staging)
-            lap("report")
-        timing = {"time_s": cal.result.time_s, "nit": cal.result.nit, "stages_s": stages}
-        write_json_atomic(staging / "timing.json", timing)
-    if cal.implausible:
-        print(
-            "pinocal calibrate: error: the fit still gives physically implausible parameters "
-            "after dropping them twice: "
-            + "; ".join(f"{name}: {why}" for name, why in cal.implausible.items())
-            + ". The data cannot determine this model: use a smaller --error-model or spread "
-            f"the configurations. No corrected URDF written; the record is in "
-            f"{args.out / 'calibration.json'}.",
-            file=sys.stderr,
-        )
+    result = calibrate_args(args)
+    result.write(args.out, args.force, report=not args.no_report)
+    cal, record = result.calibration, result.record
+    where = f"the record is in {args.out / 'calibration.json'}"
+    if result.status == "implausible":
+        print(f"pinocal calibrate: error: {result.message} ({where})", file=sys.stderr)
         return 1
     if cal.clusters and not cal.repaired:
         print(
@@ -669,60 +439,14 @@ def run_calibrate(args: argparse.Namespace) -> int:
             + "\n  --repair-flips gives each cluster its own measured-frame transform.",
             file=sys.stderr,
         )
-    if changed:
-        print(
-            "pinocal calibrate: error: the measured frame changed during the run; a fit of "
-            "both parts as one is not a calibration. No corrected URDF written.",
-            file=sys.stderr,
-        )
-        return 1
-    if not consistent and cal.goodness is not None:
-        print(
-            f"pinocal calibrate: error: {cal.goodness.message()}\nNo corrected URDF written; "
-            f"the fit's record is in {args.out / 'calibration.json'}.",
-            file=sys.stderr,
-        )
+    if result.status in ("frame changed", "inconsistent"):
+        print(f"pinocal calibrate: error: {result.message} ({where})", file=sys.stderr)
         return 1
     if not args.quiet:
         print(summary(record))
-    if not cal.result.success:
-        print(
-            f"pinocal calibrate: the fit did not converge ({cal.result.message}); "
-            "no corrected URDF written"
-        )
-        return 1
-    return 0
-
-
-def _prior_spec(args: argparse.Namespace, sigma_position: float):  # noqa: ANN202
-    """The user's prior (--prior FILE, or --prior-mm / --prior-deg), None without one."""
-    import numpy as np
-
-    from pinocal.fit.prior import PriorSpec
-
-    given = [v for v in (args.prior_mm, args.prior_deg) if v is not None]
-    if any(not v > 0 for v in given):
-        raise InvalidInput("--prior-mm and --prior-deg must be > 0")
-    if args.prior is not None and given:
-        raise InvalidInput("give --prior FILE or --prior-mm/--prior-deg, not both")
-    if args.prior is None and not given:
-        return None
-    return PriorSpec(
-        None if args.prior_mm is None else args.prior_mm * 1e-3,
-        None if args.prior_deg is None else float(np.deg2rad(args.prior_deg)),
-        args.prior,
-        sigma_position,
-    )
-
-
-def prior_record(model, prior) -> dict | None:  # noqa: ANN001
-    """The prior in calibration.json: its label and tolerances [m, rad] of the parameters."""
-    if prior is None:
-        return None
-    sigmas = {
-        n: float(s) for n, s in zip(model.names, prior.sigmas, strict=True) if s < float("inf")
-    }
-    return {"label": prior.label, "scale_m": prior.scale, "tolerances": sigmas}
+    if result.status == "not converged":
+        print(f"pinocal calibrate: {result.message}")
+    return result.exit_code
 
 
 def _selection_lines(selection: dict | None) -> list[str]:

@@ -1,0 +1,490 @@
+"""Calibrating an arm from measurement files: the job behind ``pinocal calibrate``.
+
+:func:`calibrate_files` is the Python form of the command (the same options, by the names of its
+flags, ``--noise-mm`` as ``noise_mm``); :func:`calibrate_args` is what the CLI calls with its
+parsed arguments. Both return a :class:`FileCalibration`, which holds what ``calibration.json``
+holds and the corrected URDF text; nothing is written until :meth:`FileCalibration.write`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pinocal.exceptions import InvalidInput
+from pinocal.workflows import options
+from pinocal.workflows.options import portable_path
+from pinocal.workflows.pipeline import Calibration
+
+# what a calibration can end as, and the exit code of ``pinocal calibrate`` for each
+STATUSES = {
+    "calibrated": 0,
+    "not converged": 1,
+    "implausible": 1,
+    "frame changed": 1,
+    "inconsistent": 1,
+}
+
+
+@dataclass(frozen=True)
+class FileCalibration:
+    """One calibration of measurement files.
+
+    ``record`` is ``calibration.json``'s content; ``urdf`` the corrected URDF text (None when the
+    result is not one to use: see ``status`` and ``message``); ``files`` the other texts written
+    beside it (the UR kinematics YAML, estimated intrinsics). ``calibration`` is the fit itself
+    (problem, result, identifiability) for scripted use.
+    """
+
+    record: dict
+    calibration: Calibration
+    status: str
+    message: str
+    urdf: str | None
+    files: dict[str, str] = field(default_factory=dict)
+    stages_s: dict[str, float] = field(default_factory=dict)
+    inputs: dict[str, Any] = field(default_factory=dict)  # absolute paths, for write()
+
+    @property
+    def ok(self) -> bool:
+        """Whether the corrected model is one to use (converged, plausible, consistent)."""
+        return self.status == "calibrated"
+
+    @property
+    def exit_code(self) -> int:
+        """``pinocal calibrate``'s exit code for this result (0 calibrated, 1 otherwise)."""
+        return STATUSES[self.status]
+
+    @property
+    def error_model(self) -> str:
+        """The error model the fit used (after ``auto``'s choice)."""
+        return str(self.record["error_model"])
+
+    @property
+    def parameters(self) -> dict[str, float]:
+        """The estimated parameter errors [m, rad], by name."""
+        return dict(self.record["parameters"])
+
+    @property
+    def standard_errors(self) -> dict[str, float]:
+        """Their standard errors [m, rad], by name."""
+        return dict(self.record["standard_errors"])
+
+    @property
+    def held_out(self) -> dict | None:
+        """The held-out errors of the ``validate`` files (nominal and calibrated), if any."""
+        return self.record.get("validation")
+
+    def held_out_rms_mm(self) -> float:
+        """The calibrated model's held-out position RMS [mm] on the ``validate`` files."""
+        if self.held_out is None:
+            raise InvalidInput("no held-out data: pass validate=[...] to calibrate_files")
+        return float(self.held_out["calibrated"]["position_rms_mm"])
+
+    def write(self, out: str | Path, force: bool = False, report: bool = True) -> Path:
+        """Write ``calibration.json``, the corrected URDF (when ``ok``), the files beside it,
+        ``report.html`` (unless ``report=False``) and ``timing.json`` into the folder ``out``,
+        all at once; an existing non-empty folder is replaced only with ``force``."""
+        from pinocal.io import staged_output_dir, write_json_atomic, write_text_atomic
+
+        out = Path(out)
+        record = with_paths(self.record, self.inputs, out)
+        stages = dict(self.stages_s)
+        clock = time.perf_counter()
+        with staged_output_dir(out, force) as staging:
+            if self.urdf is not None:
+                write_text_atomic(staging / record["corrected_urdf"], self.urdf)
+            for name, text in self.files.items():
+                write_text_atomic(staging / name, text)
+            write_json_atomic(staging / "calibration.json", record)
+            stages["write"] = time.perf_counter() - clock
+            if report:
+                from pinocal.report.html import write_calibration_report
+
+                clock = time.perf_counter()
+                write_calibration_report(staging)
+                stages["report"] = time.perf_counter() - clock
+            timing = {
+                "time_s": self.calibration.result.time_s,
+                "nit": self.calibration.result.nit,
+                "stages_s": stages,
+            }
+            write_json_atomic(staging / "timing.json", timing)
+        return out
+
+
+def calibrate_files(
+    data: str | Path,
+    *,
+    robot: str | None = None,
+    urdf: str | Path | None = None,
+    frame: str | None = None,
+    offset: tuple[float, float, float, float, float, float] | None = None,
+    observation: str = "target-in-camera",
+    validate: list[str | Path] | tuple[str | Path, ...] = (),
+    error_model: str = "auto",
+    out: str | Path | None = None,
+    force: bool = False,
+    report: bool = True,
+    **options: Any,  # noqa: ANN401 - any other option of ``pinocal calibrate``
+) -> FileCalibration:
+    """Calibrate ``robot`` (an example-robot-data name or ``space_arm``) or ``urdf`` from the
+    measurement file ``data``, as ``pinocal calibrate`` does; write into ``out`` when given.
+
+    ``frame``/``offset`` are the measured frame and its nominal mount [m, rad]; ``validate`` the
+    held-out measurement files. Every other flag of ``pinocal calibrate`` is a keyword named
+    after it (``noise_mm=0.5``, ``cv=5``, ``tolerance_deg=0.3``, ``truth="data.truth.json"``,
+    ``robust="cauchy"``, ``seed=1``, ...); see ``pinocal calibrate --help``. Raises
+    :class:`pinocal.InvalidInput` for bad input, as the command exits 2.
+
+    >>> result = calibrate_files("data.csv", robot="ur5", validate=["data.holdout.csv"])
+    >>> result.ok, result.error_model, result.held_out_rms_mm()  # doctest: +SKIP
+    """
+    values = {
+        "data": data,
+        "robot": robot,
+        "urdf": urdf,
+        "camera_frame": frame,
+        "camera_offset": offset,
+        "observation": observation,
+        "validate": list(validate) or None,
+        "error_model": error_model,
+        "out": out,
+        "force": force,
+        "no_report": not report,
+        "quiet": options.pop("quiet", True),
+        **options,
+    }
+    if (robot is None) == (urdf is None):
+        raise InvalidInput("give one of robot= (a name) or urdf= (a path)")
+    args = calibrate_namespace(values)
+    if out is not None:
+        from pinocal.io import check_output_dir
+
+        check_output_dir(Path(out), force)  # fail before the work, not after
+    result = calibrate_args(args)
+    if out is not None:
+        result.write(out, force, report)
+    return result
+
+
+@dataclass(frozen=True)
+class SimulatedFiles:
+    """What :func:`simulate_files` wrote: the measurement file, its truth, the held-out file."""
+
+    data: Path
+    truth: Path
+    holdout: Path | None
+
+
+def simulate_files(
+    out: str | Path,
+    *,
+    robot: str | None = None,
+    urdf: str | Path | None = None,
+    frame: str | None = None,
+    offset: tuple[float, float, float, float, float, float] | None = None,
+    observation: str = "target-in-camera",
+    force: bool = False,
+    **options: Any,  # noqa: ANN401 - any other option of ``pinocal simulate``
+) -> SimulatedFiles:
+    """Write a simulated measurement file ``out`` (and ``<stem>.truth.json``, and with
+    ``holdout=N`` ``<stem>.holdout.csv``) as ``pinocal simulate`` does; every other flag of the
+    command is a keyword named after it (``n_poses=40``, ``repetitions=10``, ``seed=1``, ...)."""
+    from pinocal.cli.calibrate import holdout_path, run_simulate, truth_path
+
+    if (robot is None) == (urdf is None):
+        raise InvalidInput("give one of robot= (a name) or urdf= (a path)")
+    values = {
+        "out": out,
+        "robot": robot,
+        "urdf": urdf,
+        "camera_frame": frame,
+        "camera_offset": offset,
+        "observation": observation,
+        "force": force,
+        "quiet": options.pop("quiet", True),
+        **options,
+    }
+    args = namespace("simulate", values)
+    run_simulate(args)
+    return SimulatedFiles(
+        args.out, truth_path(args.out), holdout_path(args.out) if args.holdout else None
+    )
+
+
+def calibrate_namespace(values: dict[str, Any]) -> argparse.Namespace:
+    """The arguments ``pinocal calibrate`` would parse, from option values by name."""
+    args = namespace("calibrate", values)
+    if args.data is None:
+        raise InvalidInput("data= (the measurement file) is required")
+    return args
+
+
+def namespace(command: str, values: dict[str, Any]) -> argparse.Namespace:
+    """The arguments ``pinocal <command>`` would parse, from option values by name: the
+    command's defaults for the rest, types converted and choices checked as the CLI does."""
+    parser = _parser(command)
+    actions = {a.dest: a for a in parser._actions if a.dest != "help"}
+    unknown = sorted(set(values) - set(actions))
+    if unknown:
+        raise InvalidInput(
+            f"unknown option(s) {', '.join(unknown)} of {command}; "
+            f"valid: {', '.join(sorted(actions))}"
+        )
+    args = {dest: a.default for dest, a in actions.items()}
+    args.update({k: v for k, v in parser._defaults.items() if k in actions})
+    for name, value in values.items():
+        args[name] = _converted(actions[name], value)
+    return argparse.Namespace(**args)
+
+
+def _parser(command: str) -> argparse.ArgumentParser:
+    from pinocal.cli.calibrate import add_parsers
+
+    sub = argparse.ArgumentParser(prog="pinocal").add_subparsers()
+    add_parsers(sub)
+    return sub.choices[command]
+
+
+def _converted(action: argparse.Action, value: Any) -> Any:  # noqa: ANN401
+    """``value`` as the CLI's parser would give it for ``action``."""
+    if value is None or isinstance(value, bool):
+        return value
+    if action.nargs == "+":
+        items = [value] if isinstance(value, (str, Path)) else list(value)
+        return [_item(action, item) for item in items]
+    if action.dest == "camera_offset" and not isinstance(value, str):
+        return tuple(_vector6(value, action.dest))
+    return _item(action, value)
+
+
+def _item(action: argparse.Action, value: Any) -> Any:  # noqa: ANN401
+    """One value of ``action``, converted by its type and checked against its choices."""
+    name, kind = action.dest, action.type
+    if kind is Path:
+        value = Path(value)
+    elif kind in (int, float):
+        try:
+            value = kind(value)
+        except (TypeError, ValueError) as exc:
+            raise InvalidInput(f"{name}={value!r}: not a number") from exc
+    elif callable(kind) and isinstance(value, str):
+        value = kind(value)
+    if action.choices is not None and value not in action.choices:
+        raise InvalidInput(
+            f"{name}={value!r} is not valid; choose from {', '.join(map(str, action.choices))}"
+        )
+    return value
+
+
+def _vector6(value: Any, name: str) -> list[float]:  # noqa: ANN401
+    try:
+        vector = [float(v) for v in value]
+    except (TypeError, ValueError) as exc:
+        raise InvalidInput(f"{name}: six numbers x, y, z, roll, pitch, yaw expected") from exc
+    if len(vector) != 6:
+        raise InvalidInput(f"{name}: six numbers x, y, z, roll, pitch, yaw expected")
+    return vector
+
+
+def calibrate_args(args: argparse.Namespace) -> FileCalibration:
+    """Identify, fit and validate as ``pinocal calibrate`` does with its parsed ``args``;
+    the result holds everything to write (:meth:`FileCalibration.write`), nothing is written."""
+    from pinocal.fit.robust import RobustOptions
+    from pinocal.report.truth import in_truth_model, truth_comparison, truth_model
+    from pinocal.workflows.crossval import choose, concatenate
+    from pinocal.workflows.pipeline import calibration_record, make_error_model, run_calibration
+
+    stages, clock = {}, time.perf_counter()  # wall time of each stage [s], in timing.json
+
+    def lap(stage: str) -> None:
+        nonlocal clock
+        stages[stage], clock = time.perf_counter() - clock, time.perf_counter()
+
+    folder = Path.cwd() if args.out is None else Path(args.out)
+    robot = options.robot_of(args)
+    lap("robot")
+    kind = args.observation
+    measurements = _read(args.data, robot, kind, args)
+    files = args.validate or []
+    sessions = [(path.name, _read(path, robot, kind, args)) for path in files]
+    validation = concatenate([data for _, data in sessions]) if sessions else None
+    robust = RobustOptions(args.robust, args.robust_threshold)
+    lap("read")
+    if args.error_model == "auto":  # the data must identify what the arm allows, first
+        from pinocal.workflows.pipeline import check_configurations
+
+        check_configurations(
+            robot, measurements, kind, args.formulation, np.random.default_rng(args.seed)
+        )
+    source, noise = options.noise_source(args, measurements), options.noise_of(args)
+    if source == "estimated":  # once, for the model selection too (the fit refines it)
+        from pinocal.workflows.pipeline import estimate_noise
+
+        noise = estimate_noise(robot, measurements, kind, args.formulation, robust, noise).noise
+    tolerance = options.tolerance_of(args)
+    spec = options.prior_spec(args, noise.sigma_position)
+    candidate, selection = choose(
+        robot,
+        measurements,
+        kind,
+        noise,
+        args.error_model,
+        spec,
+        args.cv,
+        np.random.default_rng(args.seed),
+        sessions,
+        args.formulation,
+        args.seed,
+        tolerance,
+        robust,
+    )
+    level, spec = candidate.level, candidate.prior
+    model = make_error_model(robot, level)
+    prior = None if spec is None else spec.build(model, measurements.repetitions)
+    truth = options.read_truth(args.truth, truth_model(model).names)
+    cal = run_calibration(
+        model,
+        measurements,
+        args.formulation,
+        args.method,
+        noise,
+        np.random.default_rng(args.seed),
+        validation,
+        not args.quiet,
+        args.max_iterations,
+        kind,
+        args.start,
+        prior,
+        robust,
+        args.scale_errors,
+        source,
+        tolerance,
+        candidate.directions,
+        args.repair_flips,
+    )
+    extra = {
+        "data": str(Path(args.data).resolve()),
+        "validate": None,
+        "validate_files": [str(Path(path).resolve()) for path in files],
+        "prior": options.prior_record(model, prior),
+        "model_selection": None if selection is None else selection.as_dict(),
+        "noise": cal.noise_record(),
+        "tolerance": {"length_mm": args.tolerance_mm, "angle_deg": args.tolerance_deg},
+        "seed": args.seed,
+        "true_parameters": truth,
+    }
+    info = {**options.robot_record(args, robot, folder), "error_model": level}
+    if candidate.directions is not None:
+        info["directions"] = candidate.directions
+    record = calibration_record(cal, info, extra)
+    if truth is not None:  # the errors against the truth, in calibration.json
+        compared, estimate, identified = in_truth_model(
+            model, record["parameters"], record["identified"]
+        )
+        record["truth_comparison"] = truth_comparison(
+            compared, truth, estimate, identified, record["standard_errors"]
+        )
+    record["frame_clusters"] = {
+        "repaired": cal.repaired,
+        "clusters": [c.as_dict() for c in cal.clusters],
+    }
+    lap("fit")
+    status, message = verdict(cal)
+    urdf, texts = None, dict[str, str]()
+    if status == "calibrated":
+        urdf, texts = _corrected_files(cal, robot, record)
+    if kind == "pixels" and getattr(args, "estimate_intrinsics", False):
+        import yaml
+
+        from pinocal.vision.intrinsics import camera_info_dict
+
+        fitted = cal.problem.nuisance(cal.result.x).intrinsics  # type: ignore[attr-defined]
+        texts["camera_info.yaml"] = yaml.safe_dump(
+            camera_info_dict(fitted, "camera"), sort_keys=False
+        )
+        record["estimated_intrinsics_file"] = "camera_info.yaml"
+    lap("urdf")
+    inputs = {"data": Path(args.data).resolve(), "validate": [Path(p).resolve() for p in files]}
+    if not options.by_name(args):
+        inputs["urdf"] = options.urdf_path(args).resolve()
+    result = FileCalibration(record, cal, status, message, urdf, texts, stages, inputs)
+    return replace(result, record=with_paths(record, inputs, folder))
+
+
+def _read(path: Path, robot, kind: str, args: argparse.Namespace):  # noqa: ANN001, ANN202
+    """The measurements of one file (the pixels kind needs the target and the intrinsics)."""
+    if kind == "pixels":
+        from pinocal.cli import pixels
+
+        return pixels.read(path, robot, args)
+    from pinocal.observations import datafile
+
+    return datafile.read_measurements(path, robot, kind)
+
+
+def verdict(cal: Calibration) -> tuple[str, str]:
+    """Whether a calibration is one to use, and if not why: (status, message)."""
+    changed = any(c.kind == "mid-run change" for c in cal.clusters) and not cal.repaired
+    if cal.implausible:
+        return "implausible", (
+            "the fit still gives physically implausible parameters after dropping them twice: "
+            + "; ".join(f"{name}: {why}" for name, why in cal.implausible.items())
+            + ". The data cannot determine this model: use a smaller --error-model or spread "
+            "the configurations. No corrected URDF written."
+        )
+    if changed:
+        return "frame changed", (
+            "the measured frame changed during the run; a fit of both parts as one is not a "
+            "calibration. No corrected URDF written."
+        )
+    if cal.goodness is not None and not cal.goodness.passed:
+        return "inconsistent", f"{cal.goodness.message()}\nNo corrected URDF written."
+    if not cal.result.success:
+        return "not converged", (
+            f"the fit did not converge ({cal.result.message}); no corrected URDF written"
+        )
+    return "calibrated", ""
+
+
+def _corrected_files(cal: Calibration, robot, record: dict) -> tuple[str, dict[str, str]]:  # noqa: ANN001
+    """The corrected URDF text and the files beside it; ``record`` gains their names."""
+    from pinocal.model.ur_kinematics import ur_kinematics_yaml
+    from pinocal.model.urdf_writer import add_marker_links, corrected_urdf
+
+    text, camera = corrected_urdf(robot, cal.calibrated)
+    if record.get("points"):
+        text = add_marker_links(text, camera, record["points"])
+    record.update(
+        corrected_urdf=f"{robot.name}_calibrated.urdf",
+        corrected_camera_frame=camera,
+        corrected_frame=camera,
+    )
+    files = {}
+    ur_yaml = ur_kinematics_yaml(cal.calibrated, robot)
+    if ur_yaml is not None:  # what ROS ur_description reads (kinematics_params)
+        files[f"{robot.name}_kinematics.yaml"] = ur_yaml
+        record["ur_kinematics"] = f"{robot.name}_kinematics.yaml"
+    return text, files
+
+
+def with_paths(record: dict, inputs: dict[str, Any], folder: str | Path) -> dict:
+    """``record`` with its input paths as a record in ``folder`` refers to them (relative)."""
+    if not inputs:
+        return record
+    validate = [portable_path(p, folder) for p in inputs["validate"]]
+    paths = {
+        "data": portable_path(inputs["data"], folder),
+        "validate": ", ".join(validate) if validate else None,
+        "validate_files": validate,
+    }
+    robot = dict(record["robot"])
+    if "urdf" in inputs:
+        robot["urdf"] = portable_path(inputs["urdf"], folder)
+    return {**record, **paths, "robot": robot}

@@ -1,0 +1,144 @@
+"""What the options of ``pinocal calibrate`` and ``simulate`` mean: the robot, the noise, the
+tolerance, the prior and the truth they name, and the records that refer to them.
+
+Light to import (numpy and the rest load when a function runs): the CLI imports it for ``--help``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from pinocal.exceptions import InvalidInput
+
+DEFAULT_NOISE_MM, DEFAULT_NOISE_DEG = 0.8, 0.1  # the paper's camera (pinocal.simulation.camera)
+
+
+def robot_of(args: argparse.Namespace):  # noqa: ANN202
+    """The robot of ``--robot``/``--urdf``, ``--frame`` and ``--offset``."""
+    from pinocal.model.robot import load_robot
+
+    return load_robot(args.robot or args.urdf, args.camera_frame, args.camera_offset)
+
+
+def robot_record(args: argparse.Namespace, robot, folder: str | Path = ".") -> dict:  # noqa: ANN001
+    """The robot as a record in ``folder`` refers to it: a packaged robot by name, a URDF file
+    by its path relative to ``folder``."""
+    offset = None if args.camera_offset is None else [float(v) for v in args.camera_offset]
+    frame = robot.camera_frame  # with an offset, the frame that carries the added camera frame
+    if offset is not None:
+        frame = robot.model.frames[robot.model.frames[robot.camera_frame_id].parentFrame].name
+    return {
+        "name": robot.name,
+        "urdf": robot.name if by_name(args) else portable_path(urdf_path(args), folder),
+        "camera_frame": frame,
+        "camera_offset": offset,
+        "error_model": args.error_model,
+    }
+
+
+def by_name(args: argparse.Namespace) -> bool:
+    """Whether the robot is a packaged one, named (not a URDF file)."""
+    return args.urdf is None and not (Path(args.robot).suffix or "/" in args.robot)
+
+
+def urdf_path(args: argparse.Namespace) -> Path:
+    """The URDF file the arguments name (``--urdf``, or ``--robot`` given a path)."""
+    return Path(args.urdf or args.robot)
+
+
+def noise_of(args: argparse.Namespace):  # noqa: ANN202
+    """The noise model of the arguments (the defaults for what is not given)."""
+    import numpy as np
+
+    from pinocal.simulation.camera import NoiseModel
+
+    mm = DEFAULT_NOISE_MM if args.noise_mm is None else args.noise_mm
+    deg = DEFAULT_NOISE_DEG if args.noise_deg is None else args.noise_deg
+    if mm < 0 or deg < 0:
+        raise InvalidInput("--noise-mm and --noise-deg must be >= 0")
+    if getattr(args, "observation", None) == "pixels":  # the pixels kind reads sigma_position as px
+        from pinocal.cli import pixels
+
+        return NoiseModel(pixels.sigma_px(args), float(np.deg2rad(deg)))
+    return NoiseModel(mm * 1e-3, float(np.deg2rad(deg)))
+
+
+def tolerance_of(args: argparse.Namespace):  # noqa: ANN202
+    import numpy as np
+
+    from pinocal.fit.precision import Tolerance
+
+    if not (args.tolerance_mm > 0 and args.tolerance_deg > 0):
+        raise InvalidInput("--tolerance-mm and --tolerance-deg must be > 0")
+    return Tolerance(args.tolerance_mm * 1e-3, float(np.deg2rad(args.tolerance_deg)))
+
+
+def read_truth(path: Path | None, names: tuple[str, ...]) -> dict | None:
+    if path is None:
+        return None
+    try:
+        truth = json.loads(path.read_text())["true_parameters"]
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise InvalidInput(f"{path}: not a truth file of 'pinocal simulate' ({exc})") from exc
+    unknown = sorted(set(truth) - set(names))
+    if unknown:
+        raise InvalidInput(
+            f"{path}: parameters {', '.join(unknown[:5])} are not in this error model"
+        )
+    return {k: float(v) for k, v in truth.items()}
+
+
+def prior_spec(args: argparse.Namespace, sigma_position: float):  # noqa: ANN202
+    """The user's prior (--prior FILE, or --prior-mm / --prior-deg), None without one."""
+    import numpy as np
+
+    from pinocal.fit.prior import PriorSpec
+
+    given = [v for v in (args.prior_mm, args.prior_deg) if v is not None]
+    if any(not v > 0 for v in given):
+        raise InvalidInput("--prior-mm and --prior-deg must be > 0")
+    if args.prior is not None and given:
+        raise InvalidInput("give --prior FILE or --prior-mm/--prior-deg, not both")
+    if args.prior is None and not given:
+        return None
+    return PriorSpec(
+        None if args.prior_mm is None else args.prior_mm * 1e-3,
+        None if args.prior_deg is None else float(np.deg2rad(args.prior_deg)),
+        args.prior,
+        sigma_position,
+    )
+
+
+def portable_path(path: str | Path, folder: str | Path) -> str:
+    """``path`` as a file in ``folder`` refers to it: relative to ``folder`` (absolute only when
+    no relative path exists, such as another drive)."""
+    import os
+
+    try:
+        return os.path.relpath(Path(path).resolve(), Path(folder).resolve())
+    except ValueError:
+        return str(Path(path).resolve())
+
+
+def noise_source(args: argparse.Namespace, measurements) -> str:  # noqa: ANN001
+    """``given`` (a --noise-* flag), ``assumed`` (the default, for data with repetitions or
+    pixels) or ``estimated`` (from the fit's residual: nobody measured the noise)."""
+    import numpy as np
+
+    if args.noise_mm is not None or args.noise_deg is not None:
+        return "given"
+    if args.observation == "pixels" or np.any(np.asarray(measurements.repetitions) > 1):
+        return "assumed"
+    return "estimated"
+
+
+def prior_record(model, prior) -> dict | None:  # noqa: ANN001
+    """The prior in calibration.json: its label and tolerances [m, rad] of the parameters."""
+    if prior is None:
+        return None
+    sigmas = {
+        n: float(s) for n, s in zip(model.names, prior.sigmas, strict=True) if s < float("inf")
+    }
+    return {"label": prior.label, "scale_m": prior.scale, "tolerances": sigmas}
