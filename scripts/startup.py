@@ -1,8 +1,12 @@
 """Start-up and end-to-end wall times of pinocal as a user sees them, each run as a process.
 
 Rows (median of ``--runs``, default 5): ``python -c pass`` (the interpreter's floor),
+``python -c "import numpy, scipy.linalg, pinocchio"`` (the libraries any such tool loads),
 ``python -c "import pinocal"``, ``pinocal --help``, and ``pinocal calibrate`` on ur5 40 x 10
-(simulated once first) with and without ``--no-report``. The breakdown of ``calibrate`` comes from
+(simulated once first) with and without ``--no-report``; then the ratio of ``calibrate`` to the
+libraries' import, as pairs of processes run one after the other (median of the pair ratios: a
+machine busy in one pair is busy for both of its runs; issue 20 asks for ≤ 2.5 with the report).
+The breakdown of ``calibrate`` comes from
 the stage wall times it writes in ``timing.json`` (robot, read, fit, urdf, report); "start-up" is
 the rest (interpreter and imports). One ``python -X importtime`` run lists the heavy libraries it
 loads, with their cumulative import times. ``scripts/benchmark.py`` times its end-to-end CLI rows
@@ -24,7 +28,8 @@ from pathlib import Path
 
 PYTHON = sys.executable
 PINOCAL = [PYTHON, "-m", "pinocal.cli"]  # the console script is the same main()
-STAGES = ("robot", "read", "fit", "urdf", "report")
+STAGES = ("robot", "read", "fit", "urdf", "write", "report")
+LIBRARIES = [PYTHON, "-c", "import numpy, scipy.linalg, pinocchio"]
 HEAVY = (
     "numpy",
     "pinocchio",
@@ -90,6 +95,16 @@ def calibrate_runs(data: Path, out: Path, runs: int, no_report: bool) -> tuple[l
     return times, breakdown
 
 
+def ratio_pairs(cmd: list[str], baseline: list[str], pairs: int) -> list[float]:
+    """Wall-time ratios cmd / baseline of ``pairs`` pairs of processes (after one untimed run
+    of each), each pair run back to back."""
+    wall(cmd), wall(baseline)
+    ratios = []
+    for _ in range(pairs):
+        ratios.append(wall(cmd) / wall(baseline))
+    return ratios
+
+
 def heavy_imports(cmd: list[str]) -> dict[str, float]:
     """Cumulative import time [s] of each heavy library a command loads (one -X importtime run)."""
     proc = subprocess.run(
@@ -119,7 +134,13 @@ def main() -> int:
             "≤ 0.25",
         ),
         ("pinocal --help", median_wall([*PINOCAL, "--help"], args.runs), "≤ 0.3"),
+        (
+            'python -c "import numpy, scipy.linalg, pinocchio"',
+            median_wall(LIBRARIES, args.runs),
+            "",
+        ),
     ]
+    ratios = {}
     with tempfile.TemporaryDirectory() as tmp:
         data = Path(tmp) / "ur5.csv"
         subprocess.run(simulate_command(data), check=True, stdout=subprocess.DEVNULL)
@@ -128,6 +149,10 @@ def main() -> int:
             label = "pinocal calibrate ur5 40 x 10" + (" --no-report" if no_report else "")
             times, breakdowns[label] = calibrate_runs(data, Path(tmp) / "cal", args.runs, no_report)
             rows.append((label, statistics.median(times), "≤ 0.8" if no_report else ""))
+        for no_report in (False, True):
+            label = "pinocal calibrate ur5 40 x 10" + (" --no-report" if no_report else "")
+            cmd = calibrate_command(data, Path(tmp) / "cal", no_report)
+            ratios[label] = ratio_pairs(cmd, LIBRARIES, args.runs)
         heavy = heavy_imports(calibrate_command(data, Path(tmp) / "cal", no_report=True))
     lines = [f"median of {args.runs} runs, as processes ({sys.platform}, {PYTHON})", ""]
     lines += ["| command | wall [s] | target [s] |", "|---|---:|---:|"]
@@ -136,6 +161,12 @@ def main() -> int:
         lines += ["", f"breakdown of `{label}` [s]: "]
         lines += ["| " + " | ".join(breakdown) + " |", "|" + "---:|" * len(breakdown)]
         lines += ["| " + " | ".join(f"{v:.3f}" for v in breakdown.values()) + " |"]
+    lines += ["", f"ratio to the libraries' import, median of {args.runs} pairs of processes:"]
+    lines += ["| command | ratio | pairs | target |", "|---|---:|---|---:|"]
+    for label, r in ratios.items():
+        pairs = ", ".join(f"{v:.2f}" for v in r)
+        target = "" if "no-report" in label else "≤ 2.5"
+        lines.append(f"| `{label}` | {statistics.median(r):.2f} | {pairs} | {target} |")
     lines += ["", "heavy libraries loaded by `calibrate --no-report` (cumulative import time [s]):"]
     lines += [", ".join(f"{name} {t:.3f}" for name, t in heavy.items())]
     table = "\n".join(lines)

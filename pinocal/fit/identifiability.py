@@ -123,10 +123,10 @@ def reference_identifiability(
     At zero residual the Jacobian depends only on the configurations, so synthetic measurements
     of the nominal model (fixed frame where the data put it) suffice.
     """
-    from pinocal.simulation.camera import random_configuration
+    from pinocal.simulation.camera import random_configurations
 
     robot = problem.error_model.robot
-    qs = np.array([random_configuration(robot, rng) for _ in range(n)])
+    qs = random_configurations(robot, rng, n)
     return analyse(consistent_problem(problem, qs), tol)
 
 

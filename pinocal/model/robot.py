@@ -10,6 +10,7 @@ import importlib.resources
 import logging
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -50,12 +51,12 @@ class Robot:
     urdf: Path | None = None
     locked: tuple[str, ...] = field(default_factory=tuple)
 
-    @property
+    @cached_property  # the model is never changed in place: computed once per Robot
     def camera_frame_id(self) -> int:
         """Index of the camera frame in ``model.frames``."""
         return frame_id(self.model, self.camera_frame)
 
-    @property
+    @cached_property
     def joint_names(self) -> tuple[str, ...]:
         """Names of the actuated joints, in configuration order."""
         return tuple(self.model.names[1:])

@@ -53,6 +53,7 @@ from pinocal.simulation.camera import (
     Visibility,
     count_views,
     random_configuration,
+    random_configurations,
     sample_calibration_configurations,
     sample_reference_configurations,
     simulate_raw,
@@ -679,10 +680,9 @@ def predicted_errors(
     the measurements leaves, not what the unidentifiable gauge adds.
     """
     from pinocal.fit.uncertainty import predicted_pose_rms
-    from pinocal.simulation.camera import random_configuration
 
     robot = problem.error_model.robot
-    qs = np.array([random_configuration(robot, rng) for _ in range(n)])
+    qs = random_configurations(robot, rng, n)
     position, orientation = predicted_pose_rms(problem, x, uncertainty.covariance, qs)
     at_data = predicted_pose_rms(problem, x, uncertainty.covariance, problem.measurements.qs)
     return {
