@@ -30,6 +30,8 @@ NOT_APPLICABLE = {
     ("detect", "--error-model"): "n/a: no model fitted",
     ("compensate", "--seed"): "n/a: nothing random",
     ("compensate", "--error-model"): "n/a: read from the calibration",
+    ("example", "--robot"): "n/a: the example's robot",
+    ("example", "--error-model"): "n/a: the default ladder",
 }
 NOT_APPLICABLE.update({(name, "--frame"): why for (name, flag), why in NOT_APPLICABLE.items()
                        if flag == "--robot"})  # fmt: skip

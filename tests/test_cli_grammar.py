@@ -123,6 +123,7 @@ def _writers(tmp_path: Path) -> dict[str, tuple[list[str], Path]]:
         "detect": (detect.split(), t / "det_report.json"),
         "view": (f"view {t} --static {t}/v.html".split(), t / "v.html"),
         "demo": (f"demo --out {t}/demo".split(), t / "demo" / "results.json"),
+        "example": (f"example talos --out {t}/ex".split(), t / "ex" / "talos_example.md"),
     }
 
 
