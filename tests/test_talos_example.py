@@ -146,3 +146,19 @@ def test_example_refuses_an_unknown_name_and_an_existing_folder(example, capsys)
     assert main(["example", "talos", "--out", str(out)]) == 2
     assert "use --force to overwrite" in capsys.readouterr().err
     assert (out / "talos_example.md").read_text() == before
+
+
+@pytest.mark.parametrize(("left", "repaired", "code"), [(0, 0, 0), (1, 0, 1), (0, 1, 1)])
+def test_example_prints_its_report_and_exits_1_if_an_expected_calibration_failed(
+    left, repaired, code, monkeypatch, tmp_path, capsys
+):
+    def runs(status: int) -> talos.Run:
+        return talos.Run("run", "pinocal calibrate ...", status, "", {})
+
+    def fake(out, seed, force):
+        assert (out, seed, force) == (tmp_path, 3, True)
+        return talos.Example(runs(left), runs(1), runs(repaired), runs(1), report="# the report\n")
+
+    monkeypatch.setattr(talos, "run_example", fake)
+    assert main(["example", "talos", "--out", str(tmp_path), "--seed", "3", "--force"]) == code
+    assert capsys.readouterr().out.startswith("# the report\nwrote ")

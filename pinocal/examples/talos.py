@@ -398,7 +398,7 @@ def _left_section(left: Run, seed: int) -> list[str]:
         "",
         f"Held-out position RMS: pinocal's default {chosen['position_rms_mm']:.3f} mm, the "
         f"publisher's full map {PUBLISHED[-1].cv_mm:.3f} mm. The parameter counts differ in what "
-        "they count: pinocal's leave out the waist body's pose in the base (6, estimated in "
+        "they count: pinocal's counts leave out the waist body's pose in the base (6, estimated in "
         "every model).",
     ]
 
@@ -455,12 +455,19 @@ def _change_section(change: Run) -> list[str]:
         *_stderr_lines(change.output),
         "```",
         "",
-        f"Found: {', '.join(kinds) or 'nothing'}"
-        + "".join(f"; down-weighted, pose {_poses(d)}: {d['reason']}" for d in down)
-        + ". Exit status 1 is the answer here, not a failure of the example: one measured frame "
+        _sentence(
+            f"Found: {', '.join(kinds) or 'nothing'}"
+            + "".join(f"; down-weighted, pose {_poses(d)}: {d['reason']}" for d in down)
+        )
+        + " Exit status 1 is the answer here, not a failure of the example: one measured frame "
         "cannot explain both parts, so pinocal writes no corrected URDF (calibrate each part on "
         "its own).",
     ]
+
+
+def _sentence(text: str) -> str:
+    """``text`` ending in a full stop (a reason may end in its own question mark)."""
+    return text if text.endswith((".", "?", "!")) else text + "."
 
 
 def _poses(downweighted: Mapping) -> str:
