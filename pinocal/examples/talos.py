@@ -165,7 +165,8 @@ def urdf_path() -> Path:
     if path is None or path.name != URDF_FILE or not path.is_file():
         raise FileNotFoundError(
             f"the TALOS example needs {URDF_FILE} of example-robot-data (robot {ROBOT!r}), "
-            f"found {path}; install example-robot-data >= 4 (pip install example-robot-data)"
+            f"found {path or 'none'}; pinocal's dependency example-robot-data-loaders installs "
+            "it with example-robot-data (pip install example-robot-data)"
         )
     return path
 
