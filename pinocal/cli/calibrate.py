@@ -89,6 +89,43 @@ def _add_tolerance_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def _add_payload_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--payload-kg`` and ``--payload-com``: a known body on the measured frame, whose weight
+    the joints carry (:class:`pinocal.model.error_models.compliance.Payload`)."""
+    parser.add_argument(
+        "--payload-kg",
+        type=float,
+        metavar="M",
+        help="mass of a payload carried by the measured frame (tool, camera, marker body) [kg], "
+        "added to the URDF's inertias for the joints' gravity torques (joint compliance)",
+    )
+    parser.add_argument(
+        "--payload-com",
+        type=arguments.numbers(3, "x,y,z"),
+        metavar="X,Y,Z",
+        help="its centre of mass in the measured frame [m] (default 0,0,0; needs --payload-kg)",
+    )
+
+
+def payload_of(args: argparse.Namespace):  # noqa: ANN201
+    """The payload of ``--payload-kg`` / ``--payload-com``, None without one."""
+    from pinocal.model.error_models.compliance import Payload
+
+    if args.payload_kg is None:
+        if args.payload_com is not None:
+            raise InvalidInput("--payload-com needs --payload-kg (the payload's mass)")
+        return None
+    com = (0.0, 0.0, 0.0) if args.payload_com is None else tuple(args.payload_com)
+    return Payload(args.payload_kg, com)
+
+
+def compliance_options(args: argparse.Namespace):  # noqa: ANN201
+    """``calibrate``'s joint compliance: ``--compliance`` and the payload."""
+    from pinocal.workflows.crossval import ComplianceOptions
+
+    return ComplianceOptions(args.compliance, payload_of(args))
+
+
 def add_parsers(sub: argparse._SubParsersAction) -> None:
     """Register ``simulate`` and ``calibrate``."""
     sim = sub.add_parser("simulate", help="write a simulated measurement file (and its truth)")
@@ -156,6 +193,22 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
         metavar="N",
         help="also write N held-out configurations of the same robot to <stem>.holdout.csv",
     )
+    truth_bend = sim.add_mutually_exclusive_group()
+    truth_bend.add_argument(
+        "--compliance-scale",
+        type=float,
+        metavar="K",
+        help="inject joint compliance under gravity: each joint's of about K mrad RMS deflection "
+        "over the joint range (drawn in [0.5 K, 1.5 K]; K = 1 is a realistic industrial arm)",
+    )
+    truth_bend.add_argument(
+        "--compliance",
+        type=Path,
+        metavar="FILE",
+        help='inject this joint compliance: JSON {"<joint>": c [rad/(N m) or m/N], ...} or a '
+        "calibration.json's compliance block (joints not named are rigid)",
+    )
+    _add_payload_arguments(sim)
     arguments.add_seed(sim, "the injected errors, the configurations and the noise")
     arguments.add_out(sim, "measurement CSV to write; the truth goes to <stem>.truth.json")
     arguments.add_force(sim)
@@ -257,6 +310,15 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
         help="scale the standard errors and predicted errors by the fitted residual "
         "(residual_scale), for a noise assumption that is only roughly right",
     )
+    cal.add_argument(
+        "--compliance",
+        default="auto",
+        choices=("auto", "on", "off"),
+        help="joint compliance under gravity (q' = q + c * tau_g(q), from the URDF's inertias): "
+        "auto (default: a rung of --error-model auto's ladder, taken only where the held-out "
+        "error is lower by more than the 2%% tie rule), on (on the chosen or given level), off",
+    )
+    _add_payload_arguments(cal)
     arguments.add_seed(cal, "PSO and the --cv folds")
     cal.add_argument(
         "--max-iterations",
@@ -402,6 +464,7 @@ def run_simulate(args: argparse.Namespace) -> int:
     else:
         p_true = random_errors(model, rng, args.error_mm * 1e-3, np.deg2rad(args.error_deg))
     p_true = _with_mount_error(model, p_true, args.mount_error_deg)
+    model, p_true = _with_compliance(args, model, p_true, rng)
     kind = args.observation
     if args.plate is not None:
         plate = Plate(pin.SE3(pin.rpy.rpyToMatrix(*args.plate[3:]), args.plate[:3]))
@@ -453,6 +516,7 @@ def run_simulate(args: argparse.Namespace) -> int:
             "observation": kind,
             "plate_pose": [float(v) for v in pin.SE3ToXYZQUAT(plate.oMc)],
             "fixed_frame_pose": labelled_pose(plate.oMc),
+            "compliance": _truth_compliance(model, p_true),
             "markers": None if markers is None else markers.tolist(),
             **camera_extra,
             "noise": {"sigma_position_mm": args.noise_mm, "sigma_angle_deg": args.noise_deg},
@@ -466,6 +530,59 @@ def run_simulate(args: argparse.Namespace) -> int:
         n = f"{args.n_poses} x {args.repetitions}"
         print(f"wrote {n} measurements to {args.out}; truth in {truth}")
     return 0
+
+
+def _with_compliance(args: argparse.Namespace, model, p_true: np.ndarray, rng):  # noqa: ANN001, ANN202
+    """(model, p_true) with the joint compliance of ``--compliance-scale`` or ``--compliance``
+    (and the payload) appended; unchanged without either."""
+    import numpy as np
+
+    from pinocal.model.error_models.compliance import CompliantErrorModel
+    from pinocal.simulation.compliance import inject_compliance
+
+    payload = payload_of(args)
+    if args.compliance_scale is None and args.compliance is None:
+        if payload is not None:
+            raise InvalidInput("--payload-kg needs --compliance-scale or --compliance")
+        return model, p_true
+    if args.observation == "pixels":
+        raise InvalidInput("simulated compliance is for the pose and point kinds, not pixels")
+    if args.compliance_scale is not None:
+        if not args.compliance_scale >= 0:
+            raise InvalidInput(f"--compliance-scale must be >= 0, got {args.compliance_scale}")
+        return inject_compliance(model, p_true, rng, args.compliance_scale, payload)
+    bent = CompliantErrorModel(model, payload)
+    return bent, np.concatenate([p_true, _read_compliance(args.compliance, bent)])
+
+
+def _read_compliance(path: Path, model) -> np.ndarray:  # noqa: ANN001
+    """The compliance of each of ``model``'s joints from a ``--compliance`` file."""
+    import numpy as np
+
+    from pinocal.compliance import read_compliance_record
+    from pinocal.io import read_text_file
+
+    try:
+        record = json.loads(read_text_file(path, "compliance file"))
+    except ValueError as exc:
+        raise InvalidInput(f"{path}: not a JSON file ({exc})") from exc
+    if isinstance(record, dict) and isinstance(record.get("compliance"), dict):
+        record = record["compliance"]  # a calibration.json
+    if isinstance(record, dict) and "joints" not in record:
+        record = {"joints": {name: {"value": value} for name, value in record.items()}}
+    compliance = read_compliance_record(record, str(path))
+    c = compliance.vector(model.robot)  # raises for a joint the robot does not have
+    return np.array([c[jmodel.idx_v] for jmodel in model.robot.model.joints[1:]])
+
+
+def _truth_compliance(model, p_true: np.ndarray) -> dict | None:  # noqa: ANN001
+    """The truth file's ``compliance`` block (that of calibration.json), None without."""
+    from pinocal.compliance import compliance_of, compliance_record
+    from pinocal.model.error_models.compliance import CompliantErrorModel
+
+    if not isinstance(model, CompliantErrorModel):
+        return None
+    return compliance_record(compliance_of(model, p_true), model.robot)
 
 
 def _with_mount_error(model, p_true: np.ndarray, degrees: float | None) -> np.ndarray:  # noqa: ANN001
@@ -493,6 +610,17 @@ def _read_truth(path: Path | None, names: tuple[str, ...]) -> dict | None:
         truth = json.loads(path.read_text())["true_parameters"]
     except (OSError, ValueError, KeyError, TypeError) as exc:
         raise InvalidInput(f"{path}: not a truth file of 'pinocal simulate' ({exc})") from exc
+    from pinocal.model.error_models.compliance import SUFFIX
+
+    bent = [name for name in truth if name.endswith(SUFFIX) and name not in names]
+    if bent:  # a compliant truth, a geometric fit: its geometry is compared, and said so
+        log.warning(
+            "%s: the truth's joint compliance (%d joints) is not compared: the fitted model has "
+            "none (--compliance on to fit it)",
+            path,
+            len(bent),
+        )
+        truth = {k: v for k, v in truth.items() if k not in bent}
     unknown = sorted(set(truth) - set(names))
     if unknown:
         raise InvalidInput(
@@ -563,9 +691,10 @@ def run_calibrate(args: argparse.Namespace) -> int:
         args.seed,
         tolerance,
         robust,
+        compliance_options(args),
     )
     level, spec = candidate.level, candidate.prior
-    model = make_error_model(robot, level)
+    model = make_error_model(robot, level, candidate.compliance, payload_of(args))
     prior = None if spec is None else spec.build(model, measurements.repetitions)
     from pinocal.report.truth import in_truth_model, truth_comparison, truth_model
 

@@ -20,6 +20,15 @@ decision is dimensionless, so a length and an angle compare by how far each is f
 :func:`implausible` is the final guard of a fit: an estimate (other than the measured frame's
 mount, which may be anything) or a standard error beyond :data:`BOUND_FACTOR` tolerances is an
 error of the analysis, never a geometry to write to a URDF.
+
+A joint compliance c_j (:mod:`pinocal.model.error_models.compliance`, [rad/(N m)], or [m/N]
+for a prismatic joint) has the tolerance whose deflection at the joint's largest gravity torque
+over the data's configurations is the angle tolerance (the length tolerance for a prismatic
+joint): ``angle / max_q |tau_g,j(q)|`` (:func:`limits`). With the defaults (0.5 deg) and a
+shoulder carrying 100 N m that is 8.7e-5 rad/(N m): a compliance the data determine worse than
+that leaves the joint's deflection uncertain by more than the angle tolerance where it is most
+loaded. (Per joint, not at the arm's largest torque: a wrist carries a hundred times less than
+a shoulder, and its compliance is that much larger for the same deflection.)
 """
 
 from __future__ import annotations
@@ -33,6 +42,7 @@ from pinocal.exceptions import InvalidInput
 from pinocal.fit.identifiability import consistent_problem
 from pinocal.fit.problem import Problem
 from pinocal.fit.uncertainty import covariance
+from pinocal.model.error_models.compliance import PRISMATIC_UNIT, REVOLUTE_UNIT, CompliantErrorModel
 from pinocal.simulation.camera import NoiseModel
 
 #: Estimates or standard errors beyond this many tolerances are physically implausible.
@@ -59,13 +69,30 @@ class Tolerance:
                 )
 
     def of(self, units: Sequence[str]) -> np.ndarray:
-        """The tolerance of parameters with these units (``m`` or ``rad``), shape (n,)."""
-        return np.array([self.length if u == "m" else self.angle for u in units])
+        """The tolerance of parameters with these units (``m`` or ``rad``), shape (n,); a
+        compliance's is the deflection's: the length for ``m/N``, the angle for ``rad/(N m)``
+        (divide by the torque, :func:`limits`)."""
+        return np.array([self.length if u in ("m", PRISMATIC_UNIT) else self.angle for u in units])
 
     @property
     def label(self) -> str:
         """``5 mm, 0.5 deg``."""
         return f"{1e3 * self.length:g} mm, {np.rad2deg(self.angle):g} deg"
+
+
+def limits(tolerance: Tolerance, problem: Problem) -> np.ndarray:
+    """The tolerance of each of the problem's model parameters [their units], shape (size,):
+    a joint compliance's is its deflection tolerance over the joint's largest gravity torque at
+    the problem's configurations (module docstring)."""
+    model = problem.error_model
+    out = tolerance.of(model.units)
+    if isinstance(model, CompliantErrorModel):
+        torques = model.gravity_torques(problem.measurements.qs)
+        v = [jmodel.idx_v for jmodel in model.robot.model.joints[1:]]
+        largest = np.abs(torques[:, v]).max(axis=0, initial=0.0)
+        columns = list(model.compliance_columns)
+        out[columns] = out[columns] / np.maximum(largest, 1e-12)  # no torque: no effect anyway
+    return out
 
 
 @dataclass(frozen=True)
@@ -102,19 +129,19 @@ def precise(
         keep: Parameters never dropped (those a prior holds: their standard error is bounded).
     """
     model = problem.error_model
-    limits = tolerance.of(model.units)
+    limit = limits(tolerance, problem)
     kept, dropped, reasons = sorted(int(i) for i in free), [], {}
     while kept:
         sub = problem.with_free(kept)
         C = covariance(sub, sub.x0(), noise).covariance
         se = np.sqrt(np.clip(np.diag(C), 0.0, None))
-        ratio = se[: len(kept)] / limits[kept]
+        ratio = se[: len(kept)] / limit[kept]
         ratio[[k in keep for k in kept]] = 0.0
         worst = int(np.argmax(ratio))
         if not ratio[worst] > 1.0:
             break
         i = kept[worst]
-        reasons[model.names[i]] = _reason(sub, C, worst, se[worst], model.units[i], tolerance)
+        reasons[model.names[i]] = _reason(sub, C, worst, se[worst], model.units[i], limit[i])
         dropped.append(i)
         kept.pop(worst)
     return Precision(tuple(kept), tuple(dropped), reasons)
@@ -131,9 +158,7 @@ def precise_set(
     return precise(consistent_problem(problem, prior=True), free, noise, tolerance, held)
 
 
-def _reason(
-    problem: Problem, C: np.ndarray, k: int, se: float, unit: str, tolerance: Tolerance
-) -> str:
+def _reason(problem: Problem, C: np.ndarray, k: int, se: float, unit: str, limit: float) -> str:
     """Why unknown k of ``problem`` is dropped: its standard error and its strongest partners."""
     d = np.sqrt(np.clip(np.diag(C), 1e-300, None))
     correlation = C[k] / (d[k] * d)
@@ -145,7 +170,6 @@ def _reason(
         with_ = " with " + ", ".join(
             f"{_short(names[j])} (correlation {correlation[j]:+.2f})" for j in partners
         )
-    limit = tolerance.length if unit == "m" else tolerance.angle
     return (
         f"standard error {_quantity(se, unit)} at this noise{with_}, beyond the tolerance "
         f"{_quantity(limit, unit)}: not identifiable from these configurations"
@@ -158,9 +182,12 @@ def _short(name: str) -> str:
 
 
 def _quantity(value: float, unit: str) -> str:
-    """A length in mm (m beyond a metre) or an angle in deg, with three significant figures."""
+    """A length in mm (m beyond a metre), an angle in deg, or a compliance in its unit, with
+    three significant figures."""
     if unit == "m":
         return f"{value:.3g} m" if value >= 1.0 else f"{1e3 * value:.3g} mm"
+    if unit in (REVOLUTE_UNIT, PRISMATIC_UNIT):
+        return f"{value:.3g} {unit}"
     return f"{np.rad2deg(value):.3g} deg"
 
 
@@ -171,6 +198,7 @@ def implausible(
     errors: np.ndarray,
     tolerance: Tolerance,
     free_values: Sequence[str] = (),
+    tolerances: np.ndarray | None = None,
 ) -> dict[str, str]:
     """The estimated parameters physically implausible: ``{name: why}``.
 
@@ -181,10 +209,11 @@ def implausible(
         tolerance: The tolerance; the bound is :data:`BOUND_FACTOR` times it.
         free_values: Names whose value may be anything (the measured frame's mount): only
             their standard error is bounded.
+        tolerances: Of each parameter (:func:`limits`), instead of ``tolerance.of(units)``.
     """
-    limits = BOUND_FACTOR * tolerance.of(units)
+    bounds = BOUND_FACTOR * (tolerance.of(units) if tolerances is None else tolerances)
     out = {}
-    for name, unit, value, error, limit in zip(names, units, values, errors, limits, strict=True):
+    for name, unit, value, error, limit in zip(names, units, values, errors, bounds, strict=True):
         if not error <= limit:
             out[name] = f"standard error {_quantity(error, unit)} beyond {_quantity(limit, unit)}"
         elif name not in free_values and not abs(value) <= limit:

@@ -78,10 +78,10 @@ def uniform_prior(
     """
     if sigma_length is None and sigma_angle is None:
         return None
-    by_unit = {"m": sigma_length, "rad": sigma_angle}
+    by_unit = {"m": sigma_length, "rad": sigma_angle}  # a joint compliance has none
     sigmas = np.array(
         [
-            np.inf if by_unit[u] is None or (not frames and "_mount." in name) else by_unit[u]
+            np.inf if by_unit.get(u) is None or (not frames and "_mount." in name) else by_unit[u]
             for name, u in zip(model.names, model.units, strict=True)
         ]
     )
@@ -94,7 +94,8 @@ def read_prior(path: str | Path, model: ErrorModel, scale: float) -> Prior:
     """A per-parameter prior from a JSON file ``{"<parameter>": tolerance, ...}``.
 
     Tolerances are in millimetres for lengths and degrees for angles (the units of
-    ``--prior-mm`` / ``--prior-deg``); unnamed parameters get none.
+    ``--prior-mm`` / ``--prior-deg``), a joint compliance's in its own unit (rad/(N m) or m/N);
+    unnamed parameters get none.
 
     Raises:
         InvalidInput: Unreadable file or a non-positive tolerance.
@@ -114,7 +115,7 @@ def read_prior(path: str | Path, model: ErrorModel, scale: float) -> Prior:
             raise InvalidName("parameter", name, model.names)
         if not isinstance(value, (int, float)) or not value > 0:
             raise InvalidInput(f"{path}: tolerance of {name} must be a positive number")
-        sigmas[model.names.index(name)] = value * 1e-3 if units[name] == "m" else np.deg2rad(value)
+        sigmas[model.names.index(name)] = _si(value, units[name])
     return Prior(sigmas, scale, f"{path.name} ({len(values)} parameters)")
 
 
@@ -181,3 +182,10 @@ class PriorSpec:
         parts = [f"{1e3 * self.sigma_length:g} mm"] if self.sigma_length is not None else []
         parts += [f"{np.rad2deg(self.sigma_angle):g} deg"] if self.sigma_angle is not None else []
         return ", ".join(parts) or "none"
+
+
+def _si(value: float, unit: str) -> float:
+    """A prior file's tolerance in SI: mm -> m, deg -> rad, a compliance as it is."""
+    if unit == "m":
+        return value * 1e-3
+    return float(np.deg2rad(value)) if unit == "rad" else float(value)

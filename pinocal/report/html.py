@@ -154,6 +154,21 @@ def identifiability_section(
     )
 
 
+#: How a parameter unit is shown: (label, factor from SI); m and rad as mm and mrad, a joint
+#: compliance in micro-units per N m (per N).
+DISPLAY_UNITS = {
+    "m": ("mm", 1e3),
+    "rad": ("mrad", 1e3),
+    "rad/(N m)": ("µrad/(N m)", 1e6),
+    "m/N": ("µm/N", 1e6),
+}
+
+
+def display_unit(unit: str) -> tuple[str, float]:
+    """(label, factor) of a parameter unit in the report (:data:`DISPLAY_UNITS`)."""
+    return DISPLAY_UNITS.get(unit, ("mrad", 1e3))
+
+
 def parameter_rows(
     names: list[str],
     units: dict[str, str],
@@ -164,14 +179,14 @@ def parameter_rows(
     """One row per parameter: unit, truth, each estimate (± standard error) in mm / mrad."""
     rows = []
     for name in names:
-        unit = "mm" if units[name] == "m" else "mrad"
+        unit, k = display_unit(units[name])
         row: list[Any] = [name, unit]
         if truth is not None:
-            row.append(1e3 * truth.get(name, 0.0))
+            row.append(k * truth.get(name, 0.0))
         for label, values in estimates.items():
             se = errors.get(label, {}).get(name)
-            value = 1e3 * values[name]
-            row.append(f"{value:.3f} ± {1e3 * se:.3f}" if se is not None else value)
+            value = k * values[name]
+            row.append(f"{value:.3f} ± {k * se:.3f}" if se is not None else value)
         rows.append(row)
     return rows
 
@@ -615,12 +630,12 @@ def significance_section(rows: list[dict] | None) -> list[str]:
 
     def scaled(row: dict, key: str) -> Any:
         value = row[key]
-        return "" if value is None else 1e3 * value
+        return "" if value is None else display_unit(row["unit"])[1] * value
 
     body = [
         [
             r["name"],
-            "mm" if r["unit"] == "m" else "mrad",
+            display_unit(r["unit"])[0],
             scaled(r, "estimate"),
             scaled(r, "standard_error"),
             "" if r["significance"] is None else r["significance"],
@@ -654,14 +669,15 @@ def truth_table(rows: list[dict]) -> str:
     body = []
     for r in rows:
         se = r["standard_error"]
-        estimate = 1e3 * r["estimate"]
+        unit, k = display_unit(r["unit"])
+        estimate = k * r["estimate"]
         body.append(
             [
                 r["name"],
-                "mm" if r["unit"] == "m" else "mrad",
-                1e3 * r["truth"],
-                1e3 * r["equivalent_truth"],
-                f"{estimate:.3f} ± {1e3 * se:.3f}" if se is not None else estimate,
+                unit,
+                k * r["truth"],
+                k * r["equivalent_truth"],
+                f"{estimate:.3f} ± {k * se:.3f}" if se is not None else estimate,
                 "" if r["normalised_error"] is None else r["normalised_error"],
             ]
         )

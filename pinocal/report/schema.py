@@ -13,7 +13,7 @@ from importlib import resources
 from pinocal.model.error_models.base import ErrorModel
 
 #: Version of the calibration.json format ("major.minor").
-SCHEMA_VERSION = "1.0"
+SCHEMA_VERSION = "1.1"
 SCHEMA_FILE = "calibration.schema.json"
 
 
@@ -26,7 +26,8 @@ def calibration_schema() -> dict:
 def units_block(model: ErrorModel) -> dict:
     """The ``units`` entry of calibration.json: the unit of every value that has no unit suffix.
 
-    Parameters, standard errors and truths are in SI units (m, rad); keys ending in ``_mm``,
+    Parameters, standard errors and truths are in SI units (m, rad; a joint compliance in
+    rad/(N m), or m/N for a prismatic joint); keys ending in ``_mm``,
     ``_mrad``, ``_deg`` or ``_s`` are in that unit.
     """
     return {
@@ -48,6 +49,8 @@ def units_block(model: ErrorModel) -> dict:
         "configurations": "Pinocchio configuration vectors: revolute joints [rad], prismatic "
         "[m], continuous joints as (cos, sin)",
         "k_w": "m^2/rad^2",
+        "compliance": "joints.*.value and standard_error: rad/(N m) (m/N for a prismatic joint); "
+        "gravity [m/s^2]; payload mass [kg], com [m]",
         "suffixes": {"_mm": "mm", "_mrad": "mrad", "_deg": "deg", "_s": "s"},
         "paths": "relative to the folder of calibration.json; a packaged robot by its name",
     }

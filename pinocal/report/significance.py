@@ -24,8 +24,8 @@ def parameter_table(
     for name in names:
         value, se, unit = estimates[name], errors.get(name), units[name]
         significance = abs(value) / se if se else None
-        beyond = abs(value) > TOLERANCES[unit] and "_mount." not in name
-        warning = None
+        beyond = unit in TOLERANCES and abs(value) > TOLERANCES[unit] and "_mount." not in name
+        warning = None  # a joint compliance has no fixed bound (the fit's guard judges it)
         if beyond:
             shown = f"{1e3 * value:.1f} mm" if unit == "m" else f"{np.rad2deg(value):.2f} deg"
             limit = "20 mm" if unit == "m" else "5 deg"

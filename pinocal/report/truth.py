@@ -19,6 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from pinocal.model.error_models.base import ErrorModel
+from pinocal.model.error_models.compliance import CompliantErrorModel
 
 #: Random reference configurations of the comparison (fixed seed: the same on every run).
 N_REFERENCE, REFERENCE_SEED = 20, 0
@@ -29,7 +30,12 @@ PER_CONFIGURATION_VIEWS = ("absolute", "aligned")
 def truth_model(model: ErrorModel) -> ErrorModel:
     """The model a truth file's parameters are in: a level's generic model (``pinocal simulate``
     injects generic errors), else the model itself (the space arm's D-H table, the generic
-    model)."""
+    model); with compliance, that geometry's with the same compliance."""
+    if isinstance(model, CompliantErrorModel):
+        geometric = truth_model(model.geometric)
+        if geometric is model.geometric:
+            return model
+        return CompliantErrorModel(geometric, model.payload, model.gravity)
     return getattr(model, "generic", model)
 
 
@@ -53,6 +59,11 @@ def in_truth_model(
     generic = truth_model(model)
     if generic is model:
         return model, parameters, identified
+    if isinstance(model, CompliantErrorModel):  # a level with compliance: its geometry mapped
+        geometric, compliance = model.geometric, model.names[model.n_geometric :]
+        _, estimate, moved = in_truth_model(geometric, parameters, identified)
+        estimate.update({name: parameters.get(name, 0.0) for name in compliance})
+        return generic, estimate, moved + [name for name in identified if name in compliance]
     p = model.vector({k: v for k, v in parameters.items() if k in model.names})
     estimate = generic.as_dict(model.to_generic(p))  # type: ignore[attr-defined]  # a level
     return generic, estimate, moved_parameters(model, identified)

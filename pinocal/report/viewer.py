@@ -296,9 +296,13 @@ def error_model_of(calibration: dict):
         robot = load_robot(
             spec.get("urdf") or spec["name"], spec.get("camera_frame"), spec["camera_offset"]
         )
+    from pinocal.compliance import read_compliance_record
     from pinocal.workflows.pipeline import make_error_model
 
-    return make_error_model(robot, calibration.get("error_model", "generic"))
+    level, block = calibration.get("error_model", "generic"), calibration.get("compliance")
+    if not block:
+        return make_error_model(robot, level)
+    return make_error_model(robot, level, True, read_compliance_record(block).payload)
 
 
 def scene_from_calibration(calibration: dict, view: str = "aligned") -> CalibrationScene:

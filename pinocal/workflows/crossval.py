@@ -17,12 +17,20 @@ marker data), so that position and orientation count as the fit weighted them. `
 the smallest candidate whose score is within :data:`TIE_TOLERANCE` of the lowest: the larger
 models of a ladder fit noise as well as geometry, and a tie says the extra parameters did not
 help on new data.
+
+Joint compliance under gravity (:mod:`pinocal.model.error_models.compliance`) is a rung on top
+of the geometry: with ``compliance`` ``auto`` (:class:`ComplianceOptions`), once the geometric
+rungs are scored, the geometric pick, ``generic (D-H directions)`` and ``generic`` are scored again
+with one compliance per joint, by the same held-out error. They come last in the table, so the
+tie rule takes one only where it predicts new data better than every geometric rung by more
+than :data:`TIE_TOLERANCE`: a stiff arm keeps its geometric model.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import logging
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import cast
 
@@ -35,6 +43,7 @@ from pinocal.fit.precision import Tolerance, precise_set
 from pinocal.fit.prior import PriorSpec, free_with_prior
 from pinocal.fit.problem import Problem, default_kw
 from pinocal.fit.robust import KEEP, RobustOptions, configuration_weights, robust_calibrate
+from pinocal.model.error_models.compliance import CompliantErrorModel, Payload
 from pinocal.model.error_models.directions import restricted
 from pinocal.model.error_models.levels import LEVELS
 from pinocal.model.robot import Robot
@@ -48,19 +57,45 @@ TIE_TOLERANCE = 0.02
 Data = Measurements | PointMeasurements
 
 
+#: Whether joint compliance is a candidate: ``auto`` (rungs of ``--error-model auto``'s ladder,
+#: never forced on a given level), ``on`` (on the chosen or given level), ``off``.
+COMPLIANCE_MODES = ("auto", "on", "off")
+
+
+@dataclass(frozen=True)
+class ComplianceOptions:
+    """Whether to model joint compliance under gravity, and the payload it feels.
+
+    Attributes:
+        mode: One of :data:`COMPLIANCE_MODES`.
+        payload: The known payload on the measured frame, None for none.
+    """
+
+    mode: str = "auto"
+    payload: Payload | None = None
+
+    def __post_init__(self) -> None:
+        if self.mode not in COMPLIANCE_MODES:
+            raise InvalidInput(
+                f"compliance must be one of {', '.join(COMPLIANCE_MODES)}, got {self.mode!r}"
+            )
+
+
 @dataclass(frozen=True)
 class Candidate:
-    """One row of the ladder: an error-model level, an optional prior, and optionally only some
-    directions of the level (:data:`DIRECTIONS`)."""
+    """One row of the ladder: an error-model level, an optional prior, optionally only some
+    directions of the level (:data:`DIRECTIONS`), and optionally joint compliance on top."""
 
     level: str
     prior: PriorSpec | None = None
     directions: str | None = None
+    compliance: bool = False
 
     @property
     def label(self) -> str:
-        """``dh``, ``generic (D-H directions)`` or ``dh + prior 1 mm, 0.1 deg``."""
+        """``dh``, ``generic (D-H directions) + compliance`` or ``dh + prior 1 mm, 0.1 deg``."""
         label = self.level if self.directions is None else f"{self.level} ({self.directions})"
+        label += " + compliance" if self.compliance else ""
         return label if self.prior is None else f"{label} + prior {self.prior.label}"
 
 
@@ -90,6 +125,7 @@ class Row:
             "level": self.candidate.level,
             "prior": None if self.candidate.prior is None else self.candidate.prior.label,
             "label": self.candidate.label,
+            "compliance": self.candidate.compliance,
             "n_estimated": self.n_estimated,
             "position_rms_mm": self.position_rms_mm,
             "orientation_rms_mrad": self.orientation_rms_mrad,
@@ -141,6 +177,7 @@ class Selection:
             "chosen": self.rows[self.chosen].as_dict()["label"],
             "chosen_level": self.best.level,
             "chosen_prior": self.rows[self.chosen].as_dict()["prior"],
+            "chosen_compliance": self.best.compliance,
             "reason": self.reason,
         }
 
@@ -172,10 +209,12 @@ def fit(
     noise: NoiseModel,
     tolerance: Tolerance = Tolerance(),
     robust: RobustOptions = RobustOptions(),
+    payload: Payload | None = None,
 ) -> tuple[Problem, np.ndarray]:
     """The fit of a candidate as ``calibrate`` makes it: hand-eye start, the set identifiable at
-    the noise (plus the prior's), the robust loss; the problem with its row weights."""
-    model = make_error_model(robot, candidate.level)
+    the noise (plus the prior's), the robust loss; the problem with its row weights (``payload``:
+    on the measured frame, for a candidate with compliance)."""
+    model = make_error_model(robot, candidate.level, candidate.compliance, payload)
     prior = None if candidate.prior is None else candidate.prior.build(model, _reps(measurements))
     p0 = start_parameters(model, measurements, observation, "hand-eye")
     k_w = default_kw(noise)
@@ -223,6 +262,7 @@ def cross_validated(
     folds: list[np.ndarray],
     tolerance: Tolerance = Tolerance(),
     robust: RobustOptions = RobustOptions(),
+    payload: Payload | None = None,
 ) -> tuple[dict, int]:
     """Pooled held-out errors of a candidate over the folds, and its estimated count (all data)."""
     positions: list[np.ndarray] = []
@@ -239,6 +279,7 @@ def cross_validated(
             noise,
             tolerance,
             robust,
+            payload,
         )
         p, o = held_out(problem, x, measurements.subset(test))
         positions.append(p)
@@ -260,6 +301,7 @@ def select(
     seed: int | None = None,
     tolerance: Tolerance = Tolerance(),
     robust: RobustOptions = RobustOptions(),
+    compliance: ComplianceOptions = ComplianceOptions("off"),
 ) -> Selection:
     """The ladder table of ``candidates`` (smallest first) and the one ``auto`` picks.
 
@@ -274,6 +316,8 @@ def select(
         sessions: Held-out sessions (label, data): each judged with the fit of all the data.
         formulation: Residual formulation of the fits.
         seed: The split's seed, recorded.
+        compliance: With mode ``auto``, the compliance rungs (:func:`compliance_rungs`) after
+            the geometric ones, with its payload.
 
     Raises:
         InvalidInput: Neither folds nor sessions.
@@ -286,15 +330,26 @@ def select(
         folds = kfold(len(measurements), k, rng)
     k_w = default_kw(noise)
     unit = "px" if observation == "pixels" else "mm"
-    rows = []
-    for candidate in candidates:
+    payload = compliance.payload
+
+    def row(candidate: Candidate) -> Row | None:
         per_session: dict[str, dict] = {}
         pooled: tuple[list[np.ndarray], list[np.ndarray]] = ([], [])
         problem, x = fit(
-            robot, candidate, measurements, observation, formulation, noise, tolerance, robust
+            robot,
+            candidate,
+            measurements,
+            observation,
+            formulation,
+            noise,
+            tolerance,
+            robust,
+            payload,
         )
         if candidate.prior is not None and not _constrains(problem):
-            continue  # the prior has no tolerance for this level: the same row as without
+            return None  # the prior has no tolerance for this level: the same row as without
+        if candidate.compliance and not _complies(problem):
+            return None  # no joint compliance identifiable: the same row as without
         for label, data in sessions:
             p, o = held_out(problem, x, data)
             per_session[label] = _pooled(p, o, k_w)
@@ -312,20 +367,56 @@ def select(
                 folds,
                 tolerance,
                 robust,
+                payload,
             )
         else:
             stats = _pooled(np.concatenate(pooled[0]), np.concatenate(pooled[1]), k_w)
-        rows.append(Row(candidate, n_estimated, **stats, sessions=per_session))
         log.info("%s: held-out score %.4f %s", candidate.label, stats["score_mm"], unit)
+        return Row(candidate, n_estimated, **stats, sessions=per_session)
+
+    rows = _ladder_rows(row, candidates, compliance, unit)
     chosen, reason = pick(rows, unit=unit)
     protocol = "cv" if folds is not None else "validate"
     return Selection(tuple(rows), chosen, reason, protocol, k, seed if folds else None, unit=unit)
+
+
+def _ladder_rows(
+    row: Callable[[Candidate], Row | None],
+    candidates: Sequence[Candidate],
+    compliance: ComplianceOptions,
+    unit: str,
+) -> list[Row]:
+    """The rows of the geometric candidates, then (mode ``auto``) of the compliance rungs on
+    top of the geometric pick (:func:`compliance_rungs`)."""
+    rows = [r for r in map(row, candidates) if r is not None]
+    if compliance.mode != "auto" or not rows:
+        return rows
+    geometric = rows[pick(rows, unit=unit)[0]].candidate
+    return rows + [r for r in map(row, compliance_rungs(geometric)) if r is not None]
+
+
+def compliance_rungs(geometric: Candidate) -> list[Candidate]:
+    """The candidates with compliance: on the geometric pick, on ``generic (D-H directions)``
+    and on ``generic`` (the geometric rungs that compliance helps on real arms), each once."""
+    out = [dataclasses.replace(geometric, compliance=True)]
+    for directions in ("D-H directions", None):
+        rung = Candidate("generic", geometric.prior, directions, True)
+        if rung not in out:
+            out.append(rung)
+    return out
 
 
 def _constrains(problem: Problem) -> bool:
     """Whether the problem's prior gives any estimated parameter a tolerance."""
     prior = problem.prior
     return prior is not None and bool(np.any(np.isfinite(prior.sigmas[list(problem.free)])))
+
+
+def _complies(problem: Problem) -> bool:
+    """Whether the problem estimates any joint compliance."""
+    model = problem.error_model
+    columns = model.compliance_columns if isinstance(model, CompliantErrorModel) else range(0)
+    return any(i in columns for i in problem.free)
 
 
 def pick(
@@ -351,7 +442,31 @@ def pick(
     worse = [f"{r.candidate.label} {r.score_mm:.4f} {unit}" for r in rows[:chosen]]
     if worse:
         reason += "; smaller models predict worse (" + ", ".join(worse) + ")"
-    return chosen, reason
+    return chosen, reason + _compliance_words(rows, chosen, tolerance, unit)
+
+
+def _compliance_words(rows: Sequence[Row], chosen: int, tolerance: float, unit: str) -> str:
+    """Why joint compliance was or was not taken, if the table has a compliance rung."""
+    compliant = [r for r in rows if r.candidate.compliance]
+    geometric = [r for r in rows if not r.candidate.compliance]
+    if not compliant or not geometric:
+        return ""
+    best = min(geometric, key=lambda r: r.score_mm)
+    if rows[chosen].candidate.compliance:
+        return (
+            f". Joint compliance under gravity: taken, it predicts new data better than every "
+            f"geometric model by more than {tolerance:.0%} (best geometric: "
+            f"{best.candidate.label}, {best.score_mm:.4f} {unit})"
+        )
+    top = min(compliant, key=lambda r: r.score_mm)
+    gain = 1.0 - top.score_mm / best.score_mm
+    return (
+        f". Joint compliance under gravity: not taken, the best compliant model "
+        f"({top.candidate.label}, {top.score_mm:.4f} {unit}) predicts new data "
+        + (f"only {gain:.1%} better" if gain > 0 else "no better")
+        + f" than the best geometric one ({best.score_mm:.4f} {unit}; "
+        f"needed: more than {tolerance:.0%})"
+    )
 
 
 def ladder(prior: PriorSpec | None, levels: Sequence[str] = LEVELS) -> list[Candidate]:
@@ -421,26 +536,40 @@ def select_loo(
     candidates: Sequence[Candidate],
     tolerance: Tolerance = Tolerance(),
     robust: RobustOptions = RobustOptions(),
+    compliance: ComplianceOptions = ComplianceOptions("off"),
 ) -> Selection:
     """The ladder table by leave-one-configuration-out errors and the candidate ``auto`` picks.
 
     Every candidate is fitted once on all the data, with the absolute formulation (PRESS needs
-    one block of rows per configuration), as ``calibrate`` fits it.
+    one block of rows per configuration), as ``calibrate`` fits it; the compliance rungs as in
+    :func:`select`.
     """
-    rows = []
-    for candidate in candidates:
+
+    def row(candidate: Candidate) -> Row | None:
         problem, x = fit(
-            robot, candidate, measurements, observation, "plate", noise, tolerance, robust
+            robot,
+            candidate,
+            measurements,
+            observation,
+            "plate",
+            noise,
+            tolerance,
+            robust,
+            compliance.payload,
         )
         if candidate.prior is not None and not _constrains(problem):
-            continue
-        row = loo_row(candidate, problem, x)
-        if row is not None:
-            rows.append(row)
-            log.info("%s: leave-one-out score %.4f", candidate.label, row.score_mm)
+            return None
+        if candidate.compliance and not _complies(problem):
+            return None
+        found = loo_row(candidate, problem, x)
+        if found is not None:
+            log.info("%s: leave-one-out score %.4f", candidate.label, found.score_mm)
+        return found
+
+    unit = "px" if observation == "pixels" else "mm"
+    rows = _ladder_rows(row, candidates, compliance, unit)
     if not rows:
         raise InvalidInput("no candidate model predicts a left-out configuration")
-    unit = "px" if observation == "pixels" else "mm"
     chosen, reason = pick(rows, unit=unit)
     return Selection(tuple(rows), chosen, reason, "loo", None, None, unit=unit)
 
@@ -484,6 +613,7 @@ def choose(
     seed: int | None = None,
     tolerance: Tolerance = Tolerance(),
     robust: RobustOptions = RobustOptions(),
+    compliance: ComplianceOptions = ComplianceOptions(),
 ) -> tuple[Candidate, Selection | None]:
     """The candidate to fit, and the ladder table if it was made.
 
@@ -491,13 +621,16 @@ def choose(
         level: A level name, or ``auto``: the table's pick, by ``--cv K`` folds, by the held-out
             ``sessions``, or else by leave-one-configuration-out errors of the data themselves.
         prior: The user's prior, None for none.
+        compliance: Joint compliance: ``auto`` rungs of the table (taken only by ``auto``),
+            ``on`` on the picked or given level, ``off``; and the payload.
     """
+    forced = compliance.mode == "on"
     if k is None and not sessions and level != "auto":
-        return Candidate(level, prior), None
+        return Candidate(level, prior, compliance=forced), None
     candidates = default_ladder(prior, noise, tolerance)
     if k is None and not sessions:
         selection = select_loo(
-            robot, measurements, observation, noise, candidates, tolerance, robust
+            robot, measurements, observation, noise, candidates, tolerance, robust, compliance
         )
     else:
         selection = select(
@@ -513,8 +646,10 @@ def choose(
             seed,
             tolerance,
             robust,
+            compliance,
         )
     if level != "auto":
-        return Candidate(level, prior), selection
+        return Candidate(level, prior, compliance=forced), selection
     log.info("auto: %s", selection.reason)
-    return selection.best, selection
+    best = selection.best
+    return (dataclasses.replace(best, compliance=True) if forced else best), selection

@@ -21,7 +21,7 @@ from pinocal.fit.identifiability import (
     reference_identifiability,
 )
 from pinocal.fit.noise import NoiseEstimate, residual_noise
-from pinocal.fit.precision import Precision, Tolerance, implausible, precise_set
+from pinocal.fit.precision import Precision, Tolerance, implausible, limits, precise_set
 from pinocal.fit.prior import Prior, free_with_prior, prior_scale
 from pinocal.fit.problem import Problem, default_kw, make_kind
 from pinocal.fit.relabelling import Cluster, mid_run_change, relabellings, repaired
@@ -37,6 +37,7 @@ from pinocal.fit.uncertainty import Uncertainty, covariance
 from pinocal.io import labelled_pose
 from pinocal.model.error_models import GenericErrorModel, space_arm_error_model
 from pinocal.model.error_models.base import ErrorModel
+from pinocal.model.error_models.compliance import CompliantErrorModel, Payload
 from pinocal.model.error_models.directions import restricted
 from pinocal.model.error_models.levels import LEVELS, level_model
 from pinocal.model.kinematics import Kinematics
@@ -63,19 +64,30 @@ log = logging.getLogger(__name__)
 ERROR_MODELS = LEVELS  # frames, offsets, dh, generic: smallest first
 
 
-def make_error_model(robot: Robot, kind: str) -> ErrorModel:
+def make_error_model(
+    robot: Robot, kind: str, compliance: bool = False, payload: Payload | None = None
+) -> ErrorModel:
     """The error model of a level (:mod:`pinocal.model.error_models.levels`) for ``robot``.
 
     ``generic`` is the 6-D model of any arm; ``frames``, ``offsets`` and ``dh`` are reductions of
     it, except the space arm's ``dh``, which is the paper's D-H/Hayati table.
+
+    Args:
+        robot: The arm.
+        kind: The level.
+        compliance: Add one joint compliance under gravity per joint
+            (:class:`~pinocal.model.error_models.compliance.CompliantErrorModel`).
+        payload: The payload on the measured frame (with ``compliance``).
     """
     if kind not in ERROR_MODELS:
         raise InvalidName("error model", kind, ERROR_MODELS)
     if kind == "generic":
-        return GenericErrorModel(robot)
-    if kind == "dh" and robot.name == "space_arm":
-        return space_arm_error_model(robot)
-    return level_model(robot, kind)
+        model: ErrorModel = GenericErrorModel(robot)
+    elif kind == "dh" and robot.name == "space_arm":
+        model = space_arm_error_model(robot)
+    else:
+        model = level_model(robot, kind)
+    return CompliantErrorModel(model, payload) if compliance else model
 
 
 def place_plate(robot: Robot, rng: np.random.Generator, samples: int = 20000) -> Plate:
@@ -183,6 +195,7 @@ def simulate_dataset(
 
     A camera's configurations see the target (:func:`sample_calibration_configurations`); a
     tracker's are spread over the joint range, away from singularities. ``qs`` overrides both.
+    A compliant model's arm is measured where gravity bends it, at the readings qs.
     """
     if qs is None and n_poses < 2:
         raise InvalidInput(f"--n-poses must be at least 2, got {n_poses}")
@@ -193,10 +206,11 @@ def simulate_dataset(
         qs = sample_calibration_configurations(true, plate, n_poses, rng)
     else:
         qs = sample_reference_configurations(true, n_poses, rng)
+    seen = model.deflect(p_true, qs) if isinstance(model, CompliantErrorModel) else qs
     if observation == "target-in-camera":
-        raw = simulate_raw(true, plate, qs, rng, noise, repetitions)
+        raw = simulate_raw(true, plate, seen, rng, noise, repetitions)
     else:
-        raw = simulate_sensor(observation, true, qs, plate.oMc, rng, noise, repetitions, markers)
+        raw = simulate_sensor(observation, true, seen, plate.oMc, rng, noise, repetitions, markers)
     return SimulatedData(qs, raw, p_true, plate, noise, observation, markers)
 
 
@@ -459,6 +473,7 @@ def implausible_estimates(
         uncertainty.standard_errors[: len(free)],
         tolerance,
         [name for name in names if "_mount." in name],
+        limits(tolerance, problem)[free],
     )
 
 
@@ -794,6 +809,43 @@ def calibration_record(calibration: Calibration, robot_info: dict, extra: dict) 
             "method": "hand-eye" if np.any(cal.problem.p0 != 0) else "nominal",
             "p0": {k: float(v) for k, v in model.as_dict(cal.problem.p0).items() if v != 0},
         },
+        "compliance": compliance_block(
+            model, result.parameters, errors, cal.problem.measurements.qs
+        ),
+    }
+
+
+def compliance_block(
+    model: ErrorModel, p: np.ndarray, errors: dict[str, float], qs: np.ndarray
+) -> dict | None:
+    """calibration.json's ``compliance`` (:mod:`pinocal.compliance`), with the deflection at
+    each calibration configuration (:func:`deflections`); None for a geometric model."""
+    if not isinstance(model, CompliantErrorModel):
+        return None
+    from pinocal.compliance import compliance_of, compliance_record
+
+    block = compliance_record(compliance_of(model, p, errors), model.robot)
+    block["deflection"] = deflections(model, p, qs)
+    return block
+
+
+def deflections(model: CompliantErrorModel, p: np.ndarray, qs: np.ndarray) -> dict:
+    """How far gravity moves the measured frame at each configuration: the calibrated model at
+    the readings against its geometry alone (no deflection), position [mm] and angle [mrad]."""
+    bent = Kinematics(model).poses(p, qs)
+    rigid = Kinematics(model.geometric).poses(p[: model.n_geometric], qs)
+    position = 1e3 * np.linalg.norm(bent.translations - rigid.translations, axis=1)
+    angle = 1e3 * np.array(
+        [
+            np.linalg.norm(pin.log3(a.T @ b))
+            for a, b in zip(rigid.rotations, bent.rotations, strict=True)
+        ]
+    )
+    return {
+        "per_configuration": [[float(a), float(b)] for a, b in zip(position, angle, strict=True)],
+        "position_max_mm": float(position.max(initial=0.0)),
+        "position_rms_mm": float(np.sqrt(np.mean(position**2))) if len(position) else 0.0,
+        "orientation_max_mrad": float(angle.max(initial=0.0)),
     }
 
 

@@ -36,6 +36,8 @@ class PSOOptions:
         inertia_end: If set, w decreases linearly from ``inertia`` to this over the iterations.
         v_max: Velocity clamp per component [scaled units per iteration].
         length_unit, angle_unit: Scale of lengths [m] and angles [rad] (1e-3: mm and mrad).
+        compliance_unit: Scale of a joint compliance [rad/(N m) or m/N] (1e-6: 1 mrad of
+            deflection at 1000 N m).
         search_range: Half-width of the initial positions [scaled units].
         batched: Evaluate the whole swarm at once with the vectorised cost
             (:class:`pinocal.model.batch.BatchCost`); False evaluates one particle at a time with
@@ -51,6 +53,7 @@ class PSOOptions:
     v_max: float = 2.1
     length_unit: float = 1e-3
     angle_unit: float = 1e-3
+    compliance_unit: float = 1e-6
     search_range: float = 10.0
     batched: bool = True
 
@@ -59,7 +62,8 @@ def unit_scale(problem: Problem, options: PSOOptions) -> np.ndarray:
     """SI value of one scaled unit for each unknown, shape (size,)."""
     units = [problem.error_model.units[i] for i in problem.free] + ["m"] * 3 + ["rad"] * 3
     units = units[: problem.size]
-    return np.array([options.length_unit if u == "m" else options.angle_unit for u in units])
+    by_unit = {"m": options.length_unit, "rad": options.angle_unit}
+    return np.array([by_unit.get(u, options.compliance_unit) for u in units])
 
 
 def solve_pso(

@@ -19,9 +19,10 @@ DIRECTIONS = {"D-H directions": (".rz", ".tz", ".tx", ".rx")}
 
 
 def restricted(model: ErrorModel, free: Sequence[int], directions: str | None) -> tuple[int, ...]:
-    """The parameters of ``free`` in ``directions`` (the mount always), all for None."""
+    """The parameters of ``free`` in ``directions`` (the mount and any joint compliance always:
+    directions restrict the geometry), all for None."""
     if directions is None:
         return tuple(free)
-    suffixes = DIRECTIONS[directions]
+    suffixes = (*DIRECTIONS[directions], ".compliance")
     names = model.names
     return tuple(i for i in free if "_mount." in names[i] or names[i].endswith(suffixes))
