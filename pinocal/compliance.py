@@ -13,7 +13,7 @@ the ``compliance`` block of ``calibration.json``::
       },
       "gravity": [0.0, 0.0, -9.81],
       "payload": {"mass": 2.0, "com": [0.0, 0.0, 0.08], "frame": "tool0"},
-      "definition": "q' = q + c * tau_g(q), tau_g from the nominal URDF's inertias and the payload"
+      "definition": "q' = q + c * tau_g(q), tau_g the torque gravity exerts ..."
     }
 
 - ``joints``: one entry per joint of the calibrated chain: ``value`` the compliance c_j
@@ -78,7 +78,10 @@ from pinocal.model.robot import (
 
 log = logging.getLogger(__name__)
 
-DEFINITION = "q' = q + c * tau_g(q), tau_g from the nominal URDF's inertias and the payload"
+DEFINITION = (
+    "q' = q + c * tau_g(q), tau_g the torque gravity exerts on each joint (minus Pinocchio's "
+    "generalized gravity) from the nominal URDF's inertias and the payload; c > 0 gives way to it"
+)
 #: The fixed-point iteration of :func:`compensate` stops at this joint-value change [rad or m].
 TOLERANCE = 1e-12
 

@@ -60,7 +60,8 @@ def test_reduced_model_gravity_is_the_full_models_at_the_locked_neutral(name):
 
 
 def test_payload_adds_the_torques_of_its_weight():
-    """τ_payload = -J_com^T (m g), J_com the payload point's world-aligned linear Jacobian."""
+    """τ_payload = J_com^T (m g), J_com the payload point's world-aligned linear Jacobian (the
+    torque gravity exerts on the joints: minus the torque that holds the payload)."""
     robot = _robot("panda")
     bare, loaded = _model("panda", None), _model("panda")
     q = np.random.default_rng(1).uniform(-1.0, 1.0, robot.model.nq)
@@ -70,7 +71,7 @@ def test_payload_adds_the_torques_of_its_weight():
     model.addFrame(pin.Frame("payload", frame.parentJoint, placement, pin.FrameType.OP_FRAME))
     data = model.createData()
     J = pin.computeFrameJacobian(model, data, q, model.nframes - 1, pin.LOCAL_WORLD_ALIGNED)
-    expected = -J[:3].T @ (PAYLOAD.mass * np.array([0.0, 0.0, -9.81]))
+    expected = J[:3].T @ (PAYLOAD.mass * np.array([0.0, 0.0, -9.81]))
     added = loaded.gravity_torques([q])[0] - bare.gravity_torques([q])[0]
     assert np.abs(added - expected).max() < 1e-12
 

@@ -560,6 +560,7 @@ def calibration_report(
                 table(STATS_HEAD, stats_rows("held-out", relative)),
             ]
     sections += selection_section(record.get("model_selection"))
+    sections += compliance_section(record.get("compliance"))
     sections += significance_section(record.get("parameter_table"))
     if comparison is not None:
         n = comparison["reference"]["n_configurations"]
@@ -621,6 +622,47 @@ def selection_section(selection: dict | None) -> list[str]:
         f"{selection['tie_tolerance']:.0%} go to the smaller model. "
         f"{html.escape(selection['reason'])}</p>",
     ]
+
+
+def compliance_section(block: dict | None) -> list[str]:
+    """The calibrated joint compliances and the deflection gravity gives at each configuration
+    (the ``compliance`` block of calibration.json)."""
+    if not block:
+        return []
+    joints = []
+    for name, entry in block["joints"].items():
+        unit, k = display_unit(entry["unit"])
+        se = entry["standard_error"]
+        value = k * entry["value"]
+        shown = f"{value:.3f} ± {k * se:.3f}" if se is not None else f"{value:.3f} (not estimated)"
+        joints.append([name, unit, shown])
+    payload = block.get("payload")
+    carried = (
+        "no payload"
+        if payload is None
+        else (
+            f"a payload of {payload['mass']:g} kg at {payload['com']} m in {payload.get('frame')}"
+        )
+    )
+    sections = [
+        "<h2>Joint compliance under gravity</h2>",
+        f"<p>The arm reaches q' = q + c ⊙ τ_g(q) at joint readings q (τ_g from the URDF's "
+        f"inertias, gravity {block['gravity']} m/s², {html.escape(carried)}). The corrected URDF "
+        "is geometric: use <code>pinocal compensate</code> or "
+        "<code>pinocal.compliance</code> for the deflection.</p>",
+        table(["joint", "unit", "compliance ± SE"], joints),
+    ]
+    deflection = block.get("deflection")
+    if deflection:
+        rows = [[k, a, b] for k, (a, b) in enumerate(deflection["per_configuration"])]
+        sections += [
+            f"<p>Deflection of the measured frame at each calibration configuration (its pose "
+            f"with the compliance against the calibrated geometry alone): largest "
+            f"{deflection['position_max_mm']:.3f} mm, {deflection['orientation_max_mrad']:.3f} "
+            f"mrad; RMS {deflection['position_rms_mm']:.3f} mm.</p>",
+            table(["configuration", "position [mm]", "orientation [mrad]"], rows),
+        ]
+    return sections
 
 
 def significance_section(rows: list[dict] | None) -> list[str]:

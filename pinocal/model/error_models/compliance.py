@@ -6,7 +6,11 @@ the gravity torque (force) it carries, so the configuration the kinematics sees 
     q' = q ⊕ c ⊙ τ_g(q)
 
 (``⊕`` is ``pin.integrate``: a plain sum for revolute and prismatic joints, a rotation of the
-(cos, sin) pair of a continuous one). ``τ_g = pin.computeGeneralizedGravity`` of the robot's model:
+(cos, sin) pair of a continuous one). ``τ_g`` is the torque (force) that gravity exerts on each
+joint, ``-pin.computeGeneralizedGravity`` (Pinocchio's g(q) is the torque the motors apply to hold
+the arm against gravity): a joint's elasticity gives way to the load, the link ends up at the
+encoder reading plus ``c · τ_g``, so a physical compliance is positive. τ_g is that of the robot's
+model:
 pinocal's :class:`~pinocal.model.robot.Robot` model is already reduced to the measured frame's
 chain, with the locked joints' bodies merged into it by ``pin.buildReducedModel`` at their neutral
 values (the full model's gravity torques at those values, to 1e-14: tested), plus an optional
@@ -119,12 +123,13 @@ def gravity_model(
 
 
 def gravity_torques(model: pin.Model, qs: npt.ArrayLike) -> np.ndarray:
-    """τ_g at each configuration, shape (N, nv) [N·m or N]."""
+    """τ_g at each configuration: the torque (force) gravity exerts on each joint, minus
+    Pinocchio's generalized gravity, shape (N, nv) [N·m or N]."""
     qs = np.atleast_2d(np.asarray(qs, dtype=float))
     data = model.createData()
     out = np.empty((len(qs), model.nv))
     for k, q in enumerate(qs):
-        out[k] = pin.computeGeneralizedGravity(model, data, q)
+        out[k] = -pin.computeGeneralizedGravity(model, data, q)
     return out
 
 
