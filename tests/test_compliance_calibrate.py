@@ -1,4 +1,4 @@
-"""Joint compliance in calibrate (issue 22): the ladder's choice, the units, the CLI and its record."""
+"""Joint compliance in calibrate (issue 22): the ladder's choice, units, the CLI, its record."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from pinocal.fit.precision import Tolerance, limits
 from pinocal.fit.prior import uniform_prior
 from pinocal.fit.problem import Problem
 from pinocal.fit.solvers.pso import PSOOptions, unit_scale
-from pinocal.model.error_models import GenericErrorModel, Payload
+from pinocal.model.error_models import CompliantErrorModel, GenericErrorModel, Payload
 from pinocal.model.robot import load_robot
 from pinocal.simulation.camera import NoiseModel, Plate
 from pinocal.simulation.compliance import inject_compliance
@@ -160,3 +160,45 @@ def test_a_geometric_fit_of_a_compliant_truth_says_it_is_not_compared(compliant_
     truth = _read_truth(folder / "d.truth.json", names)
     assert truth is not None and not any(name.endswith(".compliance") for name in truth)
     assert "joint compliance (6 joints) is not compared" in caplog.text
+
+
+def test_compensate_cli_on_the_simulated_arm_reaches_the_commanded_poses(compliant_run):
+    """Targets at new configurations; the true (bent) arm at ``pinocal compensate``'s commands
+    is where the calibration says the targets are, in the tracker's frame, within the noise
+    (0.05 mm per axis); left uncompensated it is off by the deflection (mm)."""
+    from pinocal.cli import main
+    from pinocal.io import pose_from_record
+    from pinocal.model.kinematics import Kinematics
+    from pinocal.plan.planfile import format_plan
+    from pinocal.simulation.camera import sample_reference_configurations
+
+    folder, _, record = compliant_run
+    truth = json.loads((folder / "d.truth.json").read_text())
+    robot = load_robot("ur10")
+    targets = sample_reference_configurations(robot, 20, np.random.default_rng(14))
+    (folder / "targets.csv").write_text(format_plan(robot, targets))
+    argv = ["compensate", "--robot", "ur10", "--calibration", str(folder / "cal/calibration.json")]
+    argv += ["--in", str(folder / "targets.csv"), "--out", str(folder / "commands.csv"), "-q"]
+    assert main(argv) == 0
+    lines = (folder / "commands.csv").read_text().splitlines()[1:]
+    commands = np.array([[float(v) for v in line.split(",")[1:]] for line in lines])
+    geometric = GenericErrorModel(robot)
+    fitted = {k: v for k, v in record["parameters"].items() if k in geometric.names}
+    wanted = Kinematics(geometric).poses(geometric.vector(fitted), targets)
+    true_model = CompliantErrorModel(geometric, PAYLOAD)
+    arm = Kinematics(true_model)
+    p_true = true_model.vector(truth["true_parameters"])
+    oMw_fit = pose_from_record(record["fixed_frame_pose"])
+    oMw_true = pose_from_record(truth["fixed_frame_pose"])
+
+    def gap(poses) -> float:  # noqa: ANN001
+        """RMS position difference in the tracker frame [m]."""
+        d = [
+            oMw_true.actInv(a).translation - oMw_fit.actInv(b).translation
+            for a, b in zip(poses, wanted, strict=True)
+        ]
+        return float(np.sqrt(np.mean(np.sum(np.square(d), axis=1))))
+
+    reached, bent = gap(arm.poses(p_true, commands)), gap(arm.poses(p_true, targets))
+    print(f"compensated {1e3 * reached:.4f} mm, uncompensated {1e3 * bent:.3f} mm RMS")
+    assert reached < np.sqrt(3) * 5e-5 < 1e-3 < bent
