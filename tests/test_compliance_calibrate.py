@@ -7,6 +7,7 @@ import json
 import numpy as np
 import pytest
 
+from pinocal.exceptions import InvalidInput
 from pinocal.fit.precision import Tolerance, limits
 from pinocal.fit.prior import uniform_prior
 from pinocal.fit.problem import Problem
@@ -202,3 +203,34 @@ def test_compensate_cli_on_the_simulated_arm_reaches_the_commanded_poses(complia
     reached, bent = gap(arm.poses(p_true, commands)), gap(arm.poses(p_true, targets))
     print(f"compensated {1e3 * reached:.4f} mm, uncompensated {1e3 * bent:.3f} mm RMS")
     assert reached < np.sqrt(3) * 5e-5 < 1e-3 < bent
+
+
+def test_held_out_sessions_score_the_compliance_rungs_and_off_leaves_them_out():
+    """--validate: the compliance rungs are judged on the session like the geometric ones."""
+    model, _, measurements = _data(1.0, 15, n=25)
+    _, _, session = _data(1.0, 15, n=50)  # the same arm (seed), other configurations
+    session = session.subset(np.arange(25, 50))
+    rng, robot = np.random.default_rng(0), model.robot
+
+    def pick(mode: str):  # noqa: ANN202
+        options = ComplianceOptions(mode, PAYLOAD)
+        return choose(
+            robot,
+            measurements,
+            "tool-in-tracker",
+            NOISE,
+            "auto",
+            None,
+            None,
+            rng,
+            [("session", session)],
+            compliance=options,
+        )
+
+    candidate, selection = pick("auto")
+    assert candidate.compliance and selection.protocol == "validate", selection.reason
+    assert all("session" in row.sessions for row in selection.rows)
+    off, table = pick("off")
+    assert not off.compliance and not any(row.candidate.compliance for row in table.rows)
+    with pytest.raises(InvalidInput, match="compliance must be one of auto, on, off"):
+        ComplianceOptions("yes")
