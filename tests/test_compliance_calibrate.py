@@ -234,3 +234,24 @@ def test_held_out_sessions_score_the_compliance_rungs_and_off_leaves_them_out():
     assert not off.compliance and not any(row.candidate.compliance for row in table.rows)
     with pytest.raises(InvalidInput, match="compliance must be one of auto, on, off"):
         ComplianceOptions("yes")
+
+
+def test_viewer_draws_the_calibrated_arm_bent_by_gravity(compliant_run):
+    """The scene's identified and true arms are at q + c * tau_g(q): their measured frames agree
+    to the noise, while the unbent truth is off by the deflection."""
+    from dataclasses import replace
+
+    from pinocal.report.viewer import error_vectors, scene_from_calibration
+
+    _, _, record = compliant_run
+    scene = scene_from_calibration(record)
+    assert set(scene.bent) == {"identified", "true"} and "bent by gravity" in scene.note
+    qs = scene.calibration_qs
+    assert np.abs(scene.seen("identified", qs) - qs).max() > 1e-4  # rad: it bends
+    bent = np.linalg.norm(error_vectors(scene)["identified"], axis=1)
+    rigid = replace(scene, bent={"identified": scene.bent["identified"]})  # truth unbent
+    unbent = np.linalg.norm(error_vectors(rigid)["identified"], axis=1)
+    print(
+        f"viewer: identified vs true {1e3 * bent.max():.3f} mm; vs unbent {1e3 * unbent.max():.2f}"
+    )
+    assert bent.max() < 3e-4 < 1e-3 < unbent.max()

@@ -42,6 +42,7 @@ import json
 import logging
 import uuid
 from dataclasses import dataclass, field
+from html import escape as html_escape
 from pathlib import Path
 from typing import Any
 
@@ -127,6 +128,8 @@ class CalibrationScene:
         view: ``aligned`` or ``absolute``: what ``models["true"]`` is.
         plan: True for a plan (no errors: configurations to record).
         note: Extra legend text (HTML).
+        bent: The joint compliance of the models it applies to, by label
+            (:class:`pinocal.compliance.Compliance`): drawn where gravity bends them.
     """
 
     title: str
@@ -140,11 +143,26 @@ class CalibrationScene:
     view: str = "aligned"
     plan: bool = False
     note: str = ""
+    bent: dict[str, Any] = field(default_factory=dict)
 
     @property
     def arm(self) -> Robot:
         """The model that draws the arm: identified if present, else nominal."""
-        return self.models.get("identified", self.models["nominal"])
+        return self.models[self.arm_label]
+
+    @property
+    def arm_label(self) -> str:
+        """``identified`` if present, else ``nominal``."""
+        return "identified" if "identified" in self.models else "nominal"
+
+    def seen(self, label: str, qs: npt.ArrayLike) -> np.ndarray:
+        """The configurations model ``label`` is drawn at for joint readings qs: bent by gravity
+        (``q + c * tau_g(q)``, the nominal robot's torques) for a model in :attr:`bent`."""
+        if label not in self.bent:
+            return np.asarray(qs)
+        from pinocal.compliance import deflect
+
+        return deflect(self.models["nominal"], self.bent[label], qs)
 
     @property
     def error_qs(self) -> np.ndarray:
@@ -326,6 +344,7 @@ def scene_from_calibration(calibration: dict, view: str = "aligned") -> Calibrat
         tracker = oMf if oMf is not None else _tracker_in_view(model.robot, qs)
     else:
         plate = Plate(oMf) if oMf is not None else _plate_in_view(model.robot, qs)
+    bent = bent_models(calibration, models)
     return CalibrationScene(
         f"pinocal calibrate: {calibration['robot'].get('name', '')} ({observation})",
         models,
@@ -336,7 +355,29 @@ def scene_from_calibration(calibration: dict, view: str = "aligned") -> Calibrat
         tracker,
         markers_from_record(calibration.get("points")),
         view,
+        note=f"{' and '.join(bent)}: drawn bent by gravity (joint compliance)" if bent else "",
+        bent=bent,
     )
+
+
+def bent_models(calibration: dict, models: dict[str, Robot]) -> dict[str, Any]:
+    """The joint compliance of the identified model (the ``compliance`` block) and of the truth
+    (its ``<joint>.compliance`` parameters), by label; empty for a geometric calibration."""
+    from dataclasses import replace
+
+    from pinocal.compliance import read_compliance_record
+    from pinocal.model.error_models.compliance import SUFFIX
+
+    block = calibration.get("compliance")
+    if not block:
+        return {}
+    identified = read_compliance_record(block)
+    bent = {"identified": identified}
+    truth = calibration.get("true_parameters") or {}
+    values = {name[: -len(SUFFIX)]: v for name, v in truth.items() if name.endswith(SUFFIX)}
+    if "true" in models and values:
+        bent["true"] = replace(identified, values=values, standard_errors={})
+    return bent
 
 
 def true_robot(model: Any, calibration: dict, qs: np.ndarray, view: str) -> Robot:
@@ -710,9 +751,9 @@ def error_vectors(
     is the identified model (so ``nominal``'s vectors are the correction, with the sign flipped).
     """
     qs = scene.calibration_qs if qs is None else np.asarray(qs)
-    base = tool_positions(scene.models[scene.base], qs)
+    base = tool_positions(scene.models[scene.base], scene.seen(scene.base, qs))
     return {
-        label: tool_positions(robot, qs) - base
+        label: tool_positions(robot, scene.seen(label, qs)) - base
         for label, robot in scene.models.items()
         if label != scene.base
     }
@@ -791,7 +832,7 @@ def _draw_arm(vis: Any, animation: Any, scene: CalibrationScene, options: ViewOp
     from pinocchio.visualize import MeshcatVisualizer
     from pinocchio.visualize.meshcat_visualizer import applyScalingOnHomegeneousTransform
 
-    robot, qs = scene.arm, scene.calibration_qs
+    robot, qs = scene.arm, scene.seen(scene.arm_label, scene.calibration_qs)
     geometry = visual_model(robot)
     loader = MeshcatVisualizer(robot.model, None, geometry)
     loader.viewer = vis
@@ -919,7 +960,7 @@ def _draw_current_errors(
     import meshcat.geometry as mg
 
     qs = scene.calibration_qs
-    start = tool_positions(scene.models[scene.base], qs)
+    start = tool_positions(scene.models[scene.base], scene.seen(scene.base, qs))
     vis["base"].set_object(mg.Sphere(0.012), _material(COLOURS[scene.base]))
     head = 0.03
     for label, errors in error_vectors(scene, qs).items():
@@ -974,7 +1015,7 @@ def _draw_every_configuration(
     for a plan the tour joining the configurations in visiting order."""
     import meshcat.geometry as mg
 
-    for k, T in enumerate(tool_poses(scene.arm, qs)):
+    for k, T in enumerate(tool_poses(scene.arm, scene.seen(scene.arm_label, qs))):
         node = vis[f"config{k:03d}"]
         _draw_sensor(node, scene, options, CAMERA_COLOUR, 0.05, body=False)
         node.set_transform(T)
@@ -996,7 +1037,7 @@ def _draw_error_markers(
 
     if top <= 0 or "identified" not in scene.models:
         return
-    positions = tool_positions(scene.models["identified"], qs)
+    positions = tool_positions(scene.models["identified"], scene.seen("identified", qs))
     errors = np.linalg.norm(error_vectors(scene, qs)["identified"], axis=1)
     for k, (p, e) in enumerate(zip(positions, errors, strict=True)):
         vis[f"error{k:03d}"].set_object(mg.Sphere(0.02), _material(error_colour(e, top)))
@@ -1196,6 +1237,11 @@ def legend(scene: CalibrationScene, options: ViewOptions = ViewOptions()) -> str
         )
     if len(scene.markers):
         lines.append(f"Orange spheres: the {len(scene.markers)} markers on the measured frame.")
+    if scene.bent:  # a calibration with joint compliance
+        lines.append(
+            f"{html_escape(scene.note)}: at the joint readings q, the arm is drawn at "
+            "q + c &middot; &tau;<sub>g</sub>(q)."
+        )
     return "<br>".join(lines)
 
 
