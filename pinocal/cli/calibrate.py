@@ -199,7 +199,8 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
         type=float,
         metavar="K",
         help="inject joint compliance under gravity: each joint's of about K mrad RMS deflection "
-        "over the joint range (drawn in [0.5 K, 1.5 K]; K = 1 is a realistic industrial arm)",
+        "over the joint range (drawn in [0.5 K, 1.5 K]; K = 1: the order of a geared arm under "
+        "its own weight)",
     )
     truth_bend.add_argument(
         "--compliance",

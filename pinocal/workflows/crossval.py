@@ -454,8 +454,8 @@ def _compliance_words(rows: Sequence[Row], chosen: int, tolerance: float, unit: 
     best = min(geometric, key=lambda r: r.score_mm)
     if rows[chosen].candidate.compliance:
         return (
-            f". Joint compliance under gravity: taken, it predicts new data better than every "
-            f"geometric model by more than {tolerance:.0%} (best geometric: "
+            f". Joint compliance under gravity: taken, every geometric model's held-out score "
+            f"is more than {tolerance:.0%} above the lowest (best geometric: "
             f"{best.candidate.label}, {best.score_mm:.4f} {unit})"
         )
     top = min(compliant, key=lambda r: r.score_mm)
