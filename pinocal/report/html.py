@@ -154,6 +154,21 @@ def identifiability_section(
     )
 
 
+#: How a parameter unit is shown: (label, factor from SI); m and rad as mm and mrad, a joint
+#: compliance in micro-units per N m (per N).
+DISPLAY_UNITS = {
+    "m": ("mm", 1e3),
+    "rad": ("mrad", 1e3),
+    "rad/(N m)": ("µrad/(N m)", 1e6),
+    "m/N": ("µm/N", 1e6),
+}
+
+
+def display_unit(unit: str) -> tuple[str, float]:
+    """(label, factor) of a parameter unit in the report (:data:`DISPLAY_UNITS`)."""
+    return DISPLAY_UNITS.get(unit, ("mrad", 1e3))
+
+
 def parameter_rows(
     names: list[str],
     units: dict[str, str],
@@ -164,14 +179,14 @@ def parameter_rows(
     """One row per parameter: unit, truth, each estimate (± standard error) in mm / mrad."""
     rows = []
     for name in names:
-        unit = "mm" if units[name] == "m" else "mrad"
+        unit, k = display_unit(units[name])
         row: list[Any] = [name, unit]
         if truth is not None:
-            row.append(1e3 * truth.get(name, 0.0))
+            row.append(k * truth.get(name, 0.0))
         for label, values in estimates.items():
             se = errors.get(label, {}).get(name)
-            value = 1e3 * values[name]
-            row.append(f"{value:.3f} ± {1e3 * se:.3f}" if se is not None else value)
+            value = k * values[name]
+            row.append(f"{value:.3f} ± {k * se:.3f}" if se is not None else value)
         rows.append(row)
     return rows
 
@@ -545,6 +560,7 @@ def calibration_report(
                 table(STATS_HEAD, stats_rows("held-out", relative)),
             ]
     sections += selection_section(record.get("model_selection"))
+    sections += compliance_section(record.get("compliance"))
     sections += significance_section(record.get("parameter_table"))
     if comparison is not None:
         n = comparison["reference"]["n_configurations"]
@@ -608,6 +624,47 @@ def selection_section(selection: dict | None) -> list[str]:
     ]
 
 
+def compliance_section(block: dict | None) -> list[str]:
+    """The calibrated joint compliances and the deflection gravity gives at each configuration
+    (the ``compliance`` block of calibration.json)."""
+    if not block:
+        return []
+    joints = []
+    for name, entry in block["joints"].items():
+        unit, k = display_unit(entry["unit"])
+        se = entry["standard_error"]
+        value = k * entry["value"]
+        shown = f"{value:.3f} ± {k * se:.3f}" if se is not None else f"{value:.3f} (not estimated)"
+        joints.append([name, unit, shown])
+    payload = block.get("payload")
+    carried = (
+        "no payload"
+        if payload is None
+        else (
+            f"a payload of {payload['mass']:g} kg at {payload['com']} m in {payload.get('frame')}"
+        )
+    )
+    sections = [
+        "<h2>Joint compliance under gravity</h2>",
+        f"<p>The arm reaches q' = q + c ⊙ τ_g(q) at joint readings q (τ_g from the URDF's "
+        f"inertias, gravity {block['gravity']} m/s², {html.escape(carried)}). The corrected URDF "
+        "is geometric: use <code>pinocal compensate</code> or "
+        "<code>pinocal.compliance</code> for the deflection.</p>",
+        table(["joint", "unit", "compliance ± SE"], joints),
+    ]
+    deflection = block.get("deflection")
+    if deflection:
+        rows = [[k, a, b] for k, (a, b) in enumerate(deflection["per_configuration"])]
+        sections += [
+            f"<p>Deflection of the measured frame at each calibration configuration (its pose "
+            f"with the compliance against the calibrated geometry alone): largest "
+            f"{deflection['position_max_mm']:.3f} mm, {deflection['orientation_max_mrad']:.3f} "
+            f"mrad; RMS {deflection['position_rms_mm']:.3f} mm.</p>",
+            table(["configuration", "position [mm]", "orientation [mrad]"], rows),
+        ]
+    return sections
+
+
 def significance_section(rows: list[dict] | None) -> list[str]:
     """Estimate, standard error and significance of each estimated parameter, with warnings."""
     if not rows:
@@ -615,12 +672,12 @@ def significance_section(rows: list[dict] | None) -> list[str]:
 
     def scaled(row: dict, key: str) -> Any:
         value = row[key]
-        return "" if value is None else 1e3 * value
+        return "" if value is None else display_unit(row["unit"])[1] * value
 
     body = [
         [
             r["name"],
-            "mm" if r["unit"] == "m" else "mrad",
+            display_unit(r["unit"])[0],
             scaled(r, "estimate"),
             scaled(r, "standard_error"),
             "" if r["significance"] is None else r["significance"],
@@ -654,14 +711,15 @@ def truth_table(rows: list[dict]) -> str:
     body = []
     for r in rows:
         se = r["standard_error"]
-        estimate = 1e3 * r["estimate"]
+        unit, k = display_unit(r["unit"])
+        estimate = k * r["estimate"]
         body.append(
             [
                 r["name"],
-                "mm" if r["unit"] == "m" else "mrad",
-                1e3 * r["truth"],
-                1e3 * r["equivalent_truth"],
-                f"{estimate:.3f} ± {1e3 * se:.3f}" if se is not None else estimate,
+                unit,
+                k * r["truth"],
+                k * r["equivalent_truth"],
+                f"{estimate:.3f} ± {k * se:.3f}" if se is not None else estimate,
                 "" if r["normalised_error"] is None else r["normalised_error"],
             ]
         )

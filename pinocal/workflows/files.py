@@ -344,9 +344,10 @@ def calibrate_args(args: argparse.Namespace) -> FileCalibration:
         args.seed,
         tolerance,
         robust,
+        options.compliance_options(args),
     )
     level, spec = candidate.level, candidate.prior
-    model = make_error_model(robot, level)
+    model = make_error_model(robot, level, candidate.compliance, options.payload_of(args))
     prior = None if spec is None else spec.build(model, measurements.repetitions)
     truth = options.read_truth(args.truth, truth_model(model).names)
     cal = run_calibration(

@@ -8,10 +8,12 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 from pathlib import Path
 
 from pinocal.exceptions import InvalidInput
 
+log = logging.getLogger("pinocal")
 DEFAULT_NOISE_MM, DEFAULT_NOISE_DEG = 0.8, 0.1  # the paper's camera (pinocal.simulation.camera)
 
 
@@ -82,6 +84,17 @@ def read_truth(path: Path | None, names: tuple[str, ...]) -> dict | None:
         truth = json.loads(path.read_text())["true_parameters"]
     except (OSError, ValueError, KeyError, TypeError) as exc:
         raise InvalidInput(f"{path}: not a truth file of 'pinocal simulate' ({exc})") from exc
+    from pinocal.model.error_models.compliance import SUFFIX
+
+    bent = [name for name in truth if name.endswith(SUFFIX) and name not in names]
+    if bent:  # a compliant truth, a geometric fit: its geometry is compared, and said so
+        log.warning(
+            "%s: the truth's joint compliance (%d joints) is not compared: the fitted model has "
+            "none (--compliance on to fit it)",
+            path,
+            len(bent),
+        )
+        truth = {k: v for k, v in truth.items() if k not in bent}
     unknown = sorted(set(truth) - set(names))
     if unknown:
         raise InvalidInput(
@@ -142,3 +155,22 @@ def prior_record(model, prior) -> dict | None:  # noqa: ANN001
         n: float(s) for n, s in zip(model.names, prior.sigmas, strict=True) if s < float("inf")
     }
     return {"label": prior.label, "scale_m": prior.scale, "tolerances": sigmas}
+
+
+def payload_of(args: argparse.Namespace):  # noqa: ANN201
+    """The payload of ``--payload-kg`` / ``--payload-com``, None without one."""
+    from pinocal.model.error_models.compliance import Payload
+
+    if args.payload_kg is None:
+        if args.payload_com is not None:
+            raise InvalidInput("--payload-com needs --payload-kg (the payload's mass)")
+        return None
+    com = (0.0, 0.0, 0.0) if args.payload_com is None else tuple(args.payload_com)
+    return Payload(args.payload_kg, com)
+
+
+def compliance_options(args: argparse.Namespace):  # noqa: ANN201
+    """``calibrate``'s joint compliance: ``--compliance`` and the payload."""
+    from pinocal.workflows.crossval import ComplianceOptions
+
+    return ComplianceOptions(args.compliance, payload_of(args))
