@@ -396,14 +396,9 @@ def _ladder_rows(
 
 
 def compliance_rungs(geometric: Candidate) -> list[Candidate]:
-    """The candidates with compliance: on the geometric pick, on ``generic (D-H directions)``
-    and on ``generic`` (the geometric rungs that compliance helps on real arms), each once."""
-    out = [dataclasses.replace(geometric, compliance=True)]
-    for directions in ("D-H directions", None):
-        rung = Candidate("generic", geometric.prior, directions, True)
-        if rung not in out:
-            out.append(rung)
-    return out
+    """The candidates with compliance: the geometric pick with it (compliance is judged on top
+    of the geometry the data chose; one more fit, not one per geometric rung)."""
+    return [dataclasses.replace(geometric, compliance=True)]
 
 
 def _constrains(problem: Problem) -> bool:
