@@ -13,12 +13,18 @@ loads, with their cumulative import times. ``scripts/benchmark.py`` times its en
 with the same helpers (:func:`walls`, :func:`calibrate_runs` and the ``*_command`` builders).
 
     python scripts/startup.py [--runs 5] [--out startup.md]
+
+Processes run as on a user's machine: with Python's bytecode cache (an installed package has its
+``.pyc`` files; ``PYTHONDONTWRITEBYTECODE``, set in some sandboxes and CI images, would make every
+run compile pinocal's sources again, ~0.1-0.2 s), kept in ``PYTHONPYCACHEPREFIX`` (a folder of the
+temporary directory) so that the source tree is not written.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
 import subprocess
 import sys
@@ -42,10 +48,15 @@ HEAVY = (
 HEAVY += ("matplotlib.pyplot", "yourdfpy", "trimesh", "numba", "tqdm", "example_robot_data")
 
 
+PYCACHE = str(Path(tempfile.gettempdir()) / "pinocal-startup-pycache")  # reused: it is a cache
+ENV = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+ENV["PYTHONPYCACHEPREFIX"] = PYCACHE
+
+
 def wall(cmd: list[str]) -> float:
     """Wall time of one process [s]; fails loudly if the command fails."""
     start = time.perf_counter()
-    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=ENV)
     return time.perf_counter() - start
 
 
@@ -108,7 +119,7 @@ def ratio_pairs(cmd: list[str], baseline: list[str], pairs: int) -> list[float]:
 def heavy_imports(cmd: list[str]) -> dict[str, float]:
     """Cumulative import time [s] of each heavy library a command loads (one -X importtime run)."""
     proc = subprocess.run(
-        [PYTHON, "-X", "importtime", *cmd[1:]], capture_output=True, text=True, check=True
+        [PYTHON, "-X", "importtime", *cmd[1:]], capture_output=True, text=True, check=True, env=ENV
     )
     found = {}
     for line in proc.stderr.splitlines():
@@ -143,7 +154,7 @@ def main() -> int:
     ratios = {}
     with tempfile.TemporaryDirectory() as tmp:
         data = Path(tmp) / "ur5.csv"
-        subprocess.run(simulate_command(data), check=True, stdout=subprocess.DEVNULL)
+        subprocess.run(simulate_command(data), check=True, stdout=subprocess.DEVNULL, env=ENV)
         breakdowns = {}
         for no_report in (False, True):
             label = "pinocal calibrate ur5 40 x 10" + (" --no-report" if no_report else "")
