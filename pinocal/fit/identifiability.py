@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pinocal.fit.branches import branch_reasons
 from pinocal.fit.problem import Problem
 
 
@@ -92,6 +93,9 @@ def analyse(problem: Problem, tol: float = 1e-6) -> Identifiability:
     # from an n x n matrix instead of one row per residual (O(N) once, not per parameter).
     compact = R[:, np.argsort(perm)]
     reasons = {names[i]: _reason(compact, i, free, names, bool(zero[i])) for i in dropped}
+    if problem.error_model.robot.target_frame is not None:  # two chains: say which branch
+        absorbed = zero & (raw > tol * raw.max())
+        reasons.update(branch_reasons(problem.error_model, dropped, absorbed))
     return Identifiability(
         names=names,
         identified=tuple(names[i] for i in free),

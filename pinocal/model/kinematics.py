@@ -23,6 +23,7 @@ from pinocal.exceptions import InvalidInput
 from pinocal.model.engine import check_engine, use_compiled
 from pinocal.model.error_models.base import ErrorModel
 from pinocal.model.error_models.compliance import CompliantErrorModel
+from pinocal.model.two_chains import relative_placements, relative_regressors
 
 if TYPE_CHECKING:
     from pinocal.model.batch import Chain, Motions
@@ -53,7 +54,9 @@ class Kinematics:
         error_model: The error model whose parameters p the poses depend on.
         engine: ``auto`` (numba from :data:`pinocal.model.engine.COMPILED_FROM` configurations
             on, when it applies), ``numba`` (an error if it does not apply) or ``pinocchio``.
-            A compliant model always takes ``pinocchio`` (``numba`` is an error).
+            A compliant model always takes ``pinocchio`` (``numba`` is an error), and so does a
+            two-chain robot, whose measured pose is the camera's in the target frame
+            (:mod:`pinocal.model.two_chains`).
     """
 
     def __init__(self, error_model: ErrorModel, engine: str = "auto"):
@@ -67,6 +70,14 @@ class Kinematics:
         self.model = error_model.robot.model.copy()
         self.data = self.model.createData()
         self.frame_id = error_model.robot.camera_frame_id
+        self.target_id = error_model.robot.target_frame_id  # None: the target is in the world
+        if self.target_id is not None:
+            if engine == "numba" or self.compliant is not None:
+                raise InvalidInput(
+                    "a target on the robot (two chains) is evaluated by the pinocchio engine, "
+                    "without compliance"
+                )
+            self.engine = engine = "pinocchio"
         root = self.model.frames[self.frame_id].parentJoint
         while root > 0 and self.model.parents[root] > 0:
             root = self.model.parents[root]
@@ -79,6 +90,8 @@ class Kinematics:
         self._compiled: CompiledChain | bool | None = None
         if engine == "numba":
             self._compiled = _compile(self)
+        if self.target_id is not None:
+            self._chain = self._compiled = False  # neither serial-chain engine applies to a tree
 
     def poses(self, p: npt.ArrayLike, qs: npt.ArrayLike) -> PoseStack:
         """Camera poses oMt [m] at configurations qs (N, nq) for parameter errors p."""
@@ -117,9 +130,16 @@ class Kinematics:
             G = G[:, list(columns)]  # before the product: it then costs n / n_params
         self.error_model.write(self.model, p)
         G_joints, G_camera = G[:-6], G[-6:]
-        regressors = self._regressors(qs)
-        M = self.model.jointPlacements[self._root].homogeneous  # a copy (as an array)
-        poses = PoseStack(pose_from_regressor(regressors[:, :, 6 * self._root - 6 :][:, :, :6], M))
+        if self.target_id is not None:  # two chains: lMc and its regressor
+            found, regressors = relative_regressors(
+                self.model, self.data, self.frame_id, self.target_id, qs
+            )
+            poses = PoseStack(found)
+        else:
+            regressors = self._regressors(qs)
+            M = self.model.jointPlacements[self._root].homogeneous  # a copy (as an array)
+            block = regressors[:, :, 6 * self._root - 6 :][:, :, :6]
+            poses = PoseStack(pose_from_regressor(block, M))
         J = (regressors.reshape(-1, G_joints.shape[0]) @ G_joints).reshape(len(qs), 6, -1)
         J += G_camera  # one GEMM for all N, the mount added in place
         if self.compliant is not None:
@@ -147,8 +167,10 @@ class Kinematics:
         return out
 
     def _placements(self, qs: np.ndarray) -> np.ndarray:
-        """oMt at each configuration by Pinocchio, (N, 4, 4) [m]."""
+        """oMt (lMc for two chains) at each configuration by Pinocchio, (N, 4, 4) [m]."""
         model, data, fid = self.model, self.data, self.frame_id
+        if self.target_id is not None:  # two chains: the camera's pose in the target frame
+            return relative_placements(model, data, fid, self.target_id, qs)
         fk, place = pin.forwardKinematics, pin.updateFramePlacement
         out = np.empty((len(qs), 4, 4))
         for k, q in enumerate(qs):

@@ -2,6 +2,12 @@
 
 A :class:`Robot` is a ``pin.Model`` plus the name of its camera frame. Models are never edited in
 place: every function here that changes geometry returns a new Robot with ``model.copy()``.
+
+Two chains: a camera on one branch of the robot (a head) that sees a target riding on another (a
+board in the hand) makes a robot with a ``target_frame``. The model then keeps the joints of both
+branches down to the root (those below the branch point are shared), and the measured pose is the
+camera's in the target frame, ``lMc = oMl^-1 · oMc`` (:func:`camera_pose`): the fixed frame every
+observation kind estimates is then the target's pose in that frame, and nothing else changes.
 """
 
 from __future__ import annotations
@@ -42,6 +48,8 @@ class Robot:
         name: Short robot name (``space_arm``, ``ur5``, or the URDF's file stem).
         urdf: The URDF the model was read from, if any (never written by pinocal).
         locked: Joints of the URDF that are not on the camera chain, fixed at their neutral value.
+        target_frame: The frame that carries the target when it rides on the robot (a link of
+            another branch: a board in the hand); None when the target is fixed in the world.
     """
 
     model: pin.Model
@@ -49,11 +57,17 @@ class Robot:
     name: str = ""
     urdf: Path | None = None
     locked: tuple[str, ...] = field(default_factory=tuple)
+    target_frame: str | None = None
 
     @property
     def camera_frame_id(self) -> int:
         """Index of the camera frame in ``model.frames``."""
         return frame_id(self.model, self.camera_frame)
+
+    @property
+    def target_frame_id(self) -> int | None:
+        """Index of the target frame in ``model.frames``; None for a target fixed in the world."""
+        return None if self.target_frame is None else frame_id(self.model, self.target_frame)
 
     @property
     def joint_names(self) -> tuple[str, ...]:
@@ -62,7 +76,7 @@ class Robot:
 
     def with_model(self, model: pin.Model) -> Robot:
         """The same robot with another model of identical structure."""
-        return Robot(model, self.camera_frame, self.name, self.urdf, self.locked)
+        return Robot(model, self.camera_frame, self.name, self.urdf, self.locked, self.target_frame)
 
 
 def embedded_path(name: str) -> Path:
@@ -102,6 +116,8 @@ def load_robot(
     robot: str | Path,
     camera_frame: str | None = None,
     camera_offset: npt.ArrayLike | None = None,
+    target_frame: str | None = None,
+    target_offset: npt.ArrayLike | None = None,
 ) -> Robot:
     """Load an arm by name (``space_arm``, an example-robot-data name) or URDF path.
 
@@ -110,9 +126,14 @@ def load_robot(
         camera_frame: Frame that carries the camera; defaults to the robot's known tool frame.
         camera_offset: Optional nominal camera mount (x, y, z, roll, pitch, yaw) [m, rad] relative
             to ``camera_frame`` (URDF rpy convention); adds a frame named ``camera``.
+        target_frame: The link that carries the target when it rides on the robot (two chains);
+            None for a target fixed in the world.
+        target_offset: Optional nominal target pose (x, y, z, roll, pitch, yaw) [m, rad] in
+            ``target_frame``; adds a frame named ``target``.
 
     Returns:
-        The robot reduced to the joints between the base and the camera frame.
+        The robot reduced to the joints between the base and the camera frame (and the target
+        frame, if given).
 
     Raises:
         InvalidName: Unknown robot or frame name (the message lists the valid ones).
@@ -120,11 +141,19 @@ def load_robot(
     """
     path, name = _resolve(robot)
     model = _read_urdf(path)
+    if target_offset is not None and target_frame is None:
+        raise InvalidInput("a target offset needs the frame that carries the target")
     if camera_frame is None:
+        if target_frame is not None:
+            raise InvalidInput("a target on the robot needs the camera frame (--frame)")
         camera_frame = DEFAULT_CAMERA.get(name) or default_measured_frame(model)
-    robot_ = reduce_to_chain(Robot(model, check_frame(model, camera_frame), name, path))
+    target = None if target_frame is None else check_frame(model, target_frame)
+    robot_ = Robot(model, check_frame(model, camera_frame), name, path, target_frame=target)
+    robot_ = reduce_to_chain(robot_)
     if camera_offset is not None:
         robot_ = add_camera_offset(robot_, camera_offset)
+    if target_offset is not None:
+        robot_ = add_target_offset(robot_, target_offset)
     return robot_
 
 
@@ -154,14 +183,28 @@ def check_frame(model: pin.Model, name: str) -> str:
 
 
 def reduce_to_chain(robot: Robot) -> Robot:
-    """Lock every joint that is not between the root and the camera frame (e.g. gripper fingers).
+    """Lock every joint that is not between the root and the camera frame (e.g. gripper fingers),
+    nor between the root and the target frame of a two-chain robot.
 
     Locked joints stay at their neutral value (zero angle, or (cos, sin) = (1, 0) for a continuous
     joint).
+
+    Raises:
+        InvalidInput: A kept joint of a kind pinocal cannot calibrate, or a target frame on the
+            camera's own chain (it would not move relative to the camera).
     """
     model = robot.model
     parent = model.frames[frame_id(model, robot.camera_frame)].parentJoint
     chain = set(model.supports[parent])
+    if robot.target_frame is not None:
+        target = set(model.supports[model.frames[frame_id(model, robot.target_frame)].parentJoint])
+        if target <= chain:
+            raise InvalidInput(
+                f"target frame {robot.target_frame!r} is on the camera's chain (the camera "
+                f"frame {robot.camera_frame!r} rides on it or with it): choose a link of "
+                "another branch, such as the hand of an arm seen by a head camera"
+            )
+        chain |= target
     for joint_id in chain - {0}:
         if model.joints[joint_id].shortname() not in SUPPORTED_JOINTS:
             raise InvalidInput(
@@ -174,7 +217,7 @@ def reduce_to_chain(robot: Robot) -> Robot:
     locked = tuple(model.names[j] for j in lock)
     reduced = pin.buildReducedModel(_unclash(model, lock), lock, pin.neutral(model))
     log.info("locked joints off the camera chain: %s", ", ".join(locked))
-    return Robot(reduced, robot.camera_frame, robot.name, robot.urdf, locked)
+    return Robot(reduced, robot.camera_frame, robot.name, robot.urdf, locked, robot.target_frame)
 
 
 def _unclash(model: pin.Model, joints: list[int]) -> pin.Model:
@@ -218,13 +261,42 @@ def add_camera_offset(robot: Robot, offset: npt.ArrayLike, name: str = "camera")
         pin.FrameType.OP_FRAME,
     )
     model.addFrame(frame)
-    return Robot(model, name, robot.name, robot.urdf, robot.locked)
+    return Robot(model, name, robot.name, robot.urdf, robot.locked, robot.target_frame)
+
+
+def add_target_offset(robot: Robot, offset: npt.ArrayLike, name: str = "target") -> Robot:
+    """A new two-chain robot whose target frame is a frame ``name`` at ``offset`` (x, y, z, r, p,
+    y) [m, rad] from its target frame."""
+    if robot.target_frame is None:
+        raise InvalidInput("a target offset needs the frame that carries the target")
+    swapped = Robot(robot.model, robot.target_frame, robot.name, robot.urdf, robot.locked)
+    added = add_camera_offset(swapped, offset, name)
+    return Robot(added.model, robot.camera_frame, robot.name, robot.urdf, robot.locked, name)
 
 
 def camera_pose(robot: Robot, data: pin.Data, q: npt.ArrayLike) -> pin.SE3:
-    """The camera pose oMt in the base at configuration q (a copy, safe to keep)."""
+    """The camera pose at configuration q (a copy, safe to keep): oMt in the base, or for a
+    two-chain robot the camera's pose in the target frame, ``lMc = oMl^-1 · oMc``."""
     pin.forwardKinematics(robot.model, data, np.asarray(q, dtype=float))
-    return pin.updateFramePlacement(robot.model, data, robot.camera_frame_id).copy()
+    oMc = pin.updateFramePlacement(robot.model, data, robot.camera_frame_id).copy()
+    target = robot.target_frame_id
+    if target is None:
+        return oMc
+    return pin.updateFramePlacement(robot.model, data, target).actInv(oMc)
+
+
+def target_link(robot: Robot) -> tuple[str, pin.SE3]:
+    """The URDF link that carries a two-chain robot's target frame, and that frame's pose in it.
+
+    The frame is the link itself (identity), or one added with ``--target-offset``.
+    """
+    model, k = robot.model, robot.target_frame_id
+    if k is None:
+        raise InvalidInput("the robot has no target frame")
+    body = k
+    while model.frames[body].type != pin.FrameType.BODY and body > 0:
+        body = model.frames[body].parentFrame  # frames of one joint: placements in that joint
+    return model.frames[body].name, model.frames[body].placement.actInv(model.frames[k].placement)
 
 
 def configuration_from_angles(robot: Robot, values: npt.ArrayLike) -> np.ndarray:

@@ -11,6 +11,7 @@ import pinocchio as pin
 
 from pinocal.exceptions import InvalidInput
 from pinocal.model.robot import Robot, camera_pose, configuration_from_angles, joint_limits
+from pinocal.model.two_chains import relative_jacobian
 from pinocal.observations.measurements import Measurements, average_poses
 
 
@@ -93,8 +94,12 @@ def count_views(oMts: npt.ArrayLike, plate: Plate, visibility: Visibility) -> in
 
 
 def far_from_singular(robot: Robot, data: pin.Data, q: np.ndarray, threshold: float) -> bool:
-    """Whether the smallest singular value of the camera Jacobian exceeds ``threshold``."""
-    J = pin.computeFrameJacobian(robot.model, data, q, robot.camera_frame_id, pin.LOCAL)
+    """Whether the smallest singular value of the camera Jacobian exceeds ``threshold`` (for two
+    chains, of the camera's pose in the target frame)."""
+    if robot.target_frame_id is not None:
+        J = relative_jacobian(robot.model, data, robot.camera_frame_id, robot.target_frame_id, q)
+    else:
+        J = pin.computeFrameJacobian(robot.model, data, q, robot.camera_frame_id, pin.LOCAL)
     return bool(np.linalg.svd(J, compute_uv=False)[-1] > threshold)
 
 

@@ -57,6 +57,7 @@ from pinocal.simulation.camera import (
     sample_reference_configurations,
     simulate_raw,
 )
+from pinocal.simulation.hand_target import place_target
 from pinocal.simulation.sensors import simulate_sensor
 
 log = logging.getLogger(__name__)
@@ -84,8 +85,11 @@ def place_plate(robot: Robot, rng: np.random.Generator, samples: int = 20000) ->
 
     The fallbacks serve small arms (so101's camera never looks down from 0.3 m above the base
     plane) and chains whose camera never looks down (pendulums): plates facing the camera 0.6 m
-    along its optical axis in sampled configurations.
+    along its optical axis in sampled configurations. A target that rides on the robot (two
+    chains) is a board in its link instead (:func:`pinocal.simulation.hand_target.place_target`).
     """
+    if robot.target_frame is not None:
+        return place_target(robot, rng)
     data = robot.model.createData()
     poses = [camera_pose(robot, data, random_configuration(robot, rng)) for _ in range(samples)]
     oMts = np.array([T.homogeneous for T in poses])
