@@ -57,6 +57,15 @@ OFFSET_HELP = (
     "nominal mount of the measured frame relative to --frame [m, rad, URDF rpy]; "
     "--camera-offset is an alias"
 )
+TARGET_FRAME_HELP = (
+    "a target that rides on the robot: the link of another branch that carries it (a board in "
+    "the hand seen by a head camera on --frame); its pose in that link is estimated instead of a "
+    "pose in the world (default: the target is fixed in the world)"
+)
+TARGET_OFFSET_HELP = (
+    "nominal target pose in --target-frame [m, rad, URDF rpy] (simulate: where the board is; "
+    "default: facing the camera, chosen automatically)"
+)
 #: What each error-model level calibrates, in the words of every ``--error-model`` help.
 LEVEL_WORDS = {
     "frames": "measured-frame mount only",
@@ -105,6 +114,15 @@ def add_robot_arguments(parser: argparse.ArgumentParser) -> None:
         type=vector6,
         metavar="X,Y,Z,R,P,Y",
         help=OFFSET_HELP,
+    )
+
+
+def add_target_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--target-frame`` and ``--target-offset`` (two chains), as
+    :func:`pinocal.model.robot.load_robot` takes them."""
+    parser.add_argument("--target-frame", metavar="LINK", help=TARGET_FRAME_HELP)
+    parser.add_argument(
+        "--target-offset", type=vector6, metavar="X,Y,Z,R,P,Y", help=TARGET_OFFSET_HELP
     )
 
 

@@ -23,6 +23,7 @@ DEFAULT_NOISE_MM, DEFAULT_NOISE_DEG = 0.8, 0.1  # the paper's camera (pinocal.si
 
 def _add_robot_arguments(parser: argparse.ArgumentParser) -> None:
     arguments.add_robot_arguments(parser)
+    arguments.add_target_arguments(parser)
     parser.add_argument(
         "--observation",
         default="target-in-camera",
@@ -277,7 +278,13 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
 def _robot(args: argparse.Namespace):  # noqa: ANN202
     from pinocal.model.robot import load_robot
 
-    return load_robot(args.robot or args.urdf, args.camera_frame, args.camera_offset)
+    return load_robot(
+        args.robot or args.urdf,
+        args.camera_frame,
+        args.camera_offset,
+        args.target_frame,
+        args.target_offset,
+    )
 
 
 def portable_path(path: str | Path, folder: str | Path) -> str:
@@ -305,6 +312,18 @@ def _robot_info(args: argparse.Namespace, robot, folder: str | Path = ".") -> di
         "camera_frame": frame,
         "camera_offset": offset,
         "error_model": args.error_model,
+        **_target_info(args),
+    }
+
+
+def _target_info(args: argparse.Namespace) -> dict:
+    """The target that rides on the robot, as a record refers to it (nothing without one)."""
+    if getattr(args, "target_frame", None) is None:
+        return {}
+    offset = args.target_offset
+    return {
+        "target_frame": args.target_frame,
+        "target_offset": None if offset is None else [float(v) for v in offset],
     }
 
 
@@ -405,6 +424,8 @@ def run_simulate(args: argparse.Namespace) -> int:
     kind = args.observation
     if args.plate is not None:
         plate = Plate(pin.SE3(pin.rpy.rpyToMatrix(*args.plate[3:]), args.plate[:3]))
+    elif robot.target_frame is not None and args.target_offset is not None:
+        plate = Plate(pin.SE3.Identity())  # the board at the frame --target-offset added
     elif kind in ("target-in-camera", "pixels"):
         plate = place_plate(robot, rng)
     else:
@@ -445,14 +466,19 @@ def run_simulate(args: argparse.Namespace) -> int:
             write_text_atomic(holdout, text(dataset(args.holdout)))
     if args.holdout and not args.quiet:
         print(f"wrote {args.holdout} held-out configurations to {holdout}")
+    fixed = plate.oMc  # a target on the robot: its pose in the link that carries it
+    if robot.target_frame is not None:
+        from pinocal.model.robot import target_in_link
+
+        fixed = target_in_link(robot, plate.oMc)
     write_json_atomic(
         truth,
         {
             "robot": _robot_info(args, robot, truth.parent),
             "true_parameters": model.as_dict(p_true),
             "observation": kind,
-            "plate_pose": [float(v) for v in pin.SE3ToXYZQUAT(plate.oMc)],
-            "fixed_frame_pose": labelled_pose(plate.oMc),
+            "plate_pose": [float(v) for v in pin.SE3ToXYZQUAT(fixed)],
+            "fixed_frame_pose": labelled_pose(fixed),
             "markers": None if markers is None else markers.tolist(),
             **camera_extra,
             "noise": {"sigma_position_mm": args.noise_mm, "sigma_angle_deg": args.noise_deg},
@@ -508,8 +534,14 @@ def run_calibrate(args: argparse.Namespace) -> int:
     import numpy as np
 
     from pinocal.fit.robust import RobustOptions
-    from pinocal.io import check_output_dir, staged_output_dir, write_json_atomic, write_text_atomic
-    from pinocal.model.urdf_writer import add_marker_links, corrected_urdf
+    from pinocal.io import (
+        check_output_dir,
+        pose_from_record,
+        staged_output_dir,
+        write_json_atomic,
+        write_text_atomic,
+    )
+    from pinocal.model.urdf_writer import add_marker_links, add_target_link, corrected_urdf
     from pinocal.observations import datafile
 
     def read_measurements(path: Path, robot, kind: str):  # noqa: ANN001, ANN202
@@ -626,6 +658,11 @@ def run_calibrate(args: argparse.Namespace) -> int:
             text, camera = corrected_urdf(robot, cal.calibrated)
             if record.get("points"):
                 text = add_marker_links(text, camera, record["points"])
+            if "target_frame" in record:  # two chains: the fitted board in its link
+                board = pose_from_record(record["plate_pose"], "plate_pose")
+                text, record["corrected_target_frame"] = add_target_link(
+                    text, record["target_frame"], board
+                )
             write_text_atomic(staging / urdf_name, text)
             record.update(
                 corrected_urdf=urdf_name, corrected_camera_frame=camera, corrected_frame=camera

@@ -299,6 +299,11 @@ def target_link(robot: Robot) -> tuple[str, pin.SE3]:
     return model.frames[body].name, model.frames[body].placement.actInv(model.frames[k].placement)
 
 
+def target_in_link(robot: Robot, pose: pin.SE3) -> pin.SE3:
+    """A pose in a two-chain robot's target frame, expressed in the link that carries it."""
+    return target_link(robot)[1] * pose
+
+
 def configuration_from_angles(robot: Robot, values: npt.ArrayLike) -> np.ndarray:
     """Pinocchio configurations of joint values, one per joint: (..., nv) -> (..., nq).
 

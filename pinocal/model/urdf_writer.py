@@ -78,6 +78,13 @@ def add_marker_links(text: str, parent: str, points: dict[str, list[float]]) -> 
     return text
 
 
+def add_target_link(text: str, parent: str, pose: pin.SE3) -> tuple[str, str]:
+    """The URDF text with a link ``<parent>_target`` on a fixed joint at the target's pose in
+    link ``parent`` (a target that rides on the robot), and that link's name."""
+    name = f"{parent}_target"
+    return _add_mount(text, parent, name, pose), name
+
+
 def _read(path: Path) -> str:
     try:
         text = path.read_bytes().decode("utf-8")  # no newline translation: CRLF files stay CRLF

@@ -291,11 +291,13 @@ def _stack(qs: np.ndarray, reference: np.ndarray) -> np.ndarray:
 def error_model_of(calibration: dict):
     """The error model named in a calibration.json record, on its robot."""
     spec = calibration["robot"]
-    robot = load_robot(spec.get("urdf") or spec["name"], spec.get("camera_frame"))
-    if spec.get("camera_offset") is not None:
-        robot = load_robot(
-            spec.get("urdf") or spec["name"], spec.get("camera_frame"), spec["camera_offset"]
-        )
+    robot = load_robot(
+        spec.get("urdf") or spec["name"],
+        spec.get("camera_frame"),
+        spec.get("camera_offset"),
+        spec.get("target_frame"),  # a target that rides on the robot (two chains)
+        spec.get("target_offset"),
+    )
     from pinocal.workflows.pipeline import make_error_model
 
     return make_error_model(robot, calibration.get("error_model", "generic"))

@@ -40,7 +40,7 @@ from pinocal.model.error_models.base import ErrorModel
 from pinocal.model.error_models.directions import restricted
 from pinocal.model.error_models.levels import LEVELS, level_model
 from pinocal.model.kinematics import Kinematics
-from pinocal.model.robot import Robot, camera_pose
+from pinocal.model.robot import Robot, camera_pose, target_in_link, target_link
 from pinocal.observations import POSE_KINDS, Nuisance
 from pinocal.observations.handeye import hand_eye_B, hand_eye_residual, solve_hand_eye
 from pinocal.observations.measurements import Measurements, PointMeasurements, average_poses
@@ -736,6 +736,19 @@ def estimated_plate_pose(calibration: Calibration) -> pin.SE3:
     return average_poses([T * measured.pose(k) for k, T in enumerate(poses)])
 
 
+def recorded_plate_pose(calibration: Calibration) -> pin.SE3:
+    """The plate pose as calibration.json gives it: in the base, or for a target on the robot
+    (two chains) in the link that carries it."""
+    pose = estimated_plate_pose(calibration)
+    robot = calibration.problem.error_model.robot
+    return pose if robot.target_frame is None else target_in_link(robot, pose)
+
+
+def recorded_target_frame(robot: Robot) -> dict:
+    """``target_frame`` of calibration.json: the link that carries the target (two chains)."""
+    return {} if robot.target_frame is None else {"target_frame": target_link(robot)[0]}
+
+
 def calibration_record(calibration: Calibration, robot_info: dict, extra: dict) -> dict:
     """The content of calibration.json (no timings: those go to timing.json).
 
@@ -791,8 +804,9 @@ def calibration_record(calibration: Calibration, robot_info: dict, extra: dict) 
         "validation": cal.validation,
         "predicted_error": cal.predicted,
         "calibration_qs": cal.problem.measurements.qs.tolist(),
-        "plate_pose": labelled_pose(estimated_plate_pose(cal)),
-        "fixed_frame_pose": labelled_pose(estimated_plate_pose(cal)),
+        **recorded_target_frame(model.robot),
+        "plate_pose": labelled_pose(recorded_plate_pose(cal)),
+        "fixed_frame_pose": labelled_pose(recorded_plate_pose(cal)),
         "points": marker_points(cal),
         "start": {
             "method": "hand-eye" if np.any(cal.problem.p0 != 0) else "nominal",

@@ -176,13 +176,20 @@ def pair_geometry(
 
 
 def pair_columns(robot: Robot) -> list[Column]:
-    """D-H-like d, a, alpha (Hayati's a, alpha, beta where parallel) of consecutive axes."""
+    """D-H-like d, a, alpha (Hayati's a, alpha, beta where parallel) of consecutive axes.
+
+    Consecutive: a joint and its parent joint (in a tree, such as a two-chain robot, each branch's
+    first joint pairs with the joint it branches from).
+    """
     model, S = robot.model, motion_subspaces(robot)
     names, out = robot.joint_names, []
-    for i in range(len(names) - 1):
+    for c in range(1, len(names)):  # each joint c (index in names) with a parent joint i
+        i = model.parents[c + 1] - 1
+        if i < 0:
+            continue  # a root joint: its placement in the world is the fixed frame's
         o, z = joint_axis(S[i])
-        M = model.jointPlacements[i + 2]  # joint i+1's placement in joint i's frame
-        o2, z2 = M.act(joint_axis(S[i + 1])[0]), M.rotation @ joint_axis(S[i + 1])[1]
+        M = model.jointPlacements[c + 1]  # joint c's placement in joint i's frame
+        o2, z2 = M.act(joint_axis(S[c])[0]), M.rotation @ joint_axis(S[c])[1]
         n, foot, parallel = pair_geometry(o, z, o2, z2)
         y = np.cross(z, n)
         twists = {
@@ -193,12 +200,12 @@ def pair_columns(robot: Robot) -> list[Column]:
         }
         kinds = ("a", "alpha", "beta") if parallel else ("d", "a", "alpha")
         adjoint = M.inverse().toActionMatrix()  # left twist in frame i -> right twist of M
-        child = names[i + 1]
+        child = names[c]
         for kind in kinds:
             par = Parameter(
                 f"{child}.{kind}",
                 "rad" if kind in ("alpha", "beta") else "m",
                 f"D-H {kind} of the axes of {names[i]} and {child}",
             )
-            out.append(Column(par, i + 1, adjoint @ twists[kind]))
+            out.append(Column(par, c, adjoint @ twists[kind]))
     return out
