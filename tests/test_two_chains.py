@@ -1,0 +1,180 @@
+"""Two chains (issue 21): a head camera seeing a board in the hand of TIAGo or TALOS.
+
+The measured pose is the camera's in the hand link, ``lMc = oMl^-1 oMc``; the board's pose in the
+link is the nuisance. Oracles: the Jacobians against central differences, noise-free recovery of
+the kept parameters, the dropped set by name and reason, and a corrected URDF that reproduces
+held-out measurements.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from conftest import assert_jacobian_matches_central_differences
+
+from pinocal.cli import main
+from pinocal.exceptions import InvalidInput
+from pinocal.fit.identifiability import analyse, consistent_problem
+from pinocal.fit.problem import Problem
+from pinocal.fit.solvers import calibrate
+from pinocal.model.kinematics import Kinematics
+from pinocal.model.robot import camera_pose, load_robot
+from pinocal.observations.datafile import read_measurements
+from pinocal.simulation.camera import NoiseModel, Plate
+from pinocal.workflows.pipeline import make_error_model, random_errors, simulate_dataset
+
+TIAGO = ("tiago", "xtion_rgb_optical_frame", "arm_tool_link")
+TALOS = ("talos", "rgbd_rgb_optical_frame", "gripper_left_base_link")
+#: A board pose in TIAGo's arm_tool_link that the head camera sees (found by place_target).
+TIAGO_BOARD = "0,0,0,1.619,0,-1.716"
+ROBOTS: dict = {}
+
+
+def _robot(spec=TIAGO):  # noqa: ANN001, ANN202
+    if spec not in ROBOTS:
+        name, camera, target = spec
+        ROBOTS[spec] = load_robot(name, camera, target_frame=target)
+    return ROBOTS[spec]
+
+
+def _board() -> Plate:
+    xyzrpy = np.array([float(v) for v in TIAGO_BOARD.split(",")])
+    return Plate(pin.SE3(pin.rpy.rpyToMatrix(*xyzrpy[3:]), xyzrpy[:3]))
+
+
+def test_both_branches_are_kept_and_the_rest_locked():
+    robot = _robot()
+    assert robot.joint_names == (
+        "torso_lift_joint",
+        *(f"arm_{i}_joint" for i in range(1, 8)),
+        "head_1_joint",
+        "head_2_joint",
+    )
+    assert "wheel_left_joint" in robot.locked and "hand_thumb_joint" in robot.locked
+
+
+def test_the_measured_pose_is_the_camera_in_the_target_link():
+    robot = _robot()
+    q = pin.randomConfiguration(robot.model)
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, q)
+    oMc = data.oMf[robot.camera_frame_id]
+    oMl = data.oMf[robot.target_frame_id]
+    lMc = camera_pose(robot, robot.model.createData(), q)
+    assert np.allclose(lMc.homogeneous, (oMl.inverse() * oMc).homogeneous, atol=1e-12)
+
+
+def test_a_target_on_the_camera_chain_is_refused():
+    with pytest.raises(InvalidInput, match="on the camera's chain"):
+        load_robot("tiago", "xtion_rgb_optical_frame", target_frame="head_2_link")
+    with pytest.raises(InvalidInput, match="needs the frame that carries the target"):
+        load_robot("tiago", "xtion_rgb_optical_frame", target_offset=np.zeros(6))
+
+
+@pytest.mark.parametrize("spec", [TIAGO, TALOS])
+def test_camera_in_link_jacobian_matches_central_differences(spec):
+    model = make_error_model(_robot(spec), "generic")
+    kin = Kinematics(model)
+    assert kin.engine == "pinocchio"
+    rng = np.random.default_rng(5)
+    p = rng.normal(0, 0.01, model.size)
+    qs = np.array([pin.randomConfiguration(model.robot.model) for _ in range(3)])
+    poses, J = kin.poses_and_jacobians(p, qs)
+    h, worst = 1e-6, 0.0
+    for i in range(model.size):
+        e = np.zeros(model.size)
+        e[i] = h
+        plus, minus = kin.poses(p + e, qs), kin.poses(p - e, qs)
+        for k, T in enumerate(poses):
+            fd = (pin.log6(T.actInv(plus[k])).vector - pin.log6(T.actInv(minus[k])).vector) / (
+                2 * h
+            )
+            worst = max(worst, float(np.abs(J[k, :, i] - fd).max()))
+    assert worst < 1e-7
+
+
+@pytest.mark.parametrize("formulation", ["plate", "adjacent"])
+def test_residual_jacobian_of_a_two_chain_problem(formulation):
+    robot = _robot()
+    model = make_error_model(robot, "generic")
+    rng = np.random.default_rng(2)
+    p_true = random_errors(model, rng, 1e-3, np.deg2rad(0.2))
+    data = simulate_dataset(model, p_true, _board(), 8, 1, NoiseModel(), rng)
+    problem = Problem(model, data.measurements(), formulation)
+    assert_jacobian_matches_central_differences(problem, rng.normal(0, 1e-3, problem.size))
+
+
+def _dropped(level: str, n: int = 30, seed: int = 0):  # noqa: ANN202
+    model = make_error_model(_robot(), level)
+    rng = np.random.default_rng(seed)
+    data = simulate_dataset(model, model.zeros(), _board(), n, 1, NoiseModel(0.0, 0.0), rng)
+    return (
+        model,
+        rng,
+        data,
+        analyse(consistent_problem(Problem(model, data.measurements(), "plate"))),
+    )
+
+
+def test_the_dropped_offsets_are_named_by_their_branch():
+    """Offsets of TIAGo's head camera and hand: the torso lift is shared and cancels, the board
+    absorbs the wrist's last roll, the camera correction absorbs the head's tilt."""
+    _, _, _, ident = _dropped("offsets")
+    assert ident.dropped == ("torso_lift_joint.offset", "arm_7_joint.offset", "head_2_joint.offset")
+    assert "cancels exactly" in ident.reasons["torso_lift_joint.offset"]
+    assert "absorbed by the target's pose in arm_tool_link" in ident.reasons["arm_7_joint.offset"]
+    assert "xtion_rgb_optical_frame_mount" in ident.reasons["head_2_joint.offset"]
+
+
+@pytest.mark.parametrize("level", ["offsets", "generic"])
+def test_noise_free_recovery_of_the_kept_parameters(level):
+    """Truth in the identifiable set, 30 configurations: recovered to 1e-9."""
+    model, rng, first, ident = _dropped(level)
+    shared = [n for n in model.names if n.startswith("torso_lift_joint.")]
+    assert set(shared) <= set(ident.dropped)  # the shared joint cancels, whatever the level
+    p_true = np.zeros(model.size)
+    free = list(ident.free)
+    p_true[free] = random_errors(model, rng, 1e-3, np.deg2rad(0.2))[free]
+    exact = NoiseModel(0.0, 0.0)
+    data = simulate_dataset(model, p_true, _board(), 30, 1, exact, rng, qs=first.qs)
+    problem = Problem(model, data.measurements(), "plate", free)
+    result = calibrate(problem, "lm")
+    assert np.abs(result.parameters - p_true).max() <= 1e-9
+
+
+def test_cli_corrected_urdf_reproduces_held_out_measurements(tmp_path):
+    """simulate (noise-free, offsets) -> calibrate -> reload the corrected URDF with its
+    <link>_target: the held-out target poses in the camera are reproduced to 1e-9."""
+    data = tmp_path / "data.csv"
+    robot_args = ["--robot", "tiago", "--frame", TIAGO[1], "--target-frame", TIAGO[2]]
+    sim = ["simulate", *robot_args, "--target-offset", TIAGO_BOARD, "--n-poses", "30"]
+    sim += ["--repetitions", "1", "--noise-mm", "0", "--noise-deg", "0", "--holdout", "10"]
+    sim += ["--error-model", "offsets", "--seed", "3", "--out", str(data), "--quiet"]
+    assert main(sim) == 0
+    out = tmp_path / "out"
+    cal = ["calibrate", *robot_args, "--data", str(data), "--error-model", "offsets"]
+    cal += ["--noise-mm", "0.8", "--noise-deg", "0.1", "--robust", "off", "--no-report"]
+    assert main([*cal, "--out", str(out), "--quiet"]) == 0
+    record = json.loads((out / "calibration.json").read_text())
+    assert record["target_frame"] == "arm_tool_link"
+    assert record["corrected_target_frame"] == "arm_tool_link_target"
+    assert set(record["plate_pose"]) == {"xyz", "quat_xyzw"}
+    corrected = load_robot(
+        out / record["corrected_urdf"],
+        record["corrected_frame"],
+        target_frame=record["corrected_target_frame"],
+    )
+    truth = json.loads((tmp_path / "data.truth.json").read_text())
+    board = truth["fixed_frame_pose"]  # the true board in the link: identity after the offset
+    assert np.allclose(board["xyz"], 0.0, atol=1e-12)
+    held = read_measurements(tmp_path / "data.holdout.csv", corrected, "target-in-camera")
+    data_ = corrected.model.createData()
+    worst = 0.0
+    for k, q in enumerate(held.qs):
+        # The fitted board is the corrected frame: the prediction is its pose in the camera.
+        predicted = camera_pose(corrected, data_, q).inverse()
+        worst = max(worst, float(np.abs(predicted.homogeneous - held.tMc[k]).max()))
+    assert worst <= 1e-9
