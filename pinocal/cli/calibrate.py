@@ -471,6 +471,9 @@ def run_simulate(args: argparse.Namespace) -> int:
         from pinocal.model.robot import target_in_link
 
         fixed = target_in_link(robot, plate.oMc)
+        if "target_pose" in camera_extra:  # the pixels kind's board frame, in the link too
+            board = pose_from_record(camera_extra["target_pose"], "target_pose")
+            camera_extra["target_pose"] = labelled_pose(target_in_link(robot, board))
     write_json_atomic(
         truth,
         {
