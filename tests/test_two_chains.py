@@ -178,3 +178,14 @@ def test_cli_corrected_urdf_reproduces_held_out_measurements(tmp_path):
         predicted = camera_pose(corrected, data_, q).inverse()
         worst = max(worst, float(np.abs(predicted.homogeneous - held.tMc[k]).max()))
     assert worst <= 1e-9
+
+
+def test_the_batched_cost_of_particles_is_the_two_chain_cost():
+    """PSO's batched cost is of one serial chain: a two-chain problem costs row by row."""
+    model = make_error_model(_robot(), "offsets")
+    rng = np.random.default_rng(7)
+    p_true = random_errors(model, rng, 1e-3, np.deg2rad(0.2))
+    data = simulate_dataset(model, p_true, _board(), 6, 1, NoiseModel(), rng)
+    problem = Problem(model, data.measurements(), "plate")
+    xs = rng.normal(0, 1e-3, (3, problem.size))
+    assert np.allclose(problem.costs(xs), [problem.cost(x) for x in xs], rtol=1e-12)

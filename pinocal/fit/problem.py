@@ -260,7 +260,8 @@ class Problem:
                 to the reference to ~1e-13 relative); False calls :meth:`cost` row by row.
         """
         unweighted = self.row_weights is None and self.prior is None
-        if not batched or self.observation != TargetInCamera.name or not unweighted:
+        serial = self.error_model.robot.target_frame is None  # the batch is of one chain
+        if not batched or self.observation != TargetInCamera.name or not unweighted or not serial:
             return np.array([self.cost(x) for x in np.asarray(xs, dtype=float)])
         batch = self.__dict__.get("_batch_cost")
         if batch is None:  # built on first use, then kept: it depends only on the problem
