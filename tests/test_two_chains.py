@@ -129,12 +129,13 @@ def test_the_dropped_offsets_are_named_by_their_branch():
     assert "xtion_rgb_optical_frame_mount" in ident.reasons["head_2_joint.offset"]
 
 
-@pytest.mark.parametrize("level", ["offsets", "generic"])
+@pytest.mark.parametrize("level", ["frames", "offsets", "dh", "generic"])
 def test_noise_free_recovery_of_the_kept_parameters(level):
     """Truth in the identifiable set, 30 configurations: recovered to 1e-9."""
     model, rng, first, ident = _dropped(level)
     shared = [n for n in model.names if n.startswith("torso_lift_joint.")]
     assert set(shared) <= set(ident.dropped)  # the shared joint cancels, whatever the level
+    assert all("cancels exactly" in ident.reasons[n] for n in shared)
     p_true = np.zeros(model.size)
     free = list(ident.free)
     p_true[free] = random_errors(model, rng, 1e-3, np.deg2rad(0.2))[free]
