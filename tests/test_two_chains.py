@@ -190,3 +190,35 @@ def test_the_batched_cost_of_particles_is_the_two_chain_cost():
     problem = Problem(model, data.measurements(), "plate")
     xs = rng.normal(0, 1e-3, (3, problem.size))
     assert np.allclose(problem.costs(xs), [problem.cost(x) for x in xs], rtol=1e-12)
+
+
+def _independent_collisions(robot, qs):  # noqa: ANN001, ANN202
+    """Per configuration, whether the URDF's collision meshes (SRDF pairs removed) collide."""
+    from pinocal.plan.candidates import find_srdf, package_dirs
+
+    geom = pin.buildGeomFromUrdf(
+        robot.model,
+        str(robot.urdf),
+        pin.GeometryType.COLLISION,
+        package_dirs=package_dirs(robot.urdf),
+    )
+    geom.addAllCollisionPairs()
+    pin.removeCollisionPairs(robot.model, geom, str(find_srdf(robot)))
+    data, geom_data = robot.model.createData(), geom.createData()
+    return [pin.computeCollisions(robot.model, data, geom, geom_data, q, True) for q in qs]
+
+
+def test_simulated_hand_views_are_free_of_self_collision():
+    """TALOS (with an SRDF): views of the board sampled without the check collide, with it none."""
+    from pinocal.plan.self_collision import SelfCollision
+    from pinocal.simulation.camera import sample_calibration_configurations
+    from pinocal.simulation.hand_target import facing
+
+    robot = _robot(TALOS)
+    board = Plate(facing(np.array([0.124, -0.194, 0.973]), np.zeros(3)))
+    rng = np.random.default_rng(3)
+    unchecked = sample_calibration_configurations(robot, board, 30, rng)
+    assert any(_independent_collisions(robot, unchecked))
+    free = SelfCollision(robot, rng).free
+    checked = sample_calibration_configurations(robot, board, 30, rng, free=free)
+    assert not any(_independent_collisions(robot, checked))

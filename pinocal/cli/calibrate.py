@@ -445,9 +445,15 @@ def run_simulate(args: argparse.Namespace) -> int:
             if fixed is not None:  # the target or tracker the plan was made for
                 plate = Plate(pose_from_record(fixed, f"{record}: fixed_frame_pose"))
 
+    free = None  # a target on the robot: the arm holding it must not pass through the body
+    if robot.target_frame is not None and kind == "target-in-camera":
+        from pinocal.plan.self_collision import SelfCollision
+
+        free = SelfCollision(robot, rng).free
+
     def dataset(n: int, qs=None):  # noqa: ANN001, ANN202
         return simulate_dataset(
-            model, p_true, plate, n, args.repetitions, noise, rng, kind, markers, qs
+            model, p_true, plate, n, args.repetitions, noise, rng, kind, markers, qs, free
         )
 
     def text(data) -> str:  # noqa: ANN001

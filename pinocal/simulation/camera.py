@@ -122,6 +122,7 @@ def sample_calibration_configurations(
     visibility: Visibility = Visibility(),
     max_tries: int = 2_000_000,
     accept: Callable[[pin.SE3], bool] | None = None,
+    free: Callable[[np.ndarray], bool] | None = None,
 ) -> np.ndarray:
     """n random configurations from which the camera sees the plate, shape (n, nq).
 
@@ -134,6 +135,8 @@ def sample_calibration_configurations(
         max_tries: Configurations drawn at most.
         accept: A further test of the camera pose oMc [m] (e.g. the whole target inside the
             image, :func:`pinocal.vision.simulate.board_in_image`).
+        free: A test of the configuration q (nq,), e.g. free of self-collision
+            (:class:`pinocal.plan.self_collision.SelfCollision`); None accepts all.
 
     Raises:
         InvalidInput: If fewer than n were found in ``max_tries`` samples.
@@ -147,6 +150,7 @@ def sample_calibration_configurations(
             sees_plate(oMc, plate, visibility)
             and far_from_singular(robot, data, q, visibility.min_singular_value)
             and (accept is None or accept(oMc))
+            and (free is None or free(q))
         ):
             found.append(q)
             if len(found) == n:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import logging
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, cast
 
@@ -182,11 +182,13 @@ def simulate_dataset(
     observation: str = "target-in-camera",
     markers: np.ndarray | None = None,
     qs: np.ndarray | None = None,
+    free: Callable[[np.ndarray], bool] | None = None,
 ) -> SimulatedData:
     """Configurations and noisy measurements of the robot with errors p_true.
 
-    A camera's configurations see the target (:func:`sample_calibration_configurations`); a
-    tracker's are spread over the joint range, away from singularities. ``qs`` overrides both.
+    A camera's configurations see the target (:func:`sample_calibration_configurations`, each
+    passing ``free`` if given, e.g. free of self-collision); a tracker's are spread over the joint
+    range, away from singularities. ``qs`` overrides both.
     """
     if qs is None and n_poses < 2:
         raise InvalidInput(f"--n-poses must be at least 2, got {n_poses}")
@@ -194,7 +196,7 @@ def simulate_dataset(
     if qs is not None:
         qs = np.asarray(qs, dtype=float)
     elif observation == "target-in-camera":
-        qs = sample_calibration_configurations(true, plate, n_poses, rng)
+        qs = sample_calibration_configurations(true, plate, n_poses, rng, free=free)
     else:
         qs = sample_reference_configurations(true, n_poses, rng)
     if observation == "target-in-camera":
