@@ -20,6 +20,7 @@ from pinocal.exceptions import InvalidInput
 from pinocal.fit.identifiability import analyse, consistent_problem
 from pinocal.fit.problem import Problem
 from pinocal.fit.solvers import calibrate
+from pinocal.io import pose_from_record
 from pinocal.model.kinematics import Kinematics
 from pinocal.model.robot import camera_pose, load_robot
 from pinocal.observations.datafile import read_measurements
@@ -179,6 +180,15 @@ def test_cli_corrected_urdf_reproduces_held_out_measurements(tmp_path):
         predicted = camera_pose(corrected, data_, q).inverse()
         worst = max(worst, float(np.abs(predicted.homogeneous - held.tMc[k]).max()))
     assert worst <= 1e-9
+    # A nominal board pose (--target-offset) only renames the frame: plate_pose, in the link,
+    # is the same fit.
+    offset = tmp_path / "offset"
+    moved = ["--target-offset", "0.01,-0.02,0.03,1.5,0.1,-1.6"]
+    assert main([*cal, *moved, "--out", str(offset), "--quiet"]) == 0
+    again = json.loads((offset / "calibration.json").read_text())
+    assert again["target_frame"] == "arm_tool_link"
+    a, b = (pose_from_record(r["plate_pose"]) for r in (record, again))
+    assert np.abs(pin.log6(a.actInv(b)).vector).max() < 1e-9
 
 
 def test_the_batched_cost_of_particles_is_the_two_chain_cost():
@@ -222,3 +232,33 @@ def test_simulated_hand_views_are_free_of_self_collision():
     free = SelfCollision(robot, rng).free
     checked = sample_calibration_configurations(robot, board, 30, rng, free=free)
     assert not any(_independent_collisions(robot, checked))
+
+
+def test_pixels_of_a_board_in_the_hand_jacobian_and_recovery():
+    """The pixels kind on two chains: Jacobian against central differences, and noise-free
+    corner detections recover the kept parameters to 1e-9."""
+    pytest.importorskip("cv2")
+    from pinocal.simulation.camera import sample_calibration_configurations
+    from pinocal.vision.intrinsics import Intrinsics
+    from pinocal.vision.simulate import centred, simulate_pixels
+    from pinocal.vision.targets import chessboard
+
+    robot = _robot()
+    model = make_error_model(robot, "offsets")
+    rng = np.random.default_rng(11)
+    qs = sample_calibration_configurations(robot, _board(), 12, rng)
+    board = chessboard((9, 6), 0.03)
+    lMt = centred(board, _board().oMc)
+    camera = Intrinsics(960, 720, 800.0, 800.0, 480.0, 360.0)
+    nominal = simulate_pixels(robot, lMt, board, camera, qs[:4], rng).with_intrinsics(camera)
+    problem = Problem(model, nominal, "plate", observation="pixels")
+    assert_jacobian_matches_central_differences(problem, rng.normal(0, 1e-3, problem.size))
+    ident = analyse(consistent_problem(Problem(model, nominal, "plate", observation="pixels")))
+    p_true = np.zeros(model.size)
+    free = list(ident.free)
+    p_true[free] = random_errors(model, rng, 1e-3, np.deg2rad(0.2))[free]
+    true = simulate_pixels(model.apply(p_true), lMt, board, camera, qs, rng)
+    fit = calibrate(
+        Problem(model, true.with_intrinsics(camera), "plate", free, None, None, "pixels")
+    )
+    assert np.abs(fit.parameters - p_true).max() <= 1e-9
