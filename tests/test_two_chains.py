@@ -147,19 +147,32 @@ def test_noise_free_recovery_of_the_kept_parameters(level):
     assert np.abs(result.parameters - p_true).max() <= 1e-9
 
 
-def test_cli_corrected_urdf_reproduces_held_out_measurements(tmp_path):
-    """simulate (noise-free, offsets) -> calibrate -> reload the corrected URDF with its
-    <link>_target: the held-out target poses in the camera are reproduced to 1e-9."""
+ROBOT_ARGS = ["--robot", "tiago", "--frame", TIAGO[1], "--target-frame", TIAGO[2]]
+
+
+def _calibrate_args(data) -> list[str]:  # noqa: ANN001
+    cal = ["calibrate", *ROBOT_ARGS, "--data", str(data), "--error-model", "offsets"]
+    return [*cal, "--noise-mm", "0.8", "--noise-deg", "0.1", "--robust", "off", "--no-report"]
+
+
+@pytest.fixture(scope="module")
+def cli_run(tmp_path_factory):  # noqa: ANN001, ANN201
+    """simulate (noise-free, offsets, 30 + 10 held out) and calibrate TIAGo: the folder."""
+    tmp_path = tmp_path_factory.mktemp("two_chains")
     data = tmp_path / "data.csv"
-    robot_args = ["--robot", "tiago", "--frame", TIAGO[1], "--target-frame", TIAGO[2]]
-    sim = ["simulate", *robot_args, "--target-offset", TIAGO_BOARD, "--n-poses", "30"]
+    sim = ["simulate", *ROBOT_ARGS, "--target-offset", TIAGO_BOARD, "--n-poses", "30"]
     sim += ["--repetitions", "1", "--noise-mm", "0", "--noise-deg", "0", "--holdout", "10"]
     sim += ["--error-model", "offsets", "--seed", "3", "--out", str(data), "--quiet"]
     assert main(sim) == 0
-    out = tmp_path / "out"
-    cal = ["calibrate", *robot_args, "--data", str(data), "--error-model", "offsets"]
-    cal += ["--noise-mm", "0.8", "--noise-deg", "0.1", "--robust", "off", "--no-report"]
-    assert main([*cal, "--out", str(out), "--quiet"]) == 0
+    assert main([*_calibrate_args(data), "--out", str(tmp_path / "out"), "--quiet"]) == 0
+    return tmp_path
+
+
+def test_cli_corrected_urdf_reproduces_held_out_measurements(cli_run):
+    """simulate (noise-free, offsets) -> calibrate -> reload the corrected URDF with its
+    <link>_target: the held-out target poses in the camera are reproduced to 1e-9."""
+    tmp_path, out = cli_run, cli_run / "out"
+    cal = _calibrate_args(tmp_path / "data.csv")
     record = json.loads((out / "calibration.json").read_text())
     assert record["target_frame"] == "arm_tool_link"
     assert record["corrected_target_frame"] == "arm_tool_link_target"
@@ -262,3 +275,26 @@ def test_pixels_of_a_board_in_the_hand_jacobian_and_recovery():
         Problem(model, true.with_intrinsics(camera), "plate", free, None, None, "pixels")
     )
     assert np.abs(fit.parameters - p_true).max() <= 1e-9
+
+
+def test_the_scene_draws_the_board_in_the_hand(cli_run):
+    """The viewer: the camera in the base (not in the link), the board animated with the hand at
+    oMl(q) · lMt, no board fixed in the world."""
+    from pinocal.report import viewer
+
+    record = json.loads((cli_run / "out" / "calibration.json").read_text())
+    scene = viewer.scene_from_calibration(record)
+    robot, q = scene.arm, scene.calibration_qs[0]
+    vis, recorder = viewer.recording_visualizer()
+    viewer.build_scene(vis, scene)
+    root = recorder.tree["meshcat"]
+    assert "plate" not in root and "board" in root["arm"]["board"]
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, q)
+    oMc = data.oMf[robot.camera_frame_id]
+    assert np.allclose(viewer.tool_poses(robot, [q])[0], oMc.homogeneous, atol=1e-12)
+    oMl = data.oMf[robot.model.getFrameId("arm_tool_link")]
+    board = viewer.board_poses(robot, scene.plate, [q])
+    assert board is not None
+    lMt = pose_from_record(record["plate_pose"])
+    assert np.allclose(board[0], (oMl * lMt).homogeneous, atol=1e-12)

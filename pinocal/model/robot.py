@@ -285,6 +285,20 @@ def camera_pose(robot: Robot, data: pin.Data, q: npt.ArrayLike) -> pin.SE3:
     return pin.updateFramePlacement(robot.model, data, target).actInv(oMc)
 
 
+def camera_in_base(robot: Robot, data: pin.Data, q: npt.ArrayLike) -> pin.SE3:
+    """The camera pose oMc in the base at configuration q, for one chain or two (a copy)."""
+    pin.forwardKinematics(robot.model, data, np.asarray(q, dtype=float))
+    return pin.updateFramePlacement(robot.model, data, robot.camera_frame_id).copy()
+
+
+def target_in_base(robot: Robot, data: pin.Data, q: npt.ArrayLike, lMt: pin.SE3) -> pin.SE3:
+    """A two-chain robot's target pose in the base at q, ``oMl(q) · lMt``, for the target's
+    pose ``lMt`` in the link that carries it (as calibration.json gives it)."""
+    link = frame_id(robot.model, target_link(robot)[0])
+    pin.forwardKinematics(robot.model, data, np.asarray(q, dtype=float))
+    return pin.updateFramePlacement(robot.model, data, link) * lMt
+
+
 def target_link(robot: Robot) -> tuple[str, pin.SE3]:
     """The URDF link that carries a two-chain robot's target frame, and that frame's pose in it.
 

@@ -51,7 +51,7 @@ import pinocchio as pin
 
 from pinocal.exceptions import InvalidInput, InvalidName
 from pinocal.io import pose_from_record, write_text_atomic
-from pinocal.model.robot import Robot, camera_pose, load_robot
+from pinocal.model.robot import Robot, camera_in_base, camera_pose, load_robot, target_in_base
 from pinocal.report.truth import moved_parameters
 from pinocal.report.truth import truth_model as generic_of
 from pinocal.simulation.camera import Plate
@@ -690,13 +690,22 @@ def joint_poses(robot: Robot, q: npt.ArrayLike) -> list[np.ndarray]:
 def tool_positions(robot: Robot, qs: npt.ArrayLike) -> np.ndarray:
     """Measured-frame positions [m] in the base at each configuration, shape (N, 3)."""
     data = robot.model.createData()
-    return np.array([camera_pose(robot, data, q).translation for q in np.asarray(qs)])
+    return np.array([camera_in_base(robot, data, q).translation for q in np.asarray(qs)])
 
 
 def tool_poses(robot: Robot, qs: npt.ArrayLike) -> list[np.ndarray]:
     """Measured-frame poses (4x4) [m] in the base at each configuration."""
     data = robot.model.createData()
-    return [camera_pose(robot, data, q).homogeneous for q in np.asarray(qs)]
+    return [camera_in_base(robot, data, q).homogeneous for q in np.asarray(qs)]
+
+
+def board_poses(robot: Robot, plate: Plate, qs: npt.ArrayLike) -> list[np.ndarray] | None:
+    """A target that rides on the robot (two chains): its poses (4x4) [m] in the base at each
+    configuration, ``plate.oMc`` being its pose in its link; None for a target in the world."""
+    if robot.target_frame is None:
+        return None
+    data = robot.model.createData()
+    return [target_in_base(robot, data, q, plate.oMc).homogeneous for q in np.asarray(qs)]
 
 
 def error_vectors(
@@ -762,7 +771,7 @@ def build_scene(vis: Any, scene: CalibrationScene, options: ViewOptions = ViewOp
     _draw_arm(vis["arm"], animation, scene, options)
     if scene.tracker is not None:
         _draw_tracker(vis["tracker"], scene.tracker, options)
-    else:
+    elif scene.arm.target_frame is None:  # a board in the hand is drawn with the arm
         _draw_plate(vis["plate"], scene.plate, options)
     top = 0.0 if scene.plan else colour_top(scene, options)
     if not scene.plan:
@@ -804,13 +813,18 @@ def _draw_arm(vis: Any, animation: Any, scene: CalibrationScene, options: ViewOp
     for j, T in enumerate(joint_poses(robot, qs[shown]), start=1):
         vis[f"joint{j}"].set_transform(T)
     poses = tool_poses(robot, qs)
+    boards = board_poses(robot, scene.plate, qs)  # a board in the hand moves with it
     for k, q in enumerate(qs):
         with animation.at_frame(vis, k) as frame:
             for j, T in enumerate(joint_poses(robot, q), start=1):
                 frame[f"joint{j}"].set_transform(T)
             frame["sensor"].set_transform(poses[k])
+            if boards is not None:
+                frame["board"].set_transform(boards[k])
     _draw_sensor(vis["sensor"], scene, options, 0xFF7F0E, 0.1)
     vis["sensor"].set_transform(poses[shown])
+    if boards is not None:
+        _draw_plate(vis["board"], Plate(pin.SE3(boards[shown])), options)
 
 
 def _draw_mesh_file(node: Any, obj: Any) -> bool:
