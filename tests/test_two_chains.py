@@ -298,3 +298,37 @@ def test_the_scene_draws_the_board_in_the_hand(cli_run):
     assert board is not None
     lMt = pose_from_record(record["plate_pose"])
     assert np.allclose(board[0], (oMl * lMt).homogeneous, atol=1e-12)
+
+
+def test_batched_frame_kinematics_of_two_chains_is_the_camera_in_the_link():
+    from pinocal.plan.candidates import FrameKinematics
+
+    robot = _robot(TALOS)
+    qs = np.array([pin.randomConfiguration(robot.model) for _ in range(5)])
+    data = robot.model.createData()
+    expected = np.array([camera_pose(robot, data, q).homogeneous for q in qs])
+    assert np.allclose(FrameKinematics(robot).poses(qs), expected, atol=1e-12)
+
+
+def test_plan_of_both_branches(tmp_path):
+    """pinocal plan --target-frame: configurations of the arm and the head that see the board in
+    the hand, free of self-collision, and better than random by the plan's own prediction."""
+    from pinocal.plan.candidates import FrameKinematics, Setup, sees
+    from pinocal.plan.planfile import read_plan
+    from pinocal.plan.self_collision import SelfCollision
+
+    plan = tmp_path / "plan.csv"
+    args = ["plan", *ROBOT_ARGS, "--target-offset", TIAGO_BOARD, "--n-poses", "12"]
+    assert main([*args, "--candidates", "150", "--seed", "1", "--out", str(plan), "--quiet"]) == 0
+    record = json.loads((tmp_path / "plan.json").read_text())
+    assert record["target_frame"] == "arm_tool_link"
+    planned, random = (record[k]["predicted_pose_error"] for k in ("planned", "random"))
+    assert planned["position_rms_mm"] < random["position_rms_mm"]
+    robot = load_robot(
+        "tiago", TIAGO[1], None, TIAGO[2], [float(v) for v in TIAGO_BOARD.split(",")]
+    )
+    qs = read_plan(plan, robot)
+    setup = Setup("target-in-camera", pose_from_record(record["fixed_frame_pose"]))
+    assert sees(FrameKinematics(robot).poses(qs), setup).all()
+    checker = SelfCollision(robot, np.random.default_rng(0))
+    assert all(checker.free(q) for q in qs)

@@ -15,6 +15,7 @@ from pinocal.cli.arguments import (
     add_quiet,
     add_robot_arguments,
     add_seed,
+    add_target_arguments,
     check_outputs,
     numbers,
 )
@@ -48,6 +49,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register ``plan``."""
     p = sub.add_parser("plan", help="plan the calibration configurations: safe and informative")
     add_robot_arguments(p)
+    add_target_arguments(p)
     add_error_model(p, ERROR_MODELS)
     p.add_argument("--observation", default="target-in-camera", choices=KIND_CHOICES)
     p.add_argument(
@@ -155,7 +157,13 @@ def run_plan(args: argparse.Namespace) -> int:
     check_outputs(output_paths(args.out, args.error_curve), args.force)
     if args.noise_mm <= 0 or args.noise_deg <= 0:
         raise InvalidInput("--noise-mm and --noise-deg must be > 0 to plan")
-    robot = load_robot(args.robot or args.urdf, args.camera_frame, args.camera_offset)
+    robot = load_robot(
+        args.robot or args.urdf,
+        args.camera_frame,
+        args.camera_offset,
+        args.target_frame,
+        args.target_offset,
+    )
     model = make_error_model(robot, args.error_model)
     rng = np.random.default_rng(args.seed)
     setup = _setup(args, robot, rng)
@@ -175,6 +183,10 @@ def run_plan(args: argparse.Namespace) -> int:
         urdf=str(args.urdf) if args.urdf else None,
         offset=None if args.camera_offset is None else [float(v) for v in args.camera_offset],
         measured_frame=robot.camera_frame,
+        target_frame=args.target_frame,  # a target on the robot: fixed_frame_pose is in it
+        target_offset=None
+        if args.target_offset is None
+        else [float(v) for v in args.target_offset],
         fixed_frame_pose=labelled_pose(setup.oMt),
         seed=args.seed,
         existing=str(args.existing) if args.existing else None,

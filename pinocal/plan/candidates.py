@@ -26,6 +26,7 @@ import pinocchio as pin
 
 from pinocal.exceptions import InvalidInput
 from pinocal.model.robot import Robot, configuration_from_angles, joint_limits
+from pinocal.model.two_chains import relative_jacobian
 
 log = logging.getLogger(__name__)
 CAMERA_KIND = "target-in-camera"
@@ -177,14 +178,20 @@ class FrameKinematics:
         self.chain = Chain.of(robot)
         self.joints = np.array([M.homogeneous for M in model.jointPlacements[1:]])[None]
         self.frame = model.frames[robot.camera_frame_id].placement.homogeneous[None]
+        # Two chains: the target's own chain, whose frame the poses are then expressed in.
+        target = robot.target_frame
+        self.target = None if target is None else FrameKinematics(Robot(model, target))
 
     def poses(self, qs: np.ndarray) -> np.ndarray:
-        """oMf of configurations qs (B, nq), homogeneous, shape (B, 4, 4) [m]."""
+        """oMf of configurations qs (B, nq), homogeneous, shape (B, 4, 4) [m]; for two chains
+        the camera's pose in the target frame, ``oMl^-1 oMf``."""
         from pinocal.model.batch import camera_poses_batch
 
         out = np.zeros((len(qs), 4, 4))
         out[:, :3] = camera_poses_batch(self.chain, self.joints, self.frame, qs)[0]
         out[:, 3, 3] = 1.0
+        if self.target is not None:
+            return rigid_inverse(self.target.poses(qs)) @ out
         return out
 
 
@@ -417,8 +424,15 @@ class _Tester:
         return ok
 
     def _far_from_singular(self, q: np.ndarray) -> bool:
-        model, frame = self.robot.model, self.robot.camera_frame_id
-        J = pin.computeFrameJacobian(model, self.data, q, frame, pin.LOCAL)
+        model, frame, target = (
+            self.robot.model,
+            self.robot.camera_frame_id,
+            self.robot.target_frame_id,
+        )
+        if target is not None:  # two chains: the camera's motion relative to the target
+            J = relative_jacobian(model, self.data, frame, target, q)
+        else:
+            J = pin.computeFrameJacobian(model, self.data, q, frame, pin.LOCAL)
         return bool(np.linalg.svd(J, compute_uv=False)[-1] > self.setup.view.min_singular_value)
 
 

@@ -33,12 +33,12 @@ from pinocal.plan import criteria
 from pinocal.plan.candidates import (
     CAMERA_KIND,
     Candidates,
-    CollisionChecker,
     Setup,
     candidate_pool,
 )
 from pinocal.plan.information import Blocks, exact_measurements, fixed_frame, information_blocks
 from pinocal.plan.select import Selection, select
+from pinocal.plan.self_collision import collision_checker
 from pinocal.plan.tour import joint_distances, path_length, tour
 from pinocal.simulation.camera import NoiseModel, random_configuration
 
@@ -259,7 +259,7 @@ def plan_calibration(
     clock = time.perf_counter()
     robot = error_model.robot
     if candidates is None:
-        checker = CollisionChecker(robot, setup)
+        checker = collision_checker(robot, setup, rng)
         seeds = max(50, n_candidates // SEED_SHARE)
         candidates = candidate_pool(robot, setup, n_candidates, rng, checker, seeds=seeds)
     times["candidates_s"], clock = time.perf_counter() - clock, time.perf_counter()

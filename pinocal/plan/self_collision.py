@@ -19,6 +19,7 @@ import pinocchio as pin
 
 from pinocal.model.robot import Robot
 from pinocal.plan.candidates import CAMERA_KIND, CollisionChecker, Setup
+from pinocal.simulation.camera import random_configuration
 
 log = logging.getLogger(__name__)
 #: Random configurations drawn to find the pairs in contact by design (without an SRDF).
@@ -46,8 +47,6 @@ class SelfCollision(CollisionChecker):
         return np.array([r.isCollision() for r in self.geom_data.collisionResults], dtype=bool)
 
     def _drop_design_contacts(self, rng: np.random.Generator) -> None:
-        from pinocal.simulation.camera import random_configuration
-
         share = np.mean(
             [self._colliding(random_configuration(self.robot, rng)) for _ in range(SAMPLES)], axis=0
         )
@@ -78,3 +77,11 @@ class SelfCollision(CollisionChecker):
         return not pin.computeCollisions(
             self.model, self.data, self.geom, self.geom_data, np.asarray(q, dtype=float), True
         )
+
+
+def collision_checker(robot: Robot, setup: Setup, rng: np.random.Generator) -> CollisionChecker:
+    """What a plan checks: the robot, the floor and the target box in the world, or for a target
+    that rides on the robot (two chains) the robot's collisions with itself."""
+    if robot.target_frame is None:
+        return CollisionChecker(robot, setup)
+    return SelfCollision(robot, rng)

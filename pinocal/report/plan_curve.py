@@ -42,12 +42,14 @@ def error_curve(
         ``{"n": [...], "n_candidates": C, "criterion": ..., "planned": {"position_rms_mm": [...],
         "orientation_rms_mrad": [...]}, "random": {...}}``, one value per N.
     """
-    from pinocal.plan.candidates import CollisionChecker, candidate_pool
+    from pinocal.plan.candidates import candidate_pool
     from pinocal.plan.plan import SEED_SHARE, plan_calibration
+    from pinocal.plan.self_collision import collision_checker
 
     robot = model.robot
+    checker = collision_checker(robot, setup, rng)
     candidates = candidate_pool(  # drawn as a plan draws its own
-        robot, setup, pool, rng, CollisionChecker(robot, setup), seeds=max(50, pool // SEED_SHARE)
+        robot, setup, pool, rng, checker, seeds=max(50, pool // SEED_SHARE)
     )
     kept = [n for n in ns if n <= len(candidates.qs)]
     out: dict = {"n": kept, "n_candidates": len(candidates.qs), "criterion": criterion}

@@ -393,7 +393,12 @@ def scene_from_plan(record: dict, path: Path) -> CalibrationScene:
     from pinocal.plan.planfile import read_plan
 
     _require(record, ("robot", "observation", "planned"), f"{path}")
-    robot = load_robot(record["robot"], record.get("measured_frame"))
+    robot = load_robot(
+        record["robot"],
+        record.get("measured_frame"),
+        target_frame=record.get("target_frame"),  # a target on the robot: the board in the hand
+        target_offset=record.get("target_offset"),
+    )
     qs = read_plan(plan_csv(path), robot)
     observation = record["observation"]
     fixed = record.get("fixed_frame_pose")
