@@ -26,6 +26,7 @@ OBSERVATIONS = ("target-in-camera", "tool-in-tracker", "point-in-tracker", "pixe
 
 def _add_robot_arguments(parser: argparse.ArgumentParser) -> None:
     arguments.add_robot_arguments(parser)
+    arguments.add_target_arguments(parser)
     parser.add_argument(
         "--observation",
         default="target-in-camera",
@@ -382,6 +383,8 @@ def run_simulate(args: argparse.Namespace) -> int:
     kind = args.observation
     if args.plate is not None:
         plate = Plate(pin.SE3(pin.rpy.rpyToMatrix(*args.plate[3:]), args.plate[:3]))
+    elif robot.target_frame is not None and args.target_offset is not None:
+        plate = Plate(pin.SE3.Identity())  # the board at the frame --target-offset added
     elif kind in ("target-in-camera", "pixels"):
         plate = place_plate(robot, rng)
     else:
@@ -401,9 +404,15 @@ def run_simulate(args: argparse.Namespace) -> int:
             if fixed is not None:  # the target or tracker the plan was made for
                 plate = Plate(pose_from_record(fixed, f"{record}: fixed_frame_pose"))
 
+    free = None  # a target on the robot: the arm holding it must not pass through the body
+    if robot.target_frame is not None and kind == "target-in-camera":
+        from pinocal.plan.self_collision import SelfCollision
+
+        free = SelfCollision(robot, rng).free
+
     def dataset(n: int, qs=None):  # noqa: ANN001, ANN202
         return simulate_dataset(
-            model, p_true, plate, n, args.repetitions, noise, rng, kind, markers, qs
+            model, p_true, plate, n, args.repetitions, noise, rng, kind, markers, qs, free
         )
 
     def text(data) -> str:  # noqa: ANN001
@@ -422,14 +431,22 @@ def run_simulate(args: argparse.Namespace) -> int:
             write_text_atomic(holdout, text(dataset(args.holdout)))
     if args.holdout and not args.quiet:
         print(f"wrote {args.holdout} held-out configurations to {holdout}")
+    fixed = plate.oMc  # a target on the robot: its pose in the link that carries it
+    if robot.target_frame is not None:
+        from pinocal.model.robot import target_in_link
+
+        fixed = target_in_link(robot, plate.oMc)
+        if "target_pose" in camera_extra:  # the pixels kind's board frame, in the link too
+            board = pose_from_record(camera_extra["target_pose"], "target_pose")
+            camera_extra["target_pose"] = labelled_pose(target_in_link(robot, board))
     write_json_atomic(
         truth,
         {
             "robot": _robot_info(args, robot, truth.parent),
             "true_parameters": model.as_dict(p_true),
             "observation": kind,
-            "plate_pose": [float(v) for v in pin.SE3ToXYZQUAT(plate.oMc)],
-            "fixed_frame_pose": labelled_pose(plate.oMc),
+            "plate_pose": [float(v) for v in pin.SE3ToXYZQUAT(fixed)],
+            "fixed_frame_pose": labelled_pose(fixed),
             "compliance": _truth_compliance(model, p_true),
             "markers": None if markers is None else markers.tolist(),
             **camera_extra,

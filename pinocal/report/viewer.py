@@ -52,7 +52,7 @@ import pinocchio as pin
 
 from pinocal.exceptions import InvalidInput, InvalidName
 from pinocal.io import pose_from_record, write_text_atomic
-from pinocal.model.robot import Robot, camera_pose, load_robot
+from pinocal.model.robot import Robot, camera_in_base, camera_pose, load_robot, target_in_base
 from pinocal.report.truth import moved_parameters
 from pinocal.report.truth import truth_model as generic_of
 from pinocal.simulation.camera import Plate
@@ -309,11 +309,13 @@ def _stack(qs: np.ndarray, reference: np.ndarray) -> np.ndarray:
 def error_model_of(calibration: dict):
     """The error model named in a calibration.json record, on its robot."""
     spec = calibration["robot"]
-    robot = load_robot(spec.get("urdf") or spec["name"], spec.get("camera_frame"))
-    if spec.get("camera_offset") is not None:
-        robot = load_robot(
-            spec.get("urdf") or spec["name"], spec.get("camera_frame"), spec["camera_offset"]
-        )
+    robot = load_robot(
+        spec.get("urdf") or spec["name"],
+        spec.get("camera_frame"),
+        spec.get("camera_offset"),
+        spec.get("target_frame"),  # a target that rides on the robot (two chains)
+        spec.get("target_offset"),
+    )
     from pinocal.compliance import read_compliance_record
     from pinocal.workflows.pipeline import make_error_model
 
@@ -436,7 +438,12 @@ def scene_from_plan(record: dict, path: Path) -> CalibrationScene:
     from pinocal.plan.planfile import read_plan
 
     _require(record, ("robot", "observation", "planned"), f"{path}")
-    robot = load_robot(record["robot"], record.get("measured_frame"))
+    robot = load_robot(
+        record["robot"],
+        record.get("measured_frame"),
+        target_frame=record.get("target_frame"),  # a target on the robot: the board in the hand
+        target_offset=record.get("target_offset"),
+    )
     qs = read_plan(plan_csv(path), robot)
     observation = record["observation"]
     fixed = record.get("fixed_frame_pose")
@@ -733,13 +740,22 @@ def joint_poses(robot: Robot, q: npt.ArrayLike) -> list[np.ndarray]:
 def tool_positions(robot: Robot, qs: npt.ArrayLike) -> np.ndarray:
     """Measured-frame positions [m] in the base at each configuration, shape (N, 3)."""
     data = robot.model.createData()
-    return np.array([camera_pose(robot, data, q).translation for q in np.asarray(qs)])
+    return np.array([camera_in_base(robot, data, q).translation for q in np.asarray(qs)])
 
 
 def tool_poses(robot: Robot, qs: npt.ArrayLike) -> list[np.ndarray]:
     """Measured-frame poses (4x4) [m] in the base at each configuration."""
     data = robot.model.createData()
-    return [camera_pose(robot, data, q).homogeneous for q in np.asarray(qs)]
+    return [camera_in_base(robot, data, q).homogeneous for q in np.asarray(qs)]
+
+
+def board_poses(robot: Robot, plate: Plate, qs: npt.ArrayLike) -> list[np.ndarray] | None:
+    """A target that rides on the robot (two chains): its poses (4x4) [m] in the base at each
+    configuration, ``plate.oMc`` being its pose in its link; None for a target in the world."""
+    if robot.target_frame is None:
+        return None
+    data = robot.model.createData()
+    return [target_in_base(robot, data, q, plate.oMc).homogeneous for q in np.asarray(qs)]
 
 
 def error_vectors(
@@ -805,7 +821,7 @@ def build_scene(vis: Any, scene: CalibrationScene, options: ViewOptions = ViewOp
     _draw_arm(vis["arm"], animation, scene, options)
     if scene.tracker is not None:
         _draw_tracker(vis["tracker"], scene.tracker, options)
-    else:
+    elif scene.arm.target_frame is None:  # a board in the hand is drawn with the arm
         _draw_plate(vis["plate"], scene.plate, options)
     top = 0.0 if scene.plan else colour_top(scene, options)
     if not scene.plan:
@@ -847,13 +863,18 @@ def _draw_arm(vis: Any, animation: Any, scene: CalibrationScene, options: ViewOp
     for j, T in enumerate(joint_poses(robot, qs[shown]), start=1):
         vis[f"joint{j}"].set_transform(T)
     poses = tool_poses(robot, qs)
+    boards = board_poses(robot, scene.plate, qs)  # a board in the hand moves with it
     for k, q in enumerate(qs):
         with animation.at_frame(vis, k) as frame:
             for j, T in enumerate(joint_poses(robot, q), start=1):
                 frame[f"joint{j}"].set_transform(T)
             frame["sensor"].set_transform(poses[k])
+            if boards is not None:
+                frame["board"].set_transform(boards[k])
     _draw_sensor(vis["sensor"], scene, options, 0xFF7F0E, 0.1)
     vis["sensor"].set_transform(poses[shown])
+    if boards is not None:
+        _draw_plate(vis["board"], Plate(pin.SE3(boards[shown])), options)
 
 
 def _draw_mesh_file(node: Any, obj: Any) -> bool:

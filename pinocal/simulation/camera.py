@@ -11,6 +11,7 @@ import pinocchio as pin
 
 from pinocal.exceptions import InvalidInput
 from pinocal.model.robot import Robot, camera_pose, configuration_from_angles, joint_limits
+from pinocal.model.two_chains import relative_jacobian
 from pinocal.observations.measurements import Measurements, average_poses
 
 
@@ -93,8 +94,12 @@ def count_views(oMts: npt.ArrayLike, plate: Plate, visibility: Visibility) -> in
 
 
 def far_from_singular(robot: Robot, data: pin.Data, q: np.ndarray, threshold: float) -> bool:
-    """Whether the smallest singular value of the camera Jacobian exceeds ``threshold``."""
-    J = pin.computeFrameJacobian(robot.model, data, q, robot.camera_frame_id, pin.LOCAL)
+    """Whether the smallest singular value of the camera Jacobian exceeds ``threshold`` (for two
+    chains, of the camera's pose in the target frame)."""
+    if robot.target_frame_id is not None:
+        J = relative_jacobian(robot.model, data, robot.camera_frame_id, robot.target_frame_id, q)
+    else:
+        J = pin.computeFrameJacobian(robot.model, data, q, robot.camera_frame_id, pin.LOCAL)
     return bool(np.linalg.svd(J, compute_uv=False)[-1] > threshold)
 
 
@@ -127,6 +132,7 @@ def sample_calibration_configurations(
     visibility: Visibility = Visibility(),
     max_tries: int = 2_000_000,
     accept: Callable[[pin.SE3], bool] | None = None,
+    free: Callable[[np.ndarray], bool] | None = None,
 ) -> np.ndarray:
     """n random configurations from which the camera sees the plate, shape (n, nq).
 
@@ -139,6 +145,8 @@ def sample_calibration_configurations(
         max_tries: Configurations drawn at most.
         accept: A further test of the camera pose oMc [m] (e.g. the whole target inside the
             image, :func:`pinocal.vision.simulate.board_in_image`).
+        free: A test of the configuration q (nq,), e.g. free of self-collision
+            (:class:`pinocal.plan.self_collision.SelfCollision`); None accepts all.
 
     Raises:
         InvalidInput: If fewer than n were found in ``max_tries`` samples.
@@ -152,6 +160,7 @@ def sample_calibration_configurations(
             sees_plate(oMc, plate, visibility)
             and far_from_singular(robot, data, q, visibility.min_singular_value)
             and (accept is None or accept(oMc))
+            and (free is None or free(q))
         ):
             found.append(q)
             if len(found) == n:

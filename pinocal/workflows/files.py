@@ -462,6 +462,14 @@ def _corrected_files(cal: Calibration, robot, record: dict) -> tuple[str, dict[s
     text, camera = corrected_urdf(robot, cal.calibrated)
     if record.get("points"):
         text = add_marker_links(text, camera, record["points"])
+    if "target_frame" in record:  # two chains: the fitted board in its link
+        from pinocal.io import pose_from_record
+        from pinocal.model.urdf_writer import add_target_link
+
+        board = pose_from_record(record["plate_pose"], "plate_pose")
+        text, record["corrected_target_frame"] = add_target_link(
+            text, record["target_frame"], board
+        )
     record.update(
         corrected_urdf=f"{robot.name}_calibrated.urdf",
         corrected_camera_frame=camera,

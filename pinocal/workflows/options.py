@@ -21,7 +21,13 @@ def robot_of(args: argparse.Namespace):  # noqa: ANN202
     """The robot of ``--robot``/``--urdf``, ``--frame`` and ``--offset``."""
     from pinocal.model.robot import load_robot
 
-    return load_robot(args.robot or args.urdf, args.camera_frame, args.camera_offset)
+    return load_robot(
+        args.robot or args.urdf,
+        args.camera_frame,
+        args.camera_offset,
+        getattr(args, "target_frame", None),
+        getattr(args, "target_offset", None),
+    )
 
 
 def robot_record(args: argparse.Namespace, robot, folder: str | Path = ".") -> dict:  # noqa: ANN001
@@ -37,6 +43,18 @@ def robot_record(args: argparse.Namespace, robot, folder: str | Path = ".") -> d
         "camera_frame": frame,
         "camera_offset": offset,
         "error_model": args.error_model,
+        **target_record(args),
+    }
+
+
+def target_record(args: argparse.Namespace) -> dict:
+    """The target that rides on the robot, as a record refers to it (nothing without one)."""
+    if getattr(args, "target_frame", None) is None:
+        return {}
+    offset = args.target_offset
+    return {
+        "target_frame": args.target_frame,
+        "target_offset": None if offset is None else [float(v) for v in offset],
     }
 
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import logging
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, cast
 
@@ -41,7 +41,7 @@ from pinocal.model.error_models.compliance import CompliantErrorModel, Payload
 from pinocal.model.error_models.directions import restricted
 from pinocal.model.error_models.levels import LEVELS, level_model
 from pinocal.model.kinematics import Kinematics
-from pinocal.model.robot import Robot, camera_pose
+from pinocal.model.robot import Robot, camera_pose, target_in_link, target_link
 from pinocal.observations import POSE_KINDS, Nuisance
 from pinocal.observations.handeye import hand_eye_B, hand_eye_residual, solve_hand_eye
 from pinocal.observations.measurements import Measurements, PointMeasurements, average_poses
@@ -59,6 +59,7 @@ from pinocal.simulation.camera import (
     sample_reference_configurations,
     simulate_raw,
 )
+from pinocal.simulation.hand_target import place_target
 from pinocal.simulation.sensors import simulate_sensor
 
 log = logging.getLogger(__name__)
@@ -97,8 +98,11 @@ def place_plate(robot: Robot, rng: np.random.Generator, samples: int = 20000) ->
 
     The fallbacks serve small arms (so101's camera never looks down from 0.3 m above the base
     plane) and chains whose camera never looks down (pendulums): plates facing the camera 0.6 m
-    along its optical axis in sampled configurations.
+    along its optical axis in sampled configurations. A target that rides on the robot (two
+    chains) is a board in its link instead (:func:`pinocal.simulation.hand_target.place_target`).
     """
+    if robot.target_frame is not None:
+        return place_target(robot, rng)
     data = robot.model.createData()
     poses = [camera_pose(robot, data, random_configuration(robot, rng)) for _ in range(samples)]
     oMts = np.array([T.homogeneous for T in poses])
@@ -191,12 +195,14 @@ def simulate_dataset(
     observation: str = "target-in-camera",
     markers: np.ndarray | None = None,
     qs: np.ndarray | None = None,
+    free: Callable[[np.ndarray], bool] | None = None,
 ) -> SimulatedData:
     """Configurations and noisy measurements of the robot with errors p_true.
 
-    A camera's configurations see the target (:func:`sample_calibration_configurations`); a
-    tracker's are spread over the joint range, away from singularities. ``qs`` overrides both.
-    A compliant model's arm is measured where gravity bends it, at the readings qs.
+    A camera's configurations see the target (:func:`sample_calibration_configurations`, each
+    passing ``free`` if given, e.g. free of self-collision); a tracker's are spread over the joint
+    range, away from singularities. ``qs`` overrides both. A compliant model's arm is measured
+    where gravity bends it, at the readings qs.
     """
     if qs is None and n_poses < 2:
         raise InvalidInput(f"--n-poses must be at least 2, got {n_poses}")
@@ -204,7 +210,7 @@ def simulate_dataset(
     if qs is not None:
         qs = np.asarray(qs, dtype=float)
     elif observation == "target-in-camera":
-        qs = sample_calibration_configurations(true, plate, n_poses, rng)
+        qs = sample_calibration_configurations(true, plate, n_poses, rng, free=free)
     else:
         qs = sample_reference_configurations(true, n_poses, rng)
     seen = model.deflect(p_true, qs) if isinstance(model, CompliantErrorModel) else qs
@@ -747,6 +753,19 @@ def estimated_plate_pose(calibration: Calibration) -> pin.SE3:
     return average_poses([T * measured.pose(k) for k, T in enumerate(poses)])
 
 
+def recorded_plate_pose(calibration: Calibration) -> pin.SE3:
+    """The plate pose as calibration.json gives it: in the base, or for a target on the robot
+    (two chains) in the link that carries it."""
+    pose = estimated_plate_pose(calibration)
+    robot = calibration.problem.error_model.robot
+    return pose if robot.target_frame is None else target_in_link(robot, pose)
+
+
+def recorded_target_frame(robot: Robot) -> dict:
+    """``target_frame`` of calibration.json: the link that carries the target (two chains)."""
+    return {} if robot.target_frame is None else {"target_frame": target_link(robot)[0]}
+
+
 def calibration_record(calibration: Calibration, robot_info: dict, extra: dict) -> dict:
     """The content of calibration.json (no timings: those go to timing.json).
 
@@ -802,8 +821,9 @@ def calibration_record(calibration: Calibration, robot_info: dict, extra: dict) 
         "validation": cal.validation,
         "predicted_error": cal.predicted,
         "calibration_qs": cal.problem.measurements.qs.tolist(),
-        "plate_pose": labelled_pose(estimated_plate_pose(cal)),
-        "fixed_frame_pose": labelled_pose(estimated_plate_pose(cal)),
+        **recorded_target_frame(model.robot),
+        "plate_pose": labelled_pose(recorded_plate_pose(cal)),
+        "fixed_frame_pose": labelled_pose(recorded_plate_pose(cal)),
         "points": marker_points(cal),
         "start": {
             "method": "hand-eye" if np.any(cal.problem.p0 != 0) else "nominal",
