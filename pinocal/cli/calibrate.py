@@ -449,7 +449,7 @@ def run_simulate(args: argparse.Namespace) -> int:
         truth,
         {
             "robot": _robot_info(args, robot, truth.parent),
-            "true_parameters": model.as_dict(p_true),
+            **_truth_parameters(model, p_true, args.error_model),
             "observation": kind,
             "plate_pose": [float(v) for v in pin.SE3ToXYZQUAT(plate.oMc)],
             "fixed_frame_pose": labelled_pose(plate.oMc),
@@ -486,6 +486,22 @@ def _with_mount_error(model, p_true: np.ndarray, degrees: float | None) -> np.nd
     return p
 
 
+def _truth_parameters(model, p_true: np.ndarray, level: str) -> dict:  # noqa: ANN001
+    """The truth file's parameters: ``true_parameters`` in the model every calibration compares
+    in (a level's generic placement errors, exactly; :func:`pinocal.report.truth.truth_model`),
+    so that ``calibrate --truth`` works with every ``--error-model``; a level's own parameters
+    also, under ``true_level_parameters``."""
+    from pinocal.report.truth import truth_model
+
+    generic = truth_model(model)
+    if generic is model:
+        return {"true_parameters": model.as_dict(p_true)}
+    return {
+        "true_parameters": generic.as_dict(model.to_generic(p_true)),
+        "true_level_parameters": {"error_model": level, "parameters": model.as_dict(p_true)},
+    }
+
+
 def _read_truth(path: Path | None, names: tuple[str, ...]) -> dict | None:
     if path is None:
         return None
@@ -496,7 +512,9 @@ def _read_truth(path: Path | None, names: tuple[str, ...]) -> dict | None:
     unknown = sorted(set(truth) - set(names))
     if unknown:
         raise InvalidInput(
-            f"{path}: parameters {', '.join(unknown[:5])} are not in this error model"
+            f"{path}: parameters {', '.join(unknown[:5])} are not in this error model (a truth "
+            "file of another robot, or of a 'pinocal simulate --error-model' older than the "
+            "generic true_parameters: simulate it again)"
         )
     return {k: float(v) for k, v in truth.items()}
 
@@ -725,8 +743,23 @@ def prior_record(model, prior) -> dict | None:  # noqa: ANN001
     return {"label": prior.label, "scale_m": prior.scale, "tolerances": sigmas}
 
 
-def _selection_lines(selection: dict | None) -> list[str]:
-    """The ladder table of held-out errors, one line per candidate, and the pick."""
+def fitted_label(record: dict) -> str:
+    """The label of the model that was fitted, as the model-selection rows name it
+    (``dh``, ``generic (D-H directions)``, ``generic + prior 1.5 mm, 0.15 deg``)."""
+    directions = record["robot"].get("directions")
+    label = (
+        record["error_model"] if directions is None else f"{record['error_model']} ({directions})"
+    )
+    prior = record.get("prior")
+    return label if not prior else f"{label} + prior {prior['label']}"
+
+
+def _selection_lines(selection: dict | None, fitted: str) -> list[str]:
+    """The ladder table of held-out errors, one line per candidate, and the pick.
+
+    ``fitted`` is the label of the model the fit used: when it is not the table's pick (the user
+    named ``--error-model``), the table is informational and the fitted row is the marked one.
+    """
     if not selection:
         return []
     how = {
@@ -735,16 +768,25 @@ def _selection_lines(selection: dict | None) -> list[str]:
         "loo": "leave-one-configuration-out, PRESS",
     }[selection["protocol"]]
     unit = selection.get("unit", "mm")
+    picked = selection["chosen"] == fitted
     lines = [f"held-out errors per error model ({how}, score [{unit}]: {selection['score']}):"]
     for row in selection["rows"]:
         ori = row["orientation_rms_mrad"]
+        mark = ("chosen" if picked else "fitted") if row["label"] == fitted else ""
         lines.append(
-            f"  {row['label']:<28} {row['n_estimated']:>3} parameters  score {row['score_mm']:.4f}"
+            f"  {row['label']:<34} {row['n_estimated']:>3} parameters  score {row['score_mm']:.4f}"
             f" {unit}  {'reprojection' if unit == 'px' else 'position'}"  # px: image points
             f" {row['position_rms_mm']:.4f} {unit}"
             + (f"  orientation {ori:.4f} mrad" if ori is not None else "")
+            + (f"  ({mark})" if mark else "")
         )
-    lines.append(f"best by held-out error: {selection['reason']}")
+    if picked:
+        lines.append(f"best by held-out error: {selection['reason']}")
+    else:
+        lines.append(
+            f"fitted: {fitted}, as --error-model asked (the table is for information; the "
+            f"pick by held-out error would be {selection['reason']})"
+        )
     return lines
 
 
@@ -766,11 +808,13 @@ def _errors_text(nominal: dict, calibrated: dict) -> str:
     return text
 
 
-def _noise_words(noise: dict, spec: str) -> str:
-    """A goodness-of-fit noise record in words: ``0.5 px`` or ``0.8 mm, 0.1 deg``."""
+def _noise_words(noise: dict, spec: str, observation: str) -> str:
+    """A noise record in the kind's units: ``0.5 px``, ``0.8 mm`` or ``0.8 mm, 0.1 deg``."""
+    from pinocal.observations.words import noise_words
+
     if "sigma_px" in noise:
         return f"{noise['sigma_px']:{spec}} px"
-    return f"{noise['sigma_position_mm']:{spec}} mm, {noise['sigma_angle_deg']:{spec}} deg"
+    return noise_words(noise["sigma_position_mm"], noise.get("sigma_angle_deg"), observation, spec)
 
 
 def _goodness_lines(record: dict) -> list[str]:
@@ -778,15 +822,16 @@ def _goodness_lines(record: dict) -> list[str]:
     lines = []
     g = record.get("goodness_of_fit")
     noise = record.get("noise") or {}
+    kind = record["observation"]
     if g and noise.get("source") == "estimated":
         lines.append(
-            f"noise: {_noise_words(noise, '.3g')}, estimated from the fit's residual "
+            f"noise: {_noise_words(noise, '.3g', kind)}, estimated from the fit's residual "
             f"({noise.get('n_rows')} rows; no --noise-* given and no repeated measurements): "
             "the standard errors use it"
         )
         g = None  # the chi-square test of a noise the residual gave says nothing
     if g and g["dof"] > 0 and g["residual_scale"] == g["residual_scale"]:  # not NaN
-        noise = _noise_words(g["assumed_noise"], "g")
+        noise = _noise_words(g["assumed_noise"], "g", kind)
         text = (
             f"goodness of fit: residual {g['residual_scale']:.3g} x the assumed noise "
             f"({noise}; "
@@ -794,7 +839,7 @@ def _goodness_lines(record: dict) -> list[str]:
         )
         if g["estimated_noise"]:
             text += (
-                f"; from the repetitions: noise {_noise_words(g['estimated_noise'], '.3g')}, "
+                f"; from the repetitions: noise {_noise_words(g['estimated_noise'], '.3g', kind)}, "
                 f"residual {g['estimated_residual_scale']:.3g} x"
             )
         lines.append(text)
@@ -822,13 +867,28 @@ def _downweighted_line(d: dict) -> str:
     )
 
 
+def _header(record: dict) -> str:
+    """The summary's first line: robot, what was measured, how it was fitted, by which solver."""
+    from pinocal.observations.words import formulation_words, solver_words, words
+
+    kind = record["observation"]
+    return (
+        f"{record['robot']['name']}, {words(kind).measured} ({kind}): "
+        f"{record['n_configurations']} configurations ({record['n_measurements']} measurements); "
+        f"{fitted_label(record)} error model, {formulation_words(record['formulation'], kind)}; "
+        f"solver {solver_words(record['method'])}: "
+        f"{'converged' if record['success'] else 'NOT converged'} ({record['message']})"
+    )
+
+
 def summary(record: dict) -> str:
     """A short human-readable account of a calibration.json record."""
+    from pinocal.observations.words import words
+
     fit = record["fit"]["residuals"]
+    w = words(record["observation"])
     lines = [
-        f"{record['robot']['name']}: {record['n_configurations']} configurations "
-        f"({record['n_measurements']} measurements), {record['formulation']} / {record['method']}: "
-        f"{'converged' if record['success'] else 'NOT converged'} ({record['message']})",
+        _header(record),
         f"identified {len(record['identified'])} parameters; dropped {len(record['dropped'])}: "
         + ", ".join(record["dropped"]),
         f"fit residual RMS: {_errors_text(fit['nominal'], fit['calibrated'])}",
@@ -837,14 +897,14 @@ def summary(record: dict) -> str:
     predicted = record.get("predicted_error", {}).get("workspace")
     if predicted:
         lines.append(
-            f"predicted RMS camera-pose error from the parameter covariance (workspace): "
-            f"{predicted['position_rms_mm']:.3f} mm, {predicted['orientation_rms_mrad']:.3f} mrad"
+            f"predicted RMS pose error of the {w.measured_frame} from the parameter covariance "
+            f"(workspace): {predicted['position_rms_mm']:.3f} mm, "
+            f"{predicted['orientation_rms_mrad']:.3f} mrad"
         )
     if record["validation"]:
         v = record["validation"]
         lines.append(
-            f"held-out RMS in the {record['observation']} sensor frame: "
-            + _errors_text(v["nominal"], v["calibrated"])
+            f"held-out RMS of {w.measured}: " + _errors_text(v["nominal"], v["calibrated"])
         )
         if "relative" in v:
             r = v["relative"]
@@ -856,16 +916,15 @@ def summary(record: dict) -> str:
         n, errors = comparison["reference"]["n_configurations"], comparison["errors"]
         for view in ("absolute", "aligned", "relative"):
             lines.append(
-                f"against the truth, {n} reference configurations ({view}): "
+                f"against the truth, pose of the {w.measured_frame} at {n} reference "
+                f"configurations ({view}): "
                 + _errors_text(errors["nominal"][view], errors["identified"][view])
             )
-    lines += _selection_lines(record.get("model_selection"))
+    lines += _selection_lines(record.get("model_selection"), fitted_label(record))
     lines += [
         f"warning: {row['warning']}" for row in record.get("parameter_table", []) if row["warning"]
     ]
     if "corrected_urdf" in record:
-        lines.append(
-            f"corrected URDF: {record['corrected_urdf']} (camera frame "
-            f"{record['corrected_camera_frame']})"
-        )
+        frame = record.get("corrected_frame", record.get("corrected_camera_frame"))
+        lines.append(f"corrected URDF: {record['corrected_urdf']} ({w.measured_frame} {frame})")
     return "\n".join(lines)

@@ -29,6 +29,8 @@ import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
+from pinocal.observations.words import Words
+
 AXES = ("tx", "ty", "tz", "rx", "ry", "rz")
 
 
@@ -115,9 +117,11 @@ class ObservationKind(ABC):
         angular: Which components of an error row are angles [rad] (the rest are lengths).
         length_unit: Unit of the other components: ``m``, or ``px`` for image coordinates (the
             noise model's ``sigma_position`` is then in px).
+        words: What its frames, sensor and units are called (:mod:`pinocal.observations.words`).
     """
 
     name: ClassVar[str]
+    words: ClassVar[Words]
     dim: ClassVar[int]
     angular: ClassVar[tuple[bool, ...]]
     length_unit: ClassVar[str] = "m"

@@ -38,6 +38,7 @@ from pinocal.observations.base import (
     frame_correction,
 )
 from pinocal.observations.measurements import average_poses
+from pinocal.observations.words import WORDS, Words
 from pinocal.vision.intrinsics import Intrinsics
 from pinocal.vision.pixelfile import PixelMeasurements
 from pinocal.vision.projection import project, project_with_jacobians
@@ -61,6 +62,7 @@ class Pixels(ObservationKind):
     """Target points in the image of a camera on the robot (CSV ``point, u, v``)."""
 
     name: ClassVar[str] = "pixels"
+    words: ClassVar[Words] = WORDS["pixels"]
     dim: ClassVar[int] = 2
     angular: ClassVar[tuple[bool, ...]] = (False, False)
     length_unit: ClassVar[str] = "px"

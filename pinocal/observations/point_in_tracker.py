@@ -34,6 +34,7 @@ from pinocal.observations.base import (
     frame_correction,
 )
 from pinocal.observations.measurements import PointMeasurements
+from pinocal.observations.words import WORDS, Words
 
 
 @dataclass(frozen=True)
@@ -46,6 +47,7 @@ class PointInTracker(ObservationKind):
     """
 
     name: ClassVar[str] = "point-in-tracker"
+    words: ClassVar[Words] = WORDS["point-in-tracker"]
     dim: ClassVar[int] = 3
     angular: ClassVar[tuple[bool, ...]] = (False,) * 3
     measurements: PointMeasurements

@@ -48,6 +48,7 @@ from pinocal.observations.base import (
     pose_noise_block,
 )
 from pinocal.observations.measurements import Measurements
+from pinocal.observations.words import WORDS, Words
 
 FORMULATIONS = ("adjacent", "all-pairs", "plate")
 
@@ -179,6 +180,7 @@ class TargetInCamera(ObservationKind):
     """
 
     name: ClassVar[str] = "target-in-camera"
+    words: ClassVar[Words] = WORDS["target-in-camera"]
     dim: ClassVar[int] = 6
     angular: ClassVar[tuple[bool, ...]] = (False,) * 3 + (True,) * 3
     measurements: Measurements

@@ -33,6 +33,7 @@ from pinocal.observations.base import (
     pose_noise_block,
 )
 from pinocal.observations.measurements import Measurements
+from pinocal.observations.words import WORDS, Words
 
 
 @dataclass(frozen=True)
@@ -45,6 +46,7 @@ class ToolInTracker(ObservationKind):
     """
 
     name: ClassVar[str] = "tool-in-tracker"
+    words: ClassVar[Words] = WORDS["tool-in-tracker"]
     dim: ClassVar[int] = 6
     angular: ClassVar[tuple[bool, ...]] = (False,) * 3 + (True,) * 3
     measurements: Measurements
