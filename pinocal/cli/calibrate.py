@@ -179,7 +179,11 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
         "nominal one",
     )
     cal.add_argument(
-        "--method", default="lm", choices=("lm", "pso", "pso+lm"), help="solver (default lm)"
+        "--method",
+        default="lm",
+        choices=("lm", "pso", "pso+lm"),
+        help="solver: lm (Levenberg-Marquardt, default), pso (the paper's particle swarm; needs "
+        "--robust off), pso+lm (PSO, then LM from its best particle)",
     )
     cal.add_argument(
         "--formulation",
@@ -241,7 +245,8 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
         choices=("off", "huber", "cauchy"),
         help="robust loss against gross errors (flipped target poses, joints logged while "
         "moving): huber (default: no change on clean data), cauchy (rejects them outright), or "
-        "off (plain least squares); down-weighted measurements are listed in calibration.json",
+        "off (plain least squares; the only choice with --method pso, which minimises the plain "
+        "cost); down-weighted measurements are listed in calibration.json",
     )
     cal.add_argument(
         "--robust-threshold",
@@ -271,7 +276,16 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
         action="store_true",
         help="write no report.html and no figures (calibration.json, URDF and timing.json only)",
     )
-    cal.set_defaults(run=run_calibrate, error_model="auto")
+    cal.set_defaults(run=_checked_calibrate, error_model="auto")
+
+
+def _checked_calibrate(args: argparse.Namespace) -> int:
+    """``run_calibrate`` after the checks of option combinations that need no data (so that they
+    fail at once, not after the model selection)."""
+    from pinocal.fit.solvers import check_method
+
+    check_method(args.method, args.robust)
+    return run_calibrate(args)
 
 
 def _robot(args: argparse.Namespace):  # noqa: ANN202
@@ -852,7 +866,13 @@ def _goodness_lines(record: dict) -> list[str]:
         down = robust["downweighted"]
         lines.append(
             f"robust {robust['loss']} loss (threshold {robust['threshold_noise_units']:g} noise "
-            f"units): {len(down)} measurement(s) down-weighted" + (":" if down else "")
+            f"units): {len(down)} measurement(s) down-weighted"
+            + (
+                f" by {robust['iterations']} reweighted LM fit(s)"
+                if robust.get("iterations")
+                else ""
+            )
+            + (":" if down else "")
         )
         lines += [f"  {_downweighted_line(d)}" for d in down[:20]]
         if len(down) > 20:

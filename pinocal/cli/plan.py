@@ -74,8 +74,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "--criterion",
         default="pose",
         choices=("D", "E", "A", "pose"),
-        help="pose (default): the predicted held-out position error in the sensor's frame at "
-        "uniformly sampled safe visible configurations held apart; or D, E (O1), A",
+        help="pose (default): the predicted mean squared held-out position error in the "
+        "sensor's frame [mm^2] at uniformly sampled safe visible configurations held apart; or "
+        "D (log det), E (smallest eigenvalue, O1^2), A (sum of variances) of the information of "
+        "the scaled parameters (dimensionless)",
     )
     p.add_argument("--candidates", type=int, default=5000, help="candidate pool (default 5000)")
     p.add_argument("--fov", type=float, help="full view-cone angle [deg] (camera 60, tracker 90)")
@@ -195,7 +197,9 @@ def run_plan(args: argparse.Namespace) -> int:
 
 def summary(record: dict) -> str:
     """Plan against random: criterion and predicted pose error."""
-    p, r = record["planned"], record["random"]
+    from pinocal.plan.criteria import criterion_value, criterion_words
+
+    p, r, name = record["planned"], record["random"], record["criterion"]
     pe, re = p["predicted_pose_error"], r["predicted_pose_error"]
     return "\n".join(
         [
@@ -203,10 +207,12 @@ def summary(record: dict) -> str:
             f"({record['observation']}, criterion {record['criterion']}, "
             f"{len(record['identified'])} identified parameters, "
             f"{record['n_candidates']} candidates)",
-            f"criterion {record['criterion']}: planned {p['criterion']:.4g}, random "
-            f"{r['criterion']:.4g}; O1 {p['o1']:.3g} vs {r['o1']:.3g}",
-            f"predicted RMS pose error: planned {pe['position_rms_mm']:.3f} mm "
-            f"{pe['orientation_rms_mrad']:.3f} mrad; random {re['position_rms_mm']:.3f} mm "
+            f"criterion {criterion_words(name)}: planned "
+            f"{criterion_value(name, p['criterion'])}, random "
+            f"{criterion_value(name, r['criterion'])}; O1 (smallest singular value of "
+            f"the scaled Jacobian, dimensionless) {p['o1']:.3g} vs {r['o1']:.3g}",
+            f"predicted RMS pose error of the measured frame: planned {pe['position_rms_mm']:.3f} "
+            f"mm, {pe['orientation_rms_mrad']:.3f} mrad; random {re['position_rms_mm']:.3f} mm, "
             f"{re['orientation_rms_mrad']:.3f} mrad",
             f"predicted held-out position error in view (sensor frame): planned "
             f"{p['predicted_held_out_error']['position_rms_mm']:.3f} mm, random "

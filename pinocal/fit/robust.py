@@ -22,7 +22,7 @@ import numpy as np
 from pinocal.exceptions import InvalidInput, InvalidName
 from pinocal.fit.goodness import configuration_ids, noise_units
 from pinocal.fit.problem import Problem
-from pinocal.fit.solvers import CalibrationResult, LMOptions, PSOOptions, calibrate
+from pinocal.fit.solvers import CalibrationResult, LMOptions, PSOOptions, calibrate, check_method
 from pinocal.fit.solvers.lm import solve_lm
 from pinocal.simulation.camera import NoiseModel
 
@@ -152,7 +152,11 @@ def robust_calibrate(
         options: The loss and its threshold.
         method, rng, lm, pso, show_progress: As :func:`pinocal.fit.solvers.calibrate` (the first
             fit); the reweighted fits use LM with ``lm``.
+
+    Raises:
+        InvalidInput: ``pso`` with a robust loss (:func:`pinocal.fit.solvers.check_method`).
     """
+    check_method(method, options.loss)
     result = calibrate(problem, method, rng=rng, lm=lm, pso=pso, show_progress=show_progress)
     units = noise_units(problem, result.x, noise)
     weights = loss_weights(options.loss, units, options.threshold)

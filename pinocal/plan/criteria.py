@@ -30,6 +30,30 @@ from pinocal.exceptions import InvalidInput, InvalidName
 
 CRITERIA = ("D", "E", "A", "pose")
 WEIGHTED = ("A", "pose")  # criteria of the form trace W M^-1
+#: What each criterion's value is, and its unit: D, E and A are numbers of the information of
+#: the scaled (unitless) unknowns, so dimensionless (""); pose is a squared length.
+MEANINGS: dict[str, tuple[str, str]] = {
+    "D": ("log det of the parameter information, scaled unknowns", ""),
+    "E": ("smallest eigenvalue of the parameter information, scaled unknowns", ""),
+    "A": ("sum of the parameters' variances, scaled unknowns", ""),
+    "pose": ("mean squared held-out position error", "m^2"),
+}
+
+
+def criterion_words(name: str) -> str:
+    """The criterion, what it is and its unit: ``pose (mean squared held-out position error,
+    mm^2)``, ``D (log det of ..., dimensionless)``."""
+    meaning, unit = MEANINGS[check_criterion(name)]
+    return f"{name} ({meaning}, {'mm^2' if unit == 'm^2' else 'dimensionless'})"
+
+
+def criterion_value(name: str, value: float, root: bool = True) -> str:
+    """A criterion's value with its unit: the pose criterion [m^2] in mm^2 (and, with ``root``,
+    its square root, the RMS held-out position error), the others as plain numbers."""
+    if MEANINGS[check_criterion(name)][1] != "m^2":
+        return f"{value:.4g}"
+    text = f"{value * 1e6:.4g} mm^2"
+    return text + f" (RMS {1e3 * value**0.5:.3f} mm)" if root else text
 
 
 def check_criterion(name: str) -> str:

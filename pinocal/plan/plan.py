@@ -347,6 +347,8 @@ def plan_record(plan: Plan, error_model: ErrorModel) -> dict:
     return {
         "observation": plan.observation,
         "criterion": plan.criterion,
+        "criterion_meaning": criteria.MEANINGS[plan.criterion][0],
+        "criterion_unit": criteria.MEANINGS[plan.criterion][1],  # "": dimensionless
         "formulation": "plate",
         "n_poses": len(plan.qs),
         "n_existing": plan.n_existing,

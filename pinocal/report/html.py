@@ -725,9 +725,14 @@ def plan_report(
     units = planned.get("standard_error_units", {})
     n = record["n_poses"]
 
+    from pinocal.plan.criteria import criterion_value, criterion_words
+
+    name = record["criterion"]
+
     def prediction(label: str, a: dict) -> list[Any]:
         e = a["predicted_pose_error"]
-        return [label, e["position_rms_mm"], e["orientation_rms_mrad"], a["criterion"], a["o1"]]
+        value = criterion_value(name, a["criterion"], root=False)
+        return [label, e["position_rms_mm"], e["orientation_rms_mrad"], value, a["o1"]]
 
     head, rows = configurations
     sections = [
@@ -738,7 +743,7 @@ def plan_report(
                 ["robot", record.get("robot", "")],
                 ["measured frame", record.get("measured_frame", "")],
                 ["observation", record["observation"]],
-                ["criterion", record["criterion"]],
+                ["criterion", criterion_words(name)],
                 ["configurations planned", n],
                 ["existing configurations", record.get("n_existing", 0)],
                 ["candidates (safe and visible)", record["n_candidates"]],
@@ -757,8 +762,8 @@ def plan_report(
                 "set",
                 "position [mm]",
                 "orientation [mrad]",
-                f"criterion {record['criterion']}",
-                "O1",
+                f"criterion {name}",
+                "O1 (dimensionless)",
             ],
             [prediction("planned", planned), prediction("random", random)],
         ),

@@ -6,7 +6,7 @@ import dataclasses
 
 import numpy as np
 
-from pinocal.exceptions import InvalidName
+from pinocal.exceptions import InvalidInput, InvalidName
 from pinocal.fit.problem import Problem
 from pinocal.fit.solvers.lm import LMOptions, solve_lm
 from pinocal.fit.solvers.pso import PSOOptions, solve_pso
@@ -14,8 +14,43 @@ from pinocal.fit.solvers.result import CalibrationResult
 from pinocal.progress import Progress
 
 METHODS = ("lm", "pso", "pso+lm")
+#: Methods that end with LM, which a robust loss's reweighting (IRLS by LM) continues.
+ROBUST_METHODS = ("lm", "pso+lm")
 
-__all__ = ["METHODS", "CalibrationResult", "LMOptions", "PSOOptions", "calibrate"]
+__all__ = [
+    "METHODS",
+    "ROBUST_METHODS",
+    "CalibrationResult",
+    "LMOptions",
+    "PSOOptions",
+    "calibrate",
+    "check_method",
+]
+
+
+def check_method(method: str, robust_loss: str = "off") -> str:
+    """Return ``method`` if it is a solver that can carry the robust loss ``robust_loss``.
+
+    The robust loss is applied by reweighted Levenberg-Marquardt fits
+    (:func:`pinocal.fit.robust.robust_calibrate`); PSO minimises the plain least-squares cost.
+    ``pso`` with a robust loss would hand the numbers to LM while still being called PSO, so it
+    is refused.
+
+    Raises:
+        InvalidName: Not a method (the message lists them).
+        InvalidInput: ``pso`` with a robust loss other than ``off`` (the message says what to
+            give instead).
+    """
+    if method not in METHODS:
+        raise InvalidName("method", method, METHODS)
+    if robust_loss != "off" and method not in ROBUST_METHODS:
+        raise InvalidInput(
+            f"--method {method} minimises the plain least-squares cost and cannot apply the "
+            f"robust {robust_loss} loss (its reweighting runs Levenberg-Marquardt): give "
+            f"--robust off with --method {method}, or a robust loss with --method "
+            + " or ".join(ROBUST_METHODS)
+        )
+    return method
 
 
 def calibrate(
