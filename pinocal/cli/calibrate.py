@@ -44,9 +44,10 @@ def _add_robot_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def _add_noise_arguments(parser: argparse.ArgumentParser, what: str, estimated: bool) -> None:
-    """``--noise-mm`` and ``--noise-deg``; ``estimated``: without them, calibrate estimates the
-    noise (data without repetitions) or assumes the default (data with repetitions)."""
+def _add_noise_arguments(parser: argparse.ArgumentParser, estimated: bool) -> None:
+    """``--noise-mm`` and ``--noise-deg`` of the sensor, whatever its kind; ``estimated``: without
+    them, calibrate estimates the noise (data without repetitions) or assumes the default (data
+    with repetitions)."""
     how = (
         "default: estimated from the fit's residual if no configuration is measured twice, "
         "else {} assumed and tested"
@@ -58,14 +59,17 @@ def _add_noise_arguments(parser: argparse.ArgumentParser, what: str, estimated: 
         type=float,
         default=None if estimated else DEFAULT_NOISE_MM,
         metavar="MM",
-        help=f"{what} position noise sigma per axis [mm] ({how.format(DEFAULT_NOISE_MM)})",
+        help="sensor position noise sigma per axis [mm]: of the measured pose (camera or tracker) "
+        f"or of each marker position; pixels: --sigma-px ({how.format(DEFAULT_NOISE_MM)})",
     )
     parser.add_argument(
         "--noise-deg",
         type=float,
         default=None if estimated else DEFAULT_NOISE_DEG,
         metavar="DEG",
-        help=f"{what} angle noise sigma per rpy angle [deg] ({how.format(DEFAULT_NOISE_DEG)})",
+        help="sensor angle noise sigma per rpy angle [deg] of a measured pose (target-in-camera, "
+        f"tool-in-tracker; the point and pixel kinds measure no angle) "
+        f"({how.format(DEFAULT_NOISE_DEG)})",
     )
 
 
@@ -99,7 +103,7 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     sim.add_argument(
         "--repetitions", type=int, default=10, help="measurements per configuration (default 10)"
     )
-    _add_noise_arguments(sim, "camera", estimated=False)
+    _add_noise_arguments(sim, estimated=False)
     _pixels().add_arguments(sim, simulate=True)
     sim.add_argument(
         "--error-mm",
@@ -189,8 +193,9 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
         "--formulation",
         default="plate",
         choices=("adjacent", "all-pairs", "plate"),
-        help="residuals: the paper's adjacent relative poses, all pairs, or absolute with "
-        "the plate pose estimated (default plate)",
+        help="residuals: absolute, with the fixed frame's pose estimated (the target's, or the "
+        "tracker's; default plate), or relative poses of adjacent configurations (the paper's) "
+        "or of all pairs (target-in-camera only)",
     )
     cal.add_argument(
         "--validate",
@@ -229,7 +234,7 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     cal.add_argument(
         "--truth", type=Path, help="truth file written by 'pinocal simulate' (for reports)"
     )
-    _add_noise_arguments(cal, "sensor", estimated=True)
+    _add_noise_arguments(cal, estimated=True)
     _add_tolerance_arguments(cal)
     cal.add_argument(
         "--repair-flips",
@@ -757,17 +762,6 @@ def prior_record(model, prior) -> dict | None:  # noqa: ANN001
     return {"label": prior.label, "scale_m": prior.scale, "tolerances": sigmas}
 
 
-def fitted_label(record: dict) -> str:
-    """The label of the model that was fitted, as the model-selection rows name it
-    (``dh``, ``generic (D-H directions)``, ``generic + prior 1.5 mm, 0.15 deg``)."""
-    directions = record["robot"].get("directions")
-    label = (
-        record["error_model"] if directions is None else f"{record['error_model']} ({directions})"
-    )
-    prior = record.get("prior")
-    return label if not prior else f"{label} + prior {prior['label']}"
-
-
 def _selection_lines(selection: dict | None, fitted: str) -> list[str]:
     """The ladder table of held-out errors, one line per candidate, and the pick.
 
@@ -890,6 +884,7 @@ def _downweighted_line(d: dict) -> str:
 def _header(record: dict) -> str:
     """The summary's first line: robot, what was measured, how it was fitted, by which solver."""
     from pinocal.observations.words import formulation_words, solver_words, words
+    from pinocal.report.labels import fitted_label
 
     kind = record["observation"]
     return (
@@ -904,6 +899,7 @@ def _header(record: dict) -> str:
 def summary(record: dict) -> str:
     """A short human-readable account of a calibration.json record."""
     from pinocal.observations.words import words
+    from pinocal.report.labels import fitted_label
 
     fit = record["fit"]["residuals"]
     w = words(record["observation"])

@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from pinocal.io import write_text_atomic
+from pinocal.report.labels import sensor_stats_table
 
 VIEWS = ("absolute", "aligned", "relative")
 STATS = ("max", "rms", "mean")
@@ -443,11 +444,11 @@ def fit_quality_sections(record: dict) -> list[str]:
             ["chi2 (degrees of freedom)", f"{g['chi2']:.4g} ({g['dof']})"],
             ["p-value", f"{g['p_value']:.3g}"],
             ["passed (not p < 1e-6 with residual > 3x noise)", g["passed"]],  # yes / no
-            ["assumed noise [mm, deg]", _noise_text(g["assumed_noise"])],
+            ["assumed noise", _noise_text(g["assumed_noise"], record)],
         ]
         if estimated:
             rows += [
-                ["noise from the repetitions [mm, deg]", _noise_text(estimated)],
+                ["noise from the repetitions", _noise_text(estimated, record)],
                 ["residual / estimated noise", g["estimated_residual_scale"]],
             ]
         sections += ["<h2>Goodness of fit</h2>", table(["item", "value"], rows)]
@@ -480,18 +481,26 @@ def _converged_text(record: dict) -> str:
     return f"{text} ({message})" if message else text
 
 
-def _noise_text(noise: dict) -> str:
+def _noise_text(noise: dict, record: dict) -> str:
+    """A noise record in the kind's units (px; mm for marker positions; mm, deg for poses)."""
+    from pinocal.observations.words import noise_words
+
     if "sigma_px" in noise:  # pixels
         return f"{noise['sigma_px']:.3g} px"
-    return f"{noise['sigma_position_mm']:.3g} mm, {noise['sigma_angle_deg']:.3g} deg"
+    kind = record.get("observation", "target-in-camera")
+    return noise_words(noise["sigma_position_mm"], noise.get("sigma_angle_deg"), kind, ".3g")
 
 
 def calibration_report(
     record: dict, figures: list[tuple[str, str]], model: Any, comparison: dict | None
 ) -> str:
     """The report of a calibration.json record (``comparison``: its truth comparison, or None)."""
+    from pinocal.observations.words import formulation_words, solver_words
+    from pinocal.report.labels import fitted_label, record_words
+
     units = dict(zip(model.names, model.units, strict=True))
-    robot = record["robot"]
+    robot, w = record["robot"], record_words(record)
+    kind = record.get("observation", "target-in-camera")
     sections = [
         "<h2>Setup</h2>",
         table(
@@ -499,13 +508,11 @@ def calibration_report(
             [
                 ["robot", robot.get("name", "")],
                 ["URDF", robot.get("urdf", "")],
-                ["camera frame", robot.get("camera_frame", "")],
-                [
-                    "error model",
-                    f"{record.get('error_model', 'generic')} ({model.size} parameters)",
-                ],
-                ["formulation", record.get("formulation", "")],
-                ["method", record.get("method", "")],
+                ["observation", f"{w.measured} ({kind})"],
+                [w.measured_frame, robot.get("camera_frame", "")],
+                ["error model", f"{fitted_label(record)} ({model.size} parameters)"],
+                ["formulation", formulation_words(record.get("formulation", "plate"), kind)],
+                ["solver", solver_words(record.get("method", ""))],
                 ["calibration configurations", len(record["calibration_qs"])],
                 ["measurements", record.get("n_measurements", "")],
                 ["converged", _converged_text(record)],
@@ -519,23 +526,17 @@ def calibration_report(
     residuals = record.get("fit", {}).get("residuals")
     if residuals:
         sections += [
-            "<h2>Fit residuals at the calibration configurations</h2>",
-            table(
-                STATS_HEAD,
-                stats_rows(
-                    record.get("method", "fit"),
-                    {k: {"residuals": v} for k, v in residuals.items()},
-                    ("residuals",),
-                ),
-            ),
+            f"<h2>Fit residuals at the calibration configurations ({html.escape(w.measured)})</h2>",
+            table(*sensor_stats_table(record.get("method", "fit"), residuals, "residuals")),
         ]
     sections += fit_quality_sections(record)
     held = record.get("validation")
     if held:
-        sensor = {k: {"sensor": held[k]} for k in ("nominal", "calibrated")}
+        sensor = {k: held[k] for k in ("nominal", "calibrated")}
         sections += [
-            "<h2>Held-out configurations (in the sensor's frame, fixed frames from the fit)</h2>",
-            table(STATS_HEAD, stats_rows("held-out", sensor, ("sensor",))),
+            f"<h2>Held-out configurations ({html.escape(w.measured)}, fixed frames from the "
+            "fit)</h2>",
+            table(*sensor_stats_table("held-out", sensor, "sensor")),
         ]
         if "relative" in held:
             relative = {k: {"relative": v} for k, v in held["relative"].items()}
@@ -544,7 +545,7 @@ def calibration_report(
                 RELATIVE_TEXT,
                 table(STATS_HEAD, stats_rows("held-out", relative)),
             ]
-    sections += selection_section(record.get("model_selection"))
+    sections += selection_section(record.get("model_selection"), fitted_label(record))
     sections += significance_section(record.get("parameter_table"))
     if comparison is not None:
         n = comparison["reference"]["n_configurations"]
@@ -581,14 +582,25 @@ def calibration_report(
     return page(f"pinocal calibrate: {robot.get('name', '')}", sections)
 
 
-def selection_section(selection: dict | None) -> list[str]:
-    """The ladder: held-out errors of each error-model level (and prior), and the pick."""
+def selection_section(selection: dict | None, fitted: str | None = None) -> list[str]:
+    """The ladder: held-out errors of each error-model level (and prior), and the pick.
+
+    ``fitted``: the label of the model the fit used (the table's pick if None). A fitted model
+    that is not the pick (``--error-model`` given) is marked "(fitted)", and the table is then
+    for information.
+    """
     if not selection:
         return []
-    how = f"{selection['folds']}-fold cross-validation" if selection["folds"] else "held-out files"
+    how = {
+        "cv": f"{selection['folds']}-fold cross-validation",
+        "validate": "held-out files",
+        "loo": "leave-one-configuration-out",
+    }.get(selection.get("protocol", ""), "held-out files")
+    fitted = selection["chosen"] if fitted is None else fitted
+    mark = " (chosen)" if fitted == selection["chosen"] else " (fitted)"
     rows = [
         [
-            r["label"] + (" (chosen)" if r["label"] == selection["chosen"] else ""),
+            r["label"] + (mark if r["label"] == fitted else ""),
             r["n_estimated"],
             r["score_mm"],
             r["position_rms_mm"],
@@ -597,14 +609,24 @@ def selection_section(selection: dict | None) -> list[str]:
         for r in selection["rows"]
     ]
     unit = selection.get("unit", "mm")
-    head = ["error model", "estimated", f"score [{unit}]", f"position RMS [{unit}]"]
-    head += ["orientation RMS [mrad]"]
+    what = "reprojection" if unit == "px" else "position"
+    head = ["error model", "estimated", f"score [{unit}]", f"{what} RMS [{unit}]"]
+    if all(r["orientation_rms_mrad"] is None for r in selection["rows"]):  # points, pixels
+        rows = [row[:-1] for row in rows]
+    else:
+        head += ["orientation RMS [mrad]"]
     return [
         f"<h2>Error-model levels on held-out data ({html.escape(how)})</h2>",
         table(head, rows),
         f"<p>Score: {html.escape(selection['score'])}; ties within "
         f"{selection['tie_tolerance']:.0%} go to the smaller model. "
-        f"{html.escape(selection['reason'])}</p>",
+        + (
+            f"{html.escape(selection['reason'])}</p>"
+            if fitted == selection["chosen"]
+            else f"The fit used {html.escape(fitted)}, as --error-model asked; this table is "
+            f"for information (the pick by held-out error would be "
+            f"{html.escape(selection['reason'])}).</p>"
+        ),
     ]
 
 

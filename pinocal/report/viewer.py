@@ -52,6 +52,7 @@ import pinocchio as pin
 from pinocal.exceptions import InvalidInput, InvalidName
 from pinocal.io import pose_from_record, write_text_atomic
 from pinocal.model.robot import Robot, camera_pose, load_robot
+from pinocal.observations.words import words
 from pinocal.report.truth import moved_parameters
 from pinocal.report.truth import truth_model as generic_of
 from pinocal.simulation.camera import Plate
@@ -323,7 +324,8 @@ def scene_from_calibration(calibration: dict, view: str = "aligned") -> Calibrat
     else:
         plate = Plate(oMf) if oMf is not None else _plate_in_view(model.robot, qs)
     return CalibrationScene(
-        f"pinocal calibrate: {calibration['robot'].get('name', '')} ({observation})",
+        f"pinocal calibrate: {calibration['robot'].get('name', '')}, "
+        f"{words(observation).measured} ({observation})",
         models,
         qs,
         reference,
@@ -1154,7 +1156,9 @@ def legend(scene: CalibrationScene, options: ViewOptions = ViewOptions()) -> str
     """HTML legend of the colours, scales and toggles of a scene."""
     n = len(scene.calibration_qs)
     what = "planned" if scene.plan else "calibration"
-    sensor = "tracker (grey bar, view cone)" if scene.tracker is not None else "plate (beige)"
+    w = words(scene.observation)
+    sensor = "tracker (grey bar, view cone)" if scene.tracker is not None else "target (beige)"
+    sensor += f"; the {w.measured_frame}: {'a camera' if w.sensor == 'camera' else 'a triad'}"
     lines = [
         f"Arm at {what} configuration {shown_configuration(scene, options) + 1} of {n} "
         f"(Animations &rarr; play steps through them{'' if scene.plan else ', with the arrows'}); "
@@ -1175,7 +1179,7 @@ def legend(scene: CalibrationScene, options: ViewOptions = ViewOptions()) -> str
             else "the raw truth (absolute view)"
         )
         lines.append(
-            f"Arrows &times;{options.error_scale:g}: measured-frame position error of "
+            f"Arrows &times;{options.error_scale:g}: {w.measured_frame} position error of "
             f"{swatch['nominal']} and {swatch['identified']} from {swatch['true']}, {truth}."
         )
         top = colour_top(scene, options)
@@ -1191,7 +1195,7 @@ def legend(scene: CalibrationScene, options: ViewOptions = ViewOptions()) -> str
             "Tick <i>all_configurations</i> in the scene tree for every configuration."
         )
     if len(scene.markers):
-        lines.append(f"Orange spheres: the {len(scene.markers)} markers on the measured frame.")
+        lines.append(f"Orange spheres: the {len(scene.markers)} markers on the {w.measured_frame}.")
     return "<br>".join(lines)
 
 
