@@ -166,3 +166,27 @@ def test_plan_criterion_has_its_unit():
     for name in set(CRITERIA) - {"pose"}:
         assert "dimensionless" in criterion_words(name)
         assert criterion_value(name, 60.9) == "60.9"
+
+
+@pytest.mark.parametrize(
+    ("kind", "level"), [("point-in-tracker", "generic"), ("tool-in-tracker", "dh")]
+)
+def test_aligned_truth_is_the_kinds_and_the_levels(tmp_path, kind, level):
+    """The aligned view compares with the truth as the calibration could see it: marker positions
+    for the point kind (its mount is absorbed by the markers), the level's own span for a level;
+    the identified model is then closer to it than to the raw truth, and far closer than the
+    nominal model."""
+    from pinocal.model.robot import load_robot
+    from pinocal.report.truth import record_truth_comparison
+    from pinocal.workflows.pipeline import make_error_model
+
+    data = _simulate(tmp_path, kind, extra=["--error-model", level])
+    truth = json.loads(data.with_name("d.truth.json").read_text())["true_parameters"]
+    code, record = _calibrate(tmp_path, kind, data, extra=["--error-model", level, "-q"])
+    assert code == 0
+    model = make_error_model(load_robot("ur5"), level)
+    errors = record_truth_comparison(model, record, truth)["errors"]
+    aligned = errors["identified"]["aligned"]["position_rms_mm"]
+    assert aligned < errors["identified"]["absolute"]["position_rms_mm"]
+    assert aligned < 0.2 * errors["nominal"]["aligned"]["position_rms_mm"]
+    assert aligned < 2.0  # [mm] at 0.8 mm noise, 12 x 2 measurements

@@ -360,19 +360,13 @@ def truth_of(record: dict, model: Any) -> dict | None:
 
     None without ``true_parameters``.
     """
-    from pinocal.report.truth import truth_comparison
+    from pinocal.report.truth import record_truth_comparison
 
     if not record.get("true_parameters"):
         return None
     if record.get("truth_comparison"):
         return record["truth_comparison"]
-    return truth_comparison(
-        model,
-        record["true_parameters"],
-        record["parameters"],
-        record["identified"],
-        record.get("standard_errors") or {},
-    )
+    return record_truth_comparison(model, record, record["true_parameters"])
 
 
 def calibration_figures(record: dict, model: Any, comparison: dict | None) -> list[tuple[str, str]]:

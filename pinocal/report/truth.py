@@ -66,17 +66,26 @@ def truth_comparison(
     standard_errors: dict[str, float],
     n: int = N_REFERENCE,
     seed: int = REFERENCE_SEED,
+    observation: str = "target-in-camera",
+    points: np.ndarray | None = None,
+    level: tuple[ErrorModel, list[str]] | None = None,
 ) -> dict:
     """The estimate against the equivalent truth, and errors at random reference configurations.
 
     Args:
-        model: The error model of the calibration.
+        model: The error model of the comparison (the truth's: :func:`truth_model`).
         true_parameters: The injected errors {name: value} [m or rad] (missing names are zero).
         parameters: The estimated errors {name: value} [m or rad].
         identified: Names of the identified parameters.
         standard_errors: {name: standard error} [m or rad] of the estimated parameters.
         n: Number of reference configurations.
         seed: Seed of the reference configurations.
+        observation: The calibration's kind: the equivalent truth reproduces what it measures
+            (:func:`pinocal.report.validation.equivalent_truth`).
+        points: The estimated marker positions in the measured frame (K, 3) [m] (point kind).
+        level: (the level that was fitted, its identified names) when ``model`` is the level's
+            generic model: the equivalent truth is then the truth expressed in the level's
+            identified parameters, the span (and the gauge) the estimate is in.
 
     Returns:
         The ``truth_comparison`` record: ``reference`` (n, seed, configurations), ``parameters``
@@ -92,9 +101,15 @@ def truth_comparison(
     p = model.vector(parameters)
     free = tuple(model.names.index(name) for name in identified)
     qs = sample_reference_configurations(model.robot, n, np.random.default_rng(seed))
-    equivalent = equivalent_truth(model, p_true, free, qs)
+    if level is None:
+        equivalent = equivalent_truth(model, p_true, free, qs, observation, points)
+    else:
+        reduced, names = level
+        level_free = tuple(reduced.names.index(name) for name in names)
+        fitted = equivalent_truth(reduced, p_true, level_free, qs, observation, points, model)
+        equivalent = reduced.to_generic(fitted)  # type: ignore[attr-defined]  # a level
     errors = models_view_errors(
-        model, p_true, {"nominal": model.zeros(), "identified": p}, qs, free
+        model, p_true, {"nominal": model.zeros(), "identified": p}, qs, free, equivalent
     )
     return {
         "reference": {"n_configurations": n, "seed": seed, "qs": np.asarray(qs).tolist()},
@@ -113,6 +128,25 @@ def truth_comparison(
             for label, by_view in errors.items()
         },
     }
+
+
+def record_truth_comparison(model: ErrorModel, record: dict, truth: dict[str, float]) -> dict:
+    """The ``truth_comparison`` of a calibration.json record fitted with ``model`` (a level or
+    not), in the record's observation kind (:func:`truth_comparison`)."""
+    compared, estimate, identified = in_truth_model(
+        model, record["parameters"], record["identified"]
+    )
+    points = record.get("points")
+    return truth_comparison(
+        compared,
+        truth,
+        estimate,
+        identified,
+        record.get("standard_errors") or {},
+        observation=record.get("observation", "target-in-camera"),
+        points=None if not points else np.array(list(points.values()), dtype=float),
+        level=None if compared is model else (model, list(record["identified"])),
+    )
 
 
 def parameter_rows(

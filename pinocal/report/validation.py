@@ -58,9 +58,7 @@ def _rms(values: np.ndarray) -> float:
     return float(np.sqrt(np.mean(values**2)))
 
 
-def pose_errors(
-    true: Sequence[pin.SE3], model: Sequence[pin.SE3]
-) -> tuple[np.ndarray, np.ndarray]:
+def pose_errors(true: Sequence[pin.SE3], model: Sequence[pin.SE3]) -> tuple[np.ndarray, np.ndarray]:
     """Per-pose position [m] and orientation [rad] errors, shapes (N,), (N,)."""
     position = np.array(
         [np.linalg.norm(a.translation - b.translation) for a, b in zip(true, model, strict=True)]
@@ -96,12 +94,17 @@ def models_view_errors(
     models: Mapping[str, npt.ArrayLike],
     qs: npt.ArrayLike,
     free: tuple[int, ...],
+    equivalent: npt.ArrayLike | None = None,
 ) -> dict[str, dict[str, tuple[np.ndarray, np.ndarray]]]:
-    """:func:`view_errors` of several parameter vectors {label: p}, the truth computed once."""
+    """:func:`view_errors` of several parameter vectors {label: p}, the truth computed once
+    (``equivalent``: the aligned view's truth, if already known; else
+    :func:`equivalent_truth` of the pose kinds)."""
     kin = Kinematics(error_model)
     true = kin.poses(p_true, qs)
     true_relative = relative_poses(true)
-    equivalent = kin.poses(equivalent_truth(error_model, p_true, free, qs), qs)
+    if equivalent is None:
+        equivalent = equivalent_truth(error_model, p_true, free, qs)
+    equivalent = kin.poses(np.asarray(equivalent, dtype=float), qs)
     out = {}
     for label, p_model in models.items():
         model = kin.poses(p_model, qs)
@@ -126,21 +129,51 @@ def view_stats(
 
 
 def equivalent_truth(
-    error_model: ErrorModel, p_true: npt.ArrayLike, free: tuple[int, ...], qs: npt.ArrayLike
+    error_model: ErrorModel,
+    p_true: npt.ArrayLike,
+    free: tuple[int, ...],
+    qs: npt.ArrayLike,
+    observation: str = "target-in-camera",
+    points: npt.ArrayLike | None = None,
+    true_model: ErrorModel | None = None,
 ) -> np.ndarray:
     """The truth expressed with only the ``free`` parameters (the others at zero).
 
     With a generic error model the dropped parameters are not only gauge but also redundant with
-    kept ones; this fits the kept ones to the true camera poses at ``qs`` (noise-free, base gauge
-    estimated), which reproduces the truth exactly when the dropped set is structurally redundant.
-    For the D-H model (dropped theta1, d1: pure gauge) it returns the true free values.
+    kept ones; this fits the kept ones to noise-free measurements of the truth at ``qs`` (fixed
+    frame estimated), which reproduces the truth exactly when the dropped set is structurally
+    redundant. For the D-H model (dropped theta1, d1: pure gauge) it returns the true free values.
+
+    Args:
+        error_model: The model to express the truth in (a level, for a level's calibration).
+        p_true: The true parameters, in ``true_model`` [m, rad].
+        free: Indices of the parameters of ``error_model`` to fit.
+        qs: Configurations, shape (N, nq).
+        observation: What "the same" means: the measured-frame poses (pose kinds and pixels),
+            or the marker positions (``point-in-tracker``: its mount is not seen, the marker
+            positions absorb it as in the calibration).
+        points: Marker positions in the measured frame, (K, 3) [m] (point kind; default a
+            0.1 m triangle).
+        true_model: The model of ``p_true`` (default ``error_model``).
     """
     from pinocal.fit.problem import Problem
     from pinocal.fit.solvers import calibrate
-    from pinocal.observations.measurements import Measurements
 
     qs = np.asarray(qs, dtype=float)
-    true = Kinematics(error_model).poses(p_true, qs)
+    true_model = error_model if true_model is None else true_model
+    if observation == "point-in-tracker":
+        from pinocal.observations import Nuisance
+        from pinocal.plan.information import exact_measurements
+
+        markers = np.eye(3) * 0.1 if points is None else np.asarray(points, dtype=float)
+        nuisance = Nuisance(pin.SE3.Identity(), markers.reshape(-1, 3))
+        data = exact_measurements(true_model, observation, qs, nuisance, np.asarray(p_true))
+        return calibrate(
+            Problem(error_model, data, "plate", free, 1.0, None, observation)
+        ).parameters
+    from pinocal.observations.measurements import Measurements
+
+    true = Kinematics(true_model).poses(p_true, qs)
     tMc = np.array([T.inverse().homogeneous for T in true])  # plate at the base origin
     data = Measurements(qs, tMc, np.ones(len(qs), dtype=int), error_model.robot.joint_names)
     problem = Problem(error_model, data, "plate", free, 1.0)

@@ -53,7 +53,6 @@ from pinocal.exceptions import InvalidInput, InvalidName
 from pinocal.io import pose_from_record, write_text_atomic
 from pinocal.model.robot import Robot, camera_pose, load_robot
 from pinocal.observations.words import words
-from pinocal.report.truth import moved_parameters
 from pinocal.report.truth import truth_model as generic_of
 from pinocal.simulation.camera import Plate
 
@@ -236,20 +235,30 @@ def check_view(view: str) -> str:
 
 
 def truth_in_view(
-    model: Any, p_true: np.ndarray, free: list[str], qs: np.ndarray, view: str
+    model: Any,
+    p_true: np.ndarray,
+    free: list[str],
+    qs: np.ndarray,
+    view: str,
+    observation: str = "target-in-camera",
+    points: np.ndarray | None = None,
+    true_model: Any = None,
 ) -> np.ndarray:
-    """The true parameter vector the arrows start from in ``view``.
+    """The true parameter vector (of ``model``) the arrows start from in ``view``.
 
-    Aligned: the truth expressed in the ``free`` (identified) parameters, fitted to the true
-    measured-frame poses at ``qs`` (:func:`pinocal.report.validation.equivalent_truth`); the
+    Aligned: the truth expressed in the ``free`` (identified) parameters, fitted to what the
+    kind ``observation`` measures of the truth at ``qs`` (measured-frame poses, or marker
+    positions ``points``; :func:`pinocal.report.validation.equivalent_truth`); the
     unidentifiable combinations (base offset, ...) that no calibration can see are left out.
+    ``true_model``: the model of ``p_true`` when it is not ``model`` (a level's generic model;
+    only the aligned view converts it).
     """
     if check_view(view) == "absolute":
         return p_true
     from pinocal.report.validation import equivalent_truth
 
     index = tuple(model.names.index(name) for name in free if name in model.names)
-    return equivalent_truth(model, p_true, index, qs)
+    return equivalent_truth(model, p_true, index, qs, observation, points, true_model)
 
 
 def scene_from_demo(
@@ -340,24 +349,29 @@ def scene_from_calibration(calibration: dict, view: str = "aligned") -> Calibrat
 def true_robot(model: Any, calibration: dict, qs: np.ndarray, view: str) -> Robot:
     """The true robot of a calibration.json in ``view`` (see :func:`truth_in_view`).
 
-    ``pinocal simulate`` injects generic errors, so with a reduced level (frames, offsets, dh)
-    the truth is in the level's generic model; the aligned truth is then fitted to the generic
-    parameters that the level's identified directions move (``delta = T p``).
+    ``pinocal simulate`` writes the truth in the generic model, so with a reduced level
+    (frames, offsets, dh) the truth is in the level's generic model; the aligned truth is then
+    fitted in the level's own identified parameters (the span and gauge of its estimate).
 
     Raises:
         InvalidInput: The truth's parameters are neither the model's nor its generic model's.
     """
     truth = calibration["true_parameters"]
     free = calibration.get("estimated") or calibration.get("identified") or list(model.names)
-    truth_model = model
-    if not set(truth) <= set(model.names):
-        truth_model = generic_of(model)
-        if truth_model is model or not set(truth) <= set(truth_model.names):
-            unknown = sorted(set(truth) - set(model.names))
-            raise InvalidInput(f"true_parameters {', '.join(unknown[:5])} are not in this model")
-        free = moved_parameters(model, free)
-    p_true = truth_model.vector(truth)
-    return truth_model.apply(truth_in_view(truth_model, p_true, free, qs, view))
+    observation = calibration.get("observation", "target-in-camera")
+    markers = markers_from_record(calibration.get("points"))
+    points = markers if len(markers) else None
+    if set(truth) <= set(model.names):
+        p_true = model.vector(truth)
+        return model.apply(truth_in_view(model, p_true, free, qs, view, observation, points))
+    generic = generic_of(model)
+    if generic is model or not set(truth) <= set(generic.names):
+        unknown = sorted(set(truth) - set(model.names))
+        raise InvalidInput(f"true_parameters {', '.join(unknown[:5])} are not in this model")
+    p_true = generic.vector(truth)
+    if check_view(view) == "absolute":
+        return generic.apply(p_true)
+    return model.apply(truth_in_view(model, p_true, free, qs, view, observation, points, generic))
 
 
 def markers_from_record(points: dict | None) -> np.ndarray:
