@@ -38,7 +38,7 @@ def test_redirected_stderr_of_calibrate_has_no_progress_lines(tmp_path):
     assert main([*simulate, "--out", str(data)]) == 0
     log = tmp_path / "stderr.log"
     pinocal = Path(sys.executable).parent / "pinocal"  # the installed command
-    for method in ("lm", "pso"):
+    for method in ("lm", "pso+lm"):  # pso+lm: PSO's bar, then LM's (pso alone: --robust off)
         calibrate = ["calibrate", "--robot", "ur5", "--data", str(data), "--method", method]
         calibrate += ["--max-iterations", "5", "--no-report", "--out", str(tmp_path / method)]
         command = [str(pinocal), *calibrate]
