@@ -48,9 +48,10 @@ def _add_robot_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def _add_noise_arguments(parser: argparse.ArgumentParser, what: str, estimated: bool) -> None:
-    """``--noise-mm`` and ``--noise-deg``; ``estimated``: without them, calibrate estimates the
-    noise (data without repetitions) or assumes the default (data with repetitions)."""
+def _add_noise_arguments(parser: argparse.ArgumentParser, estimated: bool) -> None:
+    """``--noise-mm`` and ``--noise-deg`` of the sensor, whatever its kind; ``estimated``: without
+    them, calibrate estimates the noise (data without repetitions) or assumes the default (data
+    with repetitions)."""
     how = (
         "default: estimated from the fit's residual if no configuration is measured twice, "
         "else {} assumed and tested"
@@ -62,14 +63,17 @@ def _add_noise_arguments(parser: argparse.ArgumentParser, what: str, estimated: 
         type=float,
         default=None if estimated else DEFAULT_NOISE_MM,
         metavar="MM",
-        help=f"{what} position noise sigma per axis [mm] ({how.format(DEFAULT_NOISE_MM)})",
+        help="sensor position noise sigma per axis [mm]: of the measured pose (camera or tracker) "
+        f"or of each marker position; pixels: --sigma-px ({how.format(DEFAULT_NOISE_MM)})",
     )
     parser.add_argument(
         "--noise-deg",
         type=float,
         default=None if estimated else DEFAULT_NOISE_DEG,
         metavar="DEG",
-        help=f"{what} angle noise sigma per rpy angle [deg] ({how.format(DEFAULT_NOISE_DEG)})",
+        help="sensor angle noise sigma per rpy angle [deg] of a measured pose (target-in-camera, "
+        f"tool-in-tracker; the point and pixel kinds measure no angle) "
+        f"({how.format(DEFAULT_NOISE_DEG)})",
     )
 
 
@@ -121,7 +125,7 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     sim.add_argument(
         "--repetitions", type=int, default=10, help="measurements per configuration (default 10)"
     )
-    _add_noise_arguments(sim, "camera", estimated=False)
+    _add_noise_arguments(sim, estimated=False)
     _pixels().add_arguments(sim, simulate=True)
     sim.add_argument(
         "--error-mm",
@@ -218,14 +222,19 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
         "nominal one",
     )
     cal.add_argument(
-        "--method", default="lm", choices=("lm", "pso", "pso+lm"), help="solver (default lm)"
+        "--method",
+        default="lm",
+        choices=("lm", "pso", "pso+lm"),
+        help="solver: lm (Levenberg-Marquardt, default), pso (the paper's particle swarm; needs "
+        "--robust off), pso+lm (PSO, then LM from its best particle)",
     )
     cal.add_argument(
         "--formulation",
         default="plate",
         choices=("adjacent", "all-pairs", "plate"),
-        help="residuals: the paper's adjacent relative poses, all pairs, or absolute with "
-        "the plate pose estimated (default plate)",
+        help="residuals: absolute, with the fixed frame's pose estimated (the target's, or the "
+        "tracker's; default plate), or relative poses of adjacent configurations (the paper's) "
+        "or of all pairs (target-in-camera only)",
     )
     cal.add_argument(
         "--validate",
@@ -264,7 +273,7 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     cal.add_argument(
         "--truth", type=Path, help="truth file written by 'pinocal simulate' (for reports)"
     )
-    _add_noise_arguments(cal, "sensor", estimated=True)
+    _add_noise_arguments(cal, estimated=True)
     _add_tolerance_arguments(cal)
     cal.add_argument(
         "--repair-flips",
@@ -280,7 +289,8 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
         choices=("off", "huber", "cauchy"),
         help="robust loss against gross errors (flipped target poses, joints logged while "
         "moving): huber (default: no change on clean data), cauchy (rejects them outright), or "
-        "off (plain least squares); down-weighted measurements are listed in calibration.json",
+        "off (plain least squares; the only choice with --method pso, which minimises the plain "
+        "cost); down-weighted measurements are listed in calibration.json",
     )
     cal.add_argument(
         "--robust-threshold",
@@ -443,7 +453,7 @@ def run_simulate(args: argparse.Namespace) -> int:
         truth,
         {
             "robot": _robot_info(args, robot, truth.parent),
-            "true_parameters": model.as_dict(p_true),
+            **_truth_parameters(model, p_true, args.error_model),
             "observation": kind,
             "plate_pose": [float(v) for v in pin.SE3ToXYZQUAT(fixed)],
             "fixed_frame_pose": labelled_pose(fixed),
@@ -534,12 +544,30 @@ def _with_mount_error(model, p_true: np.ndarray, degrees: float | None) -> np.nd
     return p
 
 
+def _truth_parameters(model, p_true: np.ndarray, level: str) -> dict:  # noqa: ANN001
+    """The truth file's parameters: ``true_parameters`` in the model every calibration compares
+    in (a level's generic placement errors, exactly; :func:`pinocal.report.truth.truth_model`),
+    so that ``calibrate --truth`` works with every ``--error-model``; a level's own parameters
+    also, under ``true_level_parameters``."""
+    from pinocal.report.truth import truth_model
+
+    generic = truth_model(model)
+    if generic is model:
+        return {"true_parameters": model.as_dict(p_true)}
+    return {
+        "true_parameters": generic.as_dict(model.to_generic(p_true)),
+        "true_level_parameters": {"error_model": level, "parameters": model.as_dict(p_true)},
+    }
+
+
 def run_calibrate(args: argparse.Namespace) -> int:
     """``pinocal calibrate``: identify, write calibration.json and the corrected URDF
     (the job is :func:`pinocal.workflows.files.calibrate_args`; this prints and exits)."""
+    from pinocal.fit.solvers import check_method
     from pinocal.io import check_output_dir
     from pinocal.workflows.files import calibrate_args
 
+    check_method(args.method, args.robust)  # a combination that needs no data fails at once
     check_output_dir(args.out, args.force)  # fail before the work, not after
     result = calibrate_args(args)
     result.write(args.out, args.force, report=not args.no_report)
@@ -565,8 +593,12 @@ def run_calibrate(args: argparse.Namespace) -> int:
     return result.exit_code
 
 
-def _selection_lines(selection: dict | None) -> list[str]:
-    """The ladder table of held-out errors, one line per candidate, and the pick."""
+def _selection_lines(selection: dict | None, fitted: str) -> list[str]:
+    """The ladder table of held-out errors, one line per candidate, and the pick.
+
+    ``fitted`` is the label of the model the fit used: when it is not the table's pick (the user
+    named ``--error-model``), the table is informational and the fitted row is the marked one.
+    """
     if not selection:
         return []
     how = {
@@ -575,16 +607,25 @@ def _selection_lines(selection: dict | None) -> list[str]:
         "loo": "leave-one-configuration-out, PRESS",
     }[selection["protocol"]]
     unit = selection.get("unit", "mm")
+    picked = selection["chosen"] == fitted
     lines = [f"held-out errors per error model ({how}, score [{unit}]: {selection['score']}):"]
     for row in selection["rows"]:
         ori = row["orientation_rms_mrad"]
+        mark = ("chosen" if picked else "fitted") if row["label"] == fitted else ""
         lines.append(
-            f"  {row['label']:<28} {row['n_estimated']:>3} parameters  score {row['score_mm']:.4f}"
+            f"  {row['label']:<34} {row['n_estimated']:>3} parameters  score {row['score_mm']:.4f}"
             f" {unit}  {'reprojection' if unit == 'px' else 'position'}"  # px: image points
             f" {row['position_rms_mm']:.4f} {unit}"
             + (f"  orientation {ori:.4f} mrad" if ori is not None else "")
+            + (f"  ({mark})" if mark else "")
         )
-    lines.append(f"best by held-out error: {selection['reason']}")
+    if picked:
+        lines.append(f"best by held-out error: {selection['reason']}")
+    else:
+        lines.append(
+            f"fitted: {fitted}, as --error-model asked (the table is for information; the "
+            f"pick by held-out error would be {selection['reason']})"
+        )
     return lines
 
 
@@ -606,11 +647,13 @@ def _errors_text(nominal: dict, calibrated: dict) -> str:
     return text
 
 
-def _noise_words(noise: dict, spec: str) -> str:
-    """A goodness-of-fit noise record in words: ``0.5 px`` or ``0.8 mm, 0.1 deg``."""
+def _noise_words(noise: dict, spec: str, observation: str) -> str:
+    """A noise record in the kind's units: ``0.5 px``, ``0.8 mm`` or ``0.8 mm, 0.1 deg``."""
+    from pinocal.observations.words import noise_words
+
     if "sigma_px" in noise:
         return f"{noise['sigma_px']:{spec}} px"
-    return f"{noise['sigma_position_mm']:{spec}} mm, {noise['sigma_angle_deg']:{spec}} deg"
+    return noise_words(noise["sigma_position_mm"], noise.get("sigma_angle_deg"), observation, spec)
 
 
 def _goodness_lines(record: dict) -> list[str]:
@@ -618,15 +661,16 @@ def _goodness_lines(record: dict) -> list[str]:
     lines = []
     g = record.get("goodness_of_fit")
     noise = record.get("noise") or {}
+    kind = record["observation"]
     if g and noise.get("source") == "estimated":
         lines.append(
-            f"noise: {_noise_words(noise, '.3g')}, estimated from the fit's residual "
+            f"noise: {_noise_words(noise, '.3g', kind)}, estimated from the fit's residual "
             f"({noise.get('n_rows')} rows; no --noise-* given and no repeated measurements): "
             "the standard errors use it"
         )
         g = None  # the chi-square test of a noise the residual gave says nothing
     if g and g["dof"] > 0 and g["residual_scale"] == g["residual_scale"]:  # not NaN
-        noise = _noise_words(g["assumed_noise"], "g")
+        noise = _noise_words(g["assumed_noise"], "g", kind)
         text = (
             f"goodness of fit: residual {g['residual_scale']:.3g} x the assumed noise "
             f"({noise}; "
@@ -634,7 +678,7 @@ def _goodness_lines(record: dict) -> list[str]:
         )
         if g["estimated_noise"]:
             text += (
-                f"; from the repetitions: noise {_noise_words(g['estimated_noise'], '.3g')}, "
+                f"; from the repetitions: noise {_noise_words(g['estimated_noise'], '.3g', kind)}, "
                 f"residual {g['estimated_residual_scale']:.3g} x"
             )
         lines.append(text)
@@ -647,7 +691,13 @@ def _goodness_lines(record: dict) -> list[str]:
         down = robust["downweighted"]
         lines.append(
             f"robust {robust['loss']} loss (threshold {robust['threshold_noise_units']:g} noise "
-            f"units): {len(down)} measurement(s) down-weighted" + (":" if down else "")
+            f"units): {len(down)} measurement(s) down-weighted"
+            + (
+                f" by {robust['iterations']} reweighted LM fit(s)"
+                if robust.get("iterations")
+                else ""
+            )
+            + (":" if down else "")
         )
         lines += [f"  {_downweighted_line(d)}" for d in down[:20]]
         if len(down) > 20:
@@ -662,13 +712,30 @@ def _downweighted_line(d: dict) -> str:
     )
 
 
+def _header(record: dict) -> str:
+    """The summary's first line: robot, what was measured, how it was fitted, by which solver."""
+    from pinocal.observations.words import formulation_words, solver_words, words
+    from pinocal.report.labels import fitted_label
+
+    kind = record["observation"]
+    return (
+        f"{record['robot']['name']}, {words(kind).measured} ({kind}): "
+        f"{record['n_configurations']} configurations ({record['n_measurements']} measurements); "
+        f"{fitted_label(record)} error model, {formulation_words(record['formulation'], kind)}; "
+        f"solver {solver_words(record['method'])}: "
+        f"{'converged' if record['success'] else 'NOT converged'} ({record['message']})"
+    )
+
+
 def summary(record: dict) -> str:
     """A short human-readable account of a calibration.json record."""
+    from pinocal.observations.words import words
+    from pinocal.report.labels import fitted_label
+
     fit = record["fit"]["residuals"]
+    w = words(record["observation"])
     lines = [
-        f"{record['robot']['name']}: {record['n_configurations']} configurations "
-        f"({record['n_measurements']} measurements), {record['formulation']} / {record['method']}: "
-        f"{'converged' if record['success'] else 'NOT converged'} ({record['message']})",
+        _header(record),
         f"identified {len(record['identified'])} parameters; dropped {len(record['dropped'])}: "
         + ", ".join(record["dropped"]),
         f"fit residual RMS: {_errors_text(fit['nominal'], fit['calibrated'])}",
@@ -677,14 +744,14 @@ def summary(record: dict) -> str:
     predicted = record.get("predicted_error", {}).get("workspace")
     if predicted:
         lines.append(
-            f"predicted RMS camera-pose error from the parameter covariance (workspace): "
-            f"{predicted['position_rms_mm']:.3f} mm, {predicted['orientation_rms_mrad']:.3f} mrad"
+            f"predicted RMS pose error of the {w.measured_frame} from the parameter covariance "
+            f"(workspace): {predicted['position_rms_mm']:.3f} mm, "
+            f"{predicted['orientation_rms_mrad']:.3f} mrad"
         )
     if record["validation"]:
         v = record["validation"]
         lines.append(
-            f"held-out RMS in the {record['observation']} sensor frame: "
-            + _errors_text(v["nominal"], v["calibrated"])
+            f"held-out RMS of {w.measured}: " + _errors_text(v["nominal"], v["calibrated"])
         )
         if "relative" in v:
             r = v["relative"]
@@ -696,16 +763,15 @@ def summary(record: dict) -> str:
         n, errors = comparison["reference"]["n_configurations"], comparison["errors"]
         for view in ("absolute", "aligned", "relative"):
             lines.append(
-                f"against the truth, {n} reference configurations ({view}): "
+                f"against the truth, pose of the {w.measured_frame} at {n} reference "
+                f"configurations ({view}): "
                 + _errors_text(errors["nominal"][view], errors["identified"][view])
             )
-    lines += _selection_lines(record.get("model_selection"))
+    lines += _selection_lines(record.get("model_selection"), fitted_label(record))
     lines += [
         f"warning: {row['warning']}" for row in record.get("parameter_table", []) if row["warning"]
     ]
     if "corrected_urdf" in record:
-        lines.append(
-            f"corrected URDF: {record['corrected_urdf']} (camera frame "
-            f"{record['corrected_camera_frame']})"
-        )
+        frame = record.get("corrected_frame", record.get("corrected_camera_frame"))
+        lines.append(f"corrected URDF: {record['corrected_urdf']} ({w.measured_frame} {frame})")
     return "\n".join(lines)

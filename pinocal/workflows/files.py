@@ -297,10 +297,12 @@ def calibrate_args(args: argparse.Namespace) -> FileCalibration:
     """Identify, fit and validate as ``pinocal calibrate`` does with its parsed ``args``;
     the result holds everything to write (:meth:`FileCalibration.write`), nothing is written."""
     from pinocal.fit.robust import RobustOptions
-    from pinocal.report.truth import in_truth_model, truth_comparison, truth_model
+    from pinocal.fit.solvers import check_method
+    from pinocal.report.truth import record_truth_comparison, truth_model
     from pinocal.workflows.crossval import choose, concatenate
     from pinocal.workflows.pipeline import calibration_record, make_error_model, run_calibration
 
+    check_method(args.method, args.robust)  # a combination that needs no data fails at once
     stages, clock = {}, time.perf_counter()  # wall time of each stage [s], in timing.json
 
     def lap(stage: str) -> None:
@@ -385,13 +387,8 @@ def calibrate_args(args: argparse.Namespace) -> FileCalibration:
     if candidate.directions is not None:
         info["directions"] = candidate.directions
     record = calibration_record(cal, info, extra)
-    if truth is not None:  # the errors against the truth, in calibration.json
-        compared, estimate, identified = in_truth_model(
-            model, record["parameters"], record["identified"]
-        )
-        record["truth_comparison"] = truth_comparison(
-            compared, truth, estimate, identified, record["standard_errors"]
-        )
+    if truth is not None:  # the errors against the truth, in the kind's and the level's terms
+        record["truth_comparison"] = record_truth_comparison(model, record, truth)
     record["frame_clusters"] = {
         "repaired": cal.repaired,
         "clusters": [c.as_dict() for c in cal.clusters],

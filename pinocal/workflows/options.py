@@ -116,7 +116,9 @@ def read_truth(path: Path | None, names: tuple[str, ...]) -> dict | None:
     unknown = sorted(set(truth) - set(names))
     if unknown:
         raise InvalidInput(
-            f"{path}: parameters {', '.join(unknown[:5])} are not in this error model"
+            f"{path}: parameters {', '.join(unknown[:5])} are not in this error model (a truth "
+            "file of another robot, or of a 'pinocal simulate --error-model' older than the "
+            "generic true_parameters: simulate it again)"
         )
     return {k: float(v) for k, v in truth.items()}
 
