@@ -443,7 +443,15 @@ def verdict(cal: Calibration) -> tuple[str, str]:
             "calibration. No corrected URDF written."
         )
     if cal.goodness is not None and not cal.goodness.passed:
-        return "inconsistent", f"{cal.goodness.message()}\nNo corrected URDF written."
+        first = ""
+        if cal.clusters and not cal.repaired:  # the likeliest cause, found by name
+            n = sum(len(c.rows) for c in cal.clusters)
+            first = (
+                f"{n} rows were measured in other frames (the clusters above), the likeliest "
+                "cause of the misfit: --repair-flips gives each cluster its own measured-frame "
+                "transform.\n"
+            )
+        return "inconsistent", f"{first}{cal.goodness.message()}\nNo corrected URDF written."
     if not cal.result.success:
         return "not converged", (
             f"the fit did not converge ({cal.result.message}); no corrected URDF written"
