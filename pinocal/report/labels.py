@@ -20,10 +20,11 @@ def record_words(record: dict) -> Words:
 
 def fitted_label(record: dict) -> str:
     """The label of the model that was fitted, as the model-selection rows name it
-    (``dh``, ``generic (D-H directions)``, ``generic + prior 1.5 mm, 0.15 deg``)."""
+    (``dh``, ``generic (D-H directions) + compliance``, ``generic + prior 1.5 mm, 0.15 deg``)."""
     level = record.get("error_model", "generic")
     directions = record.get("robot", {}).get("directions")
     label = level if directions is None else f"{level} ({directions})"
+    label += " + compliance" if record.get("compliance") else ""
     prior = record.get("prior")
     return label if not prior else f"{label} + prior {prior['label']}"
 

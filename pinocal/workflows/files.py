@@ -12,7 +12,7 @@ import argparse
 import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -20,6 +20,11 @@ from pinocal.exceptions import InvalidInput
 from pinocal.workflows import options
 from pinocal.workflows.options import portable_path
 from pinocal.workflows.pipeline import Calibration
+
+if TYPE_CHECKING:
+    from pinocal.fit.prior import Prior
+    from pinocal.model.error_models import ErrorModel
+    from pinocal.workflows.crossval import Candidate, Selection
 
 # what a calibration can end as, and the exit code of ``pinocal calibrate`` for each
 STATUSES = {
@@ -29,6 +34,18 @@ STATUSES = {
     "frame changed": 1,
     "inconsistent": 1,
 }
+
+
+@dataclass(frozen=True)
+class Fitted:
+    """The model selection's pick and its fit (:func:`calibrate_args`)."""
+
+    candidate: Candidate
+    selection: Selection | None
+    model: ErrorModel
+    prior: Prior | None
+    truth: dict | None
+    cal: Calibration
 
 
 @dataclass(frozen=True)
@@ -319,58 +336,78 @@ def calibrate_args(args: argparse.Namespace) -> FileCalibration:
     validation = concatenate([data for _, data in sessions]) if sessions else None
     robust = RobustOptions(args.robust, args.robust_threshold)
     lap("read")
-    if args.error_model == "auto":  # the data must identify what the arm allows, first
-        from pinocal.workflows.pipeline import check_configurations
 
-        check_configurations(
-            robot, measurements, kind, args.formulation, np.random.default_rng(args.seed)
+    def select_and_fit(measurements, repair: bool) -> Fitted:  # noqa: ANN001
+        """The model selection, then the fit of its pick (with ``--repair-flips``, ``repair``)."""
+        if args.error_model == "auto":  # the data must identify what the arm allows, first
+            from pinocal.workflows.pipeline import check_configurations
+
+            check_configurations(
+                robot, measurements, kind, args.formulation, np.random.default_rng(args.seed)
+            )
+        source, noise = options.noise_source(args, measurements), options.noise_of(args)
+        if source == "estimated":  # once, for the model selection too (the fit refines it)
+            from pinocal.workflows.pipeline import estimate_noise
+
+            noise = estimate_noise(robot, measurements, kind, args.formulation, robust, noise).noise
+        tolerance = options.tolerance_of(args)
+        spec = options.prior_spec(args, noise.sigma_position)
+        candidate, selection = choose(
+            robot,
+            measurements,
+            kind,
+            noise,
+            args.error_model,
+            spec,
+            args.cv,
+            np.random.default_rng(args.seed),
+            sessions,
+            args.formulation,
+            args.seed,
+            tolerance,
+            robust,
+            options.compliance_options(args),
         )
-    source, noise = options.noise_source(args, measurements), options.noise_of(args)
-    if source == "estimated":  # once, for the model selection too (the fit refines it)
-        from pinocal.workflows.pipeline import estimate_noise
+        level, spec = candidate.level, candidate.prior
+        model = make_error_model(robot, level, candidate.compliance, options.payload_of(args))
+        prior = None if spec is None else spec.build(model, measurements.repetitions)
+        truth = options.read_truth(args.truth, truth_model(model).names)
+        cal = run_calibration(
+            model,
+            measurements,
+            args.formulation,
+            args.method,
+            noise,
+            np.random.default_rng(args.seed),
+            validation,
+            not args.quiet,
+            args.max_iterations,
+            kind,
+            args.start,
+            prior,
+            robust,
+            args.scale_errors,
+            source,
+            tolerance,
+            candidate.directions,
+            repair,
+        )
+        return Fitted(candidate, selection, model, prior, truth, cal)
 
-        noise = estimate_noise(robot, measurements, kind, args.formulation, robust, noise).noise
-    tolerance = options.tolerance_of(args)
-    spec = options.prior_spec(args, noise.sigma_position)
-    candidate, selection = choose(
-        robot,
-        measurements,
-        kind,
-        noise,
-        args.error_model,
-        spec,
-        args.cv,
-        np.random.default_rng(args.seed),
-        sessions,
-        args.formulation,
-        args.seed,
-        tolerance,
-        robust,
-        options.compliance_options(args),
-    )
-    level, spec = candidate.level, candidate.prior
-    model = make_error_model(robot, level, candidate.compliance, options.payload_of(args))
-    prior = None if spec is None else spec.build(model, measurements.repetitions)
-    truth = options.read_truth(args.truth, truth_model(model).names)
-    cal = run_calibration(
-        model,
-        measurements,
-        args.formulation,
-        args.method,
-        noise,
-        np.random.default_rng(args.seed),
-        validation,
-        not args.quiet,
-        args.max_iterations,
-        kind,
-        args.start,
-        prior,
-        robust,
-        args.scale_errors,
-        source,
-        tolerance,
-        candidate.directions,
-        args.repair_flips,
+    fitted = select_and_fit(measurements, args.repair_flips)
+    if fitted.cal.repaired and args.error_model == "auto":  # choose again on the data fitted
+        from pinocal.fit.relabelling import repaired
+
+        clusters = fitted.cal.clusters
+        fitted = select_and_fit(repaired(measurements, clusters), False)
+        fitted = replace(fitted, cal=replace(fitted.cal, clusters=clusters, repaired=True))
+    candidate, selection, model, prior, truth, cal = (
+        fitted.candidate,
+        fitted.selection,
+        fitted.model,
+        fitted.prior,
+        fitted.truth,
+        fitted.cal,
     )
     extra = {
         "data": str(Path(args.data).resolve()),
@@ -383,7 +420,7 @@ def calibrate_args(args: argparse.Namespace) -> FileCalibration:
         "seed": args.seed,
         "true_parameters": truth,
     }
-    info = {**options.robot_record(args, robot, folder), "error_model": level}
+    info = {**options.robot_record(args, robot, folder), "error_model": candidate.level}
     if candidate.directions is not None:
         info["directions"] = candidate.directions
     record = calibration_record(cal, info, extra)
