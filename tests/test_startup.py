@@ -100,4 +100,4 @@ def test_calibrate_no_report_writes_no_report(tmp_path):
     assert {"calibration.json", "timing.json", "ur5_calibrated.urdf"} <= names
     assert "report.html" not in names and not any(name.endswith(".png") for name in names)
     stages = json.loads((out / "timing.json").read_text())["stages_s"]
-    assert set(stages) == {"robot", "read", "fit", "urdf"}
+    assert set(stages) == {"robot", "read", "fit", "urdf", "write"}
