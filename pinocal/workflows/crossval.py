@@ -508,9 +508,13 @@ def concatenate(sessions: Sequence[Data]) -> Data:
 
 def loo_row(candidate: Candidate, problem: Problem, x: np.ndarray) -> Row | None:
     """A candidate's held-out errors by leave-one-configuration-out (:mod:`pinocal.fit.loo`),
-    its outlier configurations (robust weight below KEEP) left out; None if none predicts."""
+    its outlier configurations (robust weight below KEEP) left out, unless they are most of them
+    (then the model, not a few gross errors, is what fails, and every configuration counts);
+    None if none predicts."""
     e = loo_errors(problem, x)
     kept = configuration_weights(problem) >= KEEP
+    if np.sum(kept) < 0.5 * kept.size:  # a loss rejects a minority, not the data
+        kept[:] = True
     e = e[kept[problem.kind.row_configurations()]]
     e = e[np.all(np.isfinite(e), axis=1)]
     if not len(e):
