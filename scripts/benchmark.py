@@ -53,11 +53,12 @@ import numpy as np
 import pinocchio as pin
 from scipy.optimize import least_squares
 
+from pinocal.fit.batch_cost import BatchCost
 from pinocal.fit.identifiability import analyse
 from pinocal.fit.problem import Problem, default_kw
 from pinocal.fit.solvers import PSOOptions, calibrate
 from pinocal.fit.solvers.pso import unit_scale
-from pinocal.model.batch import BatchCost, numba_kernels
+from pinocal.model.batch import numba_kernels
 from pinocal.model.error_models import GenericErrorModel
 from pinocal.model.kinematics import Kinematics
 from pinocal.model.robot import load_robot

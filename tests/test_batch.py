@@ -13,11 +13,11 @@ import pinocchio as pin
 import pytest
 
 from pinocal.exceptions import InvalidInput
+from pinocal.fit.batch_cost import BatchCost
 from pinocal.fit.identifiability import analyse
 from pinocal.fit.problem import Problem
 from pinocal.model import batch
 from pinocal.model.batch import (
-    BatchCost,
     Chain,
     camera_poses_batch,
     exp6,

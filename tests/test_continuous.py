@@ -11,9 +11,9 @@ import pinocchio as pin
 import pytest
 
 from pinocal.cli import main
+from pinocal.fit.batch_cost import BatchCost
 from pinocal.fit.problem import Problem
 from pinocal.model import batch
-from pinocal.model.batch import BatchCost
 from pinocal.model.error_models import GenericErrorModel
 from pinocal.model.robot import (
     angles_from_configuration,

@@ -21,8 +21,8 @@ import numpy.typing as npt
 import pinocchio as pin
 
 from pinocal.exceptions import InvalidInput, InvalidName
+from pinocal.fit.batch_cost import BatchCost
 from pinocal.fit.prior import Prior, prior_jacobian, prior_residuals
-from pinocal.model.batch import BatchCost
 from pinocal.model.error_models.base import ErrorModel
 from pinocal.model.kinematics import Kinematics
 from pinocal.observations import KINDS, Nuisance, ObservationKind
@@ -255,9 +255,8 @@ class Problem:
 
         Args:
             xs: Unknown vectors, one per row.
-            batched: Evaluate all rows at once in numpy (:class:`pinocal.model.batch.BatchCost`,
-            equal
-                to the reference to ~1e-13 relative); False calls :meth:`cost` row by row.
+            batched: Evaluate all rows at once (:class:`pinocal.fit.batch_cost.BatchCost`,
+                equal to the reference to ~1e-13 relative); False calls :meth:`cost` row by row.
         """
         unweighted = self.row_weights is None and self.prior is None
         serial = self.error_model.robot.target_frame is None  # the batch is of one chain

@@ -13,20 +13,19 @@ evaluated at the deflected configurations, with its compliance columns added.
 from __future__ import annotations
 
 from collections.abc import Callable, Iterator, Sequence
-from typing import TYPE_CHECKING, Any, overload
+from typing import Any, overload
 
 import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
 
 from pinocal.exceptions import InvalidInput
+from pinocal.model import batch
+from pinocal.model.batch import Chain, Motions, camera_poses_batch
 from pinocal.model.engine import check_engine, use_compiled
 from pinocal.model.error_models.base import ErrorModel
 from pinocal.model.error_models.compliance import CompliantErrorModel
 from pinocal.model.two_chains import relative_placements, relative_regressors
-
-if TYPE_CHECKING:
-    from pinocal.model.batch import Chain, Motions
 
 
 class Kinematics:
@@ -180,8 +179,6 @@ class Kinematics:
 
     def _batch_chain(self) -> tuple[Chain, Callable[[np.ndarray], Any]] | None:
         if self._chain is None:
-            from pinocal.model import batch  # here: batch imports the observation kinds
-
             try:
                 chain = batch.Chain.of(self.error_model.robot)
                 self._chain = (chain, batch.placements_function(self.error_model))
@@ -192,8 +189,6 @@ class Kinematics:
     def _batched_poses(
         self, found: tuple[Chain, Callable[[np.ndarray], Any]], p: np.ndarray, qs: np.ndarray
     ) -> np.ndarray:
-        from pinocal.model.batch import Motions, camera_poses_batch
-
         chain, placements = found
         if self._motions is None or not np.array_equal(self._motions[0], qs):
             self._motions = (qs.copy(), Motions.of(chain, qs))  # a fit asks for the same qs
@@ -225,7 +220,7 @@ class CompiledChain:
     """
 
     def __init__(self, kinematics: Kinematics, chain: Chain) -> None:
-        from pinocal.model import batch, kinematics_numba
+        from pinocal.model import kinematics_numba  # here: it imports numba (slow to start)
 
         self.kernels = kinematics_numba
         self.placements = batch.compiled_placements(kinematics.error_model)
@@ -292,8 +287,6 @@ def _compile(kinematics: Kinematics) -> CompiledChain | None:
         InvalidInput: ``engine="numba"`` and numba is not importable or the chain has a joint
             that is not 1-DoF.
     """
-    from pinocal.model import batch  # here: batch imports the observation kinds
-
     try:
         if batch.numba_kernels() is None:
             raise InvalidInput("numba is not importable")

@@ -40,7 +40,7 @@ class PSOOptions:
             deflection at 1000 N m).
         search_range: Half-width of the initial positions [scaled units].
         batched: Evaluate the whole swarm at once with the vectorised cost
-            (:class:`pinocal.model.batch.BatchCost`); False evaluates one particle at a time with
+            (:class:`pinocal.fit.batch_cost.BatchCost`); False evaluates one particle at a time with
             Pinocchio (the reference: same costs to ~1e-13, about 10x slower).
     """
 

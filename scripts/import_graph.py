@@ -1,0 +1,134 @@
+"""The folder-level import graph of pinocal: which folder imports which, and any circle.
+
+Every module under ``pinocal/`` is parsed (``ast``), and every ``import`` / ``from ... import`` of a
+``pinocal`` module counts, wherever it is written: at module level, inside a function, or under
+``if TYPE_CHECKING:`` (an annotation is a dependency too). A module's folder is its first package
+below ``pinocal`` (``pinocal/model/error_models/dh.py`` is in ``model``); a top-level module
+(``pinocal/io.py``) is its own node (``io``). Arrows within a folder are not shown.
+
+Usage::
+
+    python scripts/import_graph.py            # the arrows, then the circles (none: "no circle")
+    python scripts/import_graph.py --check    # exit status 1 if there is a circle between folders
+"""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import sys
+from collections.abc import Iterator
+from pathlib import Path
+
+PACKAGE = Path(__file__).resolve().parent.parent / "pinocal"
+
+
+def module_name(path: Path, root: Path = PACKAGE) -> str:
+    """Dotted name of the module at ``path`` (a package's ``__init__`` is the package)."""
+    parts = list(path.relative_to(root.parent).with_suffix("").parts)
+    if parts[-1] == "__init__":
+        parts.pop()
+    return ".".join(parts)
+
+
+def folder(module: str) -> str:
+    """The folder (first package below pinocal) that holds ``module``, e.g. ``model``."""
+    parts = module.split(".")
+    return parts[1] if len(parts) > 1 else parts[0]
+
+
+def imported_modules(path: Path, root: Path = PACKAGE) -> Iterator[str]:
+    """The pinocal modules that the file at ``path`` imports, anywhere in it."""
+    name = module_name(path, root)
+    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"), str(path))):
+        if isinstance(node, ast.Import):
+            yield from (alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:  # relative: resolve against the importing package
+                anchor = package.split(".")[: len(package.split(".")) - node.level + 1]
+                base = ".".join([*anchor, base] if base else anchor)
+            yield base
+            yield from (f"{base}.{alias.name}" for alias in node.names)  # maybe submodules
+
+
+def folder_arrows(root: Path = PACKAGE) -> dict[str, set[str]]:
+    """For each folder, the other folders its modules import (arrows importer -> imported)."""
+    modules = {module_name(p, root): p for p in sorted(root.rglob("*.py"))}
+    arrows: dict[str, set[str]] = {folder(m): set() for m in modules}
+    for name, path in modules.items():
+        for target in imported_modules(path, root):
+            if target in modules and folder(target) != folder(name):
+                arrows[folder(name)].add(folder(target))
+    return arrows
+
+
+def module_arrows(source: str, target: str, root: Path = PACKAGE) -> list[tuple[str, str]]:
+    """The module-level edges behind the folder arrow ``source -> target``."""
+    modules = {module_name(p, root): p for p in sorted(root.rglob("*.py"))}
+    return sorted(
+        (name, imported)
+        for name, path in modules.items()
+        if folder(name) == source
+        for imported in set(imported_modules(path, root))
+        if imported in modules and folder(imported) == target
+    )
+
+
+def circles(arrows: dict[str, set[str]]) -> list[list[str]]:
+    """The strongly connected groups of two or more folders (Tarjan), each sorted."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on_stack: set[str] = set()
+    found: list[list[str]] = []
+
+    def visit(node: str) -> None:
+        index[node] = low[node] = len(index)
+        stack.append(node)
+        on_stack.add(node)
+        for nxt in sorted(arrows.get(node, ())):
+            if nxt not in index:
+                visit(nxt)
+                low[node] = min(low[node], low[nxt])
+            elif nxt in on_stack:
+                low[node] = min(low[node], index[nxt])
+        if low[node] == index[node]:
+            group = []
+            while True:
+                top = stack.pop()
+                on_stack.discard(top)
+                group.append(top)
+                if top == node:
+                    break
+            if len(group) > 1:
+                found.append(sorted(group))
+
+    for node in sorted(arrows):
+        if node not in index:
+            visit(node)
+    return sorted(found)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--check", action="store_true", help="exit 1 on a circle between folders")
+    args = parser.parse_args(argv)
+    arrows = folder_arrows()
+    for source in sorted(arrows):
+        print(f"{source} -> {', '.join(sorted(arrows[source])) or '(nothing)'}")
+    found = circles(arrows)
+    if not found:
+        print("no circle between folders")
+    for group in found:
+        print(f"circle: {' <-> '.join(group)}")
+        for source in group:
+            for target in sorted(arrows[source] & set(group)):
+                edges = module_arrows(source, target)
+                print(f"  {source} -> {target}: " + "; ".join(f"{a} -> {b}" for a, b in edges))
+    return 1 if args.check and found else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
