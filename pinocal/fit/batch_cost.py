@@ -40,7 +40,7 @@ from pinocal.model.batch import (
 )
 from pinocal.model.error_models.compliance import CompliantErrorModel
 from pinocal.model.lie import inverse
-from pinocal.observations.target_in_camera import pairs
+from pinocal.observations.target_in_camera import TargetInCamera, pairs
 from pinocal.progress import stage
 
 if TYPE_CHECKING:
@@ -149,6 +149,14 @@ class BatchCost:
     Attributes:
         engine: The engine in use, ``numba`` or ``numpy``.
     """
+
+    @staticmethod
+    def serves(problem: Problem) -> bool:
+        """Whether the batch computes ``problem.cost``: target-in-camera data of one serial chain,
+        without row weights or a prior (otherwise the cost is evaluated row by row)."""
+        unweighted = problem.row_weights is None and problem.prior is None
+        serial = problem.error_model.robot.target_frame is None  # the batch is of one chain
+        return problem.observation == TargetInCamera.name and unweighted and serial
 
     def __init__(self, problem: Problem, engine: str = "auto"):
         if engine not in ENGINES:

@@ -14,7 +14,7 @@ paper's camera) whitens position and orientation by the measurement noise.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, cast
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -25,14 +25,14 @@ from pinocal.fit.batch_cost import BatchCost
 from pinocal.fit.prior import Prior, prior_jacobian, prior_residuals
 from pinocal.model.error_models.base import ErrorModel
 from pinocal.model.kinematics import Kinematics
-from pinocal.observations import KINDS, Nuisance, ObservationKind
-from pinocal.observations.measurements import Measurements, PointMeasurements
-from pinocal.observations.point_in_tracker import PointInTracker
-from pinocal.observations.target_in_camera import (
-    TargetInCamera,
+from pinocal.observations import (
+    DEFAULT_KIND,
+    KINDS,
+    Nuisance,
+    ObservationKind,
     check_formulation,
 )
-from pinocal.observations.tool_in_tracker import ToolInTracker
+from pinocal.observations.measurements import Measurements, PointMeasurements
 from pinocal.simulation.camera import NoiseModel
 
 
@@ -56,18 +56,7 @@ def make_kind(
     if observation not in KINDS:
         raise InvalidName("observation kind", observation, KINDS)
     check_formulation(formulation)
-    if observation == TargetInCamera.name:
-        return TargetInCamera(cast(Measurements, measurements), formulation, engine)
-    if formulation != "plate":
-        raise InvalidInput(
-            f"the {formulation!r} formulation applies to target-in-camera data only; "
-            f"{observation} is fitted with its fixed frame estimated (formulation 'plate')"
-        )
-    if observation == ToolInTracker.name:
-        return ToolInTracker(cast(Measurements, measurements), engine)
-    if observation == PointInTracker.name:
-        return PointInTracker(cast(PointMeasurements, measurements), engine)
-    return cast(Any, KINDS[observation])(measurements)  # each kind's own measurement type
+    return KINDS[observation].from_measurements(measurements, formulation, engine)
 
 
 MAX_ALL_PAIRS = 400  # configurations: the all-pairs Jacobian has 3 N (N - 1) rows
@@ -134,7 +123,7 @@ class Problem:
         free: npt.ArrayLike | None = None,
         k_w: float | None = None,
         p0: npt.ArrayLike | None = None,
-        observation: str = TargetInCamera.name,
+        observation: str = DEFAULT_KIND,
         row_weights: npt.ArrayLike | None = None,
         prior: Prior | None = None,
         engine: str = "auto",
@@ -258,9 +247,7 @@ class Problem:
             batched: Evaluate all rows at once (:class:`pinocal.fit.batch_cost.BatchCost`,
                 equal to the reference to ~1e-13 relative); False calls :meth:`cost` row by row.
         """
-        unweighted = self.row_weights is None and self.prior is None
-        serial = self.error_model.robot.target_frame is None  # the batch is of one chain
-        if not batched or self.observation != TargetInCamera.name or not unweighted or not serial:
+        if not batched or not BatchCost.serves(self):
             return np.array([self.cost(x) for x in np.asarray(xs, dtype=float)])
         batch = self.__dict__.get("_batch_cost")
         if batch is None:  # built on first use, then kept: it depends only on the problem

@@ -7,17 +7,20 @@ through the measured frame's pose, nuisance unknowns, noise in the sensor's fram
 from pinocal.observations.base import Nuisance, ObservationKind
 from pinocal.observations.pixels import Pixels
 from pinocal.observations.point_in_tracker import PointInTracker
-from pinocal.observations.target_in_camera import TargetInCamera
+from pinocal.observations.target_in_camera import TargetInCamera, check_formulation
 from pinocal.observations.tool_in_tracker import ToolInTracker
 
-#: Observation kinds by their command-line name.
+#: Observation kinds by their command-line name: the registry a new kind's class is added to.
 KINDS: dict[str, type[ObservationKind]] = {
     kind.name: kind for kind in (TargetInCamera, ToolInTracker, PointInTracker, Pixels)
 }
+#: The kind of a problem that names none: a camera on the arm seeing a fixed target.
+DEFAULT_KIND = TargetInCamera.name
 #: Kinds that report a full pose (x, y, z, qx, qy, qz, qw) per configuration.
 POSE_KINDS = ("target-in-camera", "tool-in-tracker")
 
 __all__ = [
+    "DEFAULT_KIND",
     "KINDS",
     "POSE_KINDS",
     "Nuisance",
@@ -26,4 +29,5 @@ __all__ = [
     "PointInTracker",
     "TargetInCamera",
     "ToolInTracker",
+    "check_formulation",
 ]

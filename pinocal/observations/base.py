@@ -15,7 +15,8 @@ A kind holds its measurements and knows, given the poses ``oMf(q_k)`` of the mea
   expressed in the sensor's own frame, for the uncertainty.
 
 The solver sees only this contract through :class:`pinocal.fit.problem.Problem`; a new kind is a new
-module here and an entry in :data:`pinocal.observations.KINDS`.
+module here and an entry in :data:`pinocal.observations.KINDS`, and builds itself from its
+measurements (:meth:`ObservationKind.from_measurements`).
 """
 
 from __future__ import annotations
@@ -23,11 +24,13 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any, ClassVar
+from typing import Any, ClassVar, cast
 
 import numpy as np
 import numpy.typing as npt
 import pinocchio as pin
+
+from pinocal.exceptions import InvalidInput
 
 AXES = ("tx", "ty", "tz", "rx", "ry", "rz")
 
@@ -123,6 +126,22 @@ class ObservationKind(ABC):
     length_unit: ClassVar[str] = "m"
     measurements: Any
 
+    @classmethod
+    def from_measurements(
+        cls, measurements: Any, formulation: str = "plate", engine: str = "auto"
+    ) -> ObservationKind:
+        """The kind over ``measurements`` (its own measurement type), fitted in ``formulation``.
+
+        This default serves the kinds fitted with their fixed frame estimated and evaluated in
+        numpy; a kind with relative formulations or a compiled path (``engine``,
+        :mod:`pinocal.model.engine`) overrides it.
+
+        Raises:
+            InvalidInput: A relative formulation (the kind has the ``plate`` one only).
+        """
+        absolute_only(cls.name, formulation)
+        return cast(Any, cls)(measurements)
+
     @property
     def qs(self) -> np.ndarray:
         """Configurations of the measurements, shape (N, nq)."""
@@ -207,6 +226,19 @@ class ObservationKind(ABC):
     def row_configurations(self) -> np.ndarray:
         """Index of the configuration of each error row, shape (n_rows,)."""
         return np.arange(len(self))
+
+
+def absolute_only(observation: str, formulation: str) -> None:
+    """Refuse a relative formulation for a kind fitted with its fixed frame estimated.
+
+    Raises:
+        InvalidInput: ``formulation`` is not ``plate``.
+    """
+    if formulation != "plate":
+        raise InvalidInput(
+            f"the {formulation!r} formulation applies to target-in-camera data only; "
+            f"{observation} is fitted with its fixed frame estimated (formulation 'plate')"
+        )
 
 
 def absolute_pose_linearisation(

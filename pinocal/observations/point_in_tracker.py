@@ -31,6 +31,7 @@ from pinocal.observations.base import (
     NoiseBlocks,
     Nuisance,
     ObservationKind,
+    absolute_only,
     frame_correction,
 )
 from pinocal.observations.measurements import PointMeasurements
@@ -50,6 +51,13 @@ class PointInTracker(ObservationKind):
     angular: ClassVar[tuple[bool, ...]] = (False,) * 3
     measurements: PointMeasurements
     engine: str = "auto"
+
+    @classmethod
+    def from_measurements(
+        cls, measurements: PointMeasurements, formulation: str = "plate", engine: str = "auto"
+    ) -> PointInTracker:
+        absolute_only(cls.name, formulation)
+        return cls(measurements, engine)
 
     def __post_init__(self) -> None:
         check_engine(self.engine)

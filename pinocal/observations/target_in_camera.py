@@ -189,6 +189,12 @@ class TargetInCamera(ObservationKind):
     _stacked: tuple[np.ndarray, np.ndarray] = field(init=False, repr=False, compare=False)
     _inverses: np.ndarray = field(init=False, repr=False, compare=False)
 
+    @classmethod
+    def from_measurements(
+        cls, measurements: Measurements, formulation: str = "plate", engine: str = "auto"
+    ) -> TargetInCamera:
+        return cls(measurements, formulation, engine)
+
     def __post_init__(self) -> None:
         check_formulation(self.formulation)
         check_engine(self.engine)

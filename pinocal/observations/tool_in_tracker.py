@@ -29,6 +29,7 @@ from pinocal.observations.base import (
     NoiseBlocks,
     Nuisance,
     ObservationKind,
+    absolute_only,
     frame_correction,
     pose_noise_block,
 )
@@ -50,6 +51,13 @@ class ToolInTracker(ObservationKind):
     measurements: Measurements
     engine: str = "auto"
     _inverses: np.ndarray = field(init=False, repr=False, compare=False)
+
+    @classmethod
+    def from_measurements(
+        cls, measurements: Measurements, formulation: str = "plate", engine: str = "auto"
+    ) -> ToolInTracker:
+        absolute_only(cls.name, formulation)
+        return cls(measurements, engine)
 
     @property
     def nuisance_names(self) -> tuple[str, ...]:
