@@ -33,13 +33,13 @@ from pinocal.simulation.camera import (
     sample_calibration_configurations,
     sample_reference_configurations,
 )
+from pinocal.simulation.pixels import centred
 from pinocal.simulation.scenario import paper_scenario
 from pinocal.vision.detect import detect
 from pinocal.vision.intrinsics import Intrinsics
 from pinocal.vision.pixelfile import PixelMeasurements
 from pinocal.vision.projection import project
 from pinocal.vision.render import render, texture
-from pinocal.vision.simulate import centred
 from pinocal.vision.targets import chessboard
 
 CAMERA = Intrinsics(

@@ -19,9 +19,9 @@ from pinocal.fit.problem import Problem
 from pinocal.model.error_models import GenericErrorModel
 from pinocal.model.robot import load_robot
 from pinocal.simulation.camera import NoiseModel, Plate, sample_calibration_configurations
+from pinocal.simulation.pixels import centred, simulate_pixels
 from pinocal.simulation.sensors import default_tracker, random_markers
 from pinocal.vision.intrinsics import Intrinsics
-from pinocal.vision.simulate import centred, simulate_pixels
 from pinocal.vision.targets import chessboard
 from pinocal.workflows.pipeline import place_plate, random_errors, simulate_dataset
 

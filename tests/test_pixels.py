@@ -12,10 +12,10 @@ from pinocal.fit.problem import Problem
 from pinocal.fit.solvers import calibrate
 from pinocal.report.validation import view_errors
 from pinocal.simulation.camera import sample_reference_configurations
+from pinocal.simulation.pixels import centred, simulate_pixels
 from pinocal.vision.intrinsics import Intrinsics, read_intrinsics, write_intrinsics
 from pinocal.vision.pixelfile import measurements_csv, parse_pixels
 from pinocal.vision.projection import project_with_jacobians
-from pinocal.vision.simulate import centred, simulate_pixels
 from pinocal.vision.targets import chessboard, read_target, target_from_dict, write_target
 
 cv2 = pytest.importorskip("cv2")

@@ -13,11 +13,7 @@ from pinocal.exceptions import InvalidInput
 from pinocal.fit.robust import _why
 from pinocal.model.robot import camera_pose
 from pinocal.simulation.camera import sample_calibration_configurations
-from pinocal.vision.intrinsics import Intrinsics
-from pinocal.vision.pixelfile import measurements_csv, parse_pixels
-from pinocal.vision.projection import project
-from pinocal.vision.render import render_shots, texture
-from pinocal.vision.simulate import (
+from pinocal.simulation.pixels import (
     board_edge,
     board_in_image,
     centred,
@@ -26,6 +22,10 @@ from pinocal.vision.simulate import (
     noisy_detections,
     simulate_pixels,
 )
+from pinocal.vision.intrinsics import Intrinsics
+from pinocal.vision.pixelfile import measurements_csv, parse_pixels
+from pinocal.vision.projection import project
+from pinocal.vision.render import render_shots, texture
 from pinocal.vision.targets import chessboard
 
 pytest.importorskip("cv2")

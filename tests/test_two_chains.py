@@ -252,8 +252,8 @@ def test_pixels_of_a_board_in_the_hand_jacobian_and_recovery():
     corner detections recover the kept parameters to 1e-9."""
     pytest.importorskip("cv2")
     from pinocal.simulation.camera import sample_calibration_configurations
+    from pinocal.simulation.pixels import centred, simulate_pixels
     from pinocal.vision.intrinsics import Intrinsics
-    from pinocal.vision.simulate import centred, simulate_pixels
     from pinocal.vision.targets import chessboard
 
     robot = _robot()

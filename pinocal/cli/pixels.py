@@ -125,8 +125,8 @@ def simulate(args, true_robot, robot, plate, rng, planned, holdout: Path) -> dic
     from pinocal.io import write_text_atomic
     from pinocal.model.robot import camera_pose
     from pinocal.simulation.camera import sample_calibration_configurations
+    from pinocal.simulation.pixels import centred, exact_pixels, noisy_detections
     from pinocal.vision.pixelfile import measurements_csv
-    from pinocal.vision.simulate import centred, exact_pixels, noisy_detections
 
     target, intrinsics = _camera(args)
     oMt = centred(target, plate.oMc)
@@ -168,7 +168,7 @@ def simulate(args, true_robot, robot, plate, rng, planned, holdout: Path) -> dic
 
 def _board_test(args, target, intrinsics, oMt):  # noqa: ANN001, ANN202
     """The test of a camera pose oMc that keeps detectable boards only (None with --all-views)."""
-    from pinocal.vision.simulate import detectable_view
+    from pinocal.simulation.pixels import detectable_view
 
     if args.all_views:
         return None

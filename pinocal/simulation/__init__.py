@@ -1,1 +1,1 @@
-"""Simulated data: sensors, visible configurations, noise, and the paper's scenario."""
+"""Simulated data: sensors, pixels, visible configurations, noise, and the paper's scenario."""

@@ -144,7 +144,7 @@ def sample_calibration_configurations(
         visibility: Distance and angle limits.
         max_tries: Configurations drawn at most.
         accept: A further test of the camera pose oMc [m] (e.g. the whole target inside the
-            image, :func:`pinocal.vision.simulate.board_in_image`).
+            image, :func:`pinocal.simulation.pixels.board_in_image`).
         free: A test of the configuration q (nq,), e.g. free of self-collision
             (:class:`pinocal.plan.self_collision.SelfCollision`); None accepts all.
 

@@ -11,6 +11,7 @@ import pinocchio as pin
 
 from pinocal.exceptions import InvalidInput
 from pinocal.model.robot import Robot, camera_pose
+from pinocal.observations.pixels import PixelNuisance, Pixels
 from pinocal.vision.intrinsics import Intrinsics
 from pinocal.vision.pixelfile import PixelMeasurements
 from pinocal.vision.targets import Target
@@ -201,8 +202,6 @@ def exact_pixels(
     true_intrinsics: Intrinsics | None = None,
 ) -> PixelMeasurements:
     """The noise-free image positions of the target points in view (see :func:`simulate_pixels`)."""
-    from pinocal.observations.pixels import PixelNuisance, Pixels
-
     qs = np.asarray(qs, dtype=float)
     data = true_robot.model.createData()
     poses = [camera_pose(true_robot, data, q) for q in qs]
