@@ -195,11 +195,21 @@ def test_every_joint_kind_cost_matches_reference(scenario, formulation, wrap, en
     np.testing.assert_allclose(BatchCost(problem, engine)(xs), want, rtol=RTOL)
 
 
+@pytest.mark.skipif(batch.numba_kernels() is None, reason="no numba")
 def test_problem_costs_use_numba_when_importable(scenario, noisy_space):
     problem = Problem(scenario.error_model, noisy_space)
     problem.costs(problem.x0()[None])
-    want = "numpy" if batch.numba_kernels() is None else "numba"
-    assert problem.__dict__["_batch_cost"].engine == want
+    assert problem.__dict__["_batch_cost"].engine == "numba"
+
+
+def test_problem_costs_without_numba_are_pinocchio_row_by_row(scenario, noisy_space, monkeypatch):
+    """Without the kernels the batch is not a production path: the reference cost, row by row."""
+    monkeypatch.setitem(sys.modules, "pinocal.model.batch_numba", None)  # import raises ImportError
+    problem = Problem(scenario.error_model, noisy_space)
+    xs = _swarm(problem, np.random.default_rng(4))
+    costs = problem.costs(xs)
+    assert "_batch_cost" not in problem.__dict__
+    np.testing.assert_array_equal(costs, [problem.cost(x) for x in xs])
 
 
 @pytest.mark.parametrize("engine", ENGINES)

@@ -13,7 +13,7 @@ import pytest
 
 from pinocal.fit.problem import Problem
 from pinocal.model.error_models import GenericErrorModel
-from pinocal.model.kinematics import BATCH_FROM, Kinematics, PoseStack
+from pinocal.model.kinematics import Kinematics, PoseStack
 from pinocal.model.lie import act_inv, action_inverse, log6_jlog6
 from pinocal.model.robot import load_robot
 from pinocal.observations.measurements import Measurements
@@ -107,13 +107,13 @@ def test_stacked_kinds_equal_the_loop(scenario, robot, observation, formulation,
 
 @pytest.mark.parametrize("robot", ["ur5", "panda", "space_arm"])
 def test_kinematics_poses_equal_pinocchio_in_every_path(scenario, robot):
-    """The pose read off the regressor (with Jacobians) and the batched chain product (poses of
-    many configurations) equal Pinocchio's frame placement."""
+    """The pose read off the regressor (with Jacobians) and the poses alone, of many
+    configurations and of a few, equal Pinocchio's frame placement."""
     model = scenario.error_model if robot == "space_arm" else GenericErrorModel(load_robot(robot))
     rng = np.random.default_rng(3)
     m = model.robot.model
     lo, hi = np.maximum(m.lowerPositionLimit, -3), np.minimum(m.upperPositionLimit, 3)
-    qs = rng.uniform(lo, hi, (BATCH_FROM + 2, m.nq))
+    qs = rng.uniform(lo, hi, (130, m.nq))
     p = rng.normal(0, 1e-2, model.size)
     pinned = model.apply(p).model
     data = pinned.createData()

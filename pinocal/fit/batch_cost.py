@@ -10,10 +10,12 @@ batched kinematics of :mod:`pinocal.model.batch`:
    logarithm;
 4. the weighted cost ``H = sum |dp|^2 + k_w |delta|^2`` per particle.
 
-In numpy these steps are call-overhead-bound (a few dozen small arrays per call), so when numba is
-importable :class:`BatchCost` runs them as compiled loops, :mod:`pinocal.model.batch_numba` (same
-formulas, same branches; steps 2-4 in one pass per particle, and step 1 too for pinocal's two
-error models); the numpy code stays the fallback and the vectorised reference.
+In numpy these steps are call-overhead-bound (a few dozen small arrays per call), so
+:class:`BatchCost` runs them as compiled loops, :mod:`pinocal.model.batch_numba` (same formulas,
+same branches; steps 2-4 in one pass per particle, and step 1 too for pinocal's two error models).
+The numpy code (``engine="numpy"``) is the vectorised reference the kernels are tested against,
+and recomputes the rare particles whose errors turn by ~pi; without numba,
+:meth:`pinocal.fit.problem.Problem.costs` does not take the batch (:meth:`BatchCost.serves`).
 """
 
 from __future__ import annotations
@@ -152,11 +154,14 @@ class BatchCost:
 
     @staticmethod
     def serves(problem: Problem) -> bool:
-        """Whether the batch computes ``problem.cost``: target-in-camera data of one serial chain,
-        without row weights or a prior (otherwise the cost is evaluated row by row)."""
+        """Whether :meth:`Problem.costs` takes the batch: target-in-camera data of one serial
+        chain, without row weights or a prior, and the compiled kernels importable. Otherwise the
+        cost is evaluated row by row by Pinocchio, the reference: the numpy engine is the kernels'
+        reference (and their fallback near pi), not a production path of its own."""
         unweighted = problem.row_weights is None and problem.prior is None
         serial = problem.error_model.robot.target_frame is None  # the batch is of one chain
-        return problem.observation == TargetInCamera.name and unweighted and serial
+        served = problem.observation == TargetInCamera.name and unweighted and serial
+        return served and numba_kernels() is not None
 
     def __init__(self, problem: Problem, engine: str = "auto"):
         if engine not in ENGINES:

@@ -1,4 +1,4 @@
-"""Compiled kernels (numba) for the hot part of :class:`pinocal.model.batch.BatchCost`.
+"""Compiled kernels (numba) for the hot part of :class:`pinocal.fit.batch_cost.BatchCost`.
 
 For every particle p and configuration k the kernels chain the camera pose
 
@@ -23,7 +23,9 @@ ZeroDivisionError checks, a division by zero gives inf as in numpy) lets the log
 SIMD lanes; their unused branches get safe inputs. Compiled on first use (a few seconds) and
 cached on disk (``cache=True``).
 
-Importing this module needs numba; :mod:`pinocal.model.batch` falls back on numpy without it.
+Importing this module needs numba; without it :meth:`pinocal.fit.problem.Problem.costs` evaluates
+the cost row by row with Pinocchio (the numpy code of :mod:`pinocal.model.batch` is the kernels'
+reference).
 """
 
 from __future__ import annotations

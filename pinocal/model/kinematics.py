@@ -12,8 +12,8 @@ evaluated at the deflected configurations, with its compliance columns added.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator, Sequence
-from typing import Any, overload
+from collections.abc import Iterator, Sequence
+from typing import overload
 
 import numpy as np
 import numpy.typing as npt
@@ -21,7 +21,7 @@ import pinocchio as pin
 
 from pinocal.exceptions import InvalidInput
 from pinocal.model import batch
-from pinocal.model.batch import Chain, Motions, camera_poses_batch
+from pinocal.model.batch import Chain
 from pinocal.model.engine import check_engine, use_compiled
 from pinocal.model.error_models.base import ErrorModel
 from pinocal.model.error_models.compliance import CompliantErrorModel
@@ -44,10 +44,9 @@ class Kinematics:
     - ``pinocchio``: per configuration, Python calls Pinocchio and copies out what it returned,
       and nothing else: with the regressor, ``forwardKinematics`` and
       ``computeFrameKinematicRegressor`` (which places the frame itself), the pose then read off
-      the regressor's first block for all N at once (:func:`pose_from_regressor`). Poses alone,
-      for :data:`BATCH_FROM` configurations or more of a chain of 1-DoF joints, come from the
-      vectorised chain product of :mod:`pinocal.model.batch`. Any other joint (spherical,
-      planar, free-flyer) takes this engine.
+      the regressor's first block for all N at once (:func:`pose_from_regressor`); poses alone
+      with ``forwardKinematics`` and ``updateFramePlacement``. It is the reference the compiled
+      engine is tested against, and any other joint (spherical, planar, free-flyer) takes it.
 
     Args:
         error_model: The error model whose parameters p the poses depend on.
@@ -81,16 +80,13 @@ class Kinematics:
         while root > 0 and self.model.parents[root] > 0:
             root = self.model.parents[root]
         self._root = int(root)  # the first joint of the frame's chain (its parent is the world)
-        # The chain and placement function on first batched use; False if the chain has none.
-        self._chain: tuple[Chain, Callable[[np.ndarray], Any]] | bool | None = None
-        self._motions: tuple[np.ndarray, Motions] | None = None  # last qs and its joint motions
         # The numba engine's arrangement: built on first use (numba takes time to start), at
         # once for engine="numba" (so that it fails here if it does not apply); False if not.
         self._compiled: CompiledChain | bool | None = None
         if engine == "numba":
             self._compiled = _compile(self)
         if self.target_id is not None:
-            self._chain = self._compiled = False  # neither serial-chain engine applies to a tree
+            self._compiled = False  # the serial-chain engine does not apply to a tree
 
     def poses(self, p: npt.ArrayLike, qs: npt.ArrayLike) -> PoseStack:
         """Camera poses oMt [m] at configurations qs (N, nq) for parameter errors p."""
@@ -100,9 +96,6 @@ class Kinematics:
         compiled = self._compiled_for(len(qs))
         if compiled is not None:
             return PoseStack(compiled.poses(np.asarray(p, dtype=float), qs))
-        found = self._batch_chain() if len(qs) >= BATCH_FROM else None
-        if found is not None:
-            return PoseStack(self._batched_poses(found, np.asarray(p, dtype=float), qs))
         self.error_model.write(self.model, p)
         return PoseStack(self._placements(qs))
 
@@ -176,32 +169,6 @@ class Kinematics:
             fk(model, data, q)
             out[k] = place(model, data, fid).homogeneous
         return out
-
-    def _batch_chain(self) -> tuple[Chain, Callable[[np.ndarray], Any]] | None:
-        if self._chain is None:
-            try:
-                chain = batch.Chain.of(self.error_model.robot)
-                self._chain = (chain, batch.placements_function(self.error_model))
-            except InvalidInput:
-                self._chain = False
-        return self._chain if isinstance(self._chain, tuple) else None
-
-    def _batched_poses(
-        self, found: tuple[Chain, Callable[[np.ndarray], Any]], p: np.ndarray, qs: np.ndarray
-    ) -> np.ndarray:
-        chain, placements = found
-        if self._motions is None or not np.array_equal(self._motions[0], qs):
-            self._motions = (qs.copy(), Motions.of(chain, qs))  # a fit asks for the same qs
-        joints, camera = placements(p[None])
-        out = np.zeros((len(qs), 4, 4))
-        out[:, :3] = camera_poses_batch(chain, joints, camera, self._motions[1])[0]
-        out[:, 3, 3] = 1.0
-        return out
-
-
-#: From this many configurations on, :meth:`Kinematics.poses` uses the batched chain product
-#: (the ``pinocchio`` engine).
-BATCH_FROM = 128
 
 
 class CompiledChain:
