@@ -14,6 +14,7 @@ import numpy as np
 
 from pinocal.fit.branches import branch_reasons
 from pinocal.fit.problem import Problem
+from pinocal.simulation.camera import random_configurations
 
 
 @dataclass(frozen=True)
@@ -127,8 +128,6 @@ def reference_identifiability(
     At zero residual the Jacobian depends only on the configurations, so synthetic measurements
     of the nominal model (fixed frame where the data put it) suffice.
     """
-    from pinocal.simulation.camera import random_configurations
-
     robot = problem.error_model.robot
     qs = random_configurations(robot, rng, n)
     return analyse(consistent_problem(problem, qs), tol)

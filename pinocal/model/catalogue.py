@@ -20,6 +20,8 @@ from pinocal.model.chain import SUPPORTED_JOINTS, chain_joints, default_measured
 
 log = logging.getLogger(__name__)
 
+#: Robots shipped inside pinocal (robots/ at the top of the repository).
+EMBEDDED = ("space_arm",)
 #: Fewer calibrated joints than this: listed as a short chain, not an arm.
 MIN_ARM_JOINTS = 4
 
@@ -62,8 +64,6 @@ def calibrated_chain(model: pin.Model) -> tuple[str, tuple[str, ...]] | None:
 def calibratable_robots() -> dict[str, tuple[str, ...]]:
     """Robot names pinocal can calibrate, by group: ``embedded``, ``arms``, ``short chains``."""
     from example_robot_data import robots_loader
-
-    from pinocal.model.robot import EMBEDDED
 
     arms: list[str] = []
     short: list[str] = []

@@ -24,6 +24,8 @@ import numpy.typing as npt
 import pinocchio as pin
 
 from pinocal.exceptions import InvalidInput, InvalidName
+from pinocal.model import catalogue
+from pinocal.model.catalogue import EMBEDDED
 from pinocal.model.chain import (
     PRISMATIC_JOINTS,
     SUPPORTED_JOINTS,
@@ -34,8 +36,6 @@ from pinocal.model.chain import (
 
 log = logging.getLogger(__name__)
 
-#: Robots shipped inside pinocal (robots/ at the top of the repository).
-EMBEDDED = ("space_arm",)
 DEFAULT_CAMERA = {"space_arm": "camera", "ur5": "tool0", "panda": "panda_hand_tcp"}
 
 
@@ -98,8 +98,6 @@ def example_robot_urdf(name: str) -> Path:
         InvalidName: Not an example-robot-data name; the message lists the robots pinocal can
             calibrate, arms first.
     """
-    from pinocal.model import catalogue
-
     path = catalogue.example_robot_path(name)
     if path is None:
         raise InvalidName("robot", name, (), groups=catalogue.calibratable_robots())

@@ -14,6 +14,7 @@ from pinocal.model.robot import Robot, camera_pose
 from pinocal.observations.pixels import PixelNuisance, Pixels
 from pinocal.vision.intrinsics import Intrinsics
 from pinocal.vision.pixelfile import PixelMeasurements
+from pinocal.vision.projection import project
 from pinocal.vision.targets import Target
 
 
@@ -61,8 +62,6 @@ def board_in_image(
     Raises:
         InvalidInput: Intrinsics without the image size.
     """
-    from pinocal.vision.projection import project
-
     w, h = intrinsics.width, intrinsics.height
     if w <= 0 or h <= 0:
         raise InvalidInput(
@@ -93,8 +92,6 @@ def corner_angle(intrinsics: Intrinsics, cMt: pin.SE3, points: npt.ArrayLike, st
         points: Board points in the target frame, (K, 3) [m].
         step: Length of the axis steps [m] (a square).
     """
-    from pinocal.vision.projection import project
-
     P = np.asarray(points, dtype=float)
     X = [(P + d) @ cMt.rotation.T + cMt.translation for d in (0.0, [step, 0, 0], [0, step, 0])]
     if min(float(x[:, 2].min()) for x in X) <= 1e-3:

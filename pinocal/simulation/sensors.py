@@ -15,15 +15,13 @@ import pinocchio as pin
 
 from pinocal.exceptions import InvalidInput, InvalidName
 from pinocal.model.robot import Robot, camera_pose
-from pinocal.simulation.camera import NoiseModel, noisy
+from pinocal.simulation.camera import NoiseModel, noisy, random_configuration
 
 KINDS = ("target-in-camera", "tool-in-tracker", "point-in-tracker")
 
 
 def default_tracker(robot: Robot, rng: np.random.Generator, samples: int = 2000) -> pin.SE3:
     """A tracker in front of the arm, 1.5 reach away at mid height, its z axis towards the base."""
-    from pinocal.simulation.camera import random_configuration
-
     data = robot.model.createData()
     poses = [camera_pose(robot, data, random_configuration(robot, rng)) for _ in range(samples)]
     reach = max(np.linalg.norm(T.translation) for T in poses)

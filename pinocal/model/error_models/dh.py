@@ -14,7 +14,7 @@ import pinocchio as pin
 from pinocal.exceptions import InvalidInput
 from pinocal.model.dh import TWISTS, DHTable, elementary, load_dh_table
 from pinocal.model.error_models.base import ErrorModel, Parameter
-from pinocal.model.robot import Robot, embedded_path
+from pinocal.model.robot import Robot, embedded_path, load_robot
 
 UNITS = {"theta": "rad", "d": "m", "a": "m", "alpha": "rad", "beta": "rad"}
 WORDS = {
@@ -122,7 +122,5 @@ def _product(chain: list[tuple[str, float, int | None]]) -> np.ndarray:
 
 def space_arm_error_model(robot: Robot | None = None) -> DHErrorModel:
     """The D-H error model of the embedded space arm (loads it if ``robot`` is None)."""
-    from pinocal.model.robot import load_robot
-
     robot = robot or load_robot("space_arm")
     return DHErrorModel(robot, load_dh_table(embedded_path("space_arm") / "dh.json"))
