@@ -11,8 +11,10 @@ import pinocchio as pin
 
 from pinocal.exceptions import InvalidInput
 from pinocal.model.robot import Robot, camera_pose
+from pinocal.observations.pixels import PixelNuisance, Pixels
 from pinocal.vision.intrinsics import Intrinsics
 from pinocal.vision.pixelfile import PixelMeasurements
+from pinocal.vision.projection import project
 from pinocal.vision.targets import Target
 
 
@@ -60,8 +62,6 @@ def board_in_image(
     Raises:
         InvalidInput: Intrinsics without the image size.
     """
-    from pinocal.vision.projection import project
-
     w, h = intrinsics.width, intrinsics.height
     if w <= 0 or h <= 0:
         raise InvalidInput(
@@ -92,8 +92,6 @@ def corner_angle(intrinsics: Intrinsics, cMt: pin.SE3, points: npt.ArrayLike, st
         points: Board points in the target frame, (K, 3) [m].
         step: Length of the axis steps [m] (a square).
     """
-    from pinocal.vision.projection import project
-
     P = np.asarray(points, dtype=float)
     X = [(P + d) @ cMt.rotation.T + cMt.translation for d in (0.0, [step, 0, 0], [0, step, 0])]
     if min(float(x[:, 2].min()) for x in X) <= 1e-3:
@@ -201,8 +199,6 @@ def exact_pixels(
     true_intrinsics: Intrinsics | None = None,
 ) -> PixelMeasurements:
     """The noise-free image positions of the target points in view (see :func:`simulate_pixels`)."""
-    from pinocal.observations.pixels import PixelNuisance, Pixels
-
     qs = np.asarray(qs, dtype=float)
     data = true_robot.model.createData()
     poses = [camera_pose(true_robot, data, q) for q in qs]
