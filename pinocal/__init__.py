@@ -34,10 +34,10 @@ _SOURCES = {
     "load_robot": "pinocal.model.robot",
     "Measurements": "pinocal.observations.measurements",
     "NoiseModel": "pinocal.simulation.camera",
-    "FileCalibration": "pinocal.workflows.files",
-    "calibrate_files": "pinocal.workflows.files",
-    "SimulatedFiles": "pinocal.workflows.files",
-    "simulate_files": "pinocal.workflows.files",
+    "FileCalibration": "pinocal.cli.api",
+    "calibrate_files": "pinocal.cli.api",
+    "SimulatedFiles": "pinocal.cli.api",
+    "simulate_files": "pinocal.cli.api",
     "paper_scenario": "pinocal.simulation.scenario",
     "sample_calibration_configurations": "pinocal.simulation.camera",
     "simulate_measurements": "pinocal.simulation.camera",
@@ -81,6 +81,12 @@ __all__ = [
 ]
 
 if TYPE_CHECKING:  # for type checkers and IDEs; at run time the names come from __getattr__
+    from pinocal.cli.api import (
+        FileCalibration,
+        SimulatedFiles,
+        calibrate_files,
+        simulate_files,
+    )
     from pinocal.exceptions import (
         InvalidInput,
         InvalidName,
@@ -104,12 +110,6 @@ if TYPE_CHECKING:  # for type checkers and IDEs; at run time the names come from
         simulate_measurements,
     )
     from pinocal.simulation.scenario import paper_scenario
-    from pinocal.workflows.files import (
-        FileCalibration,
-        SimulatedFiles,
-        calibrate_files,
-        simulate_files,
-    )
 
 
 def __getattr__(name: str) -> Any:  # noqa: ANN401 - any public object

@@ -50,6 +50,11 @@ def test_no_circle_through_model_observations_fit():
     assert found == []
 
 
+def test_no_circle_between_any_folders():
+    """No circle of folders at all (cli, examples, workflows, report, plan included)."""
+    assert graph.circles(graph.folder_arrows()) == []
+
+
 def test_graph_sees_imports_inside_functions(tmp_path):
     """The check can fail: a lazy import from model/ into fit/ is an arrow, and a circle."""
     package = tmp_path / "pinocal"

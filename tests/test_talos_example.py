@@ -155,8 +155,8 @@ def test_example_prints_its_report_and_exits_1_if_an_expected_calibration_failed
     def runs(status: int) -> talos.Run:
         return talos.Run("run", "pinocal calibrate ...", status, "", {})
 
-    def fake(out, seed, force):
-        assert (out, seed, force) == (tmp_path, 3, True)
+    def fake(out, calibrate, seed, force):
+        assert (out, seed, force) == (tmp_path, 3, True) and callable(calibrate)
         return talos.Example(runs(left), runs(1), runs(repaired), runs(1), report="# the report\n")
 
     monkeypatch.setattr(talos, "run_example", fake)

@@ -11,11 +11,11 @@ from typing import TYPE_CHECKING
 
 from pinocal.cli import arguments
 from pinocal.cli.arguments import vector6
+from pinocal.cli.options import DEFAULT_NOISE_DEG, DEFAULT_NOISE_MM, payload_of
+from pinocal.cli.options import noise_of as _noise
+from pinocal.cli.options import robot_of as _robot
+from pinocal.cli.options import robot_record as _robot_info
 from pinocal.exceptions import InvalidInput
-from pinocal.workflows.options import DEFAULT_NOISE_DEG, DEFAULT_NOISE_MM, payload_of
-from pinocal.workflows.options import noise_of as _noise
-from pinocal.workflows.options import robot_of as _robot
-from pinocal.workflows.options import robot_record as _robot_info
 
 if TYPE_CHECKING:  # numpy and pinocchio load when a subcommand runs, not for --help
     import numpy as np
@@ -562,10 +562,10 @@ def _truth_parameters(model, p_true: np.ndarray, level: str) -> dict:  # noqa: A
 
 def run_calibrate(args: argparse.Namespace) -> int:
     """``pinocal calibrate``: identify, write calibration.json and the corrected URDF
-    (the job is :func:`pinocal.workflows.files.calibrate_args`; this prints and exits)."""
+    (the job is :func:`pinocal.cli.api.calibrate_args`; this prints and exits)."""
+    from pinocal.cli.api import calibrate_args
     from pinocal.fit.solvers import check_method
     from pinocal.io import check_output_dir
-    from pinocal.workflows.files import calibrate_args
 
     check_method(args.method, args.robust)  # a combination that needs no data fails at once
     check_output_dir(args.out, args.force)  # fail before the work, not after

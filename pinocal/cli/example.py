@@ -3,6 +3,10 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
+import io
+import logging
+from collections.abc import Sequence
 
 from pinocal.cli import arguments
 from pinocal.exceptions import InvalidName
@@ -41,8 +45,36 @@ def run_example(args: argparse.Namespace) -> int:
         raise InvalidName("example", args.name, EXAMPLES)
     from pinocal.examples import talos
 
-    example = talos.run_example(args.out, args.seed, args.force)
+    example = talos.run_example(args.out, calibrate_in_process, args.seed, args.force)
     if not args.quiet:
         print(example.report, end="")
         print(f"wrote {args.out}/talos_example.md, data/ and the folders of the calibrations")
     return 0 if example.left.exit_code == 0 and example.repaired.exit_code == 0 else 1
+
+
+def calibrate_in_process(argv: Sequence[str]) -> tuple[int, str]:
+    """``pinocal calibrate argv`` in this process: its exit status and all it printed or logged.
+
+    What an example runs its calibrations with (:data:`pinocal.examples.talos.Calibrate`).
+    """
+    from pinocal.cli import main
+
+    buffer = io.StringIO()
+    handler = logging.StreamHandler(buffer)
+    handler.setFormatter(logging.Formatter("%(levelname)s %(name)s: %(message)s"))
+    loggers = [logging.getLogger(name) for name in ("pinocal", "py.warnings")]
+    propagate = [logger.propagate for logger in loggers]
+    root, guard = logging.getLogger(), logging.NullHandler()
+    root.addHandler(guard)  # main's basicConfig must not bind the root logger to the buffer
+    for logger in loggers:
+        logger.addHandler(handler)
+        logger.propagate = False
+    try:
+        with contextlib.redirect_stdout(buffer), contextlib.redirect_stderr(buffer):
+            code = main(["calibrate", *argv])
+    finally:
+        root.removeHandler(guard)
+        for logger, before in zip(loggers, propagate, strict=True):
+            logger.removeHandler(handler)
+            logger.propagate = before
+    return code, buffer.getvalue()

@@ -149,11 +149,11 @@ def run_plan(args: argparse.Namespace) -> int:
     import numpy as np
 
     from pinocal.io import labelled_pose, write_json_atomic
+    from pinocal.model.error_models.by_name import make_error_model
     from pinocal.model.robot import load_robot
     from pinocal.plan.plan import plan_calibration, plan_record
     from pinocal.plan.planfile import read_plan, write_plan
     from pinocal.simulation.camera import NoiseModel
-    from pinocal.workflows.pipeline import make_error_model
 
     record_path = json_path(args.out)
     check_outputs(output_paths(args.out, args.error_curve), args.force)

@@ -20,13 +20,11 @@ into pinocal: its header carries PAL Robotics' own terms).
 
 from __future__ import annotations
 
-import contextlib
 import csv
 import importlib.resources
 import io
 import json
-import logging
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -245,41 +243,27 @@ def convert(source: str | Path, destination: str | Path) -> Path:
     return write_text_atomic(destination, convert_text(text, str(source)))
 
 
-def _calibrate(argv: Sequence[str]) -> tuple[int, str]:
-    """``pinocal calibrate argv`` in this process: its exit status and all it printed or logged.
-
-    The one place the example calls pinocal's calibration (to become ``pinocal.calibrate_files``).
-    """
-    from pinocal.cli import main
-
-    buffer = io.StringIO()
-    handler = logging.StreamHandler(buffer)
-    handler.setFormatter(logging.Formatter("%(levelname)s %(name)s: %(message)s"))
-    loggers = [logging.getLogger(name) for name in ("pinocal", "py.warnings")]
-    propagate = [logger.propagate for logger in loggers]
-    root, guard = logging.getLogger(), logging.NullHandler()
-    root.addHandler(guard)  # main's basicConfig must not bind the root logger to the buffer
-    for logger in loggers:
-        logger.addHandler(handler)
-        logger.propagate = False
-    try:
-        with contextlib.redirect_stdout(buffer), contextlib.redirect_stderr(buffer):
-            code = main(["calibrate", *argv])
-    finally:
-        root.removeHandler(guard)
-        for logger, before in zip(loggers, propagate, strict=True):
-            logger.removeHandler(handler)
-            logger.propagate = before
-    return code, buffer.getvalue()
+#: What runs ``pinocal calibrate ARGV`` and returns its exit status and all it printed
+#: (:func:`pinocal.cli.example.calibrate_in_process`): the CLI gives it, so that this module, the
+#: example's data and its report, imports nothing of the CLI.
+Calibrate = Callable[[Sequence[str]], tuple[int, str]]
 
 
-def _run(folder: Path, final: Path, name: str, session: Session, urdf: Path, *extra: str) -> Run:
+def _run(
+    calibrate: Calibrate,
+    folder: Path,
+    final: Path,
+    name: str,
+    session: Session,
+    urdf: Path,
+    *extra: str,
+) -> Run:
     """Calibrate ``session`` (converted in ``folder/data``) into ``folder/name``; ``folder`` is
     the staging folder of ``final``, whose name the output says."""
     data, out = Path("data") / session.converted, Path(name)
     argv = ["--urdf", str(urdf), "--frame", session.frame, "--observation", "tool-in-tracker"]
     argv += ["--data", str(folder / data), *extra, "--out", str(folder / out)]
-    code, output = _calibrate(argv)
+    code, output = calibrate(argv)
     if code == 130:  # Ctrl-C in the run: stop the example too (its staging folder is removed)
         raise KeyboardInterrupt
     output = output.replace(str(folder), str(final))
@@ -304,7 +288,9 @@ def _write_data(folder: Path) -> None:
         write_text_atomic(folder / name, (source / name).read_text(encoding="utf-8"))
 
 
-def run_example(out: str | Path, seed: int = 0, force: bool = False) -> Example:
+def run_example(
+    out: str | Path, calibrate: Calibrate, seed: int = 0, force: bool = False
+) -> Example:
     """Convert the sessions, run the four calibrations and write the report, into ``out``.
 
     ``out`` gets ``data/`` (the converted files with the data's licence), one folder per run
@@ -313,6 +299,7 @@ def run_example(out: str | Path, seed: int = 0, force: bool = False) -> Example:
 
     Args:
         out: The output folder (absent or empty, unless ``force``).
+        calibrate: Runs ``pinocal calibrate`` on an argument list (:data:`Calibrate`).
         seed: Seeds the cross-validation folds (and every other random choice of the runs).
         force: Replace what ``out`` holds.
 
@@ -327,7 +314,7 @@ def run_example(out: str | Path, seed: int = 0, force: bool = False) -> Example:
         _write_data(staging / "data")
 
         def run(name: str, session: Session, *extra: str) -> Run:
-            return _run(staging, out, name, session, urdf, *extra, "--seed", str(seed))
+            return _run(calibrate, staging, out, name, session, urdf, *extra, "--seed", str(seed))
 
         runs = (
             run("1354_left_cv5", LEFT, "--cv", str(FOLDS)),

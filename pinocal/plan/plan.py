@@ -151,7 +151,7 @@ def default_fixed_frame(
     reach high, looking back at the base; its range then reaches the far side of the workspace.
     """
     if observation == CAMERA_KIND:
-        from pinocal.workflows.pipeline import place_plate
+        from pinocal.simulation.placement import place_plate
 
         return place_plate(robot, rng, samples).oMc, np.inf
     data = robot.model.createData()

@@ -327,7 +327,7 @@ def error_model_of(calibration: dict):
         spec.get("target_offset"),
     )
     from pinocal.compliance import read_compliance_record
-    from pinocal.workflows.pipeline import make_error_model
+    from pinocal.model.error_models.by_name import make_error_model
 
     level, block = calibration.get("error_model", "generic"), calibration.get("compliance")
     if not block:

@@ -35,13 +35,16 @@ from pinocal.fit.robust import (
 from pinocal.fit.solvers import CalibrationResult, LMOptions, PSOOptions, calibrate
 from pinocal.fit.uncertainty import Uncertainty, covariance
 from pinocal.io import labelled_pose
-from pinocal.model.error_models import GenericErrorModel, space_arm_error_model
+from pinocal.model.error_models import GenericErrorModel
 from pinocal.model.error_models.base import ErrorModel
-from pinocal.model.error_models.compliance import CompliantErrorModel, Payload
+
+# the level's error model and the simulated target's placement, where pipeline's users find them
+from pinocal.model.error_models.by_name import ERROR_MODELS as ERROR_MODELS
+from pinocal.model.error_models.by_name import make_error_model as make_error_model
+from pinocal.model.error_models.compliance import CompliantErrorModel
 from pinocal.model.error_models.directions import restricted
-from pinocal.model.error_models.levels import LEVELS, level_model
 from pinocal.model.kinematics import Kinematics
-from pinocal.model.robot import Robot, camera_pose, target_in_link, target_link
+from pinocal.model.robot import Robot, target_in_link, target_link
 from pinocal.observations import POSE_KINDS, Nuisance
 from pinocal.observations.handeye import hand_eye_B, hand_eye_residual, solve_hand_eye
 from pinocal.observations.measurements import Measurements, PointMeasurements, average_poses
@@ -51,86 +54,15 @@ from pinocal.report.validation import ErrorStats
 from pinocal.simulation.camera import (
     NoiseModel,
     Plate,
-    Visibility,
-    count_views,
-    random_configuration,
     random_configurations,
     sample_calibration_configurations,
     sample_reference_configurations,
     simulate_raw,
 )
-from pinocal.simulation.hand_target import place_target
+from pinocal.simulation.placement import place_plate as place_plate
 from pinocal.simulation.sensors import simulate_sensor
 
 log = logging.getLogger(__name__)
-ERROR_MODELS = LEVELS  # frames, offsets, dh, generic: smallest first
-
-
-def make_error_model(
-    robot: Robot, kind: str, compliance: bool = False, payload: Payload | None = None
-) -> ErrorModel:
-    """The error model of a level (:mod:`pinocal.model.error_models.levels`) for ``robot``.
-
-    ``generic`` is the 6-D model of any arm; ``frames``, ``offsets`` and ``dh`` are reductions of
-    it, except the space arm's ``dh``, which is the paper's D-H/Hayati table.
-
-    Args:
-        robot: The arm.
-        kind: The level.
-        compliance: Add one joint compliance under gravity per joint
-            (:class:`~pinocal.model.error_models.compliance.CompliantErrorModel`).
-        payload: The payload on the measured frame (with ``compliance``).
-    """
-    if kind not in ERROR_MODELS:
-        raise InvalidName("error model", kind, ERROR_MODELS)
-    if kind == "generic":
-        model: ErrorModel = GenericErrorModel(robot)
-    elif kind == "dh" and robot.name == "space_arm":
-        model = space_arm_error_model(robot)
-    else:
-        model = level_model(robot, kind)
-    return CompliantErrorModel(model, payload) if compliance else model
-
-
-def place_plate(robot: Robot, rng: np.random.Generator, samples: int = 20000) -> Plate:
-    """A plate that random configurations see most often: on the base plane (z up) if any sees
-    one there, else above or below it, or where the camera looks, whichever is seen more.
-
-    The fallbacks serve small arms (so101's camera never looks down from 0.3 m above the base
-    plane) and chains whose camera never looks down (pendulums): plates facing the camera 0.6 m
-    along its optical axis in sampled configurations. A target that rides on the robot (two
-    chains) is a board in its link instead (:func:`pinocal.simulation.hand_target.place_target`).
-    """
-    if robot.target_frame is not None:
-        return place_target(robot, rng)
-    data = robot.model.createData()
-    poses = [camera_pose(robot, data, random_configuration(robot, rng)) for _ in range(samples)]
-    oMts = np.array([T.homogeneous for T in poses])
-    reach = float(np.max(np.linalg.norm(oMts[:, :2, 3], axis=1)))
-    fractions = (0.3, 0.4, 0.5, 0.6, 0.7)
-    base = [Plate(pin.SE3(np.eye(3), np.array([f * reach, 0.0, 0.0]))) for f in fractions]
-    heights = (-0.6, -0.4, -0.2, 0.2, 0.4)
-    raised = [
-        Plate(pin.SE3(np.eye(3), np.array([f * reach, 0.0, h]))) for h in heights for f in fractions
-    ]
-    flip = pin.SE3(pin.utils.rotate("x", np.pi), np.array([0.0, 0.0, 0.6]))
-    facing = [Plate(poses[k] * flip) for k in range(0, samples, max(1, samples // 200))]
-    best, seen = None, 0
-    for candidates in (base, raised + facing):
-        counts = [count_views(oMts, plate, Visibility()) for plate in candidates]
-        k = int(np.argmax(counts))
-        if counts[k] > 0:
-            best, seen = candidates[k], counts[k]
-            break
-    if best is None:
-        raise InvalidInput(
-            "found no plate position that the camera sees; "
-            "give one with --plate x,y,z,roll,pitch,yaw"
-        )
-    log.info(
-        "plate at %s, seen in %d of %d random configurations", best.oMc.translation, seen, samples
-    )
-    return best
 
 
 def random_errors(

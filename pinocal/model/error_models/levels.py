@@ -23,7 +23,7 @@ Levels, smallest first (each contains the one before):
 - ``generic``: the full 6-D perturbation of every joint placement (today's default).
 
 The space arm's ``dh`` is not a level but the paper's own D-H table (see
-:func:`pinocal.workflows.pipeline.make_error_model`).
+:func:`pinocal.model.error_models.by_name.make_error_model`).
 """
 
 from __future__ import annotations

@@ -16,9 +16,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from pinocal.cli import options
+from pinocal.cli.options import portable_path
 from pinocal.exceptions import InvalidInput
-from pinocal.workflows import options
-from pinocal.workflows.options import portable_path
 from pinocal.workflows.pipeline import Calibration
 
 if TYPE_CHECKING:
