@@ -420,3 +420,15 @@ def test_the_held_out_prediction_is_in_the_sensor_frame(plan, pose_plan):
     """The predicted held-out error [m]: planned below random, and pose lowest on it."""
     assert 0 < plan.planned.held_out_rms < plan.random.held_out_rms < 5e-3
     assert pose_plan.planned.held_out_rms < pose_plan.random.held_out_rms
+
+
+def test_too_few_configurations_to_plan_are_refused_with_the_number_needed(tmp_path, capsys):
+    """4 poses give 24 equations for ur5's 24 identifiable parameters and the fixed frame's 6."""
+    from pinocal.cli import main
+
+    out = tmp_path / "plan.csv"
+    args = ["plan", "--robot", "ur5", "--n-poses", "4", "--candidates", "300", "--out", str(out)]
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert "plan at least 5 configurations" in err and "Traceback" not in err
+    assert not out.exists()

@@ -211,7 +211,8 @@ def downweighted_rows(
         if units[r] <= threshold:
             break
         configurations = tuple(int(ids[k]) for k in pairs[r])
-        why = _why(errors[r], problem.kind.length_unit)
+        sensor = getattr(getattr(problem.kind, "words", None), "sensor", "camera")
+        why = _why(errors[r], problem.kind.length_unit, sensor == "camera")
         out.append(Downweighted(configurations, float(units[r]), float(weights[r]), why))
     return tuple(out)
 
@@ -235,10 +236,12 @@ def _row_pairs(problem: Problem) -> list[tuple[int, ...]]:
     return [(int(k),) for k in problem.kind.row_configurations()]
 
 
-def _why(error: np.ndarray, unit: str = "m") -> str:
+def _why(error: np.ndarray, unit: str = "m", camera: bool = True) -> str:
     """What a gross residual row looks like: a flip, or a position and angle off.
 
-    ``unit`` is the kind's length unit: ``m``, or ``px`` for an image point (u, v).
+    ``unit`` is the kind's length unit: ``m``, or ``px`` for an image point (u, v); ``camera``:
+    the pose is a camera's view of a target (a flip is then the planar-target ambiguity; for a
+    tracker, a relabelled marker body).
     """
     if unit == "px":
         return (
@@ -250,10 +253,8 @@ def _why(error: np.ndarray, unit: str = "m") -> str:
     angle_deg = float(np.rad2deg(np.linalg.norm(error[3:])))
     if angle_deg > 90.0:
         axis = np.round(error[3:] / np.linalg.norm(error[3:]), 2).tolist()
-        return (
-            f"turned {angle_deg:.0f} deg about {axis} from the model: a flipped pose "
-            "(planar-target ambiguity)?"
-        )
+        cause = "planar-target ambiguity" if camera else "a relabelled or symmetric marker body"
+        return f"turned {angle_deg:.0f} deg about {axis} from the model: a flipped pose ({cause})?"
     return (
         f"{position_mm:.3g} mm and {angle_deg:.3g} deg from the model: a gross error "
         "(joints logged while the arm moved, a wrong detection)?"

@@ -23,12 +23,12 @@ import numpy as np
 import pinocchio as pin
 
 from pinocal.exceptions import InvalidInput
-from pinocal.fit.identifiability import Identifiability, analyse
+from pinocal.fit.identifiability import Identifiability, analyse, minimum_configurations
 from pinocal.fit.problem import Problem, default_kw
 from pinocal.fit.uncertainty import predicted_pose_rms
 from pinocal.model.error_models.base import ErrorModel
 from pinocal.model.robot import Robot, camera_pose
-from pinocal.observations import Nuisance
+from pinocal.observations import POSE_KINDS, Nuisance
 from pinocal.plan import criteria
 from pinocal.plan.candidates import (
     CAMERA_KIND,
@@ -277,6 +277,14 @@ def plan_calibration(
         raise InvalidInput(
             f"nothing to plan: no parameter of this error model is identifiable from "
             f"{setup.observation} measurements; use a larger --error-model level"
+        )
+    have = 0 if existing is None else len(existing)
+    need = minimum_configurations(len(ident.free), "plate")
+    if setup.observation in POSE_KINDS and n + have < need:  # 6 equations per configuration
+        raise InvalidInput(
+            f"--n-poses {n} (with {have} existing) gives {6 * (n + have)} equations for the "
+            f"{len(ident.free)} identifiable parameters and the fixed frame's 6: plan at least "
+            f"{need - have} configurations, or a smaller --error-model"
         )
     blocks = information_blocks(error_model, setup.observation, pool, nuisance, noise, ident.free)
     reference = _reference(candidates, n, criterion)
