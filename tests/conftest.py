@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 from pinocal.simulation.camera import sample_calibration_configurations, simulate_measurements
@@ -50,6 +51,23 @@ def check_example_counts(record_property):
         assert not short, f"too few examples ran: {short}; expected {max_examples}"
 
     return check
+
+
+def pose_central_differences(kin, p, qs, h: float = 1e-6) -> np.ndarray:
+    """Central differences of the LOCAL pose Jacobian of ``kin`` at p over qs, shape (N, 6, n):
+    ``log6(T^-1 T(p + h e_i)) - log6(T^-1 T(p - h e_i))`` over 2h, what ``poses_and_jacobians``
+    returns analytically."""
+    poses = kin.poses(p, qs)
+    fd = np.empty((len(poses), 6, len(p)))
+    for i in range(len(p)):
+        e = np.zeros(len(p))
+        e[i] = h
+        plus, minus = kin.poses(p + e, qs), kin.poses(p - e, qs)
+        for k, T in enumerate(poses):
+            fd[k, :, i] = (
+                pin.log6(T.actInv(plus[k])).vector - pin.log6(T.actInv(minus[k])).vector
+            ) / (2 * h)
+    return fd
 
 
 def assert_jacobian_matches_central_differences(problem, x, h: float = 1e-6, tol: float = 1e-7):

@@ -1,9 +1,8 @@
 """Analytic Jacobians against central finite differences (tolerance 1e-7 relative)."""
 
 import numpy as np
-import pinocchio as pin
 import pytest
-from conftest import assert_jacobian_matches_central_differences
+from conftest import assert_jacobian_matches_central_differences, pose_central_differences
 
 from pinocal.fit.problem import Problem
 from pinocal.model.error_models import GenericErrorModel
@@ -24,17 +23,8 @@ def test_camera_pose_jacobian(scenario, space_qs, kind):
     rng = np.random.default_rng(0)
     p = rng.normal(0, 0.01, model.size)
     qs = space_qs[:4]
-    poses, J = kin.poses_and_jacobians(p, qs)
-    h = 1e-6
-    for i in range(model.size):
-        e = np.zeros(model.size)
-        e[i] = h
-        plus, minus = kin.poses(p + e, qs), kin.poses(p - e, qs)
-        for k, T in enumerate(poses):
-            fd = (pin.log6(T.actInv(plus[k])).vector - pin.log6(T.actInv(minus[k])).vector) / (
-                2 * h
-            )
-            np.testing.assert_allclose(J[k, :, i], fd, atol=1e-7)
+    _, J = kin.poses_and_jacobians(p, qs)
+    np.testing.assert_allclose(J, pose_central_differences(kin, p, qs), atol=1e-7)
 
 
 @pytest.mark.parametrize("formulation", FORMULATIONS)

@@ -13,7 +13,7 @@ import json
 import numpy as np
 import pinocchio as pin
 import pytest
-from conftest import assert_jacobian_matches_central_differences
+from conftest import assert_jacobian_matches_central_differences, pose_central_differences
 
 from pinocal.cli import main
 from pinocal.exceptions import InvalidInput
@@ -83,17 +83,8 @@ def test_camera_in_link_jacobian_matches_central_differences(spec):
     rng = np.random.default_rng(5)
     p = rng.normal(0, 0.01, model.size)
     qs = np.array([pin.randomConfiguration(model.robot.model) for _ in range(3)])
-    poses, J = kin.poses_and_jacobians(p, qs)
-    h, worst = 1e-6, 0.0
-    for i in range(model.size):
-        e = np.zeros(model.size)
-        e[i] = h
-        plus, minus = kin.poses(p + e, qs), kin.poses(p - e, qs)
-        for k, T in enumerate(poses):
-            fd = (pin.log6(T.actInv(plus[k])).vector - pin.log6(T.actInv(minus[k])).vector) / (
-                2 * h
-            )
-            worst = max(worst, float(np.abs(J[k, :, i] - fd).max()))
+    _, J = kin.poses_and_jacobians(p, qs)
+    worst = float(np.abs(J - pose_central_differences(kin, p, qs)).max())
     assert worst < 1e-7
 
 
