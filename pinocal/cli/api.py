@@ -164,11 +164,7 @@ def calibrate_files(
     """
     values = {
         "data": data,
-        "robot": robot,
-        "urdf": urdf,
-        "camera_frame": frame,
-        "camera_offset": offset,
-        "observation": observation,
+        **_robot_values(robot, urdf, frame, offset, observation),
         "validate": list(validate) or None,
         "error_model": error_model,
         "out": out,
@@ -177,8 +173,6 @@ def calibrate_files(
         "quiet": options.pop("quiet", True),
         **options,
     }
-    if (robot is None) == (urdf is None):
-        raise InvalidInput("give one of robot= (a name) or urdf= (a path)")
     args = calibrate_namespace(values)
     if out is not None:
         from pinocal.io import check_output_dir
@@ -215,15 +209,9 @@ def simulate_files(
     command is a keyword named after it (``n_poses=40``, ``repetitions=10``, ``seed=1``, ...)."""
     from pinocal.cli.calibrate import holdout_path, run_simulate, truth_path
 
-    if (robot is None) == (urdf is None):
-        raise InvalidInput("give one of robot= (a name) or urdf= (a path)")
     values = {
         "out": out,
-        "robot": robot,
-        "urdf": urdf,
-        "camera_frame": frame,
-        "camera_offset": offset,
-        "observation": observation,
+        **_robot_values(robot, urdf, frame, offset, observation),
         "force": force,
         "quiet": options.pop("quiet", True),
         **options,
@@ -233,6 +221,26 @@ def simulate_files(
     return SimulatedFiles(
         args.out, truth_path(args.out), holdout_path(args.out) if args.holdout else None
     )
+
+
+def _robot_values(
+    robot: str | None,
+    urdf: str | Path | None,
+    frame: str | None,
+    offset: tuple[float, float, float, float, float, float] | None,
+    observation: str,
+) -> dict[str, Any]:
+    """The robot and kind options of the commands (``--robot | --urdf``, ``--frame``,
+    ``--offset``, ``--observation``) by their parser names; exactly one of robot and urdf."""
+    if (robot is None) == (urdf is None):
+        raise InvalidInput("give one of robot= (a name) or urdf= (a path)")
+    return {
+        "robot": robot,
+        "urdf": urdf,
+        "camera_frame": frame,
+        "camera_offset": offset,
+        "observation": observation,
+    }
 
 
 def calibrate_namespace(values: dict[str, Any]) -> argparse.Namespace:
