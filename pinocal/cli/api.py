@@ -399,6 +399,7 @@ def calibrate_args(args: argparse.Namespace) -> FileCalibration:
             tolerance,
             candidate.directions,
             repair,
+            signed_compliance=args.compliance == "signed",
         )
         return Fitted(candidate, selection, model, prior, truth, cal)
 

@@ -309,10 +309,14 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     cal.add_argument(
         "--compliance",
         default="auto",
-        choices=("auto", "on", "off"),
+        choices=("auto", "on", "off", "signed"),
         help="joint compliance under gravity (q' = q + c * tau_g(q), from the URDF's inertias): "
         "auto (default: a rung of --error-model auto's ladder, taken only where the held-out "
-        "error is lower by more than the 2%% tie rule), on (on the chosen or given level), off",
+        "error is lower by more than the 2%% tie rule), on (on the chosen or given level), off, "
+        "signed (on, a negative compliance allowed: an arm with a spring balancer). A joint's "
+        "compliance is estimated only where its gravity torque varies enough over the data to "
+        "be seen above the noise; it is >= 0 (but with signed) and held at 0 under 2 standard "
+        "errors",
     )
     _add_payload_arguments(cal)
     arguments.add_seed(cal, "PSO and the --cv folds")

@@ -18,20 +18,27 @@ worst configurations and the robust loss (:mod:`pinocal.fit.robust`) use.
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
 
-from pinocal.fit.noise import PLAUSIBLE, NoiseEstimate
+from pinocal.fit.noise import BEYOND, NoiseEstimate
 from pinocal.fit.problem import Problem
 from pinocal.fit.uncertainty import covariance, row_covariances
 from pinocal.simulation.camera import NoiseModel
+
+log = logging.getLogger(__name__)
 
 P_FAIL = 1e-6  # chi-square p-value below which the fit is rejected (with SCALE_FAIL)
 SCALE_FAIL = 3.0  # residual / noise above which the fit is rejected (with P_FAIL)
 N_WORST = 5  # configurations named in the message
 MAX_OUTLIERS = 0.2  # fraction of rows a robust loss may down-weight before the fit is rejected
+#: Position residual RMS over the RMS spread of the measured positions above which a fit with
+#: the noise estimated from its own residual explains nothing (a frozen logger, wrong joints):
+#: a large but real sensor noise (18 mm for positions spread over 0.3 m) stays well below it.
+UNEXPLAINED_FAIL = 0.5
 
 
 @dataclass(frozen=True)
@@ -68,6 +75,11 @@ class GoodnessOfFit:
         n_outliers: Rows left out of the test as outliers (beyond a robust loss's threshold).
         unit: Unit of the errors that are not angles: ``m``, or ``px`` (pixels; the noise
             models' ``sigma_position`` is then in px and their angle unused).
+        source: Where the noise comes from (:class:`pinocal.fit.noise.NoiseEstimate`).
+        unexplained: Position residual RMS over the RMS spread of the measured positions about
+            their mean (None where not computed: pixels, or a noise not estimated).
+        warning: A large estimated noise, consistent with the fit, in words (the sensor class
+            it suggests, :meth:`pinocal.fit.noise.NoiseEstimate.warning`); None otherwise.
     """
 
     chi2: float
@@ -83,6 +95,14 @@ class GoodnessOfFit:
     n_outliers: int = 0
     unit: str = "m"
     source: str = "given"
+    unexplained: float | None = None
+    warning: str | None = None
+
+    @property
+    def explains_nothing(self) -> bool:
+        """The residual of a fit whose noise it gave itself is not small against the measured
+        motion (:data:`UNEXPLAINED_FAIL`): the model does not describe the data."""
+        return self.unexplained is not None and self.unexplained > UNEXPLAINED_FAIL
 
     @property
     def too_many_outliers(self) -> bool:
@@ -133,12 +153,12 @@ class GoodnessOfFit:
 
     @property
     def implausible_noise(self) -> bool:
-        """An estimated noise beyond what any calibration sensor has (:data:`PLAUSIBLE`)."""
+        """An estimated noise beyond what any sensor has (:data:`pinocal.fit.noise.BEYOND`)."""
         return not NoiseEstimate(self.noise, self.source).plausible
 
     def _estimated_message(self) -> str:
         """Why a fit with the noise estimated from its residual was rejected."""
-        n, limit = self.noise, PLAUSIBLE
+        n, limit = self.noise, BEYOND
         lines = []
         if self.implausible_noise:
             lines.append(
@@ -146,6 +166,12 @@ class GoodnessOfFit:
                 f"{1e3 * n.sigma_position:.3g} mm, {np.rad2deg(n.sigma_angle):.3g} deg, more "
                 f"than any calibration sensor has (at most {1e3 * limit.sigma_position:g} mm, "
                 f"{np.rad2deg(limit.sigma_angle):g} deg)."
+            )
+        if self.explains_nothing:
+            lines.append(
+                f"{'T' if not lines else 'And t'}he fit leaves a position residual of "
+                f"{self.unexplained:.0%} of the spread of the measured positions (more than "
+                f"{UNEXPLAINED_FAIL:.0%}): the model does not explain the measured motion."
             )
         if self.too_many_outliers:
             lines.append(
@@ -193,6 +219,8 @@ class GoodnessOfFit:
             "noise_source": self.source,
             "estimated_noise": None if estimated is None else _noise_dict(estimated, self.unit),
             "estimated_residual_scale": self.estimated_scale,
+            "unexplained_fraction": self.unexplained,
+            "warning": self.warning,
             "n_rows": self.n_rows,
             "n_outliers": self.n_outliers,
             "worst_configurations": [
@@ -308,9 +336,15 @@ def assess(
         estimated_scale = covariance(tested, x, estimated).residual_scale
     units = noise_units(problem, x, noise)
     inconsistent = dof > 0 and p < P_FAIL and scale > SCALE_FAIL
+    unexplained, warning = None, None
     if source == "estimated":
-        inconsistent = not NoiseEstimate(noise, source).plausible
+        unexplained = unexplained_fraction(problem, x)
+        explained = unexplained is None or unexplained <= UNEXPLAINED_FAIL
+        inconsistent = not (NoiseEstimate(noise, source).plausible and explained)
+        warning = NoiseEstimate(noise, source).warning() if not inconsistent else None
     passed = not (inconsistent or too_many)
+    if passed and warning:
+        log.warning("%s", warning)
     worst = worst_configurations(problem, units)
     return GoodnessOfFit(
         chi2,
@@ -326,7 +360,25 @@ def assess(
         n_out,
         unit,
         source,
+        unexplained,
+        warning if passed else None,
     )
+
+
+def unexplained_fraction(problem: Problem, x: npt.ArrayLike) -> float | None:
+    """Position residual RMS over the RMS spread of the measured positions about their mean
+    (target in camera, measured frame or markers in the tracker); None for pixels."""
+    m = problem.measurements
+    measured = getattr(m, "xyz", None)
+    if measured is None and hasattr(m, "tMc"):
+        measured = np.asarray(m.tMc)[:, :3, 3]
+    if measured is None or problem.kind.length_unit != "m":
+        return None
+    spread = float(np.sqrt(np.mean(np.sum((measured - measured.mean(axis=0)) ** 2, axis=1))))
+    e = problem.with_row_weights(None).errors(x)
+    linear = ~np.asarray(problem.kind.angular, dtype=bool)
+    residual = float(np.sqrt(np.mean(np.sum(e[:, linear] ** 2, axis=1))))
+    return residual / spread if spread > 0 else None
 
 
 def _positive(noise: NoiseModel, dim: int) -> bool:

@@ -10,9 +10,14 @@ covariance of each unweighted error row is linear in the two variances,
 
 so the sums of squares of the position and the angle components over the kept rows, divided by
 ``1 - size / m`` (the unknowns take that share of the residual), give a 2 x 2 linear system for
-(sigma_p^2, sigma_theta^2). The estimate is then only checked against what a sensor can be:
-:data:`PLAUSIBLE` bounds the noise of any tracker or camera a calibration would use; a residual
-beyond it is the data or the set-up being wrong, not noise.
+(sigma_p^2, sigma_theta^2). The estimate is then checked against what a sensor can be:
+:data:`PLAUSIBLE` bounds the noise of the trackers and calibration cameras a calibration would
+usually use; an estimate beyond it is reported with a warning naming the sensor class it
+suggests (:func:`sensor_class`: a consumer depth camera's PnP at 1-2 m has 10-30 mm, 1-3 deg),
+not refused, when the fit is otherwise consistent (:mod:`pinocal.fit.goodness` refuses fits that
+explain little of the measured motion, too many outliers, and clusters of relabelled rows).
+Beyond :data:`BEYOND` no sensor is that noisy: the residual is the data or the set-up being
+wrong, and the fit is refused.
 """
 
 from __future__ import annotations
@@ -29,6 +34,27 @@ from pinocal.simulation.camera import NoiseModel
 #: residual is a set-up or data error. Motion capture is ~0.1 mm, laser trackers ~0.05 mm, a
 #: camera tracker or hand-eye PnP 1-5 mm and 0.1-1 deg.
 PLAUSIBLE = NoiseModel(10e-3, float(np.deg2rad(2.0)))
+#: Beyond this (50 mm, 10 deg per axis) no sensor is that noisy: a set-up or data error, refused.
+BEYOND = NoiseModel(50e-3, float(np.deg2rad(10.0)))
+#: (position [m], angle [rad], the sensor class a noise up to them suggests), smallest first.
+SENSOR_CLASSES = (
+    (0.2e-3, float(np.deg2rad(0.05)), "a motion-capture system or a laser tracker"),
+    (5e-3, float(np.deg2rad(1.0)), "a camera tracker or a hand-eye camera's PnP"),
+    (PLAUSIBLE.sigma_position, PLAUSIBLE.sigma_angle, "a camera's PnP of a small or far target"),
+    (
+        BEYOND.sigma_position,
+        BEYOND.sigma_angle,
+        "a consumer depth (RGB-D) camera's PnP at 1-2 m, or a target seen small in the image",
+    ),
+)
+
+
+def sensor_class(noise: NoiseModel) -> str:
+    """The sensor class a noise per axis suggests (:data:`SENSOR_CLASSES`), in words."""
+    for position, angle, words in SENSOR_CLASSES:
+        if noise.sigma_position <= position and noise.sigma_angle <= angle:
+            return words
+    return "no sensor: a set-up or data error"
 #: The smallest estimate kept (a noise-free simulation gives rounding-level residuals).
 FLOOR = NoiseModel(1e-9, 1e-9)
 
@@ -50,12 +76,28 @@ class NoiseEstimate:
 
     @property
     def plausible(self) -> bool:
-        """Whether a sensor can be this noisy (always for a given or assumed noise)."""
-        if self.source != "estimated":
-            return True
+        """Whether a sensor can be this noisy (within :data:`BEYOND`; always for a given or
+        assumed noise)."""
+        return self.source != "estimated" or _within(self.noise, BEYOND)
+
+    @property
+    def large(self) -> bool:
+        """An estimated noise beyond a calibration sensor's usual (:data:`PLAUSIBLE`) but one a
+        sensor can have: reported with a warning (:meth:`warning`), not refused."""
+        return self.plausible and not _within(self.noise, PLAUSIBLE)
+
+    def warning(self) -> str | None:
+        """Why a large estimated noise deserves attention, and the sensor it suggests."""
+        if not self.large:
+            return None
         n = self.noise
         return (
-            n.sigma_position <= PLAUSIBLE.sigma_position and n.sigma_angle <= PLAUSIBLE.sigma_angle
+            f"the noise estimated from the residual, {1e3 * n.sigma_position:.3g} mm, "
+            f"{np.rad2deg(n.sigma_angle):.3g} deg per axis, is larger than a calibration "
+            f"sensor's usual (at most {1e3 * PLAUSIBLE.sigma_position:g} mm, "
+            f"{np.rad2deg(PLAUSIBLE.sigma_angle):g} deg): it suggests {sensor_class(n)}. The "
+            "fit is consistent with it and its standard errors are at that noise; a closer or "
+            "larger target, or repeated measurements, would determine more"
         )
 
     def as_dict(self, unit: str = "m") -> dict:
@@ -86,6 +128,12 @@ class NoiseEstimate:
             "estimated": "estimated from the fit's residual",
         }[self.source]
         return f"{text} ({how})"
+
+
+def _within(noise: NoiseModel, limit: NoiseModel) -> bool:
+    return bool(
+        noise.sigma_position <= limit.sigma_position and noise.sigma_angle <= limit.sigma_angle
+    )
 
 
 def residual_noise(

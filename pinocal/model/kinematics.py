@@ -54,7 +54,7 @@ class Kinematics:
             on, when it applies), ``numba`` (an error if it does not apply) or ``pinocchio``.
             A compliant model always takes ``pinocchio`` (``numba`` is an error), and so does a
             two-chain robot, whose measured pose is the camera's in the target frame
-            (:mod:`pinocal.model.two_chains`).
+            (:mod:`pinocal.model.two_chains`); with compliance, both branches deflect.
     """
 
     def __init__(self, error_model: ErrorModel, engine: str = "auto"):
@@ -70,10 +70,9 @@ class Kinematics:
         self.frame_id = error_model.robot.camera_frame_id
         self.target_id = error_model.robot.target_frame_id  # None: the target is in the world
         if self.target_id is not None:
-            if engine == "numba" or self.compliant is not None:
+            if engine == "numba":
                 raise InvalidInput(
-                    "a target on the robot (two chains) is evaluated by the pinocchio engine, "
-                    "without compliance"
+                    "a target on the robot (two chains) is evaluated by the pinocchio engine"
                 )
             self.engine = engine = "pinocchio"
         root = self.model.frames[self.frame_id].parentJoint
@@ -136,7 +135,7 @@ class Kinematics:
         J += G_camera  # one GEMM for all N, the mount added in place
         if self.compliant is not None:
             self.compliant.fill_compliance_columns(
-                J, self.model, self.frame_id, readings, qs, columns
+                J, self.model, self.frame_id, readings, qs, columns, self.target_id
             )
         return poses, J
 

@@ -118,7 +118,7 @@ def truth_comparison(
         reduced, names = level
         level_free = tuple(reduced.names.index(name) for name in names)
         fitted = equivalent_truth(reduced, p_true, level_free, qs, observation, points, model)
-        equivalent = reduced.to_generic(fitted)  # type: ignore[attr-defined]  # a level
+        equivalent = level_in_truth_model(reduced, fitted)
     errors = models_view_errors(
         model, p_true, {"nominal": model.zeros(), "identified": p}, qs, free, equivalent
     )
@@ -162,11 +162,25 @@ def record_truth_comparison(model: ErrorModel, record: dict, truth: dict[str, fl
 
 def _level(model: ErrorModel, compared: ErrorModel, record: dict) -> tuple | None:
     """(the fitted level, its identified names) when the comparison is in the level's generic
-    model; None when ``model`` is the comparison's (generic) or carries compliance (compared in
-    the generic + compliance truth model, its geometry mapped by :func:`in_truth_model`)."""
-    if compared is model or isinstance(model, CompliantErrorModel):
+    model (with or without compliance); None when ``model`` is the comparison's (generic).
+
+    A level with compliance takes its equivalent truth in its own parameters too: fitted in the
+    generic parameters its directions move, the equivalent truth fixed another gauge than the
+    fit's (the fixed frame absorbed a base motion that the level's dropped parameters cannot
+    make), and the aligned view read a base misalignment of the truth, not the calibration's
+    error (ur5, ``--compliance-scale 2``: aligned 1.8 mm against relative 0.35 mm)."""
+    if compared is model:
         return None
     return model, list(record["identified"])
+
+
+def level_in_truth_model(level: ErrorModel, p: np.ndarray) -> np.ndarray:
+    """A level's parameters p as the truth model's (:func:`truth_model`): its geometry as the
+    generic placement errors it makes, any compliance as it is."""
+    if isinstance(level, CompliantErrorModel):
+        geometric = level_in_truth_model(level.geometric, p[: level.n_geometric])
+        return np.concatenate([geometric, p[level.n_geometric :]])
+    return level.to_generic(p)  # type: ignore[attr-defined]  # a level
 
 
 def parameter_rows(

@@ -37,12 +37,13 @@ from typing import cast
 import numpy as np
 
 from pinocal.exceptions import InvalidInput
+from pinocal.fit.compliance import physical_fit
 from pinocal.fit.identifiability import analyse, consistent_problem
 from pinocal.fit.loo import loo_errors
 from pinocal.fit.precision import Tolerance, precise_set
 from pinocal.fit.prior import PriorSpec, free_with_prior
 from pinocal.fit.problem import Problem, default_kw
-from pinocal.fit.robust import KEEP, RobustOptions, configuration_weights, robust_calibrate
+from pinocal.fit.robust import KEEP, RobustOptions, configuration_weights
 from pinocal.model.error_models.compliance import CompliantErrorModel, Payload
 from pinocal.model.error_models.directions import restricted
 from pinocal.model.error_models.levels import LEVELS
@@ -58,8 +59,9 @@ Data = Measurements | PointMeasurements
 
 
 #: Whether joint compliance is a candidate: ``auto`` (rungs of ``--error-model auto``'s ladder,
-#: never forced on a given level), ``on`` (on the chosen or given level), ``off``.
-COMPLIANCE_MODES = ("auto", "on", "off")
+#: never forced on a given level), ``on`` (on the chosen or given level), ``off``, ``signed``
+#: (``on`` with a negative compliance allowed: an arm with a spring balancer).
+COMPLIANCE_MODES = ("auto", "on", "off", "signed")
 
 
 @dataclass(frozen=True)
@@ -222,7 +224,7 @@ def fit(
     identified = analyse(consistent_problem(full)).free
     free = restricted(model, free_with_prior(identified, prior), candidate.directions)
     kept = precise_set(full, free, noise, tolerance).free
-    fitted = robust_calibrate(full.with_free(kept), noise, robust, "lm")
+    fitted, _ = physical_fit(full, kept, noise, robust)  # compliance seen, >= 0, 2 SE
     return fitted.problem, fitted.result.x
 
 
@@ -623,7 +625,7 @@ def choose(
         compliance: Joint compliance: ``auto`` rungs of the table (taken only by ``auto``),
             ``on`` on the picked or given level, ``off``; and the payload.
     """
-    forced = compliance.mode == "on"
+    forced = compliance.mode in ("on", "signed")  # signed: on, a negative value allowed
     if k is None and not sessions and level != "auto":
         return Candidate(level, prior, compliance=forced), None
     candidates = default_ladder(prior, noise, tolerance)

@@ -12,6 +12,7 @@ import numpy as np
 import pinocchio as pin
 
 from pinocal.exceptions import InvalidInput, InvalidName, NotIdentifiable
+from pinocal.fit import compliance as physical
 from pinocal.fit.goodness import GoodnessOfFit, assess
 from pinocal.fit.identifiability import (
     Identifiability,
@@ -218,6 +219,7 @@ def run_calibration(
     tolerance: Tolerance = Tolerance(),
     directions: str | None = None,
     repair_flips: bool = False,
+    signed_compliance: bool = False,
 ) -> Calibration:
     """Identify, fit, and assess a calibration from measurements.
 
@@ -247,6 +249,9 @@ def run_calibration(
             (:data:`pinocal.workflows.crossval.DIRECTIONS`), None for all.
         repair_flips: Give each cluster of rows measured in one other frame
             (:mod:`pinocal.fit.relabelling`) its own frame, and fit again.
+        signed_compliance: Allow a negative joint compliance (``--compliance signed``); by
+            default a compliance is estimated only where the data see it, is >= 0, and is held
+            at 0 under 2 standard errors (:mod:`pinocal.fit.compliance`).
 
     Raises:
         NotIdentifiable: The configurations identify fewer parameters than the arm allows.
@@ -270,7 +275,10 @@ def run_calibration(
         full = renoised(full, noise)
     free = restricted(model, free_with_prior(ident.free, full.prior), directions)
     precision = precise_set(full, free, noise, tolerance)
-    for _ in range(MAX_GUARD_ROUNDS):
+    unseen = physical.visible(full, precision.free, noise)[1]  # compliances the data cannot see
+    precision = physical.dropping(precision, full, unseen)
+    rounds = 0
+    while True:
         problem = full.with_free(precision.free)
         fitted = robust_calibrate(
             problem, noise, robust, method, rng=rng, lm=lm, pso=pso, show_progress=show_progress
@@ -278,7 +286,15 @@ def run_calibration(
         problem, result = fitted.problem, fitted.result  # with the robust row weights, if any
         uncertainty = covariance(problem, result.x, noise)
         implausible_ = implausible_estimates(problem, result.x, uncertainty, tolerance)
+        held = {}
         if not implausible_:
+            held = physical.held(problem, result.x, uncertainty, signed_compliance)
+        if held:  # a negative compliance or one under 2 SE: held at 0, and fitted again
+            log.info("joint compliance held at 0: %s", physical.words(held))
+            precision = physical.dropping(precision, problem, held)
+            continue
+        rounds += 1
+        if not implausible_ or rounds >= MAX_GUARD_ROUNDS:
             break
         precision = without(precision, problem, implausible_)
     clusters = frame_clusters(problem, result.x)
@@ -302,6 +318,7 @@ def run_calibration(
             noise_source,
             tolerance,
             directions,
+            signed_compliance=signed_compliance,
         )
         return dataclasses.replace(again, clusters=clusters, repaired=True)
     if noise_source == "estimated":  # the noise this fit's residual gives, for its errors

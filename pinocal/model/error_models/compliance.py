@@ -52,6 +52,7 @@ from pinocal.exceptions import InvalidInput
 from pinocal.model.chain import PRISMATIC_JOINTS, frame_id
 from pinocal.model.error_models.base import ErrorModel, Parameter
 from pinocal.model.robot import Robot
+from pinocal.model.two_chains import relative_jacobian
 
 #: The gravity vector of Pinocchio's models (and of pinocal's default), in the base [m/s^2].
 GRAVITY = (0.0, 0.0, -9.81)
@@ -235,8 +236,13 @@ class CompliantErrorModel(ErrorModel):
         qs: np.ndarray,
         deflected_qs: np.ndarray,
         columns: Sequence[int] | None = None,
+        target: int | None = None,
     ) -> None:
         """Write ``J_q(q') diag(τ_g(q))`` into the compliance columns of J, in place.
+
+        For two chains (``target``, :mod:`pinocal.model.two_chains`) ``J_q`` is that of the
+        camera's pose in the target frame, ``J_c - Ad(cMl) J_l``: a joint of either branch
+        deflects, and one below the branch point moves both frames alike (its column cancels).
 
         Args:
             J: LOCAL pose Jacobians, shape (N, 6, n) with n the size or ``len(columns)``.
@@ -245,6 +251,7 @@ class CompliantErrorModel(ErrorModel):
             qs: The joint readings q, shape (N, nq).
             deflected_qs: ``q'`` (:meth:`deflect`), shape (N, nq).
             columns: The parameters of J's columns (None: all, in order).
+            target: Index of the target frame for two chains, None for a target in the world.
         """
         chosen = list(range(self.size)) if columns is None else list(columns)
         where = [(i, k - self.n_geometric) for i, k in enumerate(chosen) if k >= self.n_geometric]
@@ -253,6 +260,10 @@ class CompliantErrorModel(ErrorModel):
         into = np.array([i for i, _ in where])
         v = self._v[[k for _, k in where]]
         taus = self.gravity_torques(qs)[:, v]
-        data, jacobian, local = model.createData(), pin.computeFrameJacobian, pin.LOCAL
-        Jq = np.array([jacobian(model, data, q, frame, local) for q in deflected_qs])
+        data = model.createData()
+        if target is None:
+            jacobian, local = pin.computeFrameJacobian, pin.LOCAL
+            Jq = np.array([jacobian(model, data, q, frame, local) for q in deflected_qs])
+        else:
+            Jq = np.array([relative_jacobian(model, data, frame, target, q) for q in deflected_qs])
         J[:, :, into] = Jq[:, :, v] * taus[:, None, :]
