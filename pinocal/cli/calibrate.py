@@ -672,6 +672,8 @@ def _goodness_lines(record: dict) -> list[str]:
             f"({noise.get('n_rows')} rows; no --noise-* given and no repeated measurements): "
             "the standard errors use it"
         )
+        if g.get("warning"):  # a large noise, consistent with the fit: the sensor it suggests
+            lines.append(f"warning: {g['warning']}")
         g = None  # the chi-square test of a noise the residual gave says nothing
     if g and g["dof"] > 0 and g["residual_scale"] == g["residual_scale"]:  # not NaN
         noise = _noise_words(g["assumed_noise"], "g", kind)
@@ -680,6 +682,8 @@ def _goodness_lines(record: dict) -> list[str]:
             f"({noise}; "
             f"chi2 {g['chi2']:.4g} / {g['dof']} dof, p = {g['p_value']:.2g})"
         )
+        if g.get("warning"):
+            text += f"\nwarning: {g['warning']}"
         if g["estimated_noise"]:
             text += (
                 f"; from the repetitions: noise {_noise_words(g['estimated_noise'], '.3g', kind)}, "
@@ -706,6 +710,23 @@ def _goodness_lines(record: dict) -> list[str]:
         lines += [f"  {_downweighted_line(d)}" for d in down[:20]]
         if len(down) > 20:
             lines.append(f"  ... and {len(down) - 20} more (calibration.json)")
+    return lines
+
+
+def _compliance_lines(block: dict | None) -> list[str]:
+    """The joint compliance taken: the URDF alone against the data, the joints held at 0."""
+    from pinocal.fit.compliance import urdf_alone_words
+
+    if not block:
+        return []
+    lines = []
+    alone = urdf_alone_words(block)
+    if alone:
+        lines.append(f"joint compliance under gravity: {alone}")
+    held = {j: why for j, why in block.get("held", {}).items() if "no effect" not in why}
+    if held:
+        lines.append("joint compliance held at 0 (not compensated with):")
+        lines += [f"  {joint}: {why}" for joint, why in held.items()]
     return lines
 
 
@@ -772,6 +793,7 @@ def summary(record: dict) -> str:
                 + _errors_text(errors["nominal"][view], errors["identified"][view])
             )
     lines += _selection_lines(record.get("model_selection"), fitted_label(record))
+    lines += _compliance_lines(record.get("compliance"))
     lines += [
         f"warning: {row['warning']}" for row in record.get("parameter_table", []) if row["warning"]
     ]

@@ -8,9 +8,9 @@ geometry. Three rules follow, each said in the record with its reason:
 
 1. **Seen above the noise** (:func:`visible`, before the fit). A joint's largest plausible
    compliance is :data:`DEFLECTION_AT_EFFORT` at its URDF effort limit (a generous bound: a
-   joint whose gearbox gave 0.1 rad at its rated torque would be very soft; without an effort
-   limit, at its largest gravity torque over the data). Its compliance is estimated only if the
-   data would determine that value to :data:`SIGNIFICANCE` standard errors, with every other
+   joint whose gearbox gave 0.5 rad at its rated torque would be absurdly soft; without an
+   effort limit, at its largest gravity torque over the data). Its compliance is estimated only
+   if the data would determine that value to :data:`SIGNIFICANCE` standard errors, with every other
    parameter estimated alongside it (the marginal SE at the data's configurations and noise):
    the span of τ_j over the data times the lever arm to the measured frame, against the noise.
 2. **The bound** ``c >= 0`` (:func:`held`, after the fit; ``--compliance signed`` lifts it for an
@@ -38,10 +38,12 @@ from pinocal.model.chain import PRISMATIC_JOINTS
 from pinocal.model.error_models.compliance import SUFFIX, CompliantErrorModel
 from pinocal.simulation.camera import NoiseModel
 
-#: Largest plausible deflection of a joint at its effort limit: 0.1 rad for a revolute joint,
-#: 10 mm for a prismatic one (harmonic drives and cycloid gears give a few mrad at their rated
-#: torque; series-elastic or torque-sensing joints tens of mrad).
-DEFLECTION_AT_EFFORT = {"revolute": 0.1, "prismatic": 0.01}
+#: Largest deflection of a joint at its effort limit that the gate allows for: 0.5 rad for a
+#: revolute joint, 50 mm for a prismatic one. Far beyond a real joint (harmonic drives and
+#: cycloid gears give a few mrad at their rated torque, torque-sensing joints tens of mrad), so
+#: that it drops only what no joint could show; ``simulate --compliance-scale`` gives every
+#: joint the same deflection, up to 0.4 rad at a UR5 wrist's 28 N m.
+DEFLECTION_AT_EFFORT = {"revolute": 0.5, "prismatic": 0.05}
 #: Standard errors an estimate (or a plausible value, before the fit) must reach to be used.
 SIGNIFICANCE = 2.0
 
@@ -71,9 +73,10 @@ class JointLoad:
 
     def words(self, standard_error: float) -> str:
         """Why the compliance is not estimated, for the record."""
-        effort = "" if self.effort is None else f" at its effort limit {self.effort:.3g}"
+        unit = "N" if self.unit == "m/N" else "N m"
+        effort = "" if self.effort is None else f" at its effort limit {self.effort:.3g} {unit}"
         return (
-            f"its gravity torque spans {self.span:.3g} {'N' if self.unit == 'm/N' else 'N m'} "
+            f"its gravity torque spans {self.span:.3g} {unit} "
             f"over the data (lever arm up to {self.lever:.3g} m): a compliance as large as is "
             f"plausible ({self.plausible:.2g} {self.unit}, a deflection of "
             f"{_deflection(self.unit)}{effort}) would move the measured frame by "
@@ -238,3 +241,48 @@ def physical_fit(
         reasons.update(hold)
         names = problem.error_model.names
         kept = tuple(i for i in kept if names[i] not in hold)
+
+
+def urdf_alone(problem: Problem, x: np.ndarray) -> dict | None:
+    """How far the corrected URDF alone (the fitted geometry, no deflection) is from the training
+    data, against the fit with the compliance applied: ``{"urdf_alone": {...}, "with_compliance":
+    {...}}``, each RMS position [mm] (and orientation [mrad] for pose kinds) of the errors; None
+    for a geometric model or a fit that estimates no compliance (every c at 0)."""
+    model = problem.error_model
+    if not isinstance(model, CompliantErrorModel):
+        return None
+    columns = [k for k, i in enumerate(problem.free) if i in set(model.compliance_columns)]
+    if not columns:
+        return None
+    rigid = np.array(x, dtype=float)
+    rigid[columns] = 0.0  # p0 of a compliance is 0: the geometry alone
+    unweighted = problem.with_row_weights(None)
+    return {"urdf_alone": _rms(unweighted, rigid), "with_compliance": _rms(unweighted, x)}
+
+
+def _rms(problem: Problem, x: np.ndarray) -> dict[str, float]:
+    e = problem.errors(x)
+    angular = np.asarray(problem.kind.angular, dtype=bool)
+    out = {"position_rms_mm": 1e3 * float(np.sqrt(np.mean(np.sum(e[:, ~angular] ** 2, axis=1))))}
+    if angular.any():
+        rad = float(np.sqrt(np.mean(np.sum(e[:, angular] ** 2, axis=1))))
+        out["orientation_rms_mrad"] = 1e3 * rad
+    return out
+
+
+def urdf_alone_words(block: dict) -> str | None:
+    """The summary's and the report's sentence on the URDF alone (:func:`urdf_alone`)."""
+    fit = block.get("fit")
+    if not fit:
+        return None
+    alone, bent = fit["urdf_alone"], fit["with_compliance"]
+
+    def text(stats: dict) -> str:
+        mrad = stats.get("orientation_rms_mrad")
+        return f"{stats['position_rms_mm']:.3g} mm" + ("" if mrad is None else f", {mrad:.3g} mrad")
+
+    return (
+        f"the corrected URDF alone is {text(alone)} RMS off its training data; {text(bent)} "
+        "with the compliance applied: use `pinocal compensate` (commands) or "
+        "`pinocal.compliance.predict_poses` (poses) to reach that figure"
+    )

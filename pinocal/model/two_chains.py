@@ -68,7 +68,9 @@ def relative_regressors(
 def relative_jacobian(
     model: pin.Model, data: pin.Data, camera: int, target: int, q: np.ndarray
 ) -> np.ndarray:
-    """d lMc / dq in the camera frame (LOCAL), shape (6, nv): ``J_c - Ad(cMl) J_l``."""
+    """d lMc / dq in the camera frame (LOCAL), shape (6, nv): ``J_c - Ad(cMl) J_l`` (both
+    frames placed here: ``computeFrameJacobian`` does not update ``data.oMf``)."""
+    pin.framesForwardKinematics(model, data, q)
     J_c = pin.computeFrameJacobian(model, data, q, camera, pin.LOCAL)
     J_l = pin.computeFrameJacobian(model, data, q, target, pin.LOCAL)
     lMc = data.oMf[target].actInv(data.oMf[camera])

@@ -668,6 +668,14 @@ def compliance_section(block: dict | None) -> list[str]:
         "<code>pinocal.compliance</code> for the deflection.</p>",
         table(["joint", "unit", "compliance ± SE"], joints),
     ]
+    from pinocal.fit.compliance import urdf_alone_words
+
+    alone = urdf_alone_words(block)
+    if alone:
+        sections.append(f"<p><b>{html.escape(alone[0].upper() + alone[1:])}.</b></p>")
+    held = [[j, why] for j, why in (block.get("held") or {}).items() if "no effect" not in why]
+    if held:
+        sections += ["<p>Held at 0, not compensated with:</p>", table(["joint", "why"], held)]
     deflection = block.get("deflection")
     if deflection:
         rows = [[k, a, b] for k, (a, b) in enumerate(deflection["per_configuration"])]

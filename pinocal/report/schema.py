@@ -50,7 +50,8 @@ def units_block(model: ErrorModel) -> dict:
         "[m], continuous joints as (cos, sin)",
         "k_w": "m^2/rad^2",
         "compliance": "joints.*.value and standard_error: rad/(N m) (m/N for a prismatic joint); "
-        "gravity [m/s^2]; payload mass [kg], com [m]",
+        "gravity [m/s^2]; payload mass [kg], com [m]; fit: RMS of the training errors of the "
+        "URDF alone and with the compliance [mm, mrad]; held: why a joint's compliance is 0",
         "suffixes": {"_mm": "mm", "_mrad": "mrad", "_deg": "deg", "_s": "s"},
         "paths": "relative to the folder of calibration.json; a packaged robot by its name",
     }

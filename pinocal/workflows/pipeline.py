@@ -42,7 +42,7 @@ from pinocal.model.error_models.base import ErrorModel
 # the level's error model and the simulated target's placement, where pipeline's users find them
 from pinocal.model.error_models.by_name import ERROR_MODELS as ERROR_MODELS
 from pinocal.model.error_models.by_name import make_error_model as make_error_model
-from pinocal.model.error_models.compliance import CompliantErrorModel
+from pinocal.model.error_models.compliance import SUFFIX, CompliantErrorModel
 from pinocal.model.error_models.directions import restricted
 from pinocal.model.kinematics import Kinematics
 from pinocal.model.robot import Robot, target_in_link, target_link
@@ -779,22 +779,44 @@ def calibration_record(calibration: Calibration, robot_info: dict, extra: dict) 
             "p0": {k: float(v) for k, v in model.as_dict(cal.problem.p0).items() if v != 0},
         },
         "compliance": compliance_block(
-            model, result.parameters, errors, cal.problem.measurements.qs
+            model,
+            result.parameters,
+            errors,
+            cal.problem.measurements.qs,
+            physical.urdf_alone(cal.problem, result.x),
+            held_compliance(model, ident),
         ),
     }
 
 
+def held_compliance(model: ErrorModel, ident: Identifiability) -> dict[str, str]:
+    """{joint: why its compliance is 0} (not seen, negative, under 2 SE, not identifiable)."""
+    if not isinstance(model, CompliantErrorModel):
+        return {}
+    names = model.names[model.n_geometric :]
+    return {n[: -len(SUFFIX)]: ident.reasons[n] for n in names if n in ident.reasons}
+
+
 def compliance_block(
-    model: ErrorModel, p: np.ndarray, errors: dict[str, float], qs: np.ndarray
+    model: ErrorModel,
+    p: np.ndarray,
+    errors: dict[str, float],
+    qs: np.ndarray,
+    fit: dict | None = None,
+    held: dict[str, str] | None = None,
 ) -> dict | None:
     """calibration.json's ``compliance`` (:mod:`pinocal.compliance`), with the deflection at
-    each calibration configuration (:func:`deflections`); None for a geometric model."""
+    each calibration configuration (:func:`deflections`), the URDF alone against the data
+    (``fit``: :func:`pinocal.fit.compliance.urdf_alone`) and why a joint's compliance is held
+    at 0 (``held``); None for a geometric model."""
     if not isinstance(model, CompliantErrorModel):
         return None
     from pinocal.compliance import compliance_of, compliance_record
 
     block = compliance_record(compliance_of(model, p, errors), model.robot)
     block["deflection"] = deflections(model, p, qs)
+    block["fit"] = fit
+    block["held"] = held or {}
     return block
 
 
