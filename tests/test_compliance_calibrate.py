@@ -44,14 +44,15 @@ def _choose(measurements, robot):  # noqa: ANN001, ANN202
 
 
 def test_a_stiff_arm_keeps_its_geometric_model():
-    """Compliance truth zero: the compliance rungs are scored and not taken (the 2 % rule)."""
+    """Compliance truth zero: the compliance rung is scored and not taken (the 2 % rule), or
+    has no rung at all, every joint's estimate negative or under 2 SE and held at 0 (issue 26)."""
     model, _, measurements = _data(0.0, 11)
     candidate, selection = _choose(measurements, model.robot)
     assert selection is not None
     rows = [row.candidate for row in selection.rows]
-    assert any(c.compliance for c in rows), [c.label for c in rows]
     assert not candidate.compliance, selection.reason
-    assert "Joint compliance under gravity: not taken" in selection.reason
+    if any(c.compliance for c in rows):
+        assert "Joint compliance under gravity: not taken" in selection.reason
     print(selection.reason)
 
 

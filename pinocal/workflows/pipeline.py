@@ -287,8 +287,13 @@ def run_calibration(
         uncertainty = covariance(problem, result.x, noise)
         implausible_ = implausible_estimates(problem, result.x, uncertainty, tolerance)
         held = {}
-        if not implausible_:
-            held = physical.held(problem, result.x, uncertainty, signed_compliance)
+        if not implausible_:  # judged at the noise the errors will be quoted at
+            judged = uncertainty
+            if noise_source == "estimated" and isinstance(model, CompliantErrorModel):
+                rows = np.flatnonzero(fitted.units <= robust.threshold)
+                refined = residual_noise(problem, result.x, rows if robust.loss != "off" else None)
+                judged = covariance(problem, result.x, refined.noise)
+            held = physical.held(problem, result.x, judged, signed_compliance)
         if held:  # a negative compliance or one under 2 SE: held at 0, and fitted again
             log.info("joint compliance held at 0: %s", physical.words(held))
             precision = physical.dropping(precision, problem, held)
