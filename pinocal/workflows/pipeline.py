@@ -290,8 +290,9 @@ def run_calibration(
         if not implausible_:  # judged at the noise the errors will be quoted at
             judged = uncertainty
             if noise_source == "estimated" and isinstance(model, CompliantErrorModel):
-                rows = np.flatnonzero(fitted.units <= robust.threshold)
-                refined = residual_noise(problem, result.x, rows if robust.loss != "off" else None)
+                inliers = np.flatnonzero(fitted.units <= robust.threshold)
+                kept = inliers if robust.loss != "off" else None
+                refined = residual_noise(problem, result.x, kept)
                 judged = covariance(problem, result.x, refined.noise)
             held = physical.held(problem, result.x, judged, signed_compliance)
         if held:  # a negative compliance or one under 2 SE: held at 0, and fitted again
