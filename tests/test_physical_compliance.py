@@ -4,6 +4,8 @@ chains deflect, a large consistent noise is a warning, and the aligned view of a
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pinocchio as pin
 from conftest import pose_central_differences
@@ -181,3 +183,26 @@ def test_the_aligned_view_of_a_compliant_level_is_its_error_not_a_gauge():
     comparison = record_truth_comparison(model, record, truth)["errors"]["identified"]
     assert comparison["relative"]["position_rms_mm"] < 1e-6
     assert comparison["aligned"]["position_rms_mm"] < 1e-6
+
+
+def test_two_chains_with_compliance_and_a_depth_camera_noise_exit_0(tmp_path, capsys):
+    """TIAGo's head camera, a board in the hand, 15 mm / 1.5 deg noise and no noise flags:
+    compliance on two chains is fitted (it exited 2), and the large estimated noise is a
+    warning naming the sensor class (it exited 1)."""
+    from pinocal.cli import main
+
+    robot = ["--robot", "tiago", "--frame", "xtion_rgb_optical_frame"]
+    robot += ["--target-frame", "arm_tool_link"]
+    data = tmp_path / "data.csv"
+    sim = ["simulate", *robot, "--target-offset", "0,0,0,1.619,0,-1.716", "--n-poses", "20"]
+    sim += ["--repetitions", "1", "--noise-mm", "15", "--noise-deg", "1.5", "--seed", "2"]
+    assert main([*sim, "--error-model", "offsets", "--out", str(data), "-q"]) == 0
+    out = tmp_path / "out"
+    cal = ["calibrate", *robot, "--data", str(data), "--error-model", "offsets"]
+    assert main([*cal, "--compliance", "on", "--no-report", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    record = json.loads((out / "calibration.json").read_text())
+    assert record["compliance"] is not None and record["noise"]["source"] == "estimated"
+    assert record["noise"]["sigma_position_mm"] > 10.0
+    assert "consumer depth" in record["goodness_of_fit"]["warning"]
+    assert "warning: the noise estimated from the residual" in text
