@@ -140,6 +140,17 @@ def test_report_shows_the_deflection_per_configuration(compliant_run):
     text = (folder / "cal" / "report.html").read_text()
     assert "Joint compliance under gravity" in text
     assert "µrad/(N m)" in text and "Deflection of the measured frame" in text
+    assert "The corrected URDF alone is" in text and "pinocal compensate" in text
+
+
+def test_the_record_says_how_far_the_urdf_alone_is_from_the_data(compliant_run):
+    """Issue 26.3: the corrected URDF alone against its training data, and with the compliance
+    applied (what compensate / predict_poses reach); the truth's compliance is positive, so no
+    joint is held by the bound."""
+    _, _, record = compliant_run
+    fit = record["compliance"]["fit"]
+    assert fit["urdf_alone"]["position_rms_mm"] > 5 * fit["with_compliance"]["position_rms_mm"]
+    assert not any("negative" in why for why in record["compliance"]["held"].values())
 
 
 def test_simulate_refuses_a_payload_without_compliance_and_a_foreign_joint(tmp_path, capsys):

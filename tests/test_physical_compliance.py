@@ -206,3 +206,16 @@ def test_two_chains_with_compliance_and_a_depth_camera_noise_exit_0(tmp_path, ca
     assert record["noise"]["sigma_position_mm"] > 10.0
     assert "consumer depth" in record["goodness_of_fit"]["warning"]
     assert "warning: the noise estimated from the residual" in text
+
+
+def test_signed_compliance_is_compliance_on():
+    from pinocal.workflows.crossval import ComplianceOptions, choose
+
+    robot = load_robot("ur5")
+    rng = np.random.default_rng(0)
+    options = ComplianceOptions("signed")
+    kind = "target-in-camera"
+    candidate, selection = choose(
+        robot, None, kind, TRACKER, "dh", None, None, rng, compliance=options
+    )
+    assert candidate.compliance and selection is None
