@@ -185,7 +185,7 @@ def test_the_aligned_view_of_a_compliant_level_is_its_error_not_a_gauge():
     assert comparison["aligned"]["position_rms_mm"] < 1e-6
 
 
-def test_two_chains_with_compliance_and_a_depth_camera_noise_exit_0(tmp_path, capsys):
+def test_two_chains_with_compliance_and_a_depth_camera_noise_exit_0(tmp_path, capsys, caplog):
     """TIAGo's head camera, a board in the hand, 15 mm / 1.5 deg noise and no noise flags:
     compliance on two chains is fitted (it exited 2), and the large estimated noise is a
     warning naming the sensor class (it exited 1)."""
@@ -200,12 +200,14 @@ def test_two_chains_with_compliance_and_a_depth_camera_noise_exit_0(tmp_path, ca
     out = tmp_path / "out"
     cal = ["calibrate", *robot, "--data", str(data), "--error-model", "offsets"]
     assert main([*cal, "--compliance", "on", "--no-report", "--out", str(out)]) == 0
-    text = capsys.readouterr().out
+    captured = capsys.readouterr()
     record = json.loads((out / "calibration.json").read_text())
     assert record["compliance"] is not None and record["noise"]["source"] == "estimated"
     assert record["noise"]["sigma_position_mm"] > 10.0
     assert "consumer depth" in record["goodness_of_fit"]["warning"]
-    assert "warning: the noise estimated from the residual" in text
+    assert "see the warning above" in captured.out
+    warned = [r for r in caplog.records if "noise estimated from the residual" in r.getMessage()]
+    assert len(warned) == 1 and warned[0].levelname == "WARNING"
 
 
 def test_signed_compliance_is_compliance_on():

@@ -672,8 +672,8 @@ def _goodness_lines(record: dict) -> list[str]:
             f"({noise.get('n_rows')} rows; no --noise-* given and no repeated measurements): "
             "the standard errors use it"
         )
-        if g.get("warning"):  # a large noise, consistent with the fit: the sensor it suggests
-            lines.append(f"warning: {g['warning']}")
+        if g.get("warning"):  # a large noise, consistent with the fit (logged as a warning)
+            lines.append("  (larger than a calibration sensor's usual: see the warning above)")
         g = None  # the chi-square test of a noise the residual gave says nothing
     if g and g["dof"] > 0 and g["residual_scale"] == g["residual_scale"]:  # not NaN
         noise = _noise_words(g["assumed_noise"], "g", kind)
@@ -682,8 +682,6 @@ def _goodness_lines(record: dict) -> list[str]:
             f"({noise}; "
             f"chi2 {g['chi2']:.4g} / {g['dof']} dof, p = {g['p_value']:.2g})"
         )
-        if g.get("warning"):
-            text += f"\nwarning: {g['warning']}"
         if g["estimated_noise"]:
             text += (
                 f"; from the repetitions: noise {_noise_words(g['estimated_noise'], '.3g', kind)}, "

@@ -461,6 +461,8 @@ def fit_quality_sections(record: dict) -> list[str]:
                 ["residual / estimated noise", g["estimated_residual_scale"]],
             ]
         sections += ["<h2>Goodness of fit</h2>", table(["item", "value"], rows)]
+        if g.get("warning"):  # a large estimated noise, consistent: the sensor it suggests
+            sections.append(f"<p><b>Warning:</b> {html.escape(g['warning'])}.</p>")
     robust = record.get("robust")
     if robust and robust.get("loss") != "off":
         down = robust.get("downweighted", [])

@@ -290,8 +290,9 @@ def run_calibration(
         if not implausible_:  # judged at the noise the errors will be quoted at
             judged = uncertainty
             if noise_source == "estimated" and isinstance(model, CompliantErrorModel):
-                inliers = np.flatnonzero(fitted.units <= robust.threshold)
-                kept = inliers if robust.loss != "off" else None
+                kept = None
+                if robust.loss != "off":
+                    kept = np.flatnonzero(fitted.units <= robust.threshold)
                 refined = residual_noise(problem, result.x, kept)
                 judged = covariance(problem, result.x, refined.noise)
             held = physical.held(problem, result.x, judged, signed_compliance)
