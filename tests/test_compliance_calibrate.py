@@ -44,14 +44,15 @@ def _choose(measurements, robot):  # noqa: ANN001, ANN202
 
 
 def test_a_stiff_arm_keeps_its_geometric_model():
-    """Compliance truth zero: the compliance rungs are scored and not taken (the 2 % rule)."""
+    """Compliance truth zero: the compliance rung is scored and not taken (the 2 % rule), or
+    has no rung at all, every joint's estimate negative or under 2 SE and held at 0 (issue 26)."""
     model, _, measurements = _data(0.0, 11)
     candidate, selection = _choose(measurements, model.robot)
     assert selection is not None
     rows = [row.candidate for row in selection.rows]
-    assert any(c.compliance for c in rows), [c.label for c in rows]
     assert not candidate.compliance, selection.reason
-    assert "Joint compliance under gravity: not taken" in selection.reason
+    if any(c.compliance for c in rows):
+        assert "Joint compliance under gravity: not taken" in selection.reason
     print(selection.reason)
 
 
@@ -139,6 +140,17 @@ def test_report_shows_the_deflection_per_configuration(compliant_run):
     text = (folder / "cal" / "report.html").read_text()
     assert "Joint compliance under gravity" in text
     assert "µrad/(N m)" in text and "Deflection of the measured frame" in text
+    assert "The corrected URDF alone is" in text and "pinocal compensate" in text
+
+
+def test_the_record_says_how_far_the_urdf_alone_is_from_the_data(compliant_run):
+    """Issue 26.3: the corrected URDF alone against its training data, and with the compliance
+    applied (what compensate / predict_poses reach); the truth's compliance is positive, so no
+    joint is held by the bound."""
+    _, _, record = compliant_run
+    fit = record["compliance"]["fit"]
+    assert fit["urdf_alone"]["position_rms_mm"] > 5 * fit["with_compliance"]["position_rms_mm"]
+    assert not any("negative" in why for why in record["compliance"]["held"].values())
 
 
 def test_simulate_refuses_a_payload_without_compliance_and_a_foreign_joint(tmp_path, capsys):

@@ -309,10 +309,14 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     cal.add_argument(
         "--compliance",
         default="auto",
-        choices=("auto", "on", "off"),
+        choices=("auto", "on", "off", "signed"),
         help="joint compliance under gravity (q' = q + c * tau_g(q), from the URDF's inertias): "
         "auto (default: a rung of --error-model auto's ladder, taken only where the held-out "
-        "error is lower by more than the 2%% tie rule), on (on the chosen or given level), off",
+        "error is lower by more than the 2%% tie rule), on (on the chosen or given level), off, "
+        "signed (on, a negative compliance allowed: an arm with a spring balancer). A joint's "
+        "compliance is estimated only where its gravity torque varies enough over the data to "
+        "be seen above the noise; it is >= 0 (but with signed) and held at 0 under 2 standard "
+        "errors",
     )
     _add_payload_arguments(cal)
     arguments.add_seed(cal, "PSO and the --cv folds")
@@ -668,6 +672,8 @@ def _goodness_lines(record: dict) -> list[str]:
             f"({noise.get('n_rows')} rows; no --noise-* given and no repeated measurements): "
             "the standard errors use it"
         )
+        if g.get("warning"):  # a large noise, consistent with the fit (logged as a warning)
+            lines.append("  (larger than a calibration sensor's usual: see the warning above)")
         g = None  # the chi-square test of a noise the residual gave says nothing
     if g and g["dof"] > 0 and g["residual_scale"] == g["residual_scale"]:  # not NaN
         noise = _noise_words(g["assumed_noise"], "g", kind)
@@ -702,6 +708,23 @@ def _goodness_lines(record: dict) -> list[str]:
         lines += [f"  {_downweighted_line(d)}" for d in down[:20]]
         if len(down) > 20:
             lines.append(f"  ... and {len(down) - 20} more (calibration.json)")
+    return lines
+
+
+def _compliance_lines(block: dict | None) -> list[str]:
+    """The joint compliance taken: the URDF alone against the data, the joints held at 0."""
+    from pinocal.fit.compliance import urdf_alone_words
+
+    if not block:
+        return []
+    lines = []
+    alone = urdf_alone_words(block)
+    if alone:
+        lines.append(f"joint compliance under gravity: {alone}")
+    held = {j: why for j, why in block.get("held", {}).items() if "no effect" not in why}
+    if held:
+        lines.append("joint compliance held at 0 (not compensated with):")
+        lines += [f"  {joint}: {why}" for joint, why in held.items()]
     return lines
 
 
@@ -768,6 +791,7 @@ def summary(record: dict) -> str:
                 + _errors_text(errors["nominal"][view], errors["identified"][view])
             )
     lines += _selection_lines(record.get("model_selection"), fitted_label(record))
+    lines += _compliance_lines(record.get("compliance"))
     lines += [
         f"warning: {row['warning']}" for row in record.get("parameter_table", []) if row["warning"]
     ]

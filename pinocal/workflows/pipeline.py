@@ -12,6 +12,7 @@ import numpy as np
 import pinocchio as pin
 
 from pinocal.exceptions import InvalidInput, InvalidName, NotIdentifiable
+from pinocal.fit import compliance as physical
 from pinocal.fit.goodness import GoodnessOfFit, assess
 from pinocal.fit.identifiability import (
     Identifiability,
@@ -41,7 +42,7 @@ from pinocal.model.error_models.base import ErrorModel
 # the level's error model and the simulated target's placement, where pipeline's users find them
 from pinocal.model.error_models.by_name import ERROR_MODELS as ERROR_MODELS
 from pinocal.model.error_models.by_name import make_error_model as make_error_model
-from pinocal.model.error_models.compliance import CompliantErrorModel
+from pinocal.model.error_models.compliance import SUFFIX, CompliantErrorModel
 from pinocal.model.error_models.directions import restricted
 from pinocal.model.kinematics import Kinematics
 from pinocal.model.robot import Robot, target_in_link, target_link
@@ -218,6 +219,7 @@ def run_calibration(
     tolerance: Tolerance = Tolerance(),
     directions: str | None = None,
     repair_flips: bool = False,
+    signed_compliance: bool = False,
 ) -> Calibration:
     """Identify, fit, and assess a calibration from measurements.
 
@@ -247,6 +249,9 @@ def run_calibration(
             (:data:`pinocal.workflows.crossval.DIRECTIONS`), None for all.
         repair_flips: Give each cluster of rows measured in one other frame
             (:mod:`pinocal.fit.relabelling`) its own frame, and fit again.
+        signed_compliance: Allow a negative joint compliance (``--compliance signed``); by
+            default a compliance is estimated only where the data see it, is >= 0, and is held
+            at 0 under 2 standard errors (:mod:`pinocal.fit.compliance`).
 
     Raises:
         NotIdentifiable: The configurations identify fewer parameters than the arm allows.
@@ -270,7 +275,10 @@ def run_calibration(
         full = renoised(full, noise)
     free = restricted(model, free_with_prior(ident.free, full.prior), directions)
     precision = precise_set(full, free, noise, tolerance)
-    for _ in range(MAX_GUARD_ROUNDS):
+    unseen = physical.visible(full, precision.free, noise)[1]  # compliances the data cannot see
+    precision = physical.dropping(precision, full, unseen)
+    rounds = 0
+    while True:
         problem = full.with_free(precision.free)
         fitted = robust_calibrate(
             problem, noise, robust, method, rng=rng, lm=lm, pso=pso, show_progress=show_progress
@@ -278,7 +286,22 @@ def run_calibration(
         problem, result = fitted.problem, fitted.result  # with the robust row weights, if any
         uncertainty = covariance(problem, result.x, noise)
         implausible_ = implausible_estimates(problem, result.x, uncertainty, tolerance)
-        if not implausible_:
+        held = {}
+        if not implausible_:  # judged at the noise the errors will be quoted at
+            judged = uncertainty
+            if noise_source == "estimated" and isinstance(model, CompliantErrorModel):
+                kept = None
+                if robust.loss != "off":
+                    kept = np.flatnonzero(fitted.units <= robust.threshold)
+                refined = residual_noise(problem, result.x, kept)
+                judged = covariance(problem, result.x, refined.noise)
+            held = physical.held(problem, result.x, judged, signed_compliance)
+        if held:  # a negative compliance or one under 2 SE: held at 0, and fitted again
+            log.info("joint compliance held at 0: %s", physical.words(held))
+            precision = physical.dropping(precision, problem, held)
+            continue
+        rounds += 1
+        if not implausible_ or rounds >= MAX_GUARD_ROUNDS:
             break
         precision = without(precision, problem, implausible_)
     clusters = frame_clusters(problem, result.x)
@@ -302,6 +325,7 @@ def run_calibration(
             noise_source,
             tolerance,
             directions,
+            signed_compliance=signed_compliance,
         )
         return dataclasses.replace(again, clusters=clusters, repaired=True)
     if noise_source == "estimated":  # the noise this fit's residual gives, for its errors
@@ -762,22 +786,44 @@ def calibration_record(calibration: Calibration, robot_info: dict, extra: dict) 
             "p0": {k: float(v) for k, v in model.as_dict(cal.problem.p0).items() if v != 0},
         },
         "compliance": compliance_block(
-            model, result.parameters, errors, cal.problem.measurements.qs
+            model,
+            result.parameters,
+            errors,
+            cal.problem.measurements.qs,
+            physical.urdf_alone(cal.problem, result.x),
+            held_compliance(model, ident),
         ),
     }
 
 
+def held_compliance(model: ErrorModel, ident: Identifiability) -> dict[str, str]:
+    """{joint: why its compliance is 0} (not seen, negative, under 2 SE, not identifiable)."""
+    if not isinstance(model, CompliantErrorModel):
+        return {}
+    names = model.names[model.n_geometric :]
+    return {n[: -len(SUFFIX)]: ident.reasons[n] for n in names if n in ident.reasons}
+
+
 def compliance_block(
-    model: ErrorModel, p: np.ndarray, errors: dict[str, float], qs: np.ndarray
+    model: ErrorModel,
+    p: np.ndarray,
+    errors: dict[str, float],
+    qs: np.ndarray,
+    fit: dict | None = None,
+    held: dict[str, str] | None = None,
 ) -> dict | None:
     """calibration.json's ``compliance`` (:mod:`pinocal.compliance`), with the deflection at
-    each calibration configuration (:func:`deflections`); None for a geometric model."""
+    each calibration configuration (:func:`deflections`), the URDF alone against the data
+    (``fit``: :func:`pinocal.fit.compliance.urdf_alone`) and why a joint's compliance is held
+    at 0 (``held``); None for a geometric model."""
     if not isinstance(model, CompliantErrorModel):
         return None
     from pinocal.compliance import compliance_of, compliance_record
 
     block = compliance_record(compliance_of(model, p, errors), model.robot)
     block["deflection"] = deflections(model, p, qs)
+    block["fit"] = fit
+    block["held"] = held or {}
     return block
 
 
