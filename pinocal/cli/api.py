@@ -254,68 +254,9 @@ def calibrate_namespace(values: dict[str, Any]) -> argparse.Namespace:
 def namespace(command: str, values: dict[str, Any]) -> argparse.Namespace:
     """The arguments ``pinocal <command>`` would parse, from option values by name: the
     command's defaults for the rest, types converted and choices checked as the CLI does."""
-    parser = _parser(command)
-    actions = {a.dest: a for a in parser._actions if a.dest != "help"}
-    unknown = sorted(set(values) - set(actions))
-    if unknown:
-        raise InvalidInput(
-            f"unknown option(s) {', '.join(unknown)} of {command}; "
-            f"valid: {', '.join(sorted(actions))}"
-        )
-    args = {dest: a.default for dest, a in actions.items()}
-    args.update({k: v for k, v in parser._defaults.items() if k in actions})
-    for name, value in values.items():
-        args[name] = _converted(actions[name], value)
-    return argparse.Namespace(**args)
+    from pinocal.jobs.keywords import keyword_values
 
-
-def _parser(command: str) -> argparse.ArgumentParser:
-    from pinocal.cli.calibrate import add_parsers
-
-    sub = argparse.ArgumentParser(prog="pinocal").add_subparsers()
-    add_parsers(sub)
-    return sub.choices[command]
-
-
-def _converted(action: argparse.Action, value: Any) -> Any:  # noqa: ANN401
-    """``value`` as the CLI's parser would give it for ``action``."""
-    if value is None or isinstance(value, bool):
-        return value
-    if action.nargs == "+":
-        items = [value] if isinstance(value, (str, Path)) else list(value)
-        return [_item(action, item) for item in items]
-    if action.dest == "camera_offset" and not isinstance(value, str):
-        return tuple(_vector6(value, action.dest))
-    return _item(action, value)
-
-
-def _item(action: argparse.Action, value: Any) -> Any:  # noqa: ANN401
-    """One value of ``action``, converted by its type and checked against its choices."""
-    name, kind = action.dest, action.type
-    if kind is Path:
-        value = Path(value)
-    elif kind in (int, float):
-        try:
-            value = kind(value)
-        except (TypeError, ValueError) as exc:
-            raise InvalidInput(f"{name}={value!r}: not a number") from exc
-    elif callable(kind) and isinstance(value, str):
-        value = kind(value)
-    if action.choices is not None and value not in action.choices:
-        raise InvalidInput(
-            f"{name}={value!r} is not valid; choose from {', '.join(map(str, action.choices))}"
-        )
-    return value
-
-
-def _vector6(value: Any, name: str) -> list[float]:  # noqa: ANN401
-    try:
-        vector = [float(v) for v in value]
-    except (TypeError, ValueError) as exc:
-        raise InvalidInput(f"{name}: six numbers x, y, z, roll, pitch, yaw expected") from exc
-    if len(vector) != 6:
-        raise InvalidInput(f"{name}: six numbers x, y, z, roll, pitch, yaw expected")
-    return vector
+    return argparse.Namespace(**keyword_values(command, values))
 
 
 def calibrate_args(args: argparse.Namespace) -> FileCalibration:

@@ -43,36 +43,33 @@ vector6 = numbers(6, "x,y,z,roll,pitch,yaw")
 
 
 # The options every subcommand spells and explains the same way (tests/test_cli_grammar.py,
-# scripts/cli_grammar.py). Each add_* helper is the only place its option is defined.
-FORCE_HELP = "overwrite existing output files (without it, nothing that exists is replaced)"
-QUIET_HELP = "print nothing but errors (no summary, no warnings, no progress bars)"
-SEED_HELP = "random seed (default 0)"
-ROBOT_HELP = "robot name: space_arm or an example-robot-data name (ur5, panda, ...)"
-URDF_HELP = "path of a URDF file"
-FRAME_HELP = (
-    "the measured frame: camera, flange or marker body (default: the robot's tool frame); "
-    "--camera-frame is an alias"
+# scripts/cli_grammar.py), declared in the one option table. Each add_* helper below is the only
+# place its option is defined for the subcommands not built from that table.
+from pinocal.jobs.option_table import (  # noqa: E402
+    FORCE_HELP,
+    FRAME_HELP,
+    LEVEL_WORDS,
+    OFFSET_HELP,
+    QUIET_HELP,
+    ROBOT_HELP,
+    SEED_HELP,
+    TARGET_FRAME_HELP,
+    TARGET_OFFSET_HELP,
+    URDF_HELP,
 )
-OFFSET_HELP = (
-    "nominal mount of the measured frame relative to --frame [m, rad, URDF rpy]; "
-    "--camera-offset is an alias"
-)
-TARGET_FRAME_HELP = (
-    "a target that rides on the robot: the link of another branch that carries it (a board in "
-    "the hand seen by a head camera on --frame); its pose in that link is estimated instead of a "
-    "pose in the world (default: the target is fixed in the world)"
-)
-TARGET_OFFSET_HELP = (
-    "nominal target pose in --target-frame [m, rad, URDF rpy] (simulate: where the board is; "
-    "default: facing the camera, chosen automatically)"
-)
-#: What each error-model level calibrates, in the words of every ``--error-model`` help.
-LEVEL_WORDS = {
-    "frames": "measured-frame mount only",
-    "offsets": "+ joint zero offsets",
-    "dh": "+ D-H lengths and twists of each axis pair; the space arm: the paper's table",
-    "generic": "6-D error per joint placement",
-}
+
+__all__ = [
+    "FORCE_HELP",
+    "FRAME_HELP",
+    "LEVEL_WORDS",
+    "OFFSET_HELP",
+    "QUIET_HELP",
+    "ROBOT_HELP",
+    "SEED_HELP",
+    "TARGET_FRAME_HELP",
+    "TARGET_OFFSET_HELP",
+    "URDF_HELP",
+]
 
 
 def add_out(parser: argparse.ArgumentParser, what: str, **kwargs: object) -> None:

@@ -12,9 +12,9 @@ import logging
 from pathlib import Path
 
 from pinocal.exceptions import InvalidInput
+from pinocal.jobs.option_table import DEFAULT_NOISE_DEG, DEFAULT_NOISE_MM
 
 log = logging.getLogger("pinocal")
-DEFAULT_NOISE_MM, DEFAULT_NOISE_DEG = 0.8, 0.1  # the paper's camera (pinocal.simulation.camera)
 
 
 def robot_of(args: argparse.Namespace):  # noqa: ANN202

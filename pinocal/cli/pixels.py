@@ -17,62 +17,6 @@ from pinocal.exceptions import InvalidInput
 log = logging.getLogger(__name__)
 
 
-def add_arguments(parser: argparse.ArgumentParser, simulate: bool) -> None:
-    """The pixels kind's options on ``simulate`` or ``calibrate``."""
-    parser.add_argument(
-        "--target", type=Path, metavar="T.json", help="pixels: the target file (points, grids)"
-    )
-    parser.add_argument(
-        "--intrinsics",
-        type=Path,
-        metavar="CAM.yaml",
-        help="pixels: camera intrinsics, ROS camera_info or OpenCV YAML",
-    )
-    parser.add_argument(
-        "--sigma-px",
-        type=float,
-        default=0.5 if simulate else None,
-        help="pixels: detection noise per image coordinate [px]" + " (default 0.5)",
-    )
-    if simulate:
-        parser.add_argument(
-            "--images",
-            type=Path,
-            metavar="DIR",
-            help="pixels: also render the camera's images of the target into DIR, with joints.csv "
-            "(--repetitions shots per configuration, rows sharing its pose id)",
-        )
-        parser.add_argument(
-            "--margin-px",
-            type=float,
-            default=20.0,
-            metavar="PX",
-            help="pixels: only configurations whose whole board (white border included) is at "
-            "least PX inside the image (default 20)",
-        )
-        parser.add_argument(
-            "--min-corner-angle",
-            type=float,
-            default=40.0,
-            metavar="DEG",
-            help="pixels: only configurations that see the board's squares with corners of at "
-            "least DEG (not too obliquely for the detector; default 40)",
-        )
-        parser.add_argument(
-            "--all-views",
-            action="store_true",
-            help="pixels: keep every configuration that sees the target, ignoring --margin-px and "
-            "--min-corner-angle (the points in view are simulated; 'pinocal detect' fails on "
-            "images of boards partly outside the image or seen too obliquely)",
-        )
-    else:
-        parser.add_argument(
-            "--estimate-intrinsics",
-            action="store_true",
-            help="pixels: refine fx, fy, cx, cy and the distortion with the kinematics",
-        )
-
-
 def sigma_px(args: argparse.Namespace) -> float:
     """The pixel noise [px]: simulated (>= 0), or assumed by calibrate (> 0)."""
     value = 0.5 if args.sigma_px is None else float(args.sigma_px)
