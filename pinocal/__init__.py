@@ -34,10 +34,10 @@ _SOURCES = {
     "load_robot": "pinocal.model.robot",
     "Measurements": "pinocal.observations.measurements",
     "NoiseModel": "pinocal.simulation.camera",
-    "FileCalibration": "pinocal.cli.api",
-    "calibrate_files": "pinocal.cli.api",
-    "SimulatedFiles": "pinocal.cli.api",
-    "simulate_files": "pinocal.cli.api",
+    "FileCalibration": "pinocal.jobs.calibrate",
+    "calibrate_files": "pinocal.jobs.calibrate",
+    "SimulatedFiles": "pinocal.jobs.simulate",
+    "simulate_files": "pinocal.jobs.simulate",
     "paper_scenario": "pinocal.simulation.scenario",
     "sample_calibration_configurations": "pinocal.simulation.camera",
     "simulate_measurements": "pinocal.simulation.camera",
@@ -81,12 +81,6 @@ __all__ = [
 ]
 
 if TYPE_CHECKING:  # for type checkers and IDEs; at run time the names come from __getattr__
-    from pinocal.cli.api import (
-        FileCalibration,
-        SimulatedFiles,
-        calibrate_files,
-        simulate_files,
-    )
     from pinocal.exceptions import (
         InvalidInput,
         InvalidName,
@@ -97,6 +91,8 @@ if TYPE_CHECKING:  # for type checkers and IDEs; at run time the names come from
     from pinocal.fit.identifiability import Identifiability, analyse
     from pinocal.fit.problem import Problem
     from pinocal.fit.solvers import CalibrationResult, LMOptions, PSOOptions, calibrate
+    from pinocal.jobs.calibrate import FileCalibration, calibrate_files
+    from pinocal.jobs.simulate import SimulatedFiles, simulate_files
     from pinocal.model.error_models import DHErrorModel, ErrorModel, GenericErrorModel, Parameter
     from pinocal.model.kinematics import Kinematics
     from pinocal.model.robot import Robot, load_robot

@@ -11,7 +11,7 @@ import math
 import os
 import shutil
 import tempfile
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -195,3 +195,16 @@ def pose_from_record(value: Any, name: str = "pose") -> pin.SE3:
         raise InvalidInput(f"{name} must be 7 numbers x,y,z,qx,qy,qz,qw; got {values}")
     values[3:] /= np.linalg.norm(values[3:])
     return pin.XYZQUATToSE3(values)
+
+
+def check_outputs(files: Iterable[Path], force: bool) -> None:
+    """Refuse (before any work) to replace an existing output file without ``--force``.
+
+    Raises:
+        InvalidInput: Naming the first existing file.
+    """
+    for path in files:
+        if path.is_dir():
+            raise InvalidInput(f"{path}: is a folder; give a file name")
+        if path.exists() and not force:
+            raise InvalidInput(f"{path}: exists; use --force to overwrite")

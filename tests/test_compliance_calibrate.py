@@ -154,7 +154,7 @@ def test_simulate_refuses_a_payload_without_compliance_and_a_foreign_joint(tmp_p
 
 
 def test_a_geometric_fit_of_a_compliant_truth_says_it_is_not_compared(compliant_run, caplog):
-    from pinocal.cli.options import read_truth
+    from pinocal.jobs.options import read_truth
 
     folder, _, _ = compliant_run
     names = GenericErrorModel(load_robot("ur10")).names

@@ -4,7 +4,7 @@ is parsed): one spelling, one meaning and one help text of each common option.""
 from __future__ import annotations
 
 import argparse
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -45,6 +45,7 @@ vector6 = numbers(6, "x,y,z,roll,pitch,yaw")
 # The options every subcommand spells and explains the same way (tests/test_cli_grammar.py,
 # scripts/cli_grammar.py), declared in the one option table. Each add_* helper below is the only
 # place its option is defined for the subcommands not built from that table.
+from pinocal.io import check_outputs  # noqa: E402 - the one refusal to replace a file
 from pinocal.jobs.option_table import (  # noqa: E402
     FORCE_HELP,
     FRAME_HELP,
@@ -59,6 +60,7 @@ from pinocal.jobs.option_table import (  # noqa: E402
 )
 
 __all__ = [
+    "check_outputs",
     "FORCE_HELP",
     "FRAME_HELP",
     "LEVEL_WORDS",
@@ -172,18 +174,3 @@ def subcommands(parser: argparse.ArgumentParser) -> dict[str, argparse.ArgumentP
         if isinstance(action, argparse._SubParsersAction):
             return dict(action.choices)
     return {}
-
-
-def check_outputs(files: Iterable[Path], force: bool) -> None:
-    """Refuse (before any work) to replace an existing output file without ``--force``.
-
-    Raises:
-        InvalidInput: Naming the first existing file.
-    """
-    from pinocal.exceptions import InvalidInput
-
-    for path in files:
-        if path.is_dir():
-            raise InvalidInput(f"{path}: is a folder; give a file name")
-        if path.exists() and not force:
-            raise InvalidInput(f"{path}: exists; use --force to overwrite")

@@ -79,7 +79,7 @@ def noise_of(args: argparse.Namespace):  # noqa: ANN202
     if mm < 0 or deg < 0:
         raise InvalidInput("--noise-mm and --noise-deg must be >= 0")
     if getattr(args, "observation", None) == "pixels":  # the pixels kind reads sigma_position as px
-        from pinocal.cli import pixels
+        from pinocal.jobs import pixels
 
         return NoiseModel(pixels.sigma_px(args), float(np.deg2rad(deg)))
     return NoiseModel(mm * 1e-3, float(np.deg2rad(deg)))

@@ -16,9 +16,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from pinocal.cli import options
-from pinocal.cli.options import portable_path
 from pinocal.exceptions import InvalidInput
+from pinocal.jobs import options
+from pinocal.jobs.options import portable_path
 from pinocal.workflows.pipeline import Calibration
 
 if TYPE_CHECKING:
@@ -182,45 +182,6 @@ def calibrate_files(
     if out is not None:
         result.write(out, force, report)
     return result
-
-
-@dataclass(frozen=True)
-class SimulatedFiles:
-    """What :func:`simulate_files` wrote: the measurement file, its truth, the held-out file."""
-
-    data: Path
-    truth: Path
-    holdout: Path | None
-
-
-def simulate_files(
-    out: str | Path,
-    *,
-    robot: str | None = None,
-    urdf: str | Path | None = None,
-    frame: str | None = None,
-    offset: tuple[float, float, float, float, float, float] | None = None,
-    observation: str = "target-in-camera",
-    force: bool = False,
-    **options: Any,  # noqa: ANN401 - any other option of ``pinocal simulate``
-) -> SimulatedFiles:
-    """Write a simulated measurement file ``out`` (and ``<stem>.truth.json``, and with
-    ``holdout=N`` ``<stem>.holdout.csv``) as ``pinocal simulate`` does; every other flag of the
-    command is a keyword named after it (``n_poses=40``, ``repetitions=10``, ``seed=1``, ...)."""
-    from pinocal.cli.calibrate import holdout_path, run_simulate, truth_path
-
-    values = {
-        "out": out,
-        **_robot_values(robot, urdf, frame, offset, observation),
-        "force": force,
-        "quiet": options.pop("quiet", True),
-        **options,
-    }
-    args = namespace("simulate", values)
-    run_simulate(args)
-    return SimulatedFiles(
-        args.out, truth_path(args.out), holdout_path(args.out) if args.holdout else None
-    )
 
 
 def _robot_values(
@@ -405,7 +366,7 @@ def calibrate_args(args: argparse.Namespace) -> FileCalibration:
 def _read(path: Path, robot, kind: str, args: argparse.Namespace):  # noqa: ANN001, ANN202
     """The measurements of one file (the pixels kind needs the target and the intrinsics)."""
     if kind == "pixels":
-        from pinocal.cli import pixels
+        from pinocal.jobs import pixels
 
         return pixels.read(path, robot, args)
     from pinocal.observations import datafile
