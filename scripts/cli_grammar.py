@@ -1,9 +1,11 @@
 """The grammar of pinocal's command line, read from the parsers themselves: one row per subcommand.
 
 Columns: ``--out`` (what it writes), ``--force``, ``--quiet``, ``--seed``, ``--robot/--urdf``,
-``--frame/--offset``, ``--error-model`` (its levels), and which usage a wrong flag prints. "shared"
-means the option is defined by its one helper in ``pinocal.cli.arguments`` (same spelling, same
-help); "n/a" says why the option has no meaning there. The usage column runs
+``--frame/--offset``, ``--error-model`` (its levels), which usage a wrong flag prints, and where
+its options are declared ("table": built from the one option table,
+``pinocal.jobs.option_table``; "parser": written in its parser). "shared" means the option has the
+one spelling and help text of that table (the helpers of ``pinocal.cli.arguments`` use them for
+the other subcommands); "n/a" says why the option has no meaning there. The usage column runs
 ``pinocal <sub> <its required arguments> --no-such-flag`` and reports whose usage came out.
 
     python scripts/cli_grammar.py
@@ -15,8 +17,9 @@ import argparse
 import contextlib
 import io
 
-from pinocal.cli import arguments as shared
 from pinocal.cli import build_parser, main
+from pinocal.cli.arguments import subcommands
+from pinocal.jobs import option_table as shared
 
 #: Why an option is absent where it is (a missing option without a reason is a defect).
 NOT_APPLICABLE = {
@@ -45,6 +48,7 @@ HEADERS = (
     "--frame/--offset",
     "--error-model",
     "bad flag prints",
+    "declared in",
 )
 
 
@@ -123,9 +127,10 @@ def bad_flag_usage(name: str, parser: argparse.ArgumentParser) -> str:
 def rows() -> list[list[str]]:
     """The table: one row per subcommand, in the order ``pinocal --help`` lists them."""
     table = []
-    for name, parser in shared.subcommands(build_parser()).items():
+    for name, parser in subcommands(build_parser()).items():
         cells = [cell(name, parser, flag) for flag in COLUMNS]
-        table.append([name, *cells, bad_flag_usage(name, parser)])
+        where = "table" if name in shared.JOBS else "parser"
+        table.append([name, *cells, bad_flag_usage(name, parser), where])
     return table
 
 

@@ -108,3 +108,21 @@ def test_a_registered_kind_is_built_by_make_kind(monkeypatch):
         make_kind("new-kind", measurements, "adjacent")
     with pytest.raises(InvalidName, match="formulation"):
         make_kind("new-kind", measurements, "sideways")
+
+
+def test_no_argparse_below_cli():
+    """Only cli/ parses flags: the jobs and the library take typed options (pinocal.jobs)."""
+    found = []
+    for path in sorted((ROOT / "pinocal").rglob("*.py")):
+        if path.relative_to(ROOT / "pinocal").parts[0] == "cli":
+            continue
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.Import):
+                modules = [alias.name for alias in node.names]
+            elif isinstance(node, ast.ImportFrom):
+                modules = [node.module or ""]
+            else:
+                continue
+            if any(module.split(".")[0] == "argparse" for module in modules):
+                found.append(str(path.relative_to(ROOT)))
+    assert found == []

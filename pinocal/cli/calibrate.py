@@ -10,10 +10,23 @@ log = logging.getLogger("pinocal")
 
 
 def run_simulate(args: argparse.Namespace) -> int:
-    """``pinocal simulate`` (the job is :func:`pinocal.jobs.simulate.run_simulate`)."""
-    from pinocal.jobs import simulate
+    """``pinocal simulate``: the job (:func:`pinocal.jobs.simulate.simulate_job`) on the options
+    of the flags; prints what it wrote."""
+    from pinocal.cli.table import values
+    from pinocal.jobs.simulate import SimulateOptions, simulate_job
 
-    return simulate.run_simulate(args)
+    files = simulate_job(SimulateOptions(**values(args, "simulate")))
+    if files.images is not None:
+        print(
+            f"rendered {files.n_poses} x {files.repetitions} images ({files.images} files) and "
+            f"joints.csv into {args.images}"
+        )
+    if files.holdout is not None and not args.quiet:
+        print(f"wrote {files.n_holdout} held-out configurations to {files.holdout}")
+    if not args.quiet:
+        n = f"{files.n_poses} x {files.repetitions}"
+        print(f"wrote {n} measurements to {files.data}; truth in {files.truth}")
+    return 0
 
 
 def add_parsers(sub: argparse._SubParsersAction) -> None:
@@ -31,14 +44,14 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
 
 def run_calibrate(args: argparse.Namespace) -> int:
     """``pinocal calibrate``: identify, write calibration.json and the corrected URDF
-    (the job is :func:`pinocal.jobs.calibrate.calibrate_args`; this prints and exits)."""
-    from pinocal.fit.solvers import check_method
+    (the job is :func:`pinocal.jobs.calibrate.calibrate_job`; this prints and exits)."""
+    from pinocal.cli.table import values
     from pinocal.io import check_output_dir
-    from pinocal.jobs.calibrate import calibrate_args
+    from pinocal.jobs.calibrate import CalibrateOptions, calibrate_job
 
-    check_method(args.method, args.robust)  # a combination that needs no data fails at once
+    options = CalibrateOptions(**values(args, "calibrate"))  # checked: before any work
     check_output_dir(args.out, args.force)  # fail before the work, not after
-    result = calibrate_args(args)
+    result = calibrate_job(options)
     result.write(args.out, args.force, report=not args.no_report)
     cal, record = result.calibration, result.record
     where = f"the record is in {args.out / 'calibration.json'}"

@@ -1,14 +1,14 @@
 """Calibrating an arm from measurement files: the job behind ``pinocal calibrate``.
 
-:func:`calibrate_files` is the Python form of the command (the same options, by the names of its
-flags, ``--noise-mm`` as ``noise_mm``); :func:`calibrate_args` is what the CLI calls with its
-parsed arguments. Both return a :class:`FileCalibration`, which holds what ``calibration.json``
-holds and the corrected URDF text; nothing is written until :meth:`FileCalibration.write`.
+:func:`calibrate_job` is the job: a function of its :class:`CalibrateOptions` (the command's
+options, by the names of its flags, ``--noise-mm`` as ``noise_mm``), which the CLI makes from its
+flags; :func:`calibrate_files` is its keyword form. Both return a :class:`FileCalibration`,
+which holds what ``calibration.json`` holds and the corrected URDF text; nothing is written until
+:meth:`FileCalibration.write`.
 """
 
 from __future__ import annotations
 
-import argparse
 import time
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -18,7 +18,16 @@ import numpy as np
 
 from pinocal.exceptions import InvalidInput
 from pinocal.jobs import options
-from pinocal.jobs.options import portable_path
+from pinocal.jobs.keywords import normalise, options_from_keywords, robot_values
+from pinocal.jobs.option_table import defaults
+from pinocal.jobs.options import (
+    check_noise,
+    check_payload,
+    check_prior,
+    check_robot,
+    check_tolerance,
+    portable_path,
+)
 from pinocal.workflows.pipeline import Calibration
 
 if TYPE_CHECKING:
@@ -36,9 +45,75 @@ STATUSES = {
 }
 
 
+_DEFAULT = defaults("calibrate")
+
+
+@dataclass(frozen=True)
+class CalibrateOptions:
+    """The options of ``pinocal calibrate``, by the names of its flags (units in the names: ``_mm``,
+    ``_deg``; the rest in :data:`pinocal.jobs.option_table.TABLE`, with their help).
+
+    Values are converted as the command line converts them (numbers, paths, poses as six numbers)
+    and checked once, here, with the messages the command prints.
+    """
+
+    data: Path
+    robot: str | None = None
+    urdf: Path | None = None
+    camera_frame: str | None = None
+    camera_offset: tuple[float, ...] | None = None  # x, y, z [m], roll, pitch, yaw [rad]
+    target_frame: str | None = None
+    target_offset: tuple[float, ...] | None = None  # x, y, z [m], roll, pitch, yaw [rad]
+    observation: str = _DEFAULT["observation"]
+    error_model: str = _DEFAULT["error_model"]
+    start: str = _DEFAULT["start"]
+    method: str = _DEFAULT["method"]
+    formulation: str = _DEFAULT["formulation"]
+    validate: tuple[Path, ...] | None = None
+    cv: int | None = None
+    prior_mm: float | None = None
+    prior_deg: float | None = None
+    prior: Path | None = None
+    truth: Path | None = None
+    noise_mm: float | None = None
+    noise_deg: float | None = None
+    tolerance_mm: float = _DEFAULT["tolerance_mm"]
+    tolerance_deg: float = _DEFAULT["tolerance_deg"]
+    repair_flips: bool = False
+    target: Path | None = None
+    intrinsics: Path | None = None
+    sigma_px: float | None = None
+    estimate_intrinsics: bool = False
+    robust: str = _DEFAULT["robust"]
+    robust_threshold: float = _DEFAULT["robust_threshold"]  # [noise units]
+    scale_errors: bool = False
+    compliance: str = _DEFAULT["compliance"]
+    payload_kg: float | None = None
+    payload_com: tuple[float, ...] | None = None  # x, y, z [m]
+    seed: int = _DEFAULT["seed"]
+    max_iterations: int | None = None
+    out: Path | None = None
+    force: bool = False
+    quiet: bool = False
+    no_report: bool = False
+
+    def __post_init__(self) -> None:
+        from pinocal.fit.solvers import check_method
+
+        normalise(self, "calibrate")
+        check_robot(self)
+        if self.data is None:
+            raise InvalidInput("data= (the measurement file) is required")
+        check_method(self.method, self.robust)  # a combination that needs no data fails at once
+        check_noise(self)
+        check_tolerance(self)
+        check_prior(self)
+        check_payload(self)
+
+
 @dataclass(frozen=True)
 class Fitted:
-    """The model selection's pick and its fit (:func:`calibrate_args`)."""
+    """The model selection's pick and its fit (:func:`calibrate_job`)."""
 
     candidate: Candidate
     selection: Selection | None
@@ -164,7 +239,7 @@ def calibrate_files(
     """
     values = {
         "data": data,
-        **_robot_values(robot, urdf, frame, offset, observation),
+        **robot_values(robot, urdf, frame, offset, observation),
         "validate": list(validate) or None,
         "error_model": error_model,
         "out": out,
@@ -173,63 +248,25 @@ def calibrate_files(
         "quiet": options.pop("quiet", True),
         **options,
     }
-    args = calibrate_namespace(values)
+    args = options_from_keywords(CalibrateOptions, "calibrate", values)
     if out is not None:
         from pinocal.io import check_output_dir
 
         check_output_dir(Path(out), force)  # fail before the work, not after
-    result = calibrate_args(args)
+    result = calibrate_job(args)
     if out is not None:
         result.write(out, force, report)
     return result
 
 
-def _robot_values(
-    robot: str | None,
-    urdf: str | Path | None,
-    frame: str | None,
-    offset: tuple[float, float, float, float, float, float] | None,
-    observation: str,
-) -> dict[str, Any]:
-    """The robot and kind options of the commands (``--robot | --urdf``, ``--frame``,
-    ``--offset``, ``--observation``) by their parser names; exactly one of robot and urdf."""
-    if (robot is None) == (urdf is None):
-        raise InvalidInput("give one of robot= (a name) or urdf= (a path)")
-    return {
-        "robot": robot,
-        "urdf": urdf,
-        "camera_frame": frame,
-        "camera_offset": offset,
-        "observation": observation,
-    }
-
-
-def calibrate_namespace(values: dict[str, Any]) -> argparse.Namespace:
-    """The arguments ``pinocal calibrate`` would parse, from option values by name."""
-    args = namespace("calibrate", values)
-    if args.data is None:
-        raise InvalidInput("data= (the measurement file) is required")
-    return args
-
-
-def namespace(command: str, values: dict[str, Any]) -> argparse.Namespace:
-    """The arguments ``pinocal <command>`` would parse, from option values by name: the
-    command's defaults for the rest, types converted and choices checked as the CLI does."""
-    from pinocal.jobs.keywords import keyword_values
-
-    return argparse.Namespace(**keyword_values(command, values))
-
-
-def calibrate_args(args: argparse.Namespace) -> FileCalibration:
-    """Identify, fit and validate as ``pinocal calibrate`` does with its parsed ``args``;
+def calibrate_job(args: CalibrateOptions) -> FileCalibration:
+    """Identify, fit and validate as ``pinocal calibrate`` does with its options ``args``;
     the result holds everything to write (:meth:`FileCalibration.write`), nothing is written."""
     from pinocal.fit.robust import RobustOptions
-    from pinocal.fit.solvers import check_method
     from pinocal.report.truth import record_truth_comparison, truth_model
     from pinocal.workflows.crossval import choose, concatenate
     from pinocal.workflows.pipeline import calibration_record, make_error_model, run_calibration
 
-    check_method(args.method, args.robust)  # a combination that needs no data fails at once
     stages, clock = {}, time.perf_counter()  # wall time of each stage [s], in timing.json
 
     def lap(stage: str) -> None:
@@ -241,7 +278,7 @@ def calibrate_args(args: argparse.Namespace) -> FileCalibration:
     lap("robot")
     kind = args.observation
     measurements = _read(args.data, robot, kind, args)
-    files = args.validate or []
+    files: tuple[Path, ...] = args.validate or ()
     sessions = [(path.name, _read(path, robot, kind, args)) for path in files]
     validation = concatenate([data for _, data in sessions]) if sessions else None
     robust = RobustOptions(args.robust, args.robust_threshold)
@@ -363,7 +400,7 @@ def calibrate_args(args: argparse.Namespace) -> FileCalibration:
     return replace(result, record=with_paths(record, inputs, folder))
 
 
-def _read(path: Path, robot, kind: str, args: argparse.Namespace):  # noqa: ANN001, ANN202
+def _read(path: Path, robot, kind: str, args: CalibrateOptions):  # noqa: ANN001, ANN202
     """The measurements of one file (the pixels kind needs the target and the intrinsics)."""
     if kind == "pixels":
         from pinocal.jobs import pixels

@@ -7,32 +7,56 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 from pinocal.exceptions import InvalidInput
 from pinocal.jobs.option_table import Option, options_of
 
+T = TypeVar("T")
 _VECTORS = {"vector6": (6, "six numbers x, y, z, roll, pitch, yaw"), "vector3": (3, "three "
             "numbers x, y, z")}  # fmt: skip
 
 
-def keyword_values(job: str, values: Mapping[str, Any]) -> dict[str, Any]:
-    """Every option of ``job`` by name: ``values`` converted, the defaults for the rest.
+def options_from_keywords(cls: type[T], job: str, values: Mapping[str, Any]) -> T:
+    """``job``'s options dataclass ``cls`` from keyword ``values`` (the defaults for the rest).
 
     Raises:
         InvalidInput: For a keyword ``job`` does not take (listing those it takes), a value not
-            of the option's kind, or not one of its choices.
+            of the option's kind, or not one of its choices (:func:`normalise`).
     """
-    table = {option.name: option for option in options_of(job)}
-    unknown = sorted(set(values) - set(table))
+    valid = {option.name for option in options_of(job)}
+    unknown = sorted(set(values) - valid)
     if unknown:
         raise InvalidInput(
-            f"unknown option(s) {', '.join(unknown)} of {job}; valid: {', '.join(sorted(table))}"
+            f"unknown option(s) {', '.join(unknown)} of {job}; valid: {', '.join(sorted(valid))}"
         )
-    converted = {name: option.default for name, option in table.items()}
-    for name, value in values.items():
-        converted[name] = converted_value(table[name], value)
-    return converted
+    return cls(**values)
+
+
+def normalise(options: object, job: str) -> None:
+    """Convert each option of ``job`` on the frozen dataclass ``options`` in place (its
+    ``__post_init__``): as the command line's parser would give it (:func:`converted_value`)."""
+    for option in options_of(job):
+        value = converted_value(option, getattr(options, option.name))
+        object.__setattr__(options, option.name, value)  # frozen: only while it is made
+
+
+def robot_values(
+    robot: str | Path | None,
+    urdf: str | Path | None,
+    frame: str | None,
+    offset: tuple[float, float, float, float, float, float] | None,
+    observation: str,
+) -> dict[str, Any]:
+    """The robot and kind options of the jobs (``--robot | --urdf``, ``--frame``, ``--offset``,
+    ``--observation``) by their names, from the keywords of the Python API."""
+    return {
+        "robot": robot,
+        "urdf": urdf,
+        "camera_frame": frame,
+        "camera_offset": offset,
+        "observation": observation,
+    }
 
 
 def converted_value(option: Option, value: Any) -> Any:  # noqa: ANN401
@@ -41,7 +65,7 @@ def converted_value(option: Option, value: Any) -> Any:  # noqa: ANN401
         return value
     if option.kind == "paths":
         items = [value] if isinstance(value, (str, Path)) else list(value)
-        return [_item(option, item) for item in items]
+        return tuple(_item(option, item) for item in items)
     if option.kind in _VECTORS:
         return _vector(option, value)
     return _item(option, value)

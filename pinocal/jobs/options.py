@@ -1,28 +1,68 @@
 """What the options of ``pinocal calibrate`` and ``simulate`` mean: the robot, the noise, the
-tolerance, the prior and the truth they name, and the records that refer to them.
+tolerance, the prior and the truth they name, and the records that refer to them; the checks of
+their values (``check_*``, run once when the options are made, with the messages the CLI prints).
 
-Light to import (numpy and the rest load when a function runs): the CLI imports it for ``--help``.
+``args`` is a job's options (:class:`pinocal.jobs.calibrate.CalibrateOptions`,
+:class:`pinocal.jobs.simulate.SimulateOptions`), by the names of its flags. Light to import
+(numpy and the rest load when a function runs).
 """
 
 from __future__ import annotations
 
-import argparse
 import json
 import logging
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from pinocal.exceptions import InvalidInput
 from pinocal.jobs.option_table import DEFAULT_NOISE_DEG, DEFAULT_NOISE_MM
 
+if TYPE_CHECKING:
+    from pinocal.jobs.calibrate import CalibrateOptions
+    from pinocal.jobs.simulate import SimulateOptions
+
+    Options = CalibrateOptions | SimulateOptions
+
 log = logging.getLogger("pinocal")
 
 
-def robot_of(args: argparse.Namespace):  # noqa: ANN202
+def check_robot(args: Options) -> None:
+    """Exactly one of ``robot`` (a name) and ``urdf`` (a path)."""
+    if (args.robot is None) == (args.urdf is None):
+        raise InvalidInput("give one of robot= (a name) or urdf= (a path)")
+
+
+def check_noise(args: Options) -> None:
+    """The sensor noise given, if any, is >= 0."""
+    if any(v is not None and v < 0 for v in (args.noise_mm, args.noise_deg)):
+        raise InvalidInput("--noise-mm and --noise-deg must be >= 0")
+
+
+def check_tolerance(args: CalibrateOptions) -> None:
+    if not (args.tolerance_mm > 0 and args.tolerance_deg > 0):
+        raise InvalidInput("--tolerance-mm and --tolerance-deg must be > 0")
+
+
+def check_prior(args: CalibrateOptions) -> None:
+    """Tolerances > 0, and a prior file or tolerances, not both."""
+    given = [v for v in (args.prior_mm, args.prior_deg) if v is not None]
+    if any(not v > 0 for v in given):
+        raise InvalidInput("--prior-mm and --prior-deg must be > 0")
+    if args.prior is not None and given:
+        raise InvalidInput("give --prior FILE or --prior-mm/--prior-deg, not both")
+
+
+def check_payload(args: Options) -> None:
+    if args.payload_kg is None and args.payload_com is not None:
+        raise InvalidInput("--payload-com needs --payload-kg (the payload's mass)")
+
+
+def robot_of(args: Options):  # noqa: ANN202
     """The robot of ``--robot``/``--urdf``, ``--frame`` and ``--offset``."""
     from pinocal.model.robot import load_robot
 
     return load_robot(
-        args.robot or args.urdf,
+        _source(args),
         args.camera_frame,
         args.camera_offset,
         getattr(args, "target_frame", None),
@@ -30,7 +70,7 @@ def robot_of(args: argparse.Namespace):  # noqa: ANN202
     )
 
 
-def robot_record(args: argparse.Namespace, robot, folder: str | Path = ".") -> dict:  # noqa: ANN001
+def robot_record(args: Options, robot, folder: str | Path = ".") -> dict:  # noqa: ANN001
     """The robot as a record in ``folder`` refers to it: a packaged robot by name, a URDF file
     by its path relative to ``folder``."""
     offset = None if args.camera_offset is None else [float(v) for v in args.camera_offset]
@@ -47,7 +87,7 @@ def robot_record(args: argparse.Namespace, robot, folder: str | Path = ".") -> d
     }
 
 
-def target_record(args: argparse.Namespace) -> dict:
+def target_record(args: Options) -> dict:
     """The target that rides on the robot, as a record refers to it (nothing without one)."""
     if getattr(args, "target_frame", None) is None:
         return {}
@@ -58,17 +98,26 @@ def target_record(args: argparse.Namespace) -> dict:
     }
 
 
-def by_name(args: argparse.Namespace) -> bool:
+def by_name(args: Options) -> bool:
     """Whether the robot is a packaged one, named (not a URDF file)."""
-    return args.urdf is None and not (Path(args.robot).suffix or "/" in args.robot)
+    name = str(_source(args))
+    return args.urdf is None and not (Path(name).suffix or "/" in name)
 
 
-def urdf_path(args: argparse.Namespace) -> Path:
+def urdf_path(args: Options) -> Path:
     """The URDF file the arguments name (``--urdf``, or ``--robot`` given a path)."""
-    return Path(args.urdf or args.robot)
+    return Path(_source(args))
 
 
-def noise_of(args: argparse.Namespace):  # noqa: ANN202
+def _source(args: Options) -> str | Path:
+    """``--robot`` or ``--urdf``, whichever was given (:func:`check_robot`: one of them)."""
+    source = args.robot or args.urdf
+    if source is None:
+        raise InvalidInput("give one of robot= (a name) or urdf= (a path)")
+    return source
+
+
+def noise_of(args: Options):  # noqa: ANN202
     """The noise model of the arguments (the defaults for what is not given)."""
     import numpy as np
 
@@ -76,8 +125,6 @@ def noise_of(args: argparse.Namespace):  # noqa: ANN202
 
     mm = DEFAULT_NOISE_MM if args.noise_mm is None else args.noise_mm
     deg = DEFAULT_NOISE_DEG if args.noise_deg is None else args.noise_deg
-    if mm < 0 or deg < 0:
-        raise InvalidInput("--noise-mm and --noise-deg must be >= 0")
     if getattr(args, "observation", None) == "pixels":  # the pixels kind reads sigma_position as px
         from pinocal.jobs import pixels
 
@@ -85,13 +132,11 @@ def noise_of(args: argparse.Namespace):  # noqa: ANN202
     return NoiseModel(mm * 1e-3, float(np.deg2rad(deg)))
 
 
-def tolerance_of(args: argparse.Namespace):  # noqa: ANN202
+def tolerance_of(args: CalibrateOptions):  # noqa: ANN202
     import numpy as np
 
     from pinocal.fit.precision import Tolerance
 
-    if not (args.tolerance_mm > 0 and args.tolerance_deg > 0):
-        raise InvalidInput("--tolerance-mm and --tolerance-deg must be > 0")
     return Tolerance(args.tolerance_mm * 1e-3, float(np.deg2rad(args.tolerance_deg)))
 
 
@@ -123,17 +168,13 @@ def read_truth(path: Path | None, names: tuple[str, ...]) -> dict | None:
     return {k: float(v) for k, v in truth.items()}
 
 
-def prior_spec(args: argparse.Namespace, sigma_position: float):  # noqa: ANN202
+def prior_spec(args: CalibrateOptions, sigma_position: float):  # noqa: ANN202
     """The user's prior (--prior FILE, or --prior-mm / --prior-deg), None without one."""
     import numpy as np
 
     from pinocal.fit.prior import PriorSpec
 
     given = [v for v in (args.prior_mm, args.prior_deg) if v is not None]
-    if any(not v > 0 for v in given):
-        raise InvalidInput("--prior-mm and --prior-deg must be > 0")
-    if args.prior is not None and given:
-        raise InvalidInput("give --prior FILE or --prior-mm/--prior-deg, not both")
     if args.prior is None and not given:
         return None
     return PriorSpec(
@@ -155,7 +196,7 @@ def portable_path(path: str | Path, folder: str | Path) -> str:
         return str(Path(path).resolve())
 
 
-def noise_source(args: argparse.Namespace, measurements) -> str:  # noqa: ANN001
+def noise_source(args: CalibrateOptions, measurements) -> str:  # noqa: ANN001
     """``given`` (a --noise-* flag), ``assumed`` (the default, for data with repetitions or
     pixels) or ``estimated`` (from the fit's residual: nobody measured the noise)."""
     import numpy as np
@@ -177,19 +218,17 @@ def prior_record(model, prior) -> dict | None:  # noqa: ANN001
     return {"label": prior.label, "scale_m": prior.scale, "tolerances": sigmas}
 
 
-def payload_of(args: argparse.Namespace):  # noqa: ANN201
+def payload_of(args: Options):  # noqa: ANN201
     """The payload of ``--payload-kg`` / ``--payload-com``, None without one."""
     from pinocal.model.error_models.compliance import Payload
 
     if args.payload_kg is None:
-        if args.payload_com is not None:
-            raise InvalidInput("--payload-com needs --payload-kg (the payload's mass)")
         return None
-    com = (0.0, 0.0, 0.0) if args.payload_com is None else tuple(args.payload_com)
-    return Payload(args.payload_kg, com)
+    x, y, z = (0.0, 0.0, 0.0) if args.payload_com is None else args.payload_com
+    return Payload(args.payload_kg, (x, y, z))
 
 
-def compliance_options(args: argparse.Namespace):  # noqa: ANN201
+def compliance_options(args: CalibrateOptions):  # noqa: ANN201
     """``calibrate``'s joint compliance: ``--compliance`` and the payload."""
     from pinocal.workflows.crossval import ComplianceOptions
 

@@ -8,16 +8,21 @@ reads, so that the whole image -> detection -> calibration chain can be run).
 
 from __future__ import annotations
 
-import argparse
 import logging
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from pinocal.exceptions import InvalidInput
+
+if TYPE_CHECKING:
+    from pinocal.jobs.calibrate import CalibrateOptions
+    from pinocal.jobs.options import Options
+    from pinocal.jobs.simulate import SimulateOptions
 
 log = logging.getLogger(__name__)
 
 
-def sigma_px(args: argparse.Namespace) -> float:
+def sigma_px(args: Options) -> float:
     """The pixel noise [px]: simulated (>= 0), or assumed by calibrate (> 0)."""
     value = 0.5 if args.sigma_px is None else float(args.sigma_px)
     calibrating = hasattr(args, "estimate_intrinsics")
@@ -26,19 +31,20 @@ def sigma_px(args: argparse.Namespace) -> float:
     return value
 
 
-def _camera(args: argparse.Namespace):  # noqa: ANN202
+def _camera(args: Options):  # noqa: ANN202
     from pinocal.vision.intrinsics import read_intrinsics
     from pinocal.vision.targets import read_target
 
-    missing = [flag for flag in ("target", "intrinsics") if getattr(args, flag) is None]
-    if missing:
+    target, intrinsics = args.target, args.intrinsics
+    if target is None or intrinsics is None:
+        missing = [flag for flag in ("target", "intrinsics") if getattr(args, flag) is None]
         raise InvalidInput(
             "--observation pixels needs " + " and ".join(f"--{flag}" for flag in missing)
         )
-    return read_target(args.target), read_intrinsics(args.intrinsics)
+    return read_target(target), read_intrinsics(intrinsics)
 
 
-def read(path: Path, robot, args: argparse.Namespace):  # noqa: ANN001, ANN201
+def read(path: Path, robot, args: CalibrateOptions):  # noqa: ANN001, ANN201
     """The pixel measurements of ``path`` with the target and intrinsics of ``args``."""
     from pinocal.vision.pixelfile import read_pixels
 
@@ -49,14 +55,23 @@ def read(path: Path, robot, args: argparse.Namespace):  # noqa: ANN001, ANN201
     return measurements
 
 
-def simulate(args, true_robot, robot, plate, rng, planned, holdout: Path) -> dict:  # noqa: ANN001
-    """Write simulated detections (and images); returns the truth file's extra entries.
+def simulate(  # noqa: ANN201
+    args: SimulateOptions,
+    true_robot,  # noqa: ANN001
+    robot,  # noqa: ANN001
+    plate,  # noqa: ANN001
+    rng,  # noqa: ANN001
+    planned,  # noqa: ANN001
+    holdout: Path,
+):
+    """Write simulated detections (and images); returns the truth file's extra entries and the
+    number of images rendered (None without ``--images``).
 
     The calibration and held-out files both hold ``--repetitions`` noisy detections (``--sigma-px``
     each) of every target point in view, as rows sharing the pose id.
 
     Args:
-        args: The simulate arguments.
+        args: The simulate options.
         true_robot: The robot with its true geometry.
         robot: The nominal robot (column names).
         plate: Where the target's centre is (``plate.oMc``).
@@ -92,13 +107,10 @@ def simulate(args, true_robot, robot, plate, rng, planned, holdout: Path) -> dic
             exact = exact_pixels(true_robot, oMt, target, intrinsics, configurations)
             uvs = noisy_detections(exact.uv, rng, noise, args.repetitions)
             write_text_atomic(path, measurements_csv(exact, robot, uvs))
+    rendered = None
     if args.images is not None:
-        n = render_images(
+        rendered = render_images(
             args.images, true_robot, robot, oMt, target, intrinsics, qs, rng, args.repetitions
-        )
-        print(
-            f"rendered {len(qs)} x {args.repetitions} images ({n} files) and joints.csv "
-            f"into {args.images}"
         )
     xyzquat = pin.SE3ToXYZQUAT(oMt)
     return {
@@ -107,10 +119,10 @@ def simulate(args, true_robot, robot, plate, rng, planned, holdout: Path) -> dic
         "views": "all"
         if args.all_views
         else {"margin_px": args.margin_px, "min_corner_angle_deg": args.min_corner_angle},
-    }
+    }, rendered
 
 
-def _board_test(args, target, intrinsics, oMt):  # noqa: ANN001, ANN202
+def _board_test(args: SimulateOptions, target, intrinsics, oMt):  # noqa: ANN001, ANN202
     """The test of a camera pose oMc that keeps detectable boards only (None with --all-views)."""
     from pinocal.simulation.pixels import detectable_view
 

@@ -9,26 +9,87 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from pinocal.exceptions import InvalidInput
+from pinocal.jobs.keywords import normalise, options_from_keywords, robot_values
+from pinocal.jobs.option_table import defaults
+from pinocal.jobs.options import check_noise, check_payload, check_robot, payload_of
 from pinocal.jobs.options import noise_of as _noise
-from pinocal.jobs.options import payload_of
 from pinocal.jobs.options import robot_of as _robot
 from pinocal.jobs.options import robot_record as _robot_info
 
 if TYPE_CHECKING:
-    import argparse
-
     import numpy as np
 
 log = logging.getLogger("pinocal")
 
 
+_DEFAULT = defaults("simulate")
+
+
+@dataclass(frozen=True)
+class SimulateOptions:
+    """The options of ``pinocal simulate``, by the names of its flags (units in the names: ``_mm``,
+    ``_deg``, ``_px``; the rest in :data:`pinocal.jobs.option_table.TABLE`, with their help).
+
+    Values are converted as the command line converts them (numbers, paths, poses as six numbers)
+    and checked once, here, with the messages the command prints.
+    """
+
+    out: Path
+    robot: str | None = None
+    urdf: Path | None = None
+    camera_frame: str | None = None
+    camera_offset: tuple[float, ...] | None = None  # x, y, z [m], roll, pitch, yaw [rad]
+    target_frame: str | None = None
+    target_offset: tuple[float, ...] | None = None  # x, y, z [m], roll, pitch, yaw [rad]
+    observation: str = _DEFAULT["observation"]
+    error_model: str = _DEFAULT["error_model"]
+    n_poses: int = _DEFAULT["n_poses"]
+    repetitions: int = _DEFAULT["repetitions"]
+    noise_mm: float = _DEFAULT["noise_mm"]
+    noise_deg: float = _DEFAULT["noise_deg"]
+    target: Path | None = None
+    intrinsics: Path | None = None
+    sigma_px: float = _DEFAULT["sigma_px"]
+    images: Path | None = None
+    margin_px: float = _DEFAULT["margin_px"]
+    min_corner_angle: float = _DEFAULT["min_corner_angle"]  # [deg]
+    all_views: bool = False
+    error_mm: float = _DEFAULT["error_mm"]
+    error_deg: float = _DEFAULT["error_deg"]
+    plate: tuple[float, ...] | None = None  # x, y, z [m], roll, pitch, yaw [rad]
+    plan: Path | None = None
+    n_markers: int = _DEFAULT["n_markers"]
+    mount_error_deg: float | None = None
+    holdout: int = _DEFAULT["holdout"]
+    compliance_scale: float | None = None  # [mrad] RMS deflection
+    compliance: Path | None = None
+    payload_kg: float | None = None
+    payload_com: tuple[float, ...] | None = None  # x, y, z [m]
+    seed: int = _DEFAULT["seed"]
+    force: bool = False
+    quiet: bool = False
+
+    def __post_init__(self) -> None:
+        normalise(self, "simulate")
+        check_robot(self)
+        if self.repetitions < 1:
+            raise InvalidInput(f"--repetitions must be at least 1, got {self.repetitions}")
+        check_noise(self)
+        check_payload(self)
+
+
 @dataclass(frozen=True)
 class SimulatedFiles:
-    """What :func:`simulate_files` wrote: the measurement file, its truth, the held-out file."""
+    """What :func:`simulate_job` wrote: the measurement file, its truth, the held-out file; how
+    many configurations and measurements of each; how many images (``--images``) if any."""
 
     data: Path
     truth: Path
     holdout: Path | None
+    n_poses: int = 0
+    repetitions: int = 0
+    n_holdout: int = 0
+    images: int | None = None
 
 
 def simulate_files(
@@ -45,20 +106,14 @@ def simulate_files(
     """Write a simulated measurement file ``out`` (and ``<stem>.truth.json``, and with
     ``holdout=N`` ``<stem>.holdout.csv``) as ``pinocal simulate`` does; every other flag of the
     command is a keyword named after it (``n_poses=40``, ``repetitions=10``, ``seed=1``, ...)."""
-    from pinocal.jobs.calibrate import _robot_values, namespace
-
     values = {
         "out": out,
-        **_robot_values(robot, urdf, frame, offset, observation),
+        **robot_values(robot, urdf, frame, offset, observation),
         "force": force,
         "quiet": options.pop("quiet", True),
         **options,
     }
-    args = namespace("simulate", values)
-    run_simulate(args)
-    return SimulatedFiles(
-        args.out, truth_path(args.out), holdout_path(args.out) if args.holdout else None
-    )
+    return simulate_job(options_from_keywords(SimulateOptions, "simulate", values))
 
 
 def truth_path(data: Path) -> Path:
@@ -71,8 +126,9 @@ def holdout_path(data: Path) -> Path:
     return data.with_name(data.stem + ".holdout.csv")
 
 
-def run_simulate(args: argparse.Namespace) -> int:
-    """``pinocal simulate``: a measurement file of a robot with random (or the paper's) errors."""
+def simulate_job(args: SimulateOptions) -> SimulatedFiles:
+    """``pinocal simulate``: a measurement file of a robot with random (or the paper's) errors,
+    its truth file and, with ``holdout``, a held-out file; ``args`` are the command's options."""
     import numpy as np
     import pinocchio as pin
 
@@ -100,8 +156,6 @@ def run_simulate(args: argparse.Namespace) -> int:
                             args.force)  # fmt: skip
     if args.observation == "pixels" and args.images is not None:
         check_output_dir(args.images, args.force)  # rendered images and joints.csv
-    if args.repetitions < 1:
-        raise InvalidInput(f"--repetitions must be at least 1, got {args.repetitions}")
     robot = _robot(args)
     model = make_error_model(robot, args.error_model)
     rng = np.random.default_rng(args.seed)
@@ -115,7 +169,7 @@ def run_simulate(args: argparse.Namespace) -> int:
     model, p_true = _with_compliance(args, model, p_true, rng)
     kind = args.observation
     if args.plate is not None:
-        plate = Plate(pin.SE3(pin.rpy.rpyToMatrix(*args.plate[3:]), args.plate[:3]))
+        plate = Plate(pin.SE3(pin.rpy.rpyToMatrix(*args.plate[3:]), np.array(args.plate[:3])))
     elif robot.target_frame is not None and args.target_offset is not None:
         plate = Plate(pin.SE3.Identity())  # the board at the frame --target-offset added
     elif kind in ("target-in-camera", "pixels"):
@@ -125,12 +179,12 @@ def run_simulate(args: argparse.Namespace) -> int:
     markers = random_markers(args.n_markers, rng) if kind == "point-in-tracker" else None
     noise = _noise(args)
 
-    planned = None
+    planned, n_poses, rendered = None, args.n_poses, None
     if args.plan is not None:
         from pinocal.plan.planfile import read_plan
 
         planned = read_plan(args.plan, robot)
-        args.n_poses = len(planned)
+        n_poses = len(planned)
         record = args.plan.with_name(args.plan.stem + ".json")  # written by 'pinocal plan'
         if args.plate is None and record.is_file():
             fixed = json.loads(record.read_text()).get("fixed_frame_pose")
@@ -157,13 +211,13 @@ def run_simulate(args: argparse.Namespace) -> int:
     camera_extra: dict = {}
     if kind == "pixels":  # samples its own configurations: the whole board in the image
         true = model.apply(p_true)
-        camera_extra = _pixels().simulate(args, true, robot, plate, rng, planned, holdout)
+        camera_extra, rendered = _pixels().simulate(
+            args, true, robot, plate, rng, planned, holdout
+        )
     else:
-        write_text_atomic(args.out, text(dataset(args.n_poses, planned)))
+        write_text_atomic(args.out, text(dataset(n_poses, planned)))
         if args.holdout:
             write_text_atomic(holdout, text(dataset(args.holdout)))
-    if args.holdout and not args.quiet:
-        print(f"wrote {args.holdout} held-out configurations to {holdout}")
     fixed = plate.oMc  # a target on the robot: its pose in the link that carries it
     if robot.target_frame is not None:
         from pinocal.model.robot import target_in_link
@@ -184,19 +238,19 @@ def run_simulate(args: argparse.Namespace) -> int:
             "markers": None if markers is None else markers.tolist(),
             **camera_extra,
             "noise": {"sigma_position_mm": args.noise_mm, "sigma_angle_deg": args.noise_deg},
-            "n_poses": args.n_poses,
+            "n_poses": n_poses,
             "repetitions": args.repetitions,
             "seed": args.seed,
         },
     )
     log.info("wrote %s and %s", args.out, truth)
-    if not args.quiet:
-        n = f"{args.n_poses} x {args.repetitions}"
-        print(f"wrote {n} measurements to {args.out}; truth in {truth}")
-    return 0
+    kept = holdout if args.holdout else None
+    return SimulatedFiles(
+        args.out, truth, kept, n_poses, args.repetitions, args.holdout, rendered
+    )
 
 
-def _with_compliance(args: argparse.Namespace, model, p_true: np.ndarray, rng):  # noqa: ANN001, ANN202
+def _with_compliance(args: SimulateOptions, model, p_true: np.ndarray, rng):  # noqa: ANN001, ANN202
     """(model, p_true) with the joint compliance of ``--compliance-scale`` or ``--compliance``
     (and the payload) appended; unchanged without either."""
     import numpy as np
@@ -216,6 +270,7 @@ def _with_compliance(args: argparse.Namespace, model, p_true: np.ndarray, rng): 
             raise InvalidInput(f"--compliance-scale must be >= 0, got {args.compliance_scale}")
         return inject_compliance(model, p_true, rng, args.compliance_scale, payload)
     bent = CompliantErrorModel(model, payload)
+    assert args.compliance is not None  # the other of the two (neither returned above)
     return bent, np.concatenate([p_true, _read_compliance(args.compliance, bent)])
 
 
