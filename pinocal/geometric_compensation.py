@@ -1,0 +1,274 @@
+"""Geometric compensation: the commands with which the calibrated arm reaches the nominal pose.
+
+A planner or IK solver that uses the nominal URDF asks for joint values q expecting the measured
+frame at ``oMt_nom(q)``. The real arm is the calibrated one (corrected URDF, plus the joint
+compliance under gravity where the calibration has it), so it puts the frame elsewhere by the
+calibration's correction (mm). For each nominal q this module finds the command q' with
+
+    oMt_cal(q' ⊕ c ⊙ τ_g(q')) = oMt_nom(q),
+
+in two steps: damped least squares IK on the corrected model, from q, for the configuration
+q_reach with ``oMt_cal(q_reach) = oMt_nom(q)`` (Gauss-Newton steps
+``dq = -Jᵀ (J Jᵀ + λ² I)⁻¹ e``, ``e = log6(oMt_nom⁻¹ · oMt_cal)``, ``J = Jlog6 · J_LOCAL``);
+then :func:`pinocal.compliance.compensate` for the command whose deflected configuration is
+q_reach. Each point carries its residual (position [m], orientation [rad], what the compensated
+command reaches against what was asked), whether the IK converged and whether the command is
+within the URDF limits; :attr:`GeometricCompensation.ok` is both. An arm with fewer than 6 joints
+cannot reach every 6-D pose: its residual says by how much it misses (the least-squares pose).
+
+The calibrated robot comes from a ``pinocal calibrate`` folder (:func:`load_calibrated_arm`):
+``calibration.json`` names the nominal robot, the corrected URDF and its measured frame, and the
+compliance block.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import numpy.typing as npt
+import pinocchio as pin
+
+from pinocal.compliance import Compliance, compensate, deflect, read_compliance_record
+from pinocal.exceptions import InvalidInput
+from pinocal.io import csv_table, parse_number, read_text_file
+from pinocal.model.robot import (
+    LIMIT_TOLERANCE,
+    Robot,
+    angles_from_configuration,
+    camera_pose,
+    check_limits,
+    configuration_from_angles,
+    joint_limits,
+    load_robot,
+)
+
+
+@dataclass(frozen=True)
+class CalibratedArm:
+    """The nominal robot, the calibrated one and its compliance.
+
+    Attributes:
+        nominal: The robot as calibrated (nominal URDF, measured frame and mount).
+        calibrated: The corrected URDF, its corrected measured frame; same joints as ``nominal``.
+        compliance: The calibrated joint compliance, None for a geometric calibration.
+    """
+
+    nominal: Robot
+    calibrated: Robot
+    compliance: Compliance | None = None
+
+    def __post_init__(self) -> None:
+        if self.nominal.joint_names != self.calibrated.joint_names:
+            raise InvalidInput(
+                "the corrected robot's joints "
+                f"({', '.join(self.calibrated.joint_names)}) are not the nominal robot's "
+                f"({', '.join(self.nominal.joint_names)})"
+            )
+
+
+@dataclass(frozen=True)
+class IkOptions:
+    """Damped least-squares IK settings.
+
+    Attributes:
+        position_tolerance: Converged below this position residual [m].
+        orientation_tolerance: Converged below this orientation residual [rad].
+        damping: λ in ``(J Jᵀ + λ² I)`` [m or rad]; small: the targets are mm from the start.
+        max_iterations: Gauss-Newton steps per point.
+    """
+
+    position_tolerance: float = 1e-7
+    orientation_tolerance: float = 1e-7
+    damping: float = 1e-6
+    max_iterations: int = 50
+
+    def __post_init__(self) -> None:
+        for name in ("position_tolerance", "orientation_tolerance"):
+            if not getattr(self, name) > 0:
+                raise InvalidInput(f"{name} must be > 0, got {getattr(self, name)}")
+        if not self.damping >= 0:
+            raise InvalidInput(f"damping must be >= 0, got {self.damping}")
+        if self.max_iterations < 1:
+            raise InvalidInput(f"max_iterations must be >= 1, got {self.max_iterations}")
+
+
+@dataclass(frozen=True)
+class GeometricCompensation:
+    """Compensated commands and how well each reaches its nominal pose.
+
+    Attributes:
+        commands: The commands q', shape (N, nq) [rad or m].
+        position_residuals: |position of what q' reaches - nominal position|, (N,) [m].
+        orientation_residuals: Angle between the two orientations, (N,) [rad].
+        converged: The IK met the tolerances, (N,) bool.
+        within_limits: q' within the URDF limits, (N,) bool.
+        iterations: IK steps taken, (N,).
+    """
+
+    commands: np.ndarray
+    position_residuals: np.ndarray
+    orientation_residuals: np.ndarray
+    converged: np.ndarray
+    within_limits: np.ndarray
+    iterations: np.ndarray
+
+    @property
+    def ok(self) -> np.ndarray:
+        """Converged and within the limits, (N,) bool."""
+        return self.converged & self.within_limits
+
+    def failures(self, joint_names: tuple[str, ...] = ()) -> list[str]:
+        """One line per point that is not ok: which, and why (residual or limits)."""
+        lines = []
+        for k in np.flatnonzero(~self.ok):
+            why = []
+            if not self.converged[k]:
+                why.append(
+                    f"IK did not converge (residual {self.position_residuals[k] * 1e3:.3g} mm, "
+                    f"{self.orientation_residuals[k] * 1e3:.3g} mrad after "
+                    f"{self.iterations[k]} steps)"
+                )
+            if not self.within_limits[k]:
+                why.append("the command leaves the URDF joint limits")
+            lines.append(f"point {k}: " + "; ".join(why))
+        return lines
+
+
+def load_calibrated_arm(folder: str | Path) -> CalibratedArm:
+    """The arm of a ``pinocal calibrate`` output folder (or its calibration.json).
+
+    Raises:
+        InvalidInput: No calibration.json, no corrected URDF (the fit failed), a two-chain
+            calibration (the target on the robot: not supported here).
+    """
+    path = Path(folder)
+    path = path if path.suffix == ".json" else path / "calibration.json"
+    try:
+        record = json.loads(read_text_file(path, "calibration file"))
+    except ValueError as exc:
+        raise InvalidInput(f"{path}: not a JSON file ({exc})") from exc
+    if not isinstance(record, dict) or "robot" not in record:
+        raise InvalidInput(f"{path}: not a calibration.json (no 'robot')")
+    if "corrected_urdf" not in record:
+        raise InvalidInput(f"{path}: no corrected URDF: the calibration did not succeed")
+    spec = record["robot"]
+    if spec.get("target_frame"):
+        raise InvalidInput(f"{path}: a two-chain calibration (target on the robot) is not supported")
+    urdf = spec.get("urdf") or spec["name"]
+    nominal = load_robot(
+        path.parent / urdf if (path.parent / urdf).is_file() else urdf,
+        spec.get("camera_frame"),
+        spec.get("camera_offset"),
+    )
+    calibrated = load_robot(path.parent / record["corrected_urdf"], record["corrected_frame"])
+    block = record.get("compliance")
+    compliance = None if block is None else read_compliance_record(block, str(path))
+    return CalibratedArm(nominal, calibrated, compliance)
+
+
+def reached(arm: CalibratedArm, commands: npt.ArrayLike) -> list[pin.SE3]:
+    """Where the calibrated arm puts the measured frame at commands (N, nq): oMt [m]."""
+    commands = np.atleast_2d(np.asarray(commands, dtype=float))
+    seen = commands if arm.compliance is None else deflect(arm.nominal, arm.compliance, commands)
+    data = arm.calibrated.model.createData()
+    return [camera_pose(arm.calibrated, data, q) for q in seen]
+
+
+def compensate_geometry(
+    arm: CalibratedArm, qs: npt.ArrayLike, options: IkOptions | None = None
+) -> GeometricCompensation:
+    """The commands with which the calibrated arm reaches the nominal poses of qs (N, nq).
+
+    See the module docstring; q is the start of each IK.
+    """
+    options = options or IkOptions()
+    qs = np.atleast_2d(np.asarray(qs, dtype=float))
+    if qs.shape[1] != arm.nominal.model.nq:
+        raise InvalidInput(f"configurations need {arm.nominal.model.nq} values, got {qs.shape[1]}")
+    data = arm.nominal.model.createData()
+    targets = [camera_pose(arm.nominal, data, q) for q in qs]
+    solved = [_ik(arm.calibrated, target, q, options) for target, q in zip(targets, qs, strict=True)]
+    q_reach = np.array([q for q, _, _ in solved])
+    commands = q_reach if arm.compliance is None else compensate(arm.nominal, arm.compliance, q_reach)
+    errors = np.array([pin.log6(t.actInv(r)).vector for t, r in zip(targets, reached(arm, commands), strict=True)])
+    position, orientation = np.linalg.norm(errors[:, :3], axis=1), np.linalg.norm(errors[:, 3:], axis=1)
+    converged = (position <= options.position_tolerance) & (orientation <= options.orientation_tolerance)
+    return GeometricCompensation(
+        commands,
+        position,
+        orientation,
+        converged & np.array([ok for _, ok, _ in solved]),
+        _within_limits(arm.nominal, commands),
+        np.array([n for _, _, n in solved], dtype=int),
+    )
+
+
+def _ik(robot: Robot, oMd: pin.SE3, q0: np.ndarray, options: IkOptions) -> tuple[np.ndarray, bool, int]:
+    """Damped least squares from q0 to the measured frame at oMd: (q, met the tolerances, steps)."""
+    model, data, fid = robot.model, robot.model.createData(), robot.camera_frame_id
+    q = q0.copy()
+    for step in range(options.max_iterations + 1):
+        dMc = oMd.actInv(camera_pose(robot, data, q))  # the error, in the desired frame
+        e = pin.log6(dMc).vector
+        if np.linalg.norm(e[:3]) <= options.position_tolerance and (
+            np.linalg.norm(e[3:]) <= options.orientation_tolerance
+        ):
+            return q, True, step
+        if step == options.max_iterations:
+            break
+        J = pin.Jlog6(dMc) @ pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL)
+        dv = -J.T @ np.linalg.solve(J @ J.T + options.damping**2 * np.eye(6), e)
+        if np.linalg.norm(dv) < 1e-15:  # a least-squares pose (fewer than 6 joints)
+            return q, False, step
+        q = pin.integrate(model, q, dv)
+    return q, False, options.max_iterations
+
+
+def _within_limits(robot: Robot, qs: np.ndarray) -> np.ndarray:
+    values = angles_from_configuration(robot, qs)
+    low, high = joint_limits(robot)
+    return np.all((values >= low - LIMIT_TOLERANCE) & (values <= high + LIMIT_TOLERANCE), axis=1)
+
+
+def compensate_geometry_table(
+    text: str, arm: CalibratedArm, source: str = "<text>", options: IkOptions | None = None
+) -> tuple[str, GeometricCompensation]:
+    """``pinocal compensate --geometry``'s file: the CSV with its joint columns compensated.
+
+    The robot's joint columns [rad or m] are required; other columns are copied unchanged. Three
+    columns are appended: ``residual_mm``, ``residual_mrad`` and ``ok`` (1 or 0).
+
+    Raises:
+        InvalidInput: As :func:`pinocal.compliance.compensate_table`.
+    """
+    robot = arm.nominal
+    header, rows = csv_table(text, source, robot.joint_names, "one row each")
+    columns = [header.index(name) for name in robot.joint_names]
+    values = np.array(
+        [
+            [parse_number(r[c] if c < len(r) else "", header[c], line, source) for c in columns]
+            for line, r in enumerate(rows[1:], start=2)
+        ]
+    )
+    check_limits(robot, values, [f"{source}: line {k}" for k in range(2, len(values) + 2)])
+    result = compensate_geometry(arm, configuration_from_angles(robot, values), options)
+    commands = angles_from_configuration(robot, result.commands)
+    buffer = io.StringIO()
+    writer = csv.writer(buffer, lineterminator="\n")
+    writer.writerow([*rows[0], "residual_mm", "residual_mrad", "ok"])
+    for k, row in enumerate(rows[1:]):
+        out = list(row) + [""] * (len(header) - len(row))
+        for c, value in zip(columns, commands[k], strict=True):
+            out[c] = repr(float(value))
+        out += [
+            f"{result.position_residuals[k] * 1e3:.6g}",
+            f"{result.orientation_residuals[k] * 1e3:.6g}",
+            str(int(result.ok[k])),
+        ]
+        writer.writerow(out)
+    return buffer.getvalue(), result

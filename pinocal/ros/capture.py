@@ -1,0 +1,206 @@
+"""``pinocal ros capture``: drive the arm through a plan and write the measurement file.
+
+:func:`capture` is the job over :class:`CaptureOptions` (the CLI only fills them): everything a
+user can get wrong (the plan, the limits, self-collision, the output file, the options) is checked
+before anything moves; then the arm's current state is read from ``/joint_states``, the plan's
+poses still to capture are ordered from it (:mod:`pinocal.ros.plan_order`) and the loop
+(:mod:`pinocal.ros.capture_loop`) visits them, each pose written as soon as it is complete.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from pinocal.exceptions import InvalidInput
+from pinocal.io import read_text_file
+from pinocal.model.robot import Robot, angles_from_configuration, load_robot
+from pinocal.ros.capture_loop import CaptureFailed, Link, LoopOptions, run_capture
+from pinocal.ros.matching import MatchOptions
+from pinocal.ros.plan_order import Motion, Plan, check_collisions, motions, parse_plan_ids
+from pinocal.ros.rows import KINDS, RowWriter, header, prepare
+from pinocal.ros.settle import SettleOptions
+
+log = logging.getLogger(__name__)
+#: ros2_control's joint_trajectory_controller's topic, under its usual name.
+COMMAND_TOPIC = "/joint_trajectory_controller/joint_trajectory"
+
+
+@dataclass(frozen=True)
+class CaptureOptions:
+    """Everything ``pinocal ros capture`` takes.
+
+    Attributes:
+        plan: The plan file (``pinocal plan``'s CSV).
+        out: The measurement file to write.
+        robot: Robot name or URDF path.
+        frame: The measured frame (None: the robot's default).
+        offset: Its nominal mount (x, y, z, r, p, y) [m, rad].
+        observation: The observation kind.
+        topics: Measurement topics (``PoseStamped``; ``PointStamped``, one per marker).
+        joint_states: The ``JointState`` topic.
+        command: The ``JointTrajectory`` topic.
+        repetitions: Accepted measurements per topic and pose.
+        max_speed: Speed cap of every joint [rad/s or m/s].
+        min_duration: Shortest motion [s].
+        settle: Tolerance [rad], dwell [s] and timeout [s] of the arrival.
+        match: Largest measurement age and joint-state gap [s], the sensors' timeout [s].
+        resume: Carry on an existing file.
+        force: Replace an existing file.
+        dry_run: Order the motions and return them; move nothing, write nothing.
+        check_collisions: Refuse poses in self-collision (needs the robot's collision meshes).
+        seed: Draws the configurations that find a robot's links in contact by design.
+        progress: A progress bar (on a terminal).
+        domain_id: The ROS domain id (None: ``ROS_DOMAIN_ID``).
+    """
+
+    plan: Path
+    out: Path
+    robot: str | Path
+    frame: str | None = None
+    offset: tuple[float, ...] | None = None
+    observation: str = "target-in-camera"
+    topics: tuple[str, ...] = ("/pose",)
+    joint_states: str = "/joint_states"
+    command: str = COMMAND_TOPIC
+    repetitions: int = 5
+    max_speed: float = 0.5
+    min_duration: float = 0.5
+    settle: SettleOptions = field(default_factory=SettleOptions)
+    match: MatchOptions = field(default_factory=MatchOptions)
+    resume: bool = False
+    force: bool = False
+    dry_run: bool = False
+    check_collisions: bool = True
+    seed: int = 0
+    progress: bool = False
+    domain_id: int | None = None
+
+    def __post_init__(self) -> None:
+        if self.observation not in KINDS:
+            raise InvalidInput(
+                f"unknown observation kind {self.observation!r}; valid: {', '.join(KINDS)} "
+                "(pixels: run pinocal detect on recorded images)"
+            )
+        if self.repetitions < 1:
+            raise InvalidInput(f"--repetitions must be at least 1, got {self.repetitions}")
+        if not self.topics:
+            raise InvalidInput("at least one measurement topic is needed")
+        if self.observation != "point-in-tracker" and len(self.topics) != 1:
+            raise InvalidInput(
+                f"{self.observation} takes one measurement topic, got {len(self.topics)}: "
+                f"{', '.join(self.topics)} (several topics are for point-in-tracker markers)"
+            )
+        if not self.max_speed > 0:
+            raise InvalidInput(f"--max-speed must be > 0 rad/s, got {self.max_speed}")
+        if not self.min_duration >= 0:
+            raise InvalidInput(f"--min-duration must be >= 0 s, got {self.min_duration}")
+
+
+@dataclass(frozen=True)
+class CaptureResult:
+    """What a capture did.
+
+    Attributes:
+        out: The measurement file.
+        motions: The motions, in order (the ones still to capture).
+        written: Poses written by this run.
+        resumed: Poses already in the file (``--resume``).
+    """
+
+    out: Path
+    motions: tuple[Motion, ...]
+    written: int
+    resumed: int
+
+
+def prepared(options: CaptureOptions) -> tuple[Robot, Plan, frozenset[int]]:
+    """The robot, the plan and the poses already captured, everything checked before moving."""
+    robot = load_robot(options.robot, options.frame, options.offset)
+    plan = parse_plan_ids(read_text_file(options.plan, "plan file"), robot, str(options.plan))
+    if options.check_collisions:
+        from pinocal.plan.self_collision import SelfCollision
+
+        checker = SelfCollision(robot, np.random.default_rng(options.seed))
+        if not checker.n_geometries:
+            log.warning("%s has no collision geometry: self-collision not checked", robot.name)
+        check_collisions(plan, checker.free, str(options.plan))
+    columns = header(robot.joint_names, options.observation)
+    rows = options.repetitions * len(options.topics)
+    if options.dry_run:
+        done = frozenset()
+        if options.resume and options.out.exists():
+            done = prepare(options.out, columns, rows, True, False, rewrite=False)
+        return robot, plan, done
+    return robot, plan, prepare(options.out, columns, rows, options.resume, options.force)
+
+
+def capture(options: CaptureOptions, link: Link | None = None) -> CaptureResult:
+    """Run the capture (see the module docstring).
+
+    Args:
+        options: The options.
+        link: The arm and sensors (default: ROS topics, through rclpy).
+
+    Raises:
+        InvalidInput: Before anything moves: the plan, the limits, self-collision, the output.
+        CaptureFailed: The arm did not arrive, the joint states or a sensor stopped (the complete
+            poses are in the file; ``--resume`` carries on).
+        RosUnavailable: rclpy is not installed.
+        KeyboardInterrupt: Ctrl-C (the complete poses are in the file).
+    """
+    robot, plan, done = prepared(options)
+    if options.dry_run:
+        start = angles_from_configuration(robot, plan.qs[:1])[0]
+        planned = motions(robot, plan, start, options.max_speed, options.min_duration, done)
+        return CaptureResult(options.out, tuple(planned), 0, len(done))
+    if link is not None:
+        return _run(link, robot, plan, done, options)
+    from pinocal.ros.context import ros_context
+    from pinocal.ros.link import RosLink
+
+    with ros_context(options.domain_id) as context:
+        ros = RosLink(
+            context,
+            robot.joint_names,
+            options.observation,
+            options.topics,
+            options.joint_states,
+            options.command,
+        )
+        try:
+            return _run(ros, robot, plan, done, options)
+        finally:
+            ros.close()
+
+
+def _run(
+    link: Link, robot: Robot, plan: Plan, done: frozenset[int], options: CaptureOptions
+) -> CaptureResult:
+    start = _current(link, options)
+    planned = motions(robot, plan, start, options.max_speed, options.min_duration, done)
+    loop = LoopOptions(options.repetitions, options.settle, options.match)
+    with RowWriter(options.out, header(robot.joint_names, options.observation)) as writer:
+        try:
+            written = run_capture(link, robot, planned, loop, writer, options.progress)
+        except (CaptureFailed, KeyboardInterrupt):
+            log.info("%d poses written before the stop", writer.written)
+            raise
+    return CaptureResult(options.out, tuple(planned), written, len(done))
+
+
+def _current(link: Link, options: CaptureOptions) -> np.ndarray:
+    """The arm's joint values from the first ``/joint_states``, or :class:`CaptureFailed`."""
+    start = link.now()
+    while link.history.latest() is None:
+        if link.now() - start > options.match.timeout:
+            raise CaptureFailed(
+                f"{options.joint_states}: no message in {options.match.timeout:g} s: is the "
+                "driver running (same ROS_DOMAIN_ID), and does it publish the robot's joints "
+                "by name?"
+            )
+        link.spin(0.01)
+    return link.history.latest()[1]  # type: ignore[index]
