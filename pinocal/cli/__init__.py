@@ -169,6 +169,9 @@ def build_parser() -> argparse.ArgumentParser:
     from pinocal.cli import compensate
 
     compensate.add_parser(sub)
+    from pinocal.cli import ros
+
+    ros.add_parser(sub)
     from pinocal.cli import example
 
     example.add_parser(sub)
