@@ -82,8 +82,8 @@ class IkOptions:
         max_iterations: Gauss-Newton steps per point.
     """
 
-    position_tolerance: float = 1e-7
-    orientation_tolerance: float = 1e-7
+    position_tolerance: float = 1e-9
+    orientation_tolerance: float = 1e-9
     damping: float = 1e-6
     max_iterations: int = 50
 
@@ -139,8 +139,12 @@ class GeometricCompensation:
         return lines
 
 
-def load_calibrated_arm(folder: str | Path) -> CalibratedArm:
+def load_calibrated_arm(folder: str | Path, nominal: Robot | None = None) -> CalibratedArm:
     """The arm of a ``pinocal calibrate`` output folder (or its calibration.json).
+
+    Args:
+        folder: The folder, or its calibration.json.
+        nominal: The robot as calibrated (default: the one calibration.json names).
 
     Raises:
         InvalidInput: No calibration.json, no corrected URDF (the fit failed), a two-chain
@@ -159,12 +163,13 @@ def load_calibrated_arm(folder: str | Path) -> CalibratedArm:
     spec = record["robot"]
     if spec.get("target_frame"):
         raise InvalidInput(f"{path}: a two-chain calibration (target on the robot) is not supported")
-    urdf = spec.get("urdf") or spec["name"]
-    nominal = load_robot(
-        path.parent / urdf if (path.parent / urdf).is_file() else urdf,
-        spec.get("camera_frame"),
-        spec.get("camera_offset"),
-    )
+    if nominal is None:
+        urdf = spec.get("urdf") or spec["name"]
+        nominal = load_robot(
+            path.parent / urdf if (path.parent / urdf).is_file() else urdf,
+            spec.get("camera_frame"),
+            spec.get("camera_offset"),
+        )
     calibrated = load_robot(path.parent / record["corrected_urdf"], record["corrected_frame"])
     block = record.get("compliance")
     compliance = None if block is None else read_compliance_record(block, str(path))

@@ -35,6 +35,9 @@ NOT_APPLICABLE = {
 }
 NOT_APPLICABLE.update({(name, "--frame"): why for (name, flag), why in NOT_APPLICABLE.items()
                        if flag == "--robot"})  # fmt: skip
+#: Subcommands that are groups of actions (``pinocal ros capture``): not a row here; their
+#: actions use the same helpers, checked in tests/test_ros_cli.py.
+GROUPS = {"ros": "capture, compensate, description: tests/test_ros_cli.py"}
 COLUMNS = ("--out", "--force", "--quiet", "--seed", "--robot", "--frame", "--error-model")
 HEADERS = (
     "--out",
@@ -120,10 +123,15 @@ def bad_flag_usage(name: str, parser: argparse.ArgumentParser) -> str:
     return usage if ok else f"{usage} (other error)"
 
 
+def commands(parser: argparse.ArgumentParser) -> dict[str, argparse.ArgumentParser]:
+    """The subcommands of ``parser`` that are not groups (:data:`GROUPS`)."""
+    return {k: v for k, v in shared.subcommands(parser).items() if k not in GROUPS}
+
+
 def rows() -> list[list[str]]:
     """The table: one row per subcommand, in the order ``pinocal --help`` lists them."""
     table = []
-    for name, parser in shared.subcommands(build_parser()).items():
+    for name, parser in commands(build_parser()).items():
         cells = [cell(name, parser, flag) for flag in COLUMNS]
         table.append([name, *cells, bad_flag_usage(name, parser)])
     return table

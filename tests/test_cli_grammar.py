@@ -16,7 +16,7 @@ assert _spec is not None and _spec.loader is not None
 grammar = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(grammar)
 
-SUBCOMMANDS = arguments.subcommands(build_parser())
+SUBCOMMANDS = grammar.commands(build_parser())  # without groups (pinocal ros: test_ros_cli.py)
 FLAGS = ("--out", "--force", "--quiet", "--seed", "--robot", "--urdf", "--frame", "--offset",
          "--error-model")  # fmt: skip
 #: Pairs of options that come together: the n/a reason of the first covers the second.

@@ -9,6 +9,7 @@ calibrate`` (its torques are the ones the fit used).
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from pinocal.cli.arguments import add_force, add_out, add_quiet, add_robot_arguments, check_outputs
@@ -28,7 +29,16 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "--calibration",
         type=Path,
         required=True,
-        help="calibration.json with a compliance block (or a file with the block alone)",
+        help="calibration.json with a compliance block (or a file with the block alone); "
+        "with --geometry, the calibrate folder or its calibration.json",
+    )
+    p.add_argument(
+        "--geometry",
+        action="store_true",
+        help="also compensate the geometry: the commands with which the calibrated arm (and its "
+        "compliance, if calibrated) puts the measured frame where the nominal URDF puts it at "
+        "each row (for targets from the nominal URDF's IK); appends residual_mm, residual_mrad "
+        "and ok columns, and exits 1 if a row does not converge or leaves the joint limits",
     )
     p.add_argument("--in", dest="input", type=Path, required=True, help="joint targets (CSV)")
     add_out(p, "compensated commands (CSV, the input's columns)")
@@ -47,6 +57,8 @@ def run_compensate(args: argparse.Namespace) -> int:
 
     check_outputs([args.out], args.force)
     robot = load_robot(args.robot or args.urdf, args.camera_frame, args.camera_offset)
+    if args.geometry:
+        return _run_geometry(args, robot)
     compliance = load_compliance(args.calibration)
     text = read_text_file(args.input, "joints file")
     out, corrections = compensate_table(text, robot, compliance, str(args.input))
@@ -58,3 +70,28 @@ def run_compensate(args: argparse.Namespace) -> int:
             f"{corrections[k, j]:.3g} ({robot.joint_names[j]}, row {k + 1}); wrote {args.out}"
         )
     return 0
+
+
+def _run_geometry(args: argparse.Namespace, robot) -> int:  # noqa: ANN001
+    """``--geometry``: IK on the calibrated model; exit 1 if a row is not ok."""
+    import numpy as np
+
+    from pinocal.geometric_compensation import compensate_geometry_table, load_calibrated_arm
+    from pinocal.io import read_text_file, write_text_atomic
+
+    arm = load_calibrated_arm(args.calibration, robot)
+    text = read_text_file(args.input, "joints file")
+    out, result = compensate_geometry_table(text, arm, str(args.input))
+    write_text_atomic(args.out, out)
+    failures = result.failures(robot.joint_names)
+    for line in failures:
+        print(f"pinocal compensate: {line}", file=sys.stderr)
+    if not args.quiet:
+        print(
+            f"compensated {len(result.commands)} configurations for the geometry"
+            + (" and the compliance" if arm.compliance is not None else "")
+            + f"; largest residual {np.max(result.position_residuals) * 1e3:.3g} mm, "
+            f"{np.max(result.orientation_residuals) * 1e3:.3g} mrad; "
+            f"{len(failures)} not ok; wrote {args.out}"
+        )
+    return 1 if failures else 0
