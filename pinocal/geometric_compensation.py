@@ -213,25 +213,46 @@ def compensate_geometry(
     )
 
 
-def _ik(robot: Robot, oMd: pin.SE3, q0: np.ndarray, options: IkOptions) -> tuple[np.ndarray, bool, int]:
-    """Damped least squares from q0 to the measured frame at oMd: (q, met the tolerances, steps)."""
+def _ik(
+    robot: Robot, oMd: pin.SE3, q0: np.ndarray, options: IkOptions
+) -> tuple[np.ndarray, bool, int]:
+    """Damped least squares from q0 to the measured frame at oMd: (q, met the tolerances, steps).
+
+    Levenberg-Marquardt on the damping: a step that does not reduce |e| is retried with ten
+    times the damping (shorter, towards the gradient), an accepted one lowers it again; near a
+    singularity this keeps the steps short instead of throwing the joints across their range.
+    """
     model, data, fid = robot.model, robot.model.createData(), robot.camera_frame_id
-    q = q0.copy()
-    for step in range(options.max_iterations + 1):
-        dMc = oMd.actInv(camera_pose(robot, data, q))  # the error, in the desired frame
-        e = pin.log6(dMc).vector
-        if np.linalg.norm(e[:3]) <= options.position_tolerance and (
-            np.linalg.norm(e[3:]) <= options.orientation_tolerance
-        ):
+    q, damping = q0.copy(), options.damping
+    error = _error(robot, data, oMd, q)
+    for step in range(options.max_iterations):
+        if _met(error, options):
             return q, True, step
-        if step == options.max_iterations:
-            break
+        dMc = oMd.actInv(camera_pose(robot, data, q))
         J = pin.Jlog6(dMc) @ pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL)
-        dv = -J.T @ np.linalg.solve(J @ J.T + options.damping**2 * np.eye(6), e)
-        if np.linalg.norm(dv) < 1e-15:  # a least-squares pose (fewer than 6 joints)
+        while True:
+            dv = -J.T @ np.linalg.solve(J @ J.T + max(damping, 1e-12) ** 2 * np.eye(6), error)
+            candidate = pin.integrate(model, q, dv)
+            new = _error(robot, data, oMd, candidate)
+            if np.linalg.norm(new) < np.linalg.norm(error) or damping > 1e3:
+                break
+            damping *= 10.0
+        if np.linalg.norm(new) >= np.linalg.norm(error):  # no step helps: a least-squares pose
             return q, False, step
-        q = pin.integrate(model, q, dv)
-    return q, False, options.max_iterations
+        q, error, damping = candidate, new, max(damping / 10.0, options.damping)
+    return q, _met(error, options), options.max_iterations
+
+
+def _error(robot: Robot, data: pin.Data, oMd: pin.SE3, q: np.ndarray) -> np.ndarray:
+    """log6(oMd⁻¹ · oMt(q)): the pose error in the desired frame, [m, rad]."""
+    return pin.log6(oMd.actInv(camera_pose(robot, data, q))).vector
+
+
+def _met(error: np.ndarray, options: IkOptions) -> bool:
+    return bool(
+        np.linalg.norm(error[:3]) <= options.position_tolerance
+        and np.linalg.norm(error[3:]) <= options.orientation_tolerance
+    )
 
 
 def _within_limits(robot: Robot, qs: np.ndarray) -> np.ndarray:
