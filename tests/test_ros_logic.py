@@ -302,11 +302,10 @@ def test_geometric_compensation_flags_an_unreachable_point_and_the_limits(ur5, t
     result = compensate_geometry(shifted, free_qs[:2])
     assert not result.converged.any() and result.position_residuals.min() > 1.0
     assert "IK did not converge" in result.failures()[0]
-    correction = compensate_geometry(arm, free_qs[:1]).commands[0] - free_qs[0]
-    j = 0  # the base joint at the limit it is pushed past (not the elbow: straight, singular)
-    at_limit = free_qs[0].copy()
-    limits = ur5.model.upperPositionLimit if correction[j] > 0 else ur5.model.lowerPositionLimit
-    at_limit[j] = limits[j]
+    at_limit = free_qs[0].copy()  # the base joint at a limit (its +-2 pi are the same pose)
+    at_limit[0] = ur5.model.upperPositionLimit[0]
+    if compensate_geometry(arm, at_limit[None]).commands[0, 0] < at_limit[0]:
+        at_limit[0] = ur5.model.lowerPositionLimit[0]  # pushed down: past the lower one
     limited = compensate_geometry(arm, at_limit[None])
     assert limited.converged.all() and not limited.within_limits.any()
     assert limited.failures() == ["point 0: the command leaves the URDF joint limits"]
