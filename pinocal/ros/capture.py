@@ -27,6 +27,9 @@ from pinocal.ros.settle import SettleOptions
 log = logging.getLogger(__name__)
 #: ros2_control's joint_trajectory_controller's topic, under its usual name.
 COMMAND_TOPIC = "/joint_trajectory_controller/joint_trajectory"
+#: Longest wait for the first message of the joint states and of each sensor [s] (DDS discovery
+#: takes up to a second or two).
+DISCOVERY = 5.0
 
 
 @dataclass(frozen=True)
@@ -193,14 +196,22 @@ def _run(
 
 
 def _current(link: Link, options: CaptureOptions) -> np.ndarray:
-    """The arm's joint values from the first ``/joint_states``, or :class:`CaptureFailed`."""
-    start = link.now()
-    while link.history.latest() is None:
-        if link.now() - start > options.match.timeout:
+    """The arm's joint values from ``/joint_states`` once every topic has been heard, or
+    :class:`CaptureFailed` before anything moves (a silent driver or sensor)."""
+    start, heard = link.now(), set()
+    while link.history.latest() is None or len(heard) < len(options.topics):
+        heard |= {m.topic for m in link.take()}
+        if link.now() - start > max(options.match.timeout, DISCOVERY):
+            if link.history.latest() is None:
+                raise CaptureFailed(
+                    f"{options.joint_states}: no message in {DISCOVERY:g} s; nothing moved: is "
+                    "the driver running (same ROS_DOMAIN_ID), and does it publish the robot's "
+                    "joints by name?"
+                )
+            silent = ", ".join(t for t in options.topics if t not in heard)
             raise CaptureFailed(
-                f"{options.joint_states}: no message in {options.match.timeout:g} s: is the "
-                "driver running (same ROS_DOMAIN_ID), and does it publish the robot's joints "
-                "by name?"
+                f"{silent}: no message in {DISCOVERY:g} s; nothing moved: is the tracker or "
+                "detector running, on this topic (PoseStamped, or PointStamped for markers)?"
             )
         link.spin(0.01)
     return link.history.latest()[1]  # type: ignore[index]

@@ -121,6 +121,11 @@ class ArmSimulation:
         w = max(t - self._t0, 0.0) / self._duration
         return (1 - w) * self._from + w * self._to
 
+    def arrived(self, tolerance: float = 1e-9) -> bool:
+        """Whether the motion is over and every joint within ``tolerance`` of its command."""
+        done = self.t >= self._t0 + self._duration
+        return done and float(np.abs(self.angles - self._to).max(initial=0.0)) <= tolerance
+
     def advance(self, t: float) -> None:
         """Integrate the lag up to time t."""
         while self.t < t:

@@ -52,7 +52,7 @@ class SimulatedArmNode:
 
         self.arm, self.joint_names, self.frame_id = arm, joint_names, frame_id
         self.node = rclpy.create_node("pinocal_simulated_arm", context=context)
-        self.origin = now(self.node)
+        self.origin = now(self.node) - arm.t  # the arm's clock carries on
         points = arm.truth.kind == "point-in-tracker"
         kind = PointStamped if points else PoseStamped
         self.measured = [self.node.create_publisher(kind, t, 10) for t in topics]
