@@ -40,6 +40,7 @@ FAST = dict(
     min_duration=0.05,
     settle=SettleOptions(1e-4, 0.05, 1.0),
     match=MatchOptions(0.5, 0.05, 0.5),
+    check_collisions=False,  # checked in test_a_plan_row_in_collision_is_refused_before_moving
 )
 
 
@@ -126,7 +127,7 @@ def test_a_plan_row_in_collision_is_refused_before_moving(ur5, free_qs, tmp_path
     write_plan(path, ur5, plan.qs)
     link = _link(ur5)
     with pytest.raises(InvalidInput, match="self-collision"):
-        capture(CaptureOptions(path, tmp_path / "d.csv", **FAST), link)
+        capture(CaptureOptions(path, tmp_path / "d.csv", **{**FAST, "check_collisions": True}), link)
     assert link.arm.t == 0.0 and not (tmp_path / "d.csv").exists()  # nothing moved or written
 
 

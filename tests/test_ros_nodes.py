@@ -31,6 +31,8 @@ from pinocal.cli import main  # noqa: E402
 from pinocal.geometric_compensation import load_calibrated_arm  # noqa: E402
 from pinocal.io import pose_from_record  # noqa: E402
 from pinocal.model.robot import camera_pose, load_robot  # noqa: E402
+from pinocal.plan.planfile import write_plan  # noqa: E402
+from pinocal.plan.self_collision import SelfCollision  # noqa: E402
 from pinocal.ros.compensate_node import CompensateNode  # noqa: E402
 from pinocal.ros.context import duration_message, ros_context  # noqa: E402
 from pinocal.ros.description import DescriptionNode, description_qos  # noqa: E402
@@ -38,10 +40,11 @@ from pinocal.ros.plan_order import parse_plan_ids  # noqa: E402
 from pinocal.ros.simulated_arm import ArmSimulation, angles_of, make_truth  # noqa: E402
 from pinocal.ros.simulated_arm_node import SimulatedArmNode  # noqa: E402
 from pinocal.ros.trajectory import Compensator  # noqa: E402
+from pinocal.simulation.camera import sample_reference_configurations  # noqa: E402
 
 FAST = (
-    "--observation tool-in-tracker --repetitions 3 --max-speed 50 --min-duration 0.05 "
-    "--tolerance 1e-4 --dwell 0.05 --settle-timeout 1 --sensor-timeout 0.5 -q"
+    "--observation tool-in-tracker --repetitions 3 --max-speed 100 --min-duration 0.02 "
+    "--tolerance 1e-4 --dwell 0.03 --settle-timeout 0.5 --sensor-timeout 0.3 -q"
 ).split()
 NOISE_MM = 0.1  # make_truth's tracker: 0.1 mm per coordinate
 
@@ -92,7 +95,7 @@ def ur5():
 
 def _arm(ur5, seed=0, k=0, fault=None):
     rng = np.random.default_rng(seed)
-    arm = Faulty(make_truth(ur5, rng), np.zeros(6), rng, lag=0.01, latency=0.01)
+    arm = Faulty(make_truth(ur5, rng), np.zeros(6), rng, lag=0.005, latency=0.01)
     arm.k, arm.fault = k, fault
     return arm
 
@@ -118,6 +121,19 @@ def _plan(path, n, seed):
     return path
 
 
+@pytest.fixture(scope="module")
+def free_qs(ur5):
+    """Configurations free of self-collision (plans of the fault tests: no planning, no check)."""
+    checker = SelfCollision(ur5, np.random.default_rng(0))
+    qs = sample_reference_configurations(ur5, 40, np.random.default_rng(1))
+    return np.array([q for q in qs if checker.free(q)])
+
+
+def _random_plan(path, ur5, qs):
+    write_plan(path, ur5, qs)
+    return path
+
+
 def _capture(plan, out, *extra):
     return main(["ros", "capture", "--plan", str(plan), "--out", str(out), "--robot", "ur5",
                  *FAST, *extra])  # fmt: skip
@@ -128,14 +144,14 @@ def _pose_ids(path):
 
 
 @pytest.fixture(scope="module")
-def calibrated(ur5, tmp_path_factory):
+def calibrated(ur5, free_qs, tmp_path_factory):
     """plan -> ros capture (calibration and held-out plans) -> calibrate, on one arm."""
     t = tmp_path_factory.mktemp("ros")
     arm = _arm(ur5, seed=2)
     spinner = Spinner(lambda ctx: [SimulatedArmNode(ctx, arm, ur5.joint_names)])
     try:
         assert _capture(_plan(t / "plan.csv", 20, 0), t / "data.csv") == 0
-        assert _capture(_plan(t / "hold.csv", 10, 1), t / "hold_data.csv") == 0
+        assert _capture(_plan(t / "hold.csv", 8, 1), t / "hold_data.csv") == 0
     finally:
         spinner.close()
     argv = f"calibrate --robot ur5 --observation tool-in-tracker --data {t}/data.csv"
@@ -204,31 +220,31 @@ def _spin_until_settled(executor, arm, timeout=3.0):
 @pytest.mark.parametrize(
     ("fault", "message"),
     [
-        (lambda arm: setattr(arm, "tracker_alive", False), "/pose: no message for 0.5 s"),
+        (lambda arm: setattr(arm, "tracker_alive", False), "/pose: no message for 0.3 s"),
         (lambda arm: setattr(arm, "joints_alive", False), "/joint_states: none for"),
         (lambda arm: setattr(arm, "stuck", True), "the arm did not reach pose"),
     ],
     ids=["tracker stops", "joint states stop", "arm never arrives"],
 )
 def test_a_fault_on_the_topics_exits_1_keeping_the_complete_poses(
-    ur5, simulated, tmp_path, capsys, fault, message
+    ur5, free_qs, simulated, tmp_path, capsys, fault, message
 ):
     simulated(_arm(ur5, k=3, fault=fault))
-    plan = _plan(tmp_path / "plan.csv", 6, 0)
+    plan = _random_plan(tmp_path / "plan.csv", ur5, free_qs[:5])
     capsys.readouterr()
-    assert _capture(plan, tmp_path / "d.csv") == 1
+    assert _capture(plan, tmp_path / "d.csv", "--no-collision-check") == 1
     err = capsys.readouterr().err
     assert message in err and "2 complete poses are in" in err and "--resume" in err
     assert len(set(_pose_ids(tmp_path / "d.csv"))) == 2
 
 
-def test_interrupt_then_resume_has_every_pose_once(ur5, simulated, tmp_path):
+def test_interrupt_then_resume_has_every_pose_once(ur5, free_qs, simulated, tmp_path):
     simulated(_arm(ur5))
-    plan = _plan(tmp_path / "plan.csv", 8, 0)
+    plan = _random_plan(tmp_path / "plan.csv", ur5, free_qs[:6])
     out = tmp_path / "d.csv"
     argv = [sys.executable, "-m", "pinocal.cli", "ros", "capture", "--plan", str(plan), "--out",
-            str(out), "--robot", "ur5", *FAST]  # fmt: skip
-    slow = [*argv, "--dwell", "0.3"]  # time to interrupt between two poses
+            str(out), "--robot", "ur5", *FAST, "--no-collision-check"]  # fmt: skip
+    slow = [*argv, "--dwell", "0.2"]  # time to interrupt between two poses
     child = subprocess.Popen(slow, stderr=subprocess.PIPE, text=True)
     start = time.monotonic()
     while len(set(_pose_ids(out) if out.exists() else [])) < 2:
@@ -239,10 +255,10 @@ def test_interrupt_then_resume_has_every_pose_once(ur5, simulated, tmp_path):
     err = child.stderr.read()
     assert "interrupted;" in err and "complete poses are in" in err and "--resume" in err
     done = set(_pose_ids(out))
-    assert 2 <= len(done) < 8
-    assert _capture(plan, out, "--resume") == 0
+    assert 2 <= len(done) < 6
+    assert _capture(plan, out, "--resume", "--no-collision-check") == 0
     ids = _pose_ids(out)
-    assert sorted(ids) == sorted(k for k in range(8) for _ in range(3))  # none lost or twice
+    assert sorted(ids) == sorted(k for k in range(6) for _ in range(3))  # none lost or twice
 
 
 def test_the_corrected_urdf_reaches_a_late_subscriber(calibrated):
