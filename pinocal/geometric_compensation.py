@@ -162,7 +162,9 @@ def load_calibrated_arm(folder: str | Path, nominal: Robot | None = None) -> Cal
         raise InvalidInput(f"{path}: no corrected URDF: the calibration did not succeed")
     spec = record["robot"]
     if spec.get("target_frame"):
-        raise InvalidInput(f"{path}: a two-chain calibration (target on the robot) is not supported")
+        raise InvalidInput(
+            f"{path}: a two-chain calibration (target on the robot) is not supported"
+        )
     if nominal is None:
         urdf = spec.get("urdf") or spec["name"]
         nominal = load_robot(
@@ -197,12 +199,23 @@ def compensate_geometry(
         raise InvalidInput(f"configurations need {arm.nominal.model.nq} values, got {qs.shape[1]}")
     data = arm.nominal.model.createData()
     targets = [camera_pose(arm.nominal, data, q) for q in qs]
-    solved = [_ik(arm.calibrated, target, q, options) for target, q in zip(targets, qs, strict=True)]
+    solved = [
+        _ik(arm.calibrated, target, q, options) for target, q in zip(targets, qs, strict=True)
+    ]
     q_reach = np.array([q for q, _, _ in solved])
-    commands = q_reach if arm.compliance is None else compensate(arm.nominal, arm.compliance, q_reach)
-    errors = np.array([pin.log6(t.actInv(r)).vector for t, r in zip(targets, reached(arm, commands), strict=True)])
-    position, orientation = np.linalg.norm(errors[:, :3], axis=1), np.linalg.norm(errors[:, 3:], axis=1)
-    converged = (position <= options.position_tolerance) & (orientation <= options.orientation_tolerance)
+    commands = (
+        q_reach if arm.compliance is None else compensate(arm.nominal, arm.compliance, q_reach)
+    )
+    errors = np.array(
+        [pin.log6(t.actInv(r)).vector for t, r in zip(targets, reached(arm, commands), strict=True)]
+    )
+    position, orientation = (
+        np.linalg.norm(errors[:, :3], axis=1),
+        np.linalg.norm(errors[:, 3:], axis=1),
+    )
+    converged = (position <= options.position_tolerance) & (
+        orientation <= options.orientation_tolerance
+    )
     return GeometricCompensation(
         commands,
         position,

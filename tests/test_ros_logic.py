@@ -127,7 +127,9 @@ def test_a_plan_row_in_collision_is_refused_before_moving(ur5, free_qs, tmp_path
     write_plan(path, ur5, plan.qs)
     link = _link(ur5)
     with pytest.raises(InvalidInput, match="self-collision"):
-        capture(CaptureOptions(path, tmp_path / "d.csv", **{**FAST, "check_collisions": True}), link)
+        capture(
+            CaptureOptions(path, tmp_path / "d.csv", **{**FAST, "check_collisions": True}), link
+        )
     assert link.arm.t == 0.0 and not (tmp_path / "d.csv").exists()  # nothing moved or written
 
 
@@ -327,7 +329,9 @@ def _moved_base(model, metres):
 def test_compensator_maps_joints_by_name_and_leaves_the_others(ur5, true_arm, free_qs):
     _, arm = true_arm
     names = ["gripper", *reversed(ur5.joint_names)]
-    values = np.column_stack([np.full(2, 0.03), angles_of(ur5, free_qs[0])[None, ::-1].repeat(2, 0)])
+    values = np.column_stack(
+        [np.full(2, 0.03), angles_of(ur5, free_qs[0])[None, ::-1].repeat(2, 0)]
+    )
     out = Compensator(arm, "geometry").points(names, values)
     assert np.all(out[:, 0] == 0.03)
     expected = compensate_geometry(arm, free_qs[:1]).commands[0]
@@ -353,4 +357,6 @@ def test_capture_calibrate_compensate_offline(ur5, free_qs, tmp_path, capsys):
     assert main([*argv.split(), "--out", str(tmp_path / "c.csv")]) == 0
     assert "compensated 3 configurations for the geometry" in capsys.readouterr().out
     rows = (tmp_path / "c.csv").read_text().splitlines()
-    assert rows[0].endswith("residual_mm,residual_mrad,ok") and all(r.endswith(",1") for r in rows[1:])
+    assert rows[0].endswith("residual_mm,residual_mrad,ok") and all(
+        r.endswith(",1") for r in rows[1:]
+    )

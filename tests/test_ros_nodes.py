@@ -18,7 +18,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-import pinocchio as pin
 import pytest
 
 os.environ["ROS_DOMAIN_ID"] = str(1 + os.getpid() % 100)
@@ -173,7 +172,9 @@ def test_capture_then_calibrate_predicts_held_out_poses_at_the_noise_level(calib
 def test_compensate_node_puts_the_arm_at_the_nominal_poses(calibrated, ur5):
     t, arm = calibrated
     cal = load_calibrated_arm(t / "cal")
-    F = pose_from_record(json.loads((t / "cal" / "calibration.json").read_text())["fixed_frame_pose"])
+    F = pose_from_record(
+        json.loads((t / "cal" / "calibration.json").read_text())["fixed_frame_pose"]
+    )
     qs = parse_plan_ids((t / "hold.csv").read_text(), ur5).qs
     errors = {"compensated": [], "nominal": []}
     data = ur5.model.createData()

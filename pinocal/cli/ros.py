@@ -107,9 +107,7 @@ def _add_capture(actions: argparse._SubParsersAction) -> None:
         action="store_true",
         help="print the motions (from the plan's first pose) and exit; moves and writes nothing",
     )
-    p.add_argument(
-        "--no-collision-check", action="store_true", help="do not check self-collision"
-    )
+    p.add_argument("--no-collision-check", action="store_true", help="do not check self-collision")
     add_seed(p, "the configurations that find links in contact by design (robots without SRDF)")
     add_force(p)
     add_quiet(p)

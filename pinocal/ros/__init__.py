@@ -28,8 +28,8 @@ class RosUnavailable(PinocalError, ImportError):
 def import_rclpy() -> ModuleType:
     """rclpy, or :class:`RosUnavailable` naming what to install."""
     try:
-        import rclpy  # noqa: PLC0415  (the one optional import)
         import geometry_msgs.msg  # noqa: F401
+        import rclpy  # noqa: PLC0415  (the one optional import)
         import sensor_msgs.msg  # noqa: F401
         import trajectory_msgs.msg  # noqa: F401
     except ImportError as exc:

@@ -134,7 +134,7 @@ def prepared(options: CaptureOptions) -> tuple[Robot, Plan, frozenset[int]]:
     columns = header(robot.joint_names, options.observation)
     rows = options.repetitions * len(options.topics)
     if options.dry_run:
-        done = frozenset()
+        done: frozenset[int] = frozenset()
         if options.resume and options.out.exists():
             done = prepare(options.out, columns, rows, True, False, rewrite=False)
         return robot, plan, done
@@ -198,7 +198,7 @@ def _run(
 def _current(link: Link, options: CaptureOptions) -> np.ndarray:
     """The arm's joint values from ``/joint_states`` once every topic has been heard, or
     :class:`CaptureFailed` before anything moves (a silent driver or sensor)."""
-    start, heard = link.now(), set()
+    start, heard = link.now(), set[str]()
     while link.history.latest() is None or len(heard) < len(options.topics):
         heard |= {m.topic for m in link.take()}
         if link.now() - start > max(options.match.timeout, DISCOVERY):

@@ -139,8 +139,8 @@ def _wait_settled(
     last = -np.inf if seen is None else seen[0]
     while True:
         link.spin(TICK)
-        new = [(t, v) for t, v in zip(link.history.times, link.history.values) if t > last]
-        for t, values in new:
+        history = zip(link.history.times, link.history.values, strict=True)
+        for t, values in [(t, v) for t, v in history if t > last]:
             last = t
             if t >= start and detector.update(t, values):
                 return t

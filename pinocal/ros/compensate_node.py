@@ -59,7 +59,8 @@ class CompensateNode:
         self.node = rclpy.create_node("pinocal_compensate", context=context)
         self.publisher = self.node.create_publisher(JointTrajectory, output, 10)
         self.node.create_subscription(JointTrajectory, input, self._on_trajectory, 10)
-        self.handled, self.refused, self.latencies = 0, 0, []
+        self.handled, self.refused = 0, 0
+        self.latencies: list[float] = []
 
     def _on_trajectory(self, msg: Any) -> None:
         start = time.perf_counter()

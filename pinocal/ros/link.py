@@ -90,7 +90,9 @@ class RosLink:
             values = np.array([p.x, p.y, p.z, o.x, o.y, o.z, o.w])
         else:
             values = np.array([msg.point.x, msg.point.y, msg.point.z])
-        self._inbox.append(Measurement(topic, seconds(msg.header.stamp), self.now(), marker, values))
+        self._inbox.append(
+            Measurement(topic, seconds(msg.header.stamp), self.now(), marker, values)
+        )
 
     def now(self) -> float:
         return now(self.node)

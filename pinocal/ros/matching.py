@@ -125,5 +125,7 @@ def match(
         )
     error = float(np.max(error_of(values), initial=0.0))  # type: ignore[operator]
     if error > tolerance:
-        return Refusal(topic, age, f"the joints were {error:.4g} from the command (tolerance {tolerance:g})")
+        return Refusal(
+            topic, age, f"the joints were {error:.4g} from the command (tolerance {tolerance:g})"
+        )
     return values

@@ -73,4 +73,6 @@ class SettleDetector:
         """The joint farthest from the command, for a message: ``name X rad from the command``."""
         error = self.error(values)
         j = int(np.argmax(error))
-        return f"{names[j]} is {error[j]:.4g} from the command (tolerance {self.options.tolerance:g})"
+        return (
+            f"{names[j]} is {error[j]:.4g} from the command (tolerance {self.options.tolerance:g})"
+        )

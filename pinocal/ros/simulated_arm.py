@@ -69,7 +69,9 @@ class ArmTruth:
             return self.model.deflect(self.p, qs)
         return np.atleast_2d(qs)
 
-    def measure(self, q: np.ndarray, rng: np.random.Generator) -> list[tuple[int | None, np.ndarray]]:
+    def measure(
+        self, q: np.ndarray, rng: np.random.Generator
+    ) -> list[tuple[int | None, np.ndarray]]:
         """One noisy measurement at reading q (nq,): (marker or None, xyz (+ quaternion))."""
         raw = simulate_sensor(
             self.kind, self.robot, self.seen(q[None]), self.frame, rng, self.noise, 1, self.markers
@@ -143,7 +145,9 @@ class ArmSimulation:
     def true_pose(self) -> pin.SE3:
         """Where the measured frame is now, noise-free: oMt [m] in the base."""
         robot = self.truth.robot
-        return camera_pose(robot, robot.model.createData(), self.truth.seen(self.configuration()[None])[0])
+        return camera_pose(
+            robot, robot.model.createData(), self.truth.seen(self.configuration()[None])[0]
+        )
 
     def measure(self) -> list[tuple[int | None, np.ndarray]]:
         """A noisy measurement of the current state."""
@@ -159,7 +163,9 @@ class SimulatedLink:
         topics: The measurement topic names (one per marker for the point kind).
     """
 
-    def __init__(self, arm: ArmSimulation, rate: float = 100.0, topics: tuple[str, ...] = ("/pose",)):
+    def __init__(
+        self, arm: ArmSimulation, rate: float = 100.0, topics: tuple[str, ...] = ("/pose",)
+    ):
         self.arm, self.period, self.topics = arm, 1.0 / rate, topics
         self.history = JointHistory()
         self._clock = 0.0

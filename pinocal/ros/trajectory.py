@@ -51,7 +51,9 @@ class Compensator:
 
     def __post_init__(self) -> None:
         if self.mode not in MODES:
-            raise InvalidInput(f"unknown compensation mode {self.mode!r}; valid: {', '.join(MODES)}")
+            raise InvalidInput(
+                f"unknown compensation mode {self.mode!r}; valid: {', '.join(MODES)}"
+            )
         if self.mode == "compliance" and self.arm.compliance is None:
             raise InvalidInput(
                 "the calibration has no compliance block: compliance mode has nothing to "
