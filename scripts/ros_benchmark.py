@@ -36,9 +36,9 @@ from pinocal.ros.capture import CaptureOptions, capture  # noqa: E402
 from pinocal.ros.compensate_node import CompensateNode  # noqa: E402
 from pinocal.ros.context import duration_message, ros_context  # noqa: E402
 from pinocal.ros.matching import MatchOptions  # noqa: E402
+from pinocal.ros.settle import SettleOptions  # noqa: E402
 from pinocal.ros.simulated_arm import ArmSimulation, make_truth  # noqa: E402
 from pinocal.ros.simulated_arm_node import SimulatedArmNode  # noqa: E402
-from pinocal.ros.settle import SettleOptions  # noqa: E402
 from pinocal.ros.trajectory import Compensator  # noqa: E402
 from pinocal.simulation.camera import sample_reference_configurations  # noqa: E402
 
@@ -166,7 +166,7 @@ def compensate_latency(robot, calibration: Path, count: int, seed: int) -> None:
         with ros_context() as context:
             node = CompensateNode(context, Compensator(arm, mode), "/in", "/out")
             sink = node.node.create_subscription(
-                JointTrajectory, "/out", lambda _: received.append(time.perf_counter()), 10
+                JointTrajectory, "/out", lambda _, r=received: r.append(time.perf_counter()), 10
             )
             source = node.node.create_publisher(JointTrajectory, "/in", 10)
             executor = SingleThreadedExecutor(context=context)
