@@ -164,6 +164,8 @@ def test_capture_then_calibrate_predicts_held_out_poses_at_the_noise_level(calib
     assert sorted(set(_pose_ids(t / "data.csv"))) == list(range(20))
     assert len(_pose_ids(t / "data.csv")) == 60
     validation = json.loads((t / "cal" / "calibration.json").read_text())["validation"]
+    print("held-out position RMS [mm]:", validation["nominal"]["position_rms_mm"], "->",
+          validation["calibrated"]["position_rms_mm"])  # fmt: skip
     # a 3-shot mean's noise: 0.1 mm * sqrt(3 coordinates / 3 shots) = 0.1 mm RMS
     assert validation["calibrated"]["position_rms_mm"] < 2 * NOISE_MM
     assert validation["nominal"]["position_rms_mm"] > 10 * NOISE_MM
@@ -197,6 +199,7 @@ def test_compensate_node_puts_the_arm_at_the_nominal_poses(calibrated, ur5):
                 errors[name].append(expected.actInv(arm.true_pose()).translation * 1e3)
         assert node.handled == len(qs) and node.refused == 0
     rms = {k: float(np.sqrt(np.mean(np.sum(np.square(v), axis=1)))) for k, v in errors.items()}
+    print(f"RMS distance to the nominal poses [mm]: {rms}")
     assert rms["compensated"] < NOISE_MM < rms["nominal"] / 10, rms
 
 

@@ -222,7 +222,10 @@ def parse_args(parser: argparse.ArgumentParser, argv: Sequence[str] | None) -> a
         first = next((k for k, a in enumerate(given) if a == args.command), len(given))
         before = set(given[:first])
         if not any(a in before for a in extra):
-            subcommands(parser)[args.command].error(f"unrecognized arguments: {' '.join(extra)}")
+            sub = subcommands(parser)[args.command]
+            action = getattr(args, f"{args.command}_command", None)  # a group's (ros capture)
+            sub = subcommands(sub).get(action, sub) if action else sub
+            sub.error(f"unrecognized arguments: {' '.join(extra)}")
         parser.error(f"unrecognized arguments: {' '.join(extra)}")
     return args
 
