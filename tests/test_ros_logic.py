@@ -360,3 +360,13 @@ def test_capture_calibrate_compensate_offline(ur5, free_qs, tmp_path, capsys):
     assert rows[0].endswith("residual_mm,residual_mrad,ok") and all(
         r.endswith(",1") for r in rows[1:]
     )
+
+
+def test_compliance_mode_is_pinocal_compliance_compensate(ur5, true_arm, free_qs):
+    from pinocal.compliance import compensate
+
+    _, arm = true_arm
+    out = Compensator(arm).angles(angles_of(ur5, free_qs[0])[None])
+    assert out[0] == pytest.approx(compensate(ur5, arm.compliance, free_qs[:1])[0], abs=1e-15)
+    with pytest.raises(InvalidInput, match="no compliance block"):
+        Compensator(CalibratedArm(ur5, arm.calibrated))

@@ -115,7 +115,7 @@ def simulated(ur5):
 
 
 def _plan(path, n, seed):
-    argv = f"plan --robot ur5 --observation tool-in-tracker --n-poses {n} --candidates 300"
+    argv = f"plan --robot ur5 --observation tool-in-tracker --n-poses {n} --candidates 200"
     assert main([*argv.split(), "--seed", str(seed), "--out", str(path), "-q"]) == 0
     return path
 
@@ -285,3 +285,30 @@ def test_the_corrected_urdf_reaches_a_late_subscriber(calibrated):
         while not got and time.monotonic() - start < 5:
             executor.spin_once(timeout_sec=0.05)
     assert got and got[0].data == text and "<robot" in text
+
+
+def test_description_command_serves_until_interrupted(calibrated):
+    from std_msgs.msg import String
+
+    t, _ = calibrated
+    argv = [sys.executable, "-m", "pinocal.cli", "ros", "description", str(t / "cal")]
+    child = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    got = []
+    try:
+        assert child.stdout is not None and "transient local" in child.stdout.readline()
+        with ros_context() as context:
+            import rclpy
+
+            listener = rclpy.create_node("late", context=context)
+            qos = description_qos()
+            listener.create_subscription(String, "/robot_description", got.append, qos)
+            executor = SingleThreadedExecutor(context=context)
+            executor.add_node(listener)
+            start = time.monotonic()
+            while not got and time.monotonic() - start < 10:
+                executor.spin_once(timeout_sec=0.05)
+    finally:
+        child.send_signal(signal.SIGINT)
+        code = child.wait(20)
+    assert got and got[0].data == (t / "cal" / "ur5_calibrated.urdf").read_text()
+    assert code == 130

@@ -131,8 +131,11 @@ class ArmSimulation:
     def advance(self, t: float) -> None:
         """Integrate the lag up to time t."""
         while self.t < t:
-            dt = min(self.step, t - self.t)
-            self.t += dt
+            if self.t >= self._t0 + self._duration:  # a constant reference: the exact decay
+                dt, self.t = t - self.t, t
+            else:
+                dt = min(self.step, t - self.t)
+                self.t += dt
             if not self.stuck:
                 self.angles = self.angles + (self.reference(self.t) - self.angles) * (
                     1 - np.exp(-dt / self.lag)
@@ -140,6 +143,8 @@ class ArmSimulation:
 
     def configuration(self) -> np.ndarray:
         """The joint readings as a configuration (nq,)."""
+        if self.truth.robot.model.nq == len(self.angles):  # no continuous joint
+            return self.angles.copy()
         return configuration_from_angles(self.truth.robot, self.angles[None])[0]
 
     def true_pose(self) -> pin.SE3:
@@ -235,5 +240,5 @@ def make_truth(
     model, p = inject_compliance(geometric, p_geometric, rng, compliance_scale)
     markers = random_markers(n_markers, rng) if kind == "point-in-tracker" else None
     return ArmTruth(
-        model, p, default_tracker(robot, rng), kind, noise or NoiseModel(1e-4, 1e-4), markers
+        model, p, default_tracker(robot, rng, 200), kind, noise or NoiseModel(1e-4, 1e-4), markers
     )
