@@ -46,3 +46,16 @@ def test_a_wrong_flag_prints_the_actions_usage(capsys):
 def test_description_of_a_folder_without_calibration_exits_2(tmp_path, capsys):
     assert main(["ros", "description", str(tmp_path)]) == 2
     assert "calibration.json" in capsys.readouterr().err
+
+
+def test_a_plan_row_beyond_the_limits_exits_2_before_any_ros(tmp_path, capsys):
+    from pinocal.model.robot import load_robot
+
+    names = load_robot("ur5").joint_names
+    plan = tmp_path / "plan.csv"
+    plan.write_text("pose," + ",".join(names) + "\n0," + ",".join(["9.5"] * len(names)) + "\n")
+    argv = ["ros", "capture", "--plan", str(plan), "--out", str(tmp_path / "d.csv"), "--robot"]
+    assert main([*argv, "ur5", "--command", "/arm/joint_trajectory"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("pinocal ros: error: ") and "outside the URDF limits" in err
+    assert not (tmp_path / "d.csv").exists()

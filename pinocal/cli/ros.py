@@ -55,6 +55,7 @@ def _add_capture(actions: argparse._SubParsersAction) -> None:
     p.add_argument("--joint-states", default="/joint_states", help="JointState topic")
     p.add_argument(
         "--command",
+        dest="command_topic",  # args.command is the subcommand's name
         default="/joint_trajectory_controller/joint_trajectory",
         help="JointTrajectory topic of the controller (default "
         "/joint_trajectory_controller/joint_trajectory)",
@@ -161,7 +162,7 @@ def capture_options(args: argparse.Namespace):  # noqa: ANN201  (no import of th
         observation=args.observation,
         topics=tuple(args.topics or ("/pose",)),
         joint_states=args.joint_states,
-        command=args.command,
+        command=args.command_topic,
         repetitions=args.repetitions,
         max_speed=args.max_speed,
         min_duration=args.min_duration,
