@@ -14,7 +14,8 @@ then :func:`pinocal.compliance.compensate` for the command whose deflected confi
 q_reach. Each point carries its residual (position [m], orientation [rad], what the compensated
 command reaches against what was asked), whether the IK converged and whether the command is
 within the URDF limits; :attr:`GeometricCompensation.ok` is both. An arm with fewer than 6 joints
-cannot reach every 6-D pose: its residual says by how much it misses (the least-squares pose).
+cannot reach every 6-D pose: its residual says by how much it misses (the least-squares pose), or
+``IkOptions(position_only=True)`` reaches the position and reports the orientation left.
 
 The calibrated robot comes from a ``pinocal calibrate`` folder (:func:`load_calibrated_arm`):
 ``calibration.json`` names the nominal robot, the corrected URDF and its measured frame, and the
@@ -80,12 +81,15 @@ class IkOptions:
         orientation_tolerance: Converged below this orientation residual [rad].
         damping: λ in ``(J Jᵀ + λ² I)`` [m or rad]; small: the targets are mm from the start.
         max_iterations: Gauss-Newton steps per point.
+        position_only: Reach the position alone (the orientation is reported, not asked for):
+            for an arm with fewer than 6 joints, which cannot reach every 6-D pose.
     """
 
     position_tolerance: float = 1e-9
     orientation_tolerance: float = 1e-9
     damping: float = 1e-6
     max_iterations: int = 50
+    position_only: bool = False
 
     def __post_init__(self) -> None:
         for name in ("position_tolerance", "orientation_tolerance"):
@@ -206,15 +210,11 @@ def compensate_geometry(
     commands = (
         q_reach if arm.compliance is None else compensate(arm.nominal, arm.compliance, q_reach)
     )
-    errors = np.array(
-        [pin.log6(t.actInv(r)).vector for t, r in zip(targets, reached(arm, commands), strict=True)]
-    )
-    position, orientation = (
-        np.linalg.norm(errors[:, :3], axis=1),
-        np.linalg.norm(errors[:, 3:], axis=1),
-    )
+    pairs = list(zip(targets, reached(arm, commands), strict=True))
+    position = np.array([np.linalg.norm(r.translation - t.translation) for t, r in pairs])
+    orientation = np.array([np.linalg.norm(pin.log3(t.rotation.T @ r.rotation)) for t, r in pairs])
     converged = (position <= options.position_tolerance) & (
-        orientation <= options.orientation_tolerance
+        options.position_only | (orientation <= options.orientation_tolerance)
     )
     return GeometricCompensation(
         commands,
@@ -235,18 +235,18 @@ def _ik(
     times the damping (shorter, towards the gradient), an accepted one lowers it again; near a
     singularity this keeps the steps short instead of throwing the joints across their range.
     """
-    model, data, fid = robot.model, robot.model.createData(), robot.camera_frame_id
-    q, damping = q0.copy(), options.damping
-    error = _error(robot, data, oMd, q)
+    model, data = robot.model, robot.model.createData()
+    q, damping, only = q0.copy(), options.damping, options.position_only
+    error = _error(robot, data, oMd, q, only)
     for step in range(options.max_iterations):
         if _met(error, options):
             return q, True, step
-        dMc = oMd.actInv(camera_pose(robot, data, q))
-        J = pin.Jlog6(dMc) @ pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL)
+        J = _jacobian(robot, data, oMd, q, only)
         while True:
-            dv = -J.T @ np.linalg.solve(J @ J.T + max(damping, 1e-12) ** 2 * np.eye(6), error)
+            normal = J @ J.T + max(damping, 1e-12) ** 2 * np.eye(len(error))
+            dv = -J.T @ np.linalg.solve(normal, error)
             candidate = pin.integrate(model, q, dv)
-            new = _error(robot, data, oMd, candidate)
+            new = _error(robot, data, oMd, candidate, only)
             if np.linalg.norm(new) < np.linalg.norm(error) or damping > 1e3:
                 break
             damping *= 10.0
@@ -256,12 +256,31 @@ def _ik(
     return q, _met(error, options), options.max_iterations
 
 
-def _error(robot: Robot, data: pin.Data, oMd: pin.SE3, q: np.ndarray) -> np.ndarray:
-    """log6(oMd⁻¹ · oMt(q)): the pose error in the desired frame, [m, rad]."""
-    return pin.log6(oMd.actInv(camera_pose(robot, data, q))).vector
+def _error(
+    robot: Robot, data: pin.Data, oMd: pin.SE3, q: np.ndarray, position_only: bool
+) -> np.ndarray:
+    """log6(oMd⁻¹ · oMt(q)), the pose error in the desired frame [m, rad], (6,); or the position
+    error in the base [m], (3,)."""
+    oMt = camera_pose(robot, data, q)
+    if position_only:
+        return oMt.translation - oMd.translation
+    return pin.log6(oMd.actInv(oMt)).vector
+
+
+def _jacobian(
+    robot: Robot, data: pin.Data, oMd: pin.SE3, q: np.ndarray, position_only: bool
+) -> np.ndarray:
+    """∂ error / ∂ q of :func:`_error` at q, (6 or 3, nv)."""
+    model, fid = robot.model, robot.camera_frame_id
+    if position_only:
+        return pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)[:3]
+    dMc = oMd.actInv(camera_pose(robot, data, q))
+    return pin.Jlog6(dMc) @ pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL)
 
 
 def _met(error: np.ndarray, options: IkOptions) -> bool:
+    if len(error) == 3:  # position only
+        return bool(np.linalg.norm(error) <= options.position_tolerance)
     return bool(
         np.linalg.norm(error[:3]) <= options.position_tolerance
         and np.linalg.norm(error[3:]) <= options.orientation_tolerance

@@ -370,3 +370,14 @@ def test_compliance_mode_is_pinocal_compliance_compensate(ur5, true_arm, free_qs
     assert out[0] == pytest.approx(compensate(ur5, arm.compliance, free_qs[:1])[0], abs=1e-15)
     with pytest.raises(InvalidInput, match="no compliance block"):
         Compensator(CalibratedArm(ur5, arm.calibrated))
+
+
+def test_position_only_reaches_the_position_and_reports_the_orientation(true_arm, free_qs):
+    from pinocal.geometric_compensation import IkOptions
+
+    _, arm = true_arm
+    result = compensate_geometry(arm, free_qs[:4], IkOptions(position_only=True))
+    assert result.ok.all() and result.position_residuals.max() < 1e-9
+    assert np.all(np.isfinite(result.orientation_residuals))
+    full = compensate_geometry(arm, free_qs[:4])
+    assert np.all(result.orientation_residuals >= full.orientation_residuals - 1e-12)

@@ -40,6 +40,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "each row (for targets from the nominal URDF's IK); appends residual_mm, residual_mrad "
         "and ok columns, and exits 1 if a row does not converge or leaves the joint limits",
     )
+    p.add_argument(
+        "--position-only",
+        action="store_true",
+        help="with --geometry: reach the nominal position alone, the orientation reported (an "
+        "arm with fewer than 6 joints cannot reach every 6-D pose)",
+    )
     p.add_argument("--in", dest="input", type=Path, required=True, help="joint targets (CSV)")
     add_out(p, "compensated commands (CSV, the input's columns)")
     add_force(p)
@@ -76,12 +82,17 @@ def _run_geometry(args: argparse.Namespace, robot) -> int:  # noqa: ANN001
     """``--geometry``: IK on the calibrated model; exit 1 if a row is not ok."""
     import numpy as np
 
-    from pinocal.geometric_compensation import compensate_geometry_table, load_calibrated_arm
+    from pinocal.geometric_compensation import (
+        IkOptions,
+        compensate_geometry_table,
+        load_calibrated_arm,
+    )
     from pinocal.io import read_text_file, write_text_atomic
 
     arm = load_calibrated_arm(args.calibration, robot)
     text = read_text_file(args.input, "joints file")
-    out, result = compensate_geometry_table(text, arm, str(args.input))
+    options = IkOptions(position_only=args.position_only)
+    out, result = compensate_geometry_table(text, arm, str(args.input), options)
     write_text_atomic(args.out, out)
     failures = result.failures(robot.joint_names)
     for line in failures:

@@ -126,6 +126,11 @@ def _add_compensate(actions: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--calibration", type=Path, required=True, help="pinocal calibrate folder")
     p.add_argument("--geometry", action="store_true", help="compensate the geometry too")
+    p.add_argument(
+        "--position-only",
+        action="store_true",
+        help="with --geometry: reach the nominal position alone (arms with fewer than 6 joints)",
+    )
     p.add_argument("--input", default="/pinocal/joint_trajectory", help="planner's topic")
     p.add_argument(
         "--output",
@@ -224,11 +229,12 @@ def _kept(options) -> str:  # noqa: ANN001
 
 def run_compensate(args: argparse.Namespace) -> int:
     """Run the compensate node until Ctrl-C."""
+    from pinocal.geometric_compensation import IkOptions
     from pinocal.ros.compensate_node import CompensateOptions, serve
 
-    options = CompensateOptions(
-        args.calibration, "geometry" if args.geometry else "compliance", args.input, args.output
-    )
+    mode = "geometry" if args.geometry else "compliance"
+    ik = IkOptions(position_only=args.position_only)
+    options = CompensateOptions(args.calibration, mode, args.input, args.output, ik)
 
     def ready(node) -> None:  # noqa: ANN001
         if not args.quiet:
