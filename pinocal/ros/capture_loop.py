@@ -142,7 +142,7 @@ def _wait_settled(
         history = zip(link.history.times, link.history.values, strict=True)
         for t, values in [(t, v) for t, v in history if t > last]:
             last = t
-            if t >= start and detector.update(t, values):
+            if detector.update(t, values):  # a reading from before the command is off target
                 return t
         if link.now() > deadline:
             latest = link.history.latest()
@@ -164,13 +164,13 @@ def _record(
     heard: dict[str, float] = {}
     refused: dict[str, Refusal] = {}
     start = link.now()
-    link.take()  # older messages belong to the motion
     while any(len(v) < need for v in accepted.values()):
         link.spin(TICK)
         now = link.now()
         keep = []
         for m in pending + link.take():
-            heard[m.topic] = m.received
+            if m.received >= settled_at:
+                heard[m.topic] = m.received
             if m.stamp < settled_at or len(accepted[m.topic]) >= need:
                 continue
             result = match(

@@ -121,7 +121,10 @@ def match(
         if newest is not None and newest[0] < stamp and received - newest[0] <= options.max_gap:
             return None  # the next joint state will come
         return Refusal(
-            topic, age, f"no /joint_states within {options.max_gap * 1e3:.0f} ms of its stamp"
+            topic,
+            age,
+            f"no /joint_states within {options.max_gap * 1e3:.0f} ms of its stamp (the joint "
+            "states stopped, or the two clocks are not synchronised)",
         )
     error = float(np.max(error_of(values), initial=0.0))  # type: ignore[operator]
     if error > tolerance:
