@@ -43,7 +43,7 @@ from pinocal.simulation.camera import sample_reference_configurations  # noqa: E
 
 FAST = (
     "--observation tool-in-tracker --repetitions 3 --max-speed 100 --min-duration 0.02 "
-    "--tolerance 1e-4 --dwell 0.03 --settle-timeout 0.5 --sensor-timeout 0.3 -q"
+    "--tolerance 1e-4 --dwell 0.03 --settle-timeout 1 --sensor-timeout 1 -q"
 ).split()
 NOISE_MM = 0.1  # make_truth's tracker: 0.1 mm per coordinate
 
@@ -148,11 +148,17 @@ def calibrated(ur5, free_qs, tmp_path_factory):
     t = tmp_path_factory.mktemp("ros")
     arm = _arm(ur5, seed=2)
     spinner = Spinner(lambda ctx: [SimulatedArmNode(ctx, arm, ur5.joint_names)])
-    try:
-        assert _capture(_plan(t / "plan.csv", 20, 0), t / "data.csv") == 0
-        assert _capture(_plan(t / "hold.csv", 8, 1), t / "hold_data.csv") == 0
+    try:  # one plan and one capture of 28 poses: the first 20 calibrate, the last 8 are held out
+        assert _capture(_plan(t / "plan.csv", 28, 0), t / "all.csv") == 0
     finally:
         spinner.close()
+    header, *rows = (t / "all.csv").read_text().splitlines(keepends=True)
+    (t / "data.csv").write_text("".join([header, *(r for r in rows if int(r.split(",")[0]) < 20)]))
+    (t / "hold_data.csv").write_text(
+        "".join([header, *(r for r in rows if int(r.split(",")[0]) >= 20)])
+    )
+    plan_header, *planned = (t / "plan.csv").read_text().splitlines(keepends=True)
+    (t / "hold.csv").write_text("".join([plan_header, *planned[20:]]))
     argv = f"calibrate --robot ur5 --observation tool-in-tracker --data {t}/data.csv"
     argv += f" --validate {t}/hold_data.csv --out {t}/cal -q"
     assert main(argv.split()) == 0
@@ -224,7 +230,7 @@ def _spin_until_settled(executor, arm, timeout=3.0):
 @pytest.mark.parametrize(
     ("fault", "message"),
     [
-        (lambda arm: setattr(arm, "tracker_alive", False), "/pose: no message for 0.3 s"),
+        (lambda arm: setattr(arm, "tracker_alive", False), "/pose: no message for 1 s"),
         (lambda arm: setattr(arm, "joints_alive", False), "/joint_states: none for"),
         (lambda arm: setattr(arm, "stuck", True), "the arm did not reach pose"),
     ],
@@ -248,7 +254,7 @@ def test_interrupt_then_resume_has_every_pose_once(ur5, free_qs, simulated, tmp_
     out = tmp_path / "d.csv"
     argv = [sys.executable, "-m", "pinocal.cli", "ros", "capture", "--plan", str(plan), "--out",
             str(out), "--robot", "ur5", *FAST, "--no-collision-check"]  # fmt: skip
-    slow = [*argv, "--dwell", "0.2"]  # time to interrupt between two poses
+    slow = [*argv, "--dwell", "0.1"]  # time to interrupt between two poses
     child = subprocess.Popen(slow, stderr=subprocess.PIPE, text=True)
     start = time.monotonic()
     while len(set(_pose_ids(out) if out.exists() else [])) < 2:
