@@ -15,8 +15,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from pinocal.exceptions import PinocalError
 from pinocal.geometric_compensation import IkOptions, load_calibrated_arm
 from pinocal.ros import import_rclpy
@@ -103,8 +101,3 @@ def serve(options: CompensateOptions, ready: Any = None) -> None:
         finally:
             executor.shutdown()
             node.destroy()
-
-
-def as_array(msg: Any) -> np.ndarray:
-    """A trajectory's positions, (K, n)."""
-    return np.array([list(p.positions) for p in msg.points], dtype=float)

@@ -64,8 +64,7 @@ class Compensator:
         """Compensated joint values (K, n) [rad or m] for the robot's joints in order."""
         robot = self.arm.nominal
         qs = configuration_from_angles(robot, np.atleast_2d(np.asarray(values, dtype=float)))
-        if self.mode == "compliance":
-            assert self.arm.compliance is not None  # checked at construction
+        if self.mode == "compliance" and self.arm.compliance is not None:  # (checked at init)
             commands = compensate(robot, self.arm.compliance, qs)
         else:
             result = compensate_geometry(self.arm, qs, self.ik)
