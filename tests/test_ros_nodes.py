@@ -254,7 +254,7 @@ def test_interrupt_then_resume_has_every_pose_once(ur5, free_qs, simulated, tmp_
     out = tmp_path / "d.csv"
     argv = [sys.executable, "-m", "pinocal.cli", "ros", "capture", "--plan", str(plan), "--out",
             str(out), "--robot", "ur5", *FAST, "--no-collision-check"]  # fmt: skip
-    slow = [*argv, "--dwell", "0.1"]  # time to interrupt between two poses
+    slow = [*argv, "--dwell", "0.25"]  # time to interrupt before the last pose
     child = subprocess.Popen(slow, stderr=subprocess.PIPE, text=True)
     start = time.monotonic()
     while len(set(_pose_ids(out) if out.exists() else [])) < 2:
