@@ -381,3 +381,14 @@ def test_position_only_reaches_the_position_and_reports_the_orientation(true_arm
     assert np.all(np.isfinite(result.orientation_residuals))
     full = compensate_geometry(arm, free_qs[:4])
     assert np.all(result.orientation_residuals >= full.orientation_residuals - 1e-12)
+
+
+def test_the_nodes_without_the_extra_say_how_to_install(monkeypatch, tmp_path, capsys):
+    monkeypatch.setitem(sys.modules, "rclpy", None)
+    monkeypatch.setitem(sys.modules, "rclpy.executors", None)
+    cal = tmp_path / "cal"
+    cal.mkdir()
+    (cal / "calibration.json").write_text('{"robot": {"name": "ur5"}, "corrected_urdf": "u.urdf"}')
+    (cal / "u.urdf").write_text("<robot name='u'/>")
+    assert main(["ros", "description", str(cal)]) == 2
+    assert "pip install 'pinocal[ros]'" in capsys.readouterr().err

@@ -87,6 +87,7 @@ def compensator_of(options: CompensateOptions) -> Compensator:
 def serve(options: CompensateOptions, ready: Any = None) -> None:
     """Run the node until Ctrl-C (``KeyboardInterrupt``); ``ready(node)`` is called once up."""
     compensator = compensator_of(options)
+    import_rclpy()  # RosUnavailable, naming the extra, before rclpy's own modules
     from rclpy.executors import SingleThreadedExecutor
 
     with ros_context(options.domain_id) as context:

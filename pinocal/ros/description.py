@@ -73,6 +73,7 @@ class DescriptionNode:
 def serve(options: DescriptionOptions, ready: Any = None) -> None:
     """Publish and keep the node alive until Ctrl-C (``KeyboardInterrupt``)."""
     _, text = corrected_urdf_text(options.calibration)
+    import_rclpy()  # RosUnavailable, naming the extra, before rclpy's own modules
     from rclpy.executors import SingleThreadedExecutor
 
     with ros_context(options.domain_id) as context:
