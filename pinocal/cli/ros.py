@@ -202,6 +202,8 @@ def run_capture(args: argparse.Namespace) -> int:
     if options.dry_run:
         robot = load_robot(options.robot, options.frame, options.offset)
         print(describe(list(result.motions), robot))
+        if result.resumed:
+            print(f"{result.resumed} poses already in {result.out} (--resume): not visited")
     elif not args.quiet:
         print(
             f"captured {result.written} poses ({result.resumed} already in the file) "
