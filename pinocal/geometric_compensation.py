@@ -195,7 +195,9 @@ def compensate_geometry(
 ) -> GeometricCompensation:
     """The commands with which the calibrated arm reaches the nominal poses of qs (N, nq).
 
-    See the module docstring; q is the start of each IK.
+    See the module docstring. Each IK starts from its q moved by the correction found for the
+    previous point (if that one converged): consecutive points of a trajectory are close, so
+    their corrections are nearly the same and one or two steps are left.
     """
     options = options or IkOptions()
     qs = np.atleast_2d(np.asarray(qs, dtype=float))
@@ -203,9 +205,15 @@ def compensate_geometry(
         raise InvalidInput(f"configurations need {arm.nominal.model.nq} values, got {qs.shape[1]}")
     data = arm.nominal.model.createData()
     targets = [camera_pose(arm.nominal, data, q) for q in qs]
-    solved = [
-        _ik(arm.calibrated, target, q, options) for target, q in zip(targets, qs, strict=True)
-    ]
+    model, ik_data = arm.calibrated.model, arm.calibrated.model.createData()
+    solved: list[tuple[np.ndarray, bool, int]] = []
+    correction = np.zeros(model.nv)
+    for target, q in zip(targets, qs, strict=True):
+        solved.append(
+            _ik(arm.calibrated, ik_data, target, q, pin.integrate(model, q, correction), options)
+        )
+        q_solved, ok, _ = solved[-1]
+        correction = pin.difference(model, q, q_solved) if ok else np.zeros(model.nv)
     q_reach = np.array([q for q, _, _ in solved])
     commands = (
         q_reach if arm.compliance is None else compensate(arm.nominal, arm.compliance, q_reach)
@@ -227,17 +235,28 @@ def compensate_geometry(
 
 
 def _ik(
-    robot: Robot, oMd: pin.SE3, q0: np.ndarray, options: IkOptions
+    robot: Robot,
+    data: pin.Data,
+    oMd: pin.SE3,
+    q: np.ndarray,
+    start: np.ndarray,
+    options: IkOptions,
 ) -> tuple[np.ndarray, bool, int]:
-    """Damped least squares from q0 to the measured frame at oMd: (q, met the tolerances, steps).
+    """Damped least squares to the measured frame at oMd: (q', met the tolerances, steps).
+
+    From ``start``, or from the nominal ``q`` if that is closer to the target (a warm start
+    across a jump in the trajectory).
 
     Levenberg-Marquardt on the damping: a step that does not reduce |e| is retried with ten
     times the damping (shorter, towards the gradient), an accepted one lowers it again; near a
     singularity this keeps the steps short instead of throwing the joints across their range.
     """
-    model, data = robot.model, robot.model.createData()
-    q, damping, only = q0.copy(), options.damping, options.position_only
-    error = _error(robot, data, oMd, q, only)
+    model, damping, only = robot.model, options.damping, options.position_only
+    error = _error(robot, data, oMd, start, only)
+    cold = _error(robot, data, oMd, q, only) if start is not q else error
+    if np.linalg.norm(cold) < np.linalg.norm(error):
+        start, error = q, cold
+    q = start.copy()
     for step in range(options.max_iterations):
         if _met(error, options):
             return q, True, step
