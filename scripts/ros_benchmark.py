@@ -5,7 +5,8 @@
    motion's duration + the dwell + the measurement window (repetitions at the tracker's rate)
    + the overhead (messages, matching, writing, fsync, the 100 Hz granularity of the settle test).
 2. Compensate node latency for a 100-point trajectory: the time from publishing a
-   ``JointTrajectory`` of 100 points to receiving it compensated on the output topic (loopback,
+   ``JointTrajectory`` of 100 points (a straight line in joint space between two random
+   configurations) to receiving it compensated on the output topic (loopback,
    median of the repetitions) and the node's compute time alone, in points per second; for the
    compliance and the geometry modes, on a calibration made by capturing and calibrating first.
 
@@ -28,7 +29,7 @@ os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 import numpy as np  # noqa: E402
 
 from pinocal.cli import main  # noqa: E402
-from pinocal.geometric_compensation import load_calibrated_arm  # noqa: E402
+from pinocal.geometric_compensation import compensate_geometry, load_calibrated_arm  # noqa: E402
 from pinocal.model.robot import angles_from_configuration, load_robot  # noqa: E402
 from pinocal.plan.planfile import write_plan  # noqa: E402
 from pinocal.plan.self_collision import SelfCollision  # noqa: E402
@@ -139,6 +140,17 @@ class _Written(logging.Handler):
             self.times.append(time.perf_counter())
 
 
+def smooth_trajectory(robot, arm, seed: int) -> np.ndarray:  # noqa: ANN001
+    """100 joint values (100, n) on a straight line between two random configurations that the
+    geometric compensation can follow (no singularity on the way)."""
+    qs = free_configurations(robot, 60, seed + 7)
+    for a, b in zip(qs[::2], qs[1::2], strict=False):
+        line = np.linspace(a, b, 100)
+        if compensate_geometry(arm, line).ok.all():
+            return angles_from_configuration(robot, line)
+    raise RuntimeError("no singularity-free line among 30 random pairs")
+
+
 def trajectory(robot, values: np.ndarray):  # noqa: ANN001, ANN201
     """A JointTrajectory of the joint values (K, n), 10 ms apart."""
     from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
@@ -158,9 +170,8 @@ def compensate_latency(robot, calibration: Path, count: int, seed: int) -> None:
     from rclpy.executors import SingleThreadedExecutor
     from trajectory_msgs.msg import JointTrajectory
 
-    qs = free_configurations(robot, 100, seed + 7)
-    values = angles_from_configuration(robot, qs)
     arm = load_calibrated_arm(calibration)
+    values = smooth_trajectory(robot, arm, seed)
     for mode in ("compliance", "geometry"):
         received: list[float] = []
         with ros_context() as context:
@@ -180,6 +191,8 @@ def compensate_latency(robot, calibration: Path, count: int, seed: int) -> None:
                 source.publish(trajectory(robot, values))
                 while len(received) == before:
                     executor.spin_once(timeout_sec=0.01)
+                    if node.refused:
+                        raise RuntimeError("the node refused the trajectory (see its log)")
                 latencies.append(received[-1] - sent)
             compute = float(np.median(node.latencies))
             del sink
