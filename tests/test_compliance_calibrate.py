@@ -206,7 +206,7 @@ def test_compensate_cli_on_the_simulated_arm_reaches_the_commanded_poses(complia
 
 
 def test_held_out_sessions_score_the_compliance_rungs_and_off_leaves_them_out():
-    """--validate: the compliance rungs are judged on the session like the geometric ones."""
+    """--select-on: the compliance rungs are judged on the session like the geometric ones."""
     model, _, measurements = _data(1.0, 15, n=25)
     _, _, session = _data(1.0, 15, n=50)  # the same arm (seed), other configurations
     session = session.subset(np.arange(25, 50))
@@ -223,8 +223,8 @@ def test_held_out_sessions_score_the_compliance_rungs_and_off_leaves_them_out():
             None,
             None,
             rng,
-            [("session", session)],
             compliance=options,
+            select_on=[("session", session)],
         )
 
     candidate, selection = pick("auto")

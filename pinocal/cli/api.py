@@ -325,6 +325,7 @@ def calibrate_args(args: argparse.Namespace) -> FileCalibration:
     from pinocal.fit.solvers import check_method
     from pinocal.report.truth import record_truth_comparison, truth_model
     from pinocal.workflows.crossval import choose, concatenate
+    from pinocal.workflows.held_out import not_used_for_choice, session_records
     from pinocal.workflows.pipeline import calibration_record, make_error_model, run_calibration
 
     check_method(args.method, args.robust)  # a combination that needs no data fails at once
@@ -341,7 +342,10 @@ def calibrate_args(args: argparse.Namespace) -> FileCalibration:
     measurements = _read(args.data, robot, kind, args)
     files = args.validate or []
     sessions = [(path.name, _read(path, robot, kind, args)) for path in files]
-    validation = concatenate([data for _, data in sessions]) if sessions else None
+    choosers = [(path.name, _read(path, robot, kind, args)) for path in args.select_on or []]
+    used = tuple(label for label, _ in choosers)
+    held = [(label, data) for label, data in sessions if label not in used]  # truly held out
+    validation = concatenate([data for _, data in held]) if held else None
     robust = RobustOptions(args.robust, args.robust_threshold)
     lap("read")
 
@@ -375,6 +379,7 @@ def calibrate_args(args: argparse.Namespace) -> FileCalibration:
             tolerance,
             robust,
             options.compliance_options(args),
+            choosers,
         )
         level, spec = candidate.level, candidate.prior
         model = make_error_model(robot, level, candidate.compliance, options.payload_of(args))
@@ -423,11 +428,14 @@ def calibrate_args(args: argparse.Namespace) -> FileCalibration:
         "validate_files": [str(Path(path).resolve()) for path in files],
         "prior": options.prior_record(model, prior),
         "model_selection": None if selection is None else selection.as_dict(),
+        "validation_files": session_records(cal, held + choosers, used),
         "noise": cal.noise_record(),
         "tolerance": {"length_mm": args.tolerance_mm, "angle_deg": args.tolerance_deg},
         "seed": args.seed,
         "true_parameters": truth,
     }
+    if used and extra["model_selection"] is not None:  # a figure not used for the choice
+        extra["model_selection"]["not_used_for_choice"] = not_used_for_choice(candidate, cal)
     info = {**options.robot_record(args, robot, folder), "error_model": candidate.level}
     if candidate.directions is not None:
         info["directions"] = candidate.directions

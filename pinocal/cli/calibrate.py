@@ -43,8 +43,9 @@ def _add_robot_arguments(parser: argparse.ArgumentParser) -> None:
         help="how much to calibrate: frames (measured-frame mount only), offsets (+ joint zero "
         "offsets), dh (+ D-H lengths and twists of each axis pair; the space arm: the paper's "
         "table), generic (6-D error per joint placement; simulate's default), auto (calibrate's "
-        "default: the model of the ladder with the lowest held-out error, by leave-one-"
-        "configuration-out errors, or --cv K folds, or the --validate sessions)",
+        "default: the simplest model of the ladder within one paired standard error of the "
+        "lowest held-out error, by leave-one-configuration-out errors of the data, or --cv K "
+        "folds, or the --select-on sessions; never by --validate)",
     )
 
 
@@ -242,7 +243,17 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
         nargs="+",
         metavar="FILE",
         help="held-out measurement CSV(s) of the same kind (one or several sessions), judged "
-        "with the fixed frames of the fit; also tabulates every error-model level",
+        "with the fixed frames of the fit, each with its predicted band; never used to choose "
+        "the error model (the ladder's table shows them for information)",
+    )
+    cal.add_argument(
+        "--select-on",
+        type=Path,
+        nargs="+",
+        metavar="FILE",
+        help="measurement CSV(s) of the same kind that drive --error-model auto's choice "
+        "instead of leave-one-configuration-out errors; their figures are labelled 'used for "
+        "the choice' (optimistic), beside the chosen model's leave-one-out score",
     )
     cal.add_argument(
         "--cv",
@@ -608,16 +619,34 @@ def _selection_lines(selection: dict | None, fitted: str) -> list[str]:
     }[selection["protocol"]]
     unit = selection.get("unit", "mm")
     picked = selection["chosen"] == fitted
+    used = selection.get("used_for_choice") or []
+    if used:
+        how += ", used for the choice: " + ", ".join(used)
     lines = [f"held-out errors per error model ({how}, score [{unit}]: {selection['score']}):"]
+    if selection.get("rule"):
+        lines.append(f"  rule: {selection['rule']}")
     for row in selection["rows"]:
         ori = row["orientation_rms_mrad"]
         mark = ("chosen" if picked else "fitted") if row["label"] == fitted else ""
+        se = row.get("score_se_mm")
+        vs, vs_se = row.get("vs_chosen_mm"), row.get("vs_chosen_se_mm")
         lines.append(
             f"  {row['label']:<34} {row['n_estimated']:>3} parameters  score {row['score_mm']:.4f}"
-            f" {unit}  {'reprojection' if unit == 'px' else 'position'}"  # px: image points
+            + (f" ± {se:.4f}" if se is not None else "")
+            + f" {unit}"
+            + (f" (vs chosen {vs:+.4f} ± {vs_se:.4f})" if vs_se is not None and not mark else "")
+            + f"  {'reprojection' if unit == 'px' else 'position'}"  # px: image points
             f" {row['position_rms_mm']:.4f} {unit}"
             + (f"  orientation {ori:.4f} mrad" if ori is not None else "")
             + (f"  ({mark})" if mark else "")
+        )
+    other = selection.get("not_used_for_choice")
+    if other:
+        lines.append(
+            f"  not used for the choice: {other['label']} leave-one-configuration-out score "
+            f"{other['score_mm']:.4f}"
+            + (f" ± {other['score_se_mm']:.4f}" if other.get("score_se_mm") is not None else "")
+            + f" {unit} of the training data"
         )
     if picked:
         lines.append(f"best by held-out error: {selection['reason']}")
@@ -627,6 +656,17 @@ def _selection_lines(selection: dict | None, fitted: str) -> list[str]:
             f"pick by held-out error would be {selection['reason']})"
         )
     return lines
+
+
+def _session_lines(sessions: list[dict]) -> list[str]:
+    """Each --validate / --select-on file: its errors, predicted band, and whether it chose."""
+    from pinocal.report.sessions import band_words
+
+    if not sessions:
+        return []
+    return ["per file (predicted: the fit's uncertainty and the noise, 95 % band):"] + [
+        f"  {band_words(s)}" for s in sessions
+    ]
 
 
 def _errors_text(nominal: dict, calibrated: dict) -> str:
@@ -751,13 +791,15 @@ def summary(record: dict) -> str:
     if record["validation"]:
         v = record["validation"]
         lines.append(
-            f"held-out RMS of {w.measured}: " + _errors_text(v["nominal"], v["calibrated"])
+            f"held-out RMS of {w.measured} (--validate, not used for the choice): "
+            + _errors_text(v["nominal"], v["calibrated"])
         )
         if "relative" in v:
             r = v["relative"]
             lines.append(
                 "held-out relative pose RMS: " + _errors_text(r["nominal"], r["calibrated"])
             )
+    lines += _session_lines(record.get("validation_files") or [])
     comparison = record.get("truth_comparison")
     if comparison:
         n, errors = comparison["reference"]["n_configurations"], comparison["errors"]

@@ -554,6 +554,7 @@ def calibration_report(
                 RELATIVE_TEXT,
                 table(STATS_HEAD, stats_rows("held-out", relative)),
             ]
+    sections += held_out_files_section(record.get("validation_files"))
     sections += selection_section(record.get("model_selection"), fitted_label(record))
     sections += compliance_section(record.get("compliance"))
     sections += significance_section(record.get("parameter_table"))
@@ -613,6 +614,9 @@ def selection_section(selection: dict | None, fitted: str | None = None) -> list
             r["label"] + (mark if r["label"] == fitted else ""),
             r["n_estimated"],
             r["score_mm"],
+            _or_blank(r.get("score_se_mm")),
+            _or_blank(r.get("vs_chosen_mm")),
+            _or_blank(r.get("vs_chosen_se_mm")),
             r["position_rms_mm"],
             "" if r["orientation_rms_mrad"] is None else r["orientation_rms_mrad"],
         ]
@@ -620,16 +624,44 @@ def selection_section(selection: dict | None, fitted: str | None = None) -> list
     ]
     unit = selection.get("unit", "mm")
     what = "reprojection" if unit == "px" else "position"
-    head = ["error model", "estimated", f"score [{unit}]", f"{what} RMS [{unit}]"]
+    head = [
+        "error model",
+        "estimated",
+        f"score [{unit}]",
+        f"its SE [{unit}]",
+        f"minus the pick's [{unit}]",
+        f"paired SE [{unit}]",
+        f"{what} RMS [{unit}]",
+    ]
     if all(r["orientation_rms_mrad"] is None for r in selection["rows"]):  # points, pixels
         rows = [row[:-1] for row in rows]
     else:
         head += ["orientation RMS [mrad]"]
+    used = selection.get("used_for_choice") or []
+    other = selection.get("not_used_for_choice")
+    rule = (
+        f"ties within {selection['tie_tolerance']:.0%} go to the smaller model"
+        if selection.get("tie_tolerance") is not None
+        else f"rule: {selection.get('rule', '')}"
+    )
     return [
         f"<h2>Error-model levels on held-out data ({html.escape(how)})</h2>",
         table(head, rows),
-        f"<p>Score: {html.escape(selection['score'])}; ties within "
-        f"{selection['tie_tolerance']:.0%} go to the smaller model. "
+        (
+            f"<p>Used for the choice: {html.escape(', '.join(used))} (their figures are "
+            "optimistic)."
+            + (
+                f" Not used for the choice: the pick's leave-one-configuration-out score of the "
+                f"training data, {other['score_mm']:.4f} {unit}"
+                + (f" ± {other['score_se_mm']:.4f}" if other.get("score_se_mm") else "")
+                + ".</p>"
+                if other
+                else "</p>"
+            )
+            if used
+            else ""
+        ),
+        f"<p>Score: {html.escape(selection['score'])}; {html.escape(rule)}. "
         + (
             f"{html.escape(selection['reason'])}</p>"
             if fitted == selection["chosen"]
@@ -637,6 +669,26 @@ def selection_section(selection: dict | None, fitted: str | None = None) -> list
             f"for information (the pick by held-out error would be "
             f"{html.escape(selection['reason'])}).</p>"
         ),
+    ]
+
+
+def _or_blank(value: float | None) -> float | str:
+    return "" if value is None else value
+
+
+def held_out_files_section(sessions: list[dict] | None) -> list[str]:
+    """Each --validate / --select-on file: its errors, the predicted band, held out or used."""
+    if not sessions:
+        return []
+    from pinocal.report.sessions import band_words
+
+    items = "".join(f"<li>{html.escape(band_words(s))}</li>" for s in sessions)
+    return [
+        "<h2>Held-out files, one by one</h2>",
+        "<p>Each file's calibrated error, and the band the fit's own uncertainty and the noise "
+        "predict for it (95 %). A file marked <em>used for the choice</em> chose the error model "
+        "(--select-on): its figure is optimistic; the others are held out.</p>",
+        f"<ul>{items}</ul>",
     ]
 
 

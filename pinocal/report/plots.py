@@ -338,16 +338,24 @@ def model_selection(selection: dict) -> str:
     scores = np.array([row["score_mm"] for row in rows], dtype=float)
     chosen = np.array([row["label"] == selection["chosen"] for row in rows])
     x = np.arange(len(rows), dtype=float)
+    se = np.array([np.nan if r.get("score_se_mm") is None else r["score_se_mm"] for r in rows])
+    yerr = None if np.all(np.isnan(se)) else np.nan_to_num(se)
     series = (
         Series("chosen", np.where(chosen, x, np.nan), scores, TAB["tab:green"], bar=True),
         Series("", np.where(chosen, np.nan, x), scores, TAB["tab:gray"], bar=True),
+        Series("± 1 SE", x, scores, "black", marker="", yerr=yerr),
     )
-    tie = HLine(
-        np.nanmin(scores) * (1 + selection["tie_tolerance"]),
-        "black",
-        label=f"lowest + {selection['tie_tolerance']:.0%} (ties)",
+    if selection.get("tie_tolerance") is not None:  # a record of the former fixed tie margin
+        tie = HLine(
+            np.nanmin(scores) * (1 + selection["tie_tolerance"]),
+            "black",
+            label=f"lowest + {selection['tie_tolerance']:.0%} (ties)",
+        )
+    else:
+        tie = HLine(float(np.nanmin(scores)), "black", label="lowest score")
+    how = {"cv": f"{selection['folds']}-fold CV", "loo": "leave-one-out"}.get(
+        selection["protocol"], "held-out files"
     )
-    how = f"{selection['folds']}-fold CV" if selection["protocol"] == "cv" else "held-out files"
     unit = selection.get("unit", "mm")
     categories = tuple(f"{r['label']} ({r['n_estimated']})" for r in rows)
     panel = Panel(

@@ -13,17 +13,29 @@ carried over from its fit (:func:`pinocal.workflows.pipeline.sensor_errors`):
   with intermediate models (:func:`default_ladder`).
 
 The score is the cost's own RMS, ``sqrt(mean |dp|² + k_w mean |dθ|²)`` [mm] (position only for
-marker data), so that position and orientation count as the fit weighted them. ``auto`` picks
-the smallest candidate whose score is within :data:`TIE_TOLERANCE` of the lowest: the larger
-models of a ladder fit noise as well as geometry, and a tie says the extra parameters did not
-help on new data.
+marker data), so that position and orientation count as the fit weighted them. Each score
+carries its standard error, and candidates are compared by paired differences on the same
+held-out entries (:mod:`pinocal.fit.scores`).
+
+The rule (:func:`pick`) is the **one-standard-error rule** (Hastie, Tibshirani & Friedman, ESL
+§7.10) on paired differences: the simplest geometric candidate whose score is within
+:data:`ONE_SE` paired standard error of the lowest. Why this and not the minimum: the minimum
+of nine noisy scores favours the most flexible candidate (the winner's curse), and on 16-56
+configurations a score's own standard error is 10-20 % of it, several times any fixed tie
+margin. Why paired: the candidates predict the same configurations, so most of a score's noise
+(which configurations happen to be hard) is common to all and cancels in the difference.
 
 Joint compliance under gravity (:mod:`pinocal.model.error_models.compliance`) is a rung on top
-of the geometry: with ``compliance`` ``auto`` (:class:`ComplianceOptions`), once the geometric
-rungs are scored, the geometric pick, ``generic (D-H directions)`` and ``generic`` are scored again
-with one compliance per joint, by the same held-out error. They come last in the table, so the
-tie rule takes one only where it predicts new data better than every geometric rung by more
-than :data:`TIE_TOLERANCE`: a stiff arm keeps its geometric model.
+of the geometry: with ``compliance`` ``auto`` (:class:`ComplianceOptions`), the geometric pick is
+scored again with one compliance per joint. It is taken only where it beats the geometric pick
+by more than :data:`COMPLIANCE_Z` paired standard errors (a one-sided paired test at about
+2.5 %): stricter than the one-SE rule because a compliant model changes what the corrected URDF
+means (it needs the deflection applied to reproduce the quoted figure), so a false positive costs
+more than a missed small compliance. A stiff arm keeps its geometric model.
+
+With ``--validate`` and no ``--cv``, the default still chooses by leave-one-configuration-out
+errors of the training data (:func:`choose`): the files stay held out. ``--select-on FILE``
+makes a session drive the choice instead (its figure is then used for the choice).
 """
 
 from __future__ import annotations
@@ -31,7 +43,7 @@ from __future__ import annotations
 import dataclasses
 import logging
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import cast
 
 import numpy as np
@@ -43,6 +55,7 @@ from pinocal.fit.precision import Tolerance, precise_set
 from pinocal.fit.prior import PriorSpec, free_with_prior
 from pinocal.fit.problem import Problem, default_kw
 from pinocal.fit.robust import KEEP, RobustOptions, configuration_weights, robust_calibrate
+from pinocal.fit.scores import Scores, paired, score_and_se
 from pinocal.model.error_models.compliance import CompliantErrorModel, Payload
 from pinocal.model.error_models.directions import restricted
 from pinocal.model.error_models.levels import LEVELS
@@ -52,7 +65,18 @@ from pinocal.simulation.camera import NoiseModel
 from pinocal.workflows.pipeline import make_error_model, sensor_errors, start_parameters
 
 log = logging.getLogger(__name__)
-#: Relative score margin within which a smaller candidate ties with the best one.
+#: Paired standard errors within which a simpler geometric candidate ties with the lowest
+#: (the one-standard-error rule; module docstring).
+ONE_SE = 1.0
+#: Paired standard errors by which the compliance rung must beat the geometric pick.
+COMPLIANCE_Z = 2.0
+#: The rule, in words (calibration.json's ``model_selection.rule``).
+RULE = (
+    f"one-standard-error rule on paired differences: the simplest geometric model within "
+    f"{ONE_SE:g} paired SE of the lowest score; compliance only where it beats that pick by more "
+    f"than {COMPLIANCE_Z:g} paired SE"
+)
+#: Kept for callers of the former fixed tie margin (no longer used by :func:`pick`).
 TIE_TOLERANCE = 0.02
 Data = Measurements | PointMeasurements
 
@@ -110,6 +134,8 @@ class Row:
         orientation_rms_mrad: Pooled held-out orientation RMS [mrad] (None for marker data).
         score_mm: The selection score (module docstring) [mm].
         sessions: Per held-out session (``--validate``), its position and orientation RMS.
+        score_se_mm: The score's standard error [mm] (:mod:`pinocal.fit.scores`).
+        scores: Its per-entry squared errors, for paired comparisons (None: unknown).
     """
 
     candidate: Candidate
@@ -118,6 +144,8 @@ class Row:
     orientation_rms_mrad: float | None
     score_mm: float
     sessions: dict
+    score_se_mm: float = float("nan")
+    scores: Scores | None = field(default=None, compare=False, repr=False)
 
     def as_dict(self) -> dict:
         """The row as JSON."""
@@ -130,8 +158,14 @@ class Row:
             "position_rms_mm": self.position_rms_mm,
             "orientation_rms_mrad": self.orientation_rms_mrad,
             "score_mm": self.score_mm,
+            "score_se_mm": _finite(self.score_se_mm),
+            "n_configurations": None if self.scores is None else self.scores.n_configurations,
             "sessions": self.sessions,
         }
+
+
+def _finite(value: float) -> float | None:
+    return float(value) if np.isfinite(value) else None
 
 
 @dataclass(frozen=True)
@@ -158,6 +192,7 @@ class Selection:
     seed: int | None
     tolerance: float = TIE_TOLERANCE
     unit: str = "mm"
+    used_for_choice: tuple[str, ...] = ()
 
     @property
     def best(self) -> Candidate:
@@ -165,15 +200,32 @@ class Selection:
         return self.rows[self.chosen].candidate
 
     def as_dict(self) -> dict:
-        """The table as JSON (``model_selection`` of calibration.json)."""
+        """The table as JSON (``model_selection`` of calibration.json): each row with its
+        score's standard error and its paired difference to the pick (``vs_chosen_mm``,
+        ``vs_chosen_se_mm``: this row's score minus the pick's, on the entries both predict)."""
+        chosen = self.rows[self.chosen].scores
+        rows = []
+        for row in self.rows:
+            out = row.as_dict()
+            d, se = (
+                paired(chosen, row.scores)
+                if chosen is not None and row.scores is not None
+                else (float("nan"), float("nan"))
+            )
+            out["vs_chosen_mm"], out["vs_chosen_se_mm"] = _finite(d), _finite(se)
+            rows.append(out)
         return {
             "protocol": self.protocol,
             "folds": self.folds,
             "seed": self.seed,
             "score": SCORES[self.unit],
             "unit": self.unit,
-            "tie_tolerance": self.tolerance,
-            "rows": [row.as_dict() for row in self.rows],
+            "rule": RULE,
+            "one_se": ONE_SE,
+            "compliance_z": COMPLIANCE_Z,
+            "tie_tolerance": None,
+            "used_for_choice": list(self.used_for_choice),
+            "rows": rows,
             "chosen": self.rows[self.chosen].as_dict()["label"],
             "chosen_level": self.best.level,
             "chosen_prior": self.rows[self.chosen].as_dict()["prior"],
@@ -232,23 +284,48 @@ def _reps(measurements: Data) -> np.ndarray:
 
 def held_out(problem: Problem, x: np.ndarray, validation: Data) -> tuple[np.ndarray, np.ndarray]:
     """Per-entry held-out position [mm] and orientation [mrad] errors (empty for markers)."""
+    position, orientation, _ = held_out_entries(problem, x, validation)
+    return position, orientation
+
+
+def held_out_entries(
+    problem: Problem, x: np.ndarray, validation: Data
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`held_out`, and the configuration (of ``validation``) of each entry."""
     out = sensor_errors(problem, x, validation)
-    if "per_entry_px" in out:  # pixels: the reprojection errors [px] are the score
-        return np.array([e for _, e in out["per_entry_px"]]), np.zeros(0)
-    if "per_entry_mm" in out:
-        return np.array([e for _, e in out["per_entry_mm"]]), np.zeros(0)
+    for key in ("per_entry_px", "per_entry_mm"):  # pixels [px], markers [mm]
+        if key in out:
+            entries = np.array(out[key], dtype=float).reshape(-1, 2)
+            return entries[:, 1], np.zeros(0), entries[:, 0].astype(int)
     per = np.array(out["per_configuration"]).reshape(-1, 2)
-    return per[:, 0], per[:, 1]
+    return per[:, 0], per[:, 1], np.arange(len(per))
 
 
-def _pooled(position: np.ndarray, orientation: np.ndarray, k_w: float) -> dict:
-    """RMS figures and the score of pooled per-entry errors [mm, mrad]."""
+def _pooled(
+    position: np.ndarray,
+    orientation: np.ndarray,
+    k_w: float,
+    groups: np.ndarray | None = None,
+    keys: np.ndarray | None = None,
+) -> dict:
+    """RMS figures, the score and its standard error of pooled per-entry errors [mm, mrad]
+    (``groups``: the configuration of each entry, ``keys``: its id; by default each entry its
+    own), and the per-entry squared errors (``scores``) for paired comparisons."""
     p2 = float(np.mean(position**2))
     o2 = float(np.mean(orientation**2)) if orientation.size else 0.0
+    squared = position**2 + (k_w * orientation**2 if orientation.size else 0.0)  # [mm²]
+    index = np.arange(len(position))
+    scores = Scores(
+        squared,
+        index if keys is None else np.asarray(keys),
+        index if groups is None else np.asarray(groups),
+    )
     return {
         "position_rms_mm": float(np.sqrt(p2)),
         "orientation_rms_mrad": float(np.sqrt(o2)) if orientation.size else None,
         "score_mm": float(np.sqrt(p2 + k_w * o2)),  # k_w [m²/rad²] = [mm²/mrad²]
+        "score_se_mm": score_and_se(scores)[1],
+        "scores": scores,
     }
 
 
@@ -267,6 +344,7 @@ def cross_validated(
     """Pooled held-out errors of a candidate over the folds, and its estimated count (all data)."""
     positions: list[np.ndarray] = []
     orientations: list[np.ndarray] = []
+    groups: list[np.ndarray] = []
     n = len(measurements)
     for test in folds:
         train = np.setdiff1d(np.arange(n), test)
@@ -281,10 +359,16 @@ def cross_validated(
             robust,
             payload,
         )
-        p, o = held_out(problem, x, measurements.subset(test))
+        p, o, g = held_out_entries(problem, x, measurements.subset(test))
         positions.append(p)
         orientations.append(o)
-    stats = _pooled(np.concatenate(positions), np.concatenate(orientations), default_kw(noise))
+        groups.append(test[g])  # the configuration in the whole data set
+    stats = _pooled(
+        np.concatenate(positions),
+        np.concatenate(orientations),
+        default_kw(noise),
+        np.concatenate(groups),
+    )
     return stats, len(problem.free)
 
 
@@ -334,7 +418,7 @@ def select(
 
     def row(candidate: Candidate) -> Row | None:
         per_session: dict[str, dict] = {}
-        pooled: tuple[list[np.ndarray], list[np.ndarray]] = ([], [])
+        pooled: tuple[list[np.ndarray], list[np.ndarray], list[np.ndarray]] = ([], [], [])
         problem, x = fit(
             robot,
             candidate,
@@ -350,11 +434,15 @@ def select(
             return None  # the prior has no tolerance for this level: the same row as without
         if candidate.compliance and not _complies(problem):
             return None  # no joint compliance identifiable: the same row as without
+        offset = 0
         for label, data in sessions:
-            p, o = held_out(problem, x, data)
-            per_session[label] = _pooled(p, o, k_w)
+            p, o, g = held_out_entries(problem, x, data)
+            stats = _pooled(p, o, k_w, g)
+            per_session[label] = {k: v for k, v in stats.items() if k != "scores"}
             pooled[0].append(p)
             pooled[1].append(o)
+            pooled[2].append(g + offset)  # configurations numbered across the sessions
+            offset += len(data)
         n_estimated = len(problem.free)
         if folds is not None:
             stats, _ = cross_validated(
@@ -370,14 +458,26 @@ def select(
                 payload,
             )
         else:
-            stats = _pooled(np.concatenate(pooled[0]), np.concatenate(pooled[1]), k_w)
+            stats = _pooled(
+                *(np.concatenate(a) for a in pooled[:2]), k_w, np.concatenate(pooled[2])
+            )
         log.info("%s: held-out score %.4f %s", candidate.label, stats["score_mm"], unit)
         return Row(candidate, n_estimated, **stats, sessions=per_session)
 
     rows = _ladder_rows(row, candidates, compliance, unit)
     chosen, reason = pick(rows, unit=unit)
     protocol = "cv" if folds is not None else "validate"
-    return Selection(tuple(rows), chosen, reason, protocol, k, seed if folds else None, unit=unit)
+    used = () if folds is not None else tuple(label for label, _ in sessions)
+    return Selection(
+        tuple(rows),
+        chosen,
+        reason,
+        protocol,
+        k,
+        seed if folds else None,
+        unit=unit,
+        used_for_choice=used,
+    )
 
 
 def _ladder_rows(
@@ -417,50 +517,95 @@ def _complies(problem: Problem) -> bool:
 def pick(
     rows: Sequence[Row], tolerance: float = TIE_TOLERANCE, unit: str = "mm"
 ) -> tuple[int, str]:
-    """The first row (smallest model) within ``tolerance`` of the lowest score, and why (the
-    scores in ``unit``)."""
-    scores = np.array([row.score_mm for row in rows])
-    best = int(np.nanargmin(scores))
-    chosen = next(i for i, s in enumerate(scores) if s <= scores[best] * (1 + tolerance))
+    """The row the rule of the module docstring picks, and why (the scores in ``unit``).
+
+    Among the geometric rows, the first (smallest model) whose paired difference to the lowest
+    is within :data:`ONE_SE` of its standard error; then the best compliance row, only where it
+    beats that pick by more than :data:`COMPLIANCE_Z` paired standard errors. Rows without
+    per-entry scores are compared by their scores alone (within ``tolerance`` of the lowest).
+    """
+    geometric = [i for i, r in enumerate(rows) if not r.candidate.compliance]
+    compliant = [i for i, r in enumerate(rows) if r.candidate.compliance]
+    chosen = _one_se(rows, geometric or compliant, tolerance)
+    reason = _geometric_words(rows, geometric or compliant, chosen, unit)
+    if geometric and compliant:
+        top = min(compliant, key=lambda i: rows[i].score_mm)
+        d, se = _difference(rows[chosen], rows[top], tolerance)
+        taken = d < -COMPLIANCE_Z * se if se == se else d < 0  # se NaN: no scores kept
+        reason += _compliance_words(rows[chosen], rows[top], d, se, taken, unit)
+        if taken:
+            chosen = top
+    return chosen, reason
+
+
+def _difference(a: Row, b: Row, tolerance: float) -> tuple[float, float]:
+    """``score(b) − score(a)`` and its paired standard error; without per-entry scores, the
+    plain difference with ``tolerance`` of a's score as its standard error."""
+    if a.scores is not None and b.scores is not None:
+        return paired(a.scores, b.scores)
+    return b.score_mm - a.score_mm, tolerance * a.score_mm
+
+
+def _one_se(rows: Sequence[Row], index: Sequence[int], tolerance: float) -> int:
+    """The first of ``index`` within :data:`ONE_SE` paired standard error of the lowest."""
+    best = min(index, key=lambda i: (rows[i].score_mm, i))
+    for i in index:
+        d, se = _difference(rows[best], rows[i], tolerance)
+        if i == best or d <= ONE_SE * se:
+            return i
+    return best
+
+
+def _quoted(row: Row, unit: str) -> str:
+    """``0.8123 ± 0.0412 mm``."""
+    se = f" ± {row.score_se_mm:.4f}" if np.isfinite(row.score_se_mm) else ""
+    return f"{row.score_mm:.4f}{se} {unit}"
+
+
+def _geometric_words(rows: Sequence[Row], index: Sequence[int], chosen: int, unit: str) -> str:
+    """Why the geometric pick won: its score, the lowest's, and the margins of the smaller."""
     row = rows[chosen]
+    best = min(index, key=lambda i: (rows[i].score_mm, i))
     reason = (
-        f"{row.candidate.label}: held-out score {row.score_mm:.4f} {unit} "
+        f"{row.candidate.label}: held-out score {_quoted(row, unit)} "
         f"({row.n_estimated} parameters estimated)"
     )
     if chosen == best:
         reason += ", the lowest"
     else:
+        d, se = _difference(rows[best], row, TIE_TOLERANCE)
         reason += (
-            f", within {tolerance:.0%} of the lowest ({rows[best].candidate.label}, "
-            f"{scores[best]:.4f} {unit}): the larger model does not predict new data better"
+            f", within {ONE_SE:g} paired SE of the lowest ({rows[best].candidate.label}, "
+            f"{_quoted(rows[best], unit)}; difference {d:+.4f} ± {se:.4f} {unit}): the larger "
+            "model does not predict new data better by more than the scores' noise"
         )
-    worse = [f"{r.candidate.label} {r.score_mm:.4f} {unit}" for r in rows[:chosen]]
+    worse = []
+    for i in index:
+        if i >= chosen:
+            break
+        d, se = _difference(rows[best], rows[i], TIE_TOLERANCE)
+        worse.append(f"{rows[i].candidate.label} {d:+.4f} ± {se:.4f} {unit}")
     if worse:
-        reason += "; smaller models predict worse (" + ", ".join(worse) + ")"
-    return chosen, reason + _compliance_words(rows, chosen, tolerance, unit)
-
-
-def _compliance_words(rows: Sequence[Row], chosen: int, tolerance: float, unit: str) -> str:
-    """Why joint compliance was or was not taken, if the table has a compliance rung."""
-    compliant = [r for r in rows if r.candidate.compliance]
-    geometric = [r for r in rows if not r.candidate.compliance]
-    if not compliant or not geometric:
-        return ""
-    best = min(geometric, key=lambda r: r.score_mm)
-    if rows[chosen].candidate.compliance:
-        return (
-            f". Joint compliance under gravity: taken, every geometric model's held-out score "
-            f"is more than {tolerance:.0%} above the lowest (best geometric: "
-            f"{best.candidate.label}, {best.score_mm:.4f} {unit})"
+        reason += (
+            "; smaller models predict worse than the lowest by more than "
+            f"{ONE_SE:g} paired SE (" + ", ".join(worse) + ")"
         )
-    top = min(compliant, key=lambda r: r.score_mm)
-    gain = 1.0 - top.score_mm / best.score_mm
+    return reason
+
+
+def _compliance_words(
+    geometric: Row, compliant: Row, d: float, se: float, taken: bool, unit: str
+) -> str:
+    """Why joint compliance was or was not taken: its paired margin over the geometric pick."""
+    margin = f"{compliant.candidate.label} {_quoted(compliant, unit)}, {d:+.4f} ± {se:.4f} {unit}"
+    if taken:
+        return (
+            f". Joint compliance under gravity: taken, it beats the geometric pick by more than "
+            f"{COMPLIANCE_Z:g} paired SE ({margin})"
+        )
     return (
-        f". Joint compliance under gravity: not taken, the best compliant model "
-        f"({top.candidate.label}, {top.score_mm:.4f} {unit}) predicts new data "
-        + (f"only {gain:.1%} better" if gain > 0 else "no better")
-        + f" than the best geometric one ({best.score_mm:.4f} {unit}; "
-        f"needed: more than {tolerance:.0%})"
+        f". Joint compliance under gravity: not taken, it does not beat the geometric pick "
+        f"({geometric.candidate.label}) by more than {COMPLIANCE_Z:g} paired SE ({margin})"
     )
 
 
@@ -515,15 +660,17 @@ def loo_row(candidate: Candidate, problem: Problem, x: np.ndarray) -> Row | None
     kept = configuration_weights(problem) >= KEEP
     if np.sum(kept) < 0.5 * kept.size:  # a loss rejects a minority, not the data
         kept[:] = True
-    e = e[kept[problem.kind.row_configurations()]]
-    e = e[np.all(np.isfinite(e), axis=1)]
+    configurations = np.asarray(problem.kind.row_configurations())
+    keys = np.arange(len(e))  # the error row: the same entry under every candidate
+    use = kept[configurations] & np.all(np.isfinite(e), axis=1)
+    e, keys, groups = e[use], keys[use], configurations[use]
     if not len(e):
         return None
     scale = 1.0 if problem.kind.length_unit == "px" else 1e3  # px, or m -> mm and rad -> mrad
     angular = np.asarray(problem.kind.angular, dtype=bool)
     position = scale * np.linalg.norm(e[:, ~angular], axis=1)
     orientation = 1e3 * np.linalg.norm(e[:, angular], axis=1) if angular.any() else np.zeros(0)
-    stats = _pooled(position, orientation, problem.k_w)
+    stats = _pooled(position, orientation, problem.k_w, groups, keys)
     return Row(candidate, len(problem.free), **stats, sessions={})
 
 
@@ -536,13 +683,16 @@ def select_loo(
     tolerance: Tolerance = Tolerance(),
     robust: RobustOptions = RobustOptions(),
     compliance: ComplianceOptions = ComplianceOptions("off"),
+    sessions: Sequence[tuple[str, Data]] = (),
 ) -> Selection:
     """The ladder table by leave-one-configuration-out errors and the candidate ``auto`` picks.
 
     Every candidate is fitted once on all the data, with the absolute formulation (PRESS needs
     one block of rows per configuration), as ``calibrate`` fits it; the compliance rungs as in
-    :func:`select`.
+    :func:`select`. ``sessions`` (``--validate``) are scored per row for information only: they
+    take no part in the choice, so they stay held out.
     """
+    k_w = default_kw(noise)
 
     def row(candidate: Candidate) -> Row | None:
         problem, x = fit(
@@ -563,6 +713,11 @@ def select_loo(
         found = loo_row(candidate, problem, x)
         if found is not None:
             log.info("%s: leave-one-out score %.4f", candidate.label, found.score_mm)
+            per_session = {}
+            for label, data in sessions:
+                stats = _pooled(*held_out_entries(problem, x, data)[:2], k_w)
+                per_session[label] = {k: v for k, v in stats.items() if k != "scores"}
+            found = dataclasses.replace(found, sessions=per_session)
         return found
 
     unit = "px" if observation == "pixels" else "mm"
@@ -613,23 +768,42 @@ def choose(
     tolerance: Tolerance = Tolerance(),
     robust: RobustOptions = RobustOptions(),
     compliance: ComplianceOptions = ComplianceOptions(),
+    select_on: Sequence[tuple[str, Data]] = (),
 ) -> tuple[Candidate, Selection | None]:
     """The candidate to fit, and the ladder table if it was made.
 
     Args:
-        level: A level name, or ``auto``: the table's pick, by ``--cv K`` folds, by the held-out
-            ``sessions``, or else by leave-one-configuration-out errors of the data themselves.
+        level: A level name, or ``auto``: the table's pick, by ``--cv K`` folds, by the
+            ``select_on`` sessions (``--select-on``), or else by leave-one-configuration-out
+            errors of the data themselves. Never by ``sessions``.
         prior: The user's prior, None for none.
+        sessions: Held-out sessions (``--validate``): scored per row for information, never
+            used for the choice (issue 30: a figure used to choose is no longer held out).
         compliance: Joint compliance: ``auto`` rungs of the table (taken only by ``auto``),
             ``on`` on the picked or given level, ``off``; and the payload.
+        select_on: Sessions that drive the choice (``--select-on``); their figures are then
+            labelled as used for the choice.
+
+    Raises:
+        InvalidInput: Both ``k`` and ``select_on`` (two ways to choose).
     """
     forced = compliance.mode == "on"
-    if k is None and not sessions and level != "auto":
+    if k is not None and select_on:
+        raise InvalidInput("--cv K and --select-on FILE both choose the model: give one of them")
+    if k is None and not select_on and not sessions and level != "auto":
         return Candidate(level, prior, compliance=forced), None
     candidates = default_ladder(prior, noise, tolerance)
-    if k is None and not sessions:
+    if k is None and not select_on:
         selection = select_loo(
-            robot, measurements, observation, noise, candidates, tolerance, robust, compliance
+            robot,
+            measurements,
+            observation,
+            noise,
+            candidates,
+            tolerance,
+            robust,
+            compliance,
+            sessions,
         )
     else:
         selection = select(
@@ -640,7 +814,7 @@ def choose(
             candidates,
             rng,
             k,
-            sessions,
+            sessions if k is not None else select_on,
             formulation,
             seed,
             tolerance,
