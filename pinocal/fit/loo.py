@@ -28,14 +28,34 @@ def loo_errors(problem: Problem, x: np.ndarray) -> np.ndarray:
     sees a parameter) predicts nothing: its rows are NaN.
     """
     r, J = problem.residuals_and_jacobian(x)
-    dim = problem.kind.dim
     configurations = problem.kind.row_configurations()
+    w = problem._weights(len(configurations))  # noqa: SLF001 (component weights)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return loo_errors_of(problem, r, J) / w.reshape(-1, problem.kind.dim)
+
+
+def loo_errors_of(problem: Problem, r: np.ndarray, J: np.ndarray) -> np.ndarray:
+    """The left-out residuals (weighted, as ``r``) of the linear fit of ``r`` by the columns
+    ``J`` (any prior rows after the problem's error rows), shape (n_rows, dim); NaN rows for
+    a configuration that predicts nothing. Configurations of equal blocks in order are solved
+    in one batch."""
+    dim = problem.kind.dim
+    configurations = np.asarray(problem.kind.row_configurations())
     m = len(configurations) * dim
     Q, _ = np.linalg.qr(J)
-    w = problem._weights(len(configurations))  # noqa: SLF001 (component weights)
-    out = np.full(m, np.nan)
     rows_of = np.repeat(configurations, dim)
-    for k in np.unique(configurations):
+    out = np.full(m, np.nan)
+    blocks, counts = np.unique(rows_of, return_counts=True)
+    if np.all(counts == counts[0]) and np.all(np.diff(rows_of) >= 0):
+        size = int(counts[0])
+        Qb = Q[:m].reshape(len(blocks), size, -1)
+        A = np.eye(size) - np.einsum("bik,bjk->bij", Qb, Qb)
+        try:
+            solved = np.linalg.solve(A, r[:m].reshape(len(blocks), size, 1))
+            return solved.reshape(-1, dim)
+        except np.linalg.LinAlgError:  # a configuration predicts nothing: one by one
+            pass
+    for k in blocks:
         index = np.flatnonzero(rows_of == k)
         Qi = Q[index]
         A = np.eye(len(index)) - Qi @ Qi.T
@@ -43,5 +63,4 @@ def loo_errors(problem: Problem, x: np.ndarray) -> np.ndarray:
             out[index] = np.linalg.solve(A, r[index])
         except np.linalg.LinAlgError:
             continue
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return (out / w).reshape(-1, dim)
+    return out.reshape(-1, dim)

@@ -51,7 +51,8 @@ import numpy as np
 from pinocal.exceptions import InvalidInput
 from pinocal.fit.identifiability import analyse, consistent_problem
 from pinocal.fit.loo import loo_errors
-from pinocal.fit.precision import Tolerance, precise_set
+from pinocal.fit.path import chosen_subset
+from pinocal.fit.precision import Tolerance
 from pinocal.fit.prior import PriorSpec, free_with_prior
 from pinocal.fit.problem import Problem, default_kw
 from pinocal.fit.robust import KEEP, RobustOptions, configuration_weights, robust_calibrate
@@ -273,7 +274,7 @@ def fit(
     full = Problem(model, measurements, formulation, None, k_w, p0, observation, None, prior)
     identified = analyse(consistent_problem(full)).free
     free = restricted(model, free_with_prior(identified, prior), candidate.directions)
-    kept = precise_set(full, free, noise, tolerance).free
+    kept = chosen_subset(full, free, noise, tolerance).free
     fitted = robust_calibrate(full.with_free(kept), noise, robust, "lm")
     return fitted.problem, fitted.result.x
 

@@ -21,7 +21,8 @@ from pinocal.fit.identifiability import (
     reference_identifiability,
 )
 from pinocal.fit.noise import NoiseEstimate, residual_noise
-from pinocal.fit.precision import Precision, Tolerance, implausible, limits, precise_set
+from pinocal.fit.path import chosen_subset
+from pinocal.fit.precision import Precision, Tolerance, implausible, limits
 from pinocal.fit.prior import Prior, free_with_prior, prior_scale
 from pinocal.fit.problem import Problem, default_kw, make_kind
 from pinocal.fit.relabelling import Cluster, mid_run_change, relabellings, repaired
@@ -269,7 +270,7 @@ def run_calibration(
         noise = estimate.noise
         full = renoised(full, noise)
     free = restricted(model, free_with_prior(ident.free, full.prior), directions)
-    precision = precise_set(full, free, noise, tolerance)
+    precision = chosen_subset(full, free, noise, tolerance)
     for _ in range(MAX_GUARD_ROUNDS):
         problem = full.with_free(precision.free)
         fitted = robust_calibrate(

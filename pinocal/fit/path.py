@@ -1,0 +1,332 @@
+"""Which parameters to estimate, chosen by the data: a path of nested subsets scored by PRESS.
+
+A fixed cap on each parameter's standard error (:func:`pinocal.fit.precision.precise`) is the
+wrong statistic on noisy data: it drops a parameter the data determine (an estimate many standard
+errors from zero) because its standard error is large in absolute terms, and no one cap suits
+every data set (issue 26). Here the subset comes from the data:
+
+1. **The path.** The residual Jacobian at the start (weighted so that a radian of orientation
+   error counts as the noise ratio says, IDENTIFICATION.md), the nuisance columns (fixed frames,
+   markers) projected out, each parameter column scaled to physical units: a length by 1 m, an
+   angle by the arm's reach ``L`` (:func:`reach`; an angle of ``u / L`` moves the measured frame
+   by about ``u``), a compliance by ``L`` times the joint's largest gravity torque. QR with
+   column pivoting orders the parameters, best determined first: the prefixes are the nested
+   subsets.
+2. **The score.** Each prefix's exact leave-one-configuration-out residuals of the linearised
+   fit (PRESS, :mod:`pinocal.fit.loo`), all from one QR of ``[nuisance | ordered parameters]``:
+   the hat matrix of prefix k is ``Q_k Q_kᵀ``, so each configuration's block ``H_ii`` grows by
+   one rank-one term per parameter. The prefix with the lowest PRESS is taken (it is nearly
+   unbiased for the prediction error; the ladder's rungs, :mod:`pinocal.workflows.crossval`,
+   are then compared with the one-standard-error rule). A parameter the data determine, many
+   standard errors from zero, lowers the PRESS when it enters, whatever its standard error in
+   absolute terms, so it is kept.
+3. **The near-gauge guard.** A parameter of the chosen subset whose estimate is within
+   :data:`GAUGE_Z` standard errors of zero *and* whose standard error is beyond its tolerance
+   (:class:`pinocal.fit.precision.Tolerance`, what it could plausibly be off by), or whose
+   standard error is beyond :data:`pinocal.fit.precision.BOUND_FACTOR` tolerances, is never kept:
+   it is dropped from the path and the path is made again (the 254 m link offset of the weak-data
+   cases).
+
+The cost is one Jacobian and one QR per pass (two passes: at the start, then at the linearised
+solution of the first pass's pick) and one small batched solve per prefix; no refit.
+Gross outliers (a configuration whose left-out error at the largest prefix is beyond
+:data:`GROSS` times the median) are left out of the score, as the robust loss leaves them out of
+the fit.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from pinocal.fit.identifiability import consistent_problem
+from pinocal.fit.precision import BOUND_FACTOR, Precision, Tolerance, limits, precise_set
+from pinocal.fit.problem import Problem
+from pinocal.fit.uncertainty import covariance
+from pinocal.simulation.camera import NoiseModel
+
+#: An estimate within this many standard errors of zero is "not determined" (guard).
+GAUGE_Z = 3.0
+#: Left-out squared errors beyond this many times their median are gross outliers (not scored).
+GROSS = 81.0
+#: Passes of linearisation (the start, then the first pass's linear solution).
+PASSES = 2
+#: Rounds of the near-gauge guard.
+GUARD_ROUNDS = 4
+#: How :func:`chosen_subset` chooses: ``path`` (this module) or ``cap`` (the fixed cap of
+#: :func:`~pinocal.fit.precision.precise_set`, the former default; for studies that compare).
+METHODS = ("path", "cap")
+METHOD = "path"
+
+
+def chosen_subset(
+    problem: Problem, free: Sequence[int], noise: NoiseModel, tolerance: Tolerance = Tolerance()
+) -> Precision:
+    """The parameters to estimate: :func:`data_subset` (or the cap, :data:`METHOD`)."""
+    if METHOD == "cap":
+        return precise_set(problem, free, noise, tolerance)
+    return data_subset(problem, free, noise, tolerance)
+
+
+def reach(problem: Problem) -> float:
+    """The arm's reach at the data [m]: the RMS distance of the measured frame from the root
+    over the configurations (at least 0.1 m)."""
+    poses = problem.kinematics.poses(problem.p0, problem.measurements.qs)
+    distance = np.linalg.norm(poses.translations, axis=1)
+    return max(float(np.sqrt(np.mean(distance**2))), 0.1)
+
+
+def physical_scale(problem: Problem, tolerance: Tolerance) -> np.ndarray:
+    """Per error-model parameter, the size of one physical unit of frame motion [m]: 1 for a
+    length, ``1 / L`` for an angle, ``1 / (L tau_max)`` for a compliance (module docstring)."""
+    L = reach(problem)
+    model = problem.error_model
+    units = np.asarray(model.units)
+    scale = np.where(units == "m", 1.0, 1.0 / L)
+    limit = limits(tolerance, problem)
+    angular = tolerance.of(units)
+    compliance = ~np.isin(units, ("m", "rad"))
+    scale[compliance] = (limit[compliance] / angular[compliance]) / L  # 1/tau_max / L
+    return scale
+
+
+def data_subset(
+    problem: Problem,
+    free: Sequence[int],
+    noise: NoiseModel,
+    tolerance: Tolerance = Tolerance(),
+) -> Precision:
+    """The parameters of ``free`` the data choose (module docstring), as a
+    :class:`~pinocal.fit.precision.Precision`.
+
+    A problem with a prior, a relative formulation, or error rows not grouped one block per
+    configuration keeps the fixed cap of :func:`~pinocal.fit.precision.precise_set`.
+    """
+    if problem.prior is not None or problem.formulation != "plate" or not free:
+        return precise_set(problem, free, noise, tolerance)
+    candidates = sorted(int(i) for i in free)
+    reasons: dict[str, str] = {}
+    for _ in range(GUARD_ROUNDS):
+        chosen, order, press, estimate = _path_pick(problem, candidates, tolerance)
+        gauge = _near_gauge(problem, chosen, estimate, noise, tolerance)
+        if not gauge:
+            break
+        reasons.update(gauge)
+        candidates = [i for i in candidates if problem.error_model.names[i] not in gauge]
+    names = problem.error_model.names
+    k = len(chosen)
+    left = [i for i in candidates if i not in chosen]
+    weak = _standard_errors_words(problem, candidates, left, noise)
+    unit = "px" if problem.kind.length_unit == "px" else "mm"
+    scale = 1.0 if unit == "px" else 1e3
+    for i in left:
+        rank = order.index(i) + 1
+        reasons[names[i]] = (
+            f"left out by the data: {weak[i]}; {_ordinal(rank)} best determined of "
+            f"{len(order)} (angles times the reach), and the leave-one-configuration-out error "
+            f"is lowest with the first {k} (RMS {scale * np.sqrt(press[k]):.4g} {unit}, against "
+            f"{scale * np.sqrt(press[rank]):.4g} {unit} with the first {rank})"
+        )
+    dropped = tuple(i for i in free if i not in chosen)
+    return Precision(tuple(sorted(chosen)), dropped, reasons)
+
+
+def _ordinal(k: int) -> str:
+    return f"{k}{'th' if 10 <= k % 100 <= 20 else {1: 'st', 2: 'nd', 3: 'rd'}.get(k % 10, 'th')}"
+
+
+def _standard_errors_words(
+    problem: Problem, candidates: list[int], left: list[int], noise: NoiseModel
+) -> dict[int, str]:
+    """For each parameter of ``left``, its standard error at this noise with every candidate
+    estimated, and its strongest partners, in words (one covariance for all)."""
+    if not left:
+        return {}
+    from pinocal.fit.precision import _quantity, _short
+
+    free = sorted(candidates)
+    sub = consistent_problem(problem).with_free(free)
+    C = covariance(sub, sub.x0(), noise).covariance
+    d = np.sqrt(np.clip(np.diag(C), 1e-300, None))
+    names, units = sub.names, problem.error_model.units
+    out = {}
+    for i in left:
+        k = free.index(i)
+        correlation = C[k] / (d[k] * d)
+        correlation[k] = 0.0
+        partners = [j for j in np.argsort(-np.abs(correlation))[:3] if abs(correlation[j]) > 0.5]
+        with_ = ", ".join(
+            f"{_short(names[j])} (correlation {correlation[j]:+.2f})" for j in partners
+        )
+        out[i] = f"standard error {_quantity(float(d[k]), units[i])} at this noise" + (
+            f" with {with_}" if with_ else ""
+        )
+    return out
+
+
+def _path_pick(
+    problem: Problem, free: list[int], tolerance: Tolerance
+) -> tuple[list[int], list[int], np.ndarray, dict[int, float]]:
+    """The chosen prefix, the path's order, the PRESS of each prefix (0..n), and the linear
+    estimate of each parameter at the pick (its start value if not chosen)."""
+    sub = problem.with_free(free)
+    start = x = sub.x0()
+    order, press = free, np.zeros(1)
+    chosen: list[int] = []
+    for _ in range(PASSES):
+        r, J = sub.residuals_and_jacobian(x)
+        # the linear model about x, in steps from the start: a parameter left out of a prefix
+        # is then at its starting value, not where the previous pass moved it
+        r = r - J @ (x - start)
+        order = _order(sub, J, free, tolerance)
+        press, step = _press(sub, r, J, free, order)
+        k = int(np.nanargmin(press)) if np.any(np.isfinite(press)) else 0
+        chosen = order[:k]
+        x = start + step(k)  # relinearise at the linear solution of the pick
+    estimate = {i: float(x[j]) for j, i in enumerate(free)}
+    return chosen, order, press, estimate
+
+
+def _order(sub: Problem, J: np.ndarray, free: list[int], tolerance: Tolerance) -> list[int]:
+    """``free`` ordered by QR with column pivoting of the physically scaled parameter columns,
+    nuisance projected out."""
+    import scipy.linalg  # here, not at import: scipy.linalg alone costs ~0.3 s to load
+
+    n = len(free)
+    A, N = J[:, :n], J[:, n:]
+    if N.shape[1]:
+        Q, _ = np.linalg.qr(N)
+        A = A - Q @ (Q.T @ A)
+    A = A * physical_scale(sub, tolerance)[free]
+    _, _, perm = scipy.linalg.qr(A, mode="economic", pivoting=True)
+    return [free[int(j)] for j in perm]
+
+
+def _press(sub: Problem, r: np.ndarray, J: np.ndarray, free: list[int], order: list[int]):  # noqa: ANN202
+    """PRESS of each prefix of ``order`` (0..n parameters; NaN where a configuration is fully
+    absorbed), and the linear step of prefix k in ``sub``'s unknowns."""
+    n = len(free)
+    columns = [free.index(i) for i in order]
+    N = J[:, n:]
+    M = np.hstack([N, J[:, columns]])
+    Q, R = np.linalg.qr(M)
+    dim = sub.kind.dim
+    configurations = np.asarray(sub.kind.row_configurations())
+    m = len(configurations) * dim
+    Q, rr = Q[:m], r[:m]
+    rows = np.repeat(configurations, dim)
+    blocks, counts = np.unique(rows, return_counts=True)
+    if np.all(counts == counts[0]) and np.all(np.diff(rows) >= 0):
+        size = int(counts[0])
+        Qb = Q.reshape(len(blocks), size, -1)
+        QN = Q[:, : N.shape[1]]
+        e = (rr - QN @ (QN.T @ rr)).reshape(len(blocks), size)
+        H = np.einsum("bik,bjk->bij", Qb[:, :, : N.shape[1]], Qb[:, :, : N.shape[1]])
+    else:  # unequal blocks (markers, pixels): a dense loop
+        return _press_loop(sub, r, J, free, order, columns)
+    c = Q.T @ rr
+    press = np.full(n + 1, np.nan)
+    eye = np.eye(size)
+    per = []
+    for k in range(n + 1):
+        if k:
+            j = N.shape[1] + k - 1
+            q = Qb[:, :, j]
+            e = e - q * c[j]
+            H = H + q[:, :, None] * q[:, None, :]
+        try:
+            loo = np.linalg.solve(eye - H, e[:, :, None])[:, :, 0]
+        except np.linalg.LinAlgError:
+            per.append(None)
+            continue
+        per.append(np.sum(loo**2, axis=1))
+    press = _scored(per)
+
+    def step(k: int) -> np.ndarray:
+        width = N.shape[1] + k
+        z = np.linalg.lstsq(R[:width, :width], -c[:width], rcond=None)[0]
+        dx = np.zeros(sub.size)
+        dx[n:] = z[: N.shape[1]]
+        dx[[columns[i] for i in range(k)]] = z[N.shape[1] :]
+        return dx
+
+    return press, step
+
+
+def _scored(per: list[np.ndarray | None]) -> np.ndarray:
+    """Mean left-out squared error of each prefix, gross outliers (at the largest) left out."""
+    last = next((p for p in reversed(per) if p is not None), None)
+    if last is None:
+        return np.full(len(per), np.nan)
+    finite = np.isfinite(last)
+    keep = finite & (last <= GROSS * np.median(last[finite]))
+    out = np.full(len(per), np.nan)
+    for k, p in enumerate(per):
+        if p is not None and np.all(np.isfinite(p[keep])):
+            out[k] = float(np.mean(p[keep]))
+    return out
+
+
+def _press_loop(sub, r, J, free, order, columns):  # noqa: ANN001, ANN202
+    """:func:`_press` for error rows of unequal blocks per configuration (one QR per prefix)."""
+    from pinocal.fit.loo import loo_errors_of
+
+    n = len(free)
+    N = J[:, n:]
+    per = []
+    for k in range(n + 1):
+        M = np.hstack([N, J[:, [columns[i] for i in range(k)]]])
+        e = loo_errors_of(sub, r, M)
+        per.append(np.nansum(e**2, axis=1) if np.all(np.isfinite(e)) else None)
+    press = _scored(per)
+
+    def step(k: int) -> np.ndarray:
+        M = np.hstack([N, J[:, [columns[i] for i in range(k)]]])
+        z = np.linalg.lstsq(M, -r, rcond=None)[0]
+        dx = np.zeros(sub.size)
+        dx[n:] = z[: N.shape[1]]
+        dx[[columns[i] for i in range(k)]] = z[N.shape[1] :]
+        return dx
+
+    return press, step
+
+
+def _near_gauge(
+    problem: Problem,
+    chosen: list[int],
+    estimate: dict[int, float],
+    noise: NoiseModel,
+    tolerance: Tolerance,
+) -> dict[str, str]:
+    """The chosen parameters that are near-gauge (module docstring), with why: standard errors
+    at zero residual at the data's configurations, as :func:`~pinocal.fit.precision.precise`
+    judges them, against the pick's linear estimates (as errors from the start)."""
+    if not chosen:
+        return {}
+    from pinocal.fit.precision import _quantity
+
+    free = sorted(chosen)
+    sub = consistent_problem(problem).with_free(free)
+    C = covariance(sub, sub.x0(), noise).covariance
+    se = np.sqrt(np.clip(np.diag(C), 0.0, None))[: len(free)]
+    values = np.array([estimate[i] - problem.p0[i] for i in free])
+    limit = limits(tolerance, problem)[free]
+    model = problem.error_model
+    out = {}
+    for j, i in enumerate(free):
+        weak = abs(values[j]) < GAUGE_Z * se[j] and se[j] > limit[j]
+        if weak or se[j] > BOUND_FACTOR * limit[j]:
+            unit = model.units[i]
+            out[model.names[i]] = (
+                f"near-gauge: standard error {_quantity(se[j], unit)} at this noise, beyond the "
+                f"tolerance {_quantity(limit[j], unit)}"
+                + (
+                    f", and the estimate {_quantity(abs(values[j]), unit)} is within "
+                    f"{GAUGE_Z:g} standard errors of zero"
+                    if weak
+                    else f" by more than {BOUND_FACTOR:g} times"
+                )
+                + ": not identifiable from these configurations"
+            )
+    return out
