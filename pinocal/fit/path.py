@@ -27,8 +27,9 @@ every data set (issue 26). Here the subset comes from the data:
    it is dropped from the path and the path is made again (the 254 m link offset of the weak-data
    cases).
 
-The cost is one Jacobian and one QR per pass (two passes: at the start, then at the linearised
-solution of the first pass's pick) and one small batched solve per prefix; no refit.
+The cost is one Jacobian and one QR (at the start) and one small batched solve per prefix; no
+refit. The PRESS of the linearised fit about the start agreed with the refitted models' exact
+leave-one-out score to about 1 % on so101 (30 postures, generic).
 Gross outliers (a configuration whose left-out error at the largest prefix is beyond
 :data:`GROSS` times the median) are left out of the score, as the robust loss leaves them out of
 the fit.
@@ -50,8 +51,9 @@ from pinocal.simulation.camera import NoiseModel
 GAUGE_Z = 3.0
 #: Left-out squared errors beyond this many times their median are gross outliers (not scored).
 GROSS = 81.0
-#: Passes of linearisation (the start, then the first pass's linear solution).
-PASSES = 2
+#: Passes of linearisation: 1, at the start (a second pass about the first linear solution,
+#: extrapolated back to the start for the shorter prefixes, was measured less stable).
+PASSES = 1
 #: Rounds of the near-gauge guard.
 GUARD_ROUNDS = 4
 #: How :func:`chosen_subset` chooses: ``path`` (this module) or ``cap`` (the fixed cap of
