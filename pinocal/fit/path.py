@@ -145,26 +145,35 @@ def _standard_errors_words(
     estimated, and its strongest partners, in words (one covariance for all)."""
     if not left:
         return {}
-    from pinocal.fit.precision import _quantity, _short
+    from pinocal.fit.precision import _quantity
 
     free = sorted(candidates)
     sub = consistent_problem(problem).with_free(free)
     C = covariance(sub, sub.x0(), noise).covariance
     d = np.sqrt(np.clip(np.diag(C), 1e-300, None))
-    names, units = sub.names, problem.error_model.units
-    out = {}
-    for i in left:
-        k = free.index(i)
+    partners = _partners(C, sub.names)
+    units = problem.error_model.units
+    return {
+        i: f"standard error {_quantity(float(d[free.index(i)]), units[i])} at this noise"
+        + partners(free.index(i))
+        for i in left
+    }
+
+
+def _partners(C: np.ndarray, names: Sequence[str]):  # noqa: ANN202
+    """A function of an unknown's index: its strongest correlated partners in words."""
+    from pinocal.fit.precision import _short
+
+    d = np.sqrt(np.clip(np.diag(C), 1e-300, None))
+
+    def words(k: int) -> str:
         correlation = C[k] / (d[k] * d)
         correlation[k] = 0.0
-        partners = [j for j in np.argsort(-np.abs(correlation))[:3] if abs(correlation[j]) > 0.5]
-        with_ = ", ".join(
-            f"{_short(names[j])} (correlation {correlation[j]:+.2f})" for j in partners
-        )
-        out[i] = f"standard error {_quantity(float(d[k]), units[i])} at this noise" + (
-            f" with {with_}" if with_ else ""
-        )
-    return out
+        top = [j for j in np.argsort(-np.abs(correlation))[:3] if abs(correlation[j]) > 0.5]
+        text = ", ".join(f"{_short(names[j])} (correlation {correlation[j]:+.2f})" for j in top)
+        return f" with {text}" if text else ""
+
+    return words
 
 
 def _path_pick(
@@ -312,6 +321,7 @@ def _near_gauge(
     sub = consistent_problem(problem).with_free(free)
     C = covariance(sub, sub.x0(), noise).covariance
     se = np.sqrt(np.clip(np.diag(C), 0.0, None))[: len(free)]
+    partners = _partners(C, sub.names)
     values = np.array([estimate[i] - problem.p0[i] for i in free])
     limit = limits(tolerance, problem)[free]
     model = problem.error_model
@@ -321,7 +331,8 @@ def _near_gauge(
         if weak or se[j] > BOUND_FACTOR * limit[j]:
             unit = model.units[i]
             out[model.names[i]] = (
-                f"near-gauge: standard error {_quantity(se[j], unit)} at this noise, beyond the "
+                f"near-gauge: standard error {_quantity(se[j], unit)} at this noise{partners(j)}, "
+                f"beyond the "
                 f"tolerance {_quantity(limit[j], unit)}"
                 + (
                     f", and the estimate {_quantity(abs(values[j]), unit)} is within "
