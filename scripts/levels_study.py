@@ -2,7 +2,8 @@
 
 1. ur5 and panda, truth drawn from each level (1 mm / 0.2 deg per parameter), tool-in-tracker data,
    40 configurations, 5-fold CV: how often ``auto`` picks the true level, or a smaller one whose
-   held-out score is within the tie tolerance of the true level's.
+   held-out score is within one paired standard error of the true level's (the rule of
+   :func:`pinocal.workflows.crossval.pick`).
 2. 15 configurations (point-in-tracker, 3 markers), generic truth: held-out error with a prior at
    the truth's tolerances (1 mm, 0.2 deg) against no prior.
 3. The ladder on the lift arm (robots/lift_arm: prismatic torso lift + 7 revolute joints),
@@ -11,6 +12,8 @@
 Held-out errors are RMS over held-out entries in the tracker frame, with the fixed frames of the
 fit; "model error" is against noise-free held-out data (the truth), "measured" against noisy
 data (what a user sees). Sensor noise 0.8 mm per axis, 0.1 deg per angle, 1 repetition.
+Which figures chose: the 5-fold CV scores are what ``auto`` chose by (*used for the choice*); the
+"new held-out" configurations of sections 2 and 3 were never seen by the fit or the choice.
 
 Usage: python scripts/levels_study.py [--seeds 10] [--out levels_study.md]
 """
@@ -24,12 +27,13 @@ from pathlib import Path
 
 import numpy as np
 
+from pinocal.fit.scores import paired
 from pinocal.model.error_models.levels import LEVELS
 from pinocal.model.robot import load_robot
 from pinocal.observations.datafile import format_measurements, format_points, parse_measurements
 from pinocal.simulation.camera import NoiseModel, Plate
 from pinocal.simulation.sensors import default_tracker, random_markers
-from pinocal.workflows.crossval import TIE_TOLERANCE, Candidate, fit, ladder, select
+from pinocal.workflows.crossval import ONE_SE, Candidate, fit, ladder, select
 from pinocal.workflows.pipeline import (
     make_error_model,
     random_errors,
@@ -61,10 +65,10 @@ def auto_study(robots: dict, seeds: int, out: list[str]) -> None:
     kind = "tool-in-tracker"
     out += [
         f"## 1. `auto` against the true level ({kind}, 40 configurations, 5-fold CV, "
-        f"tie tolerance {TIE_TOLERANCE:.0%})",
+        f"the one-SE rule; the scores were used for the choice)",
         "",
-        "| robot | truth | picks (per seed) | true level, or smaller and tied | mean score "
-        "per level [mm] (frames, offsets, dh, generic) |",
+        "| robot | truth | picks (per seed) | true level, or smaller within 1 paired SE | mean "
+        "CV score per level [mm] (frames, offsets, dh, generic; used for the choice) |",
         "|---|---|---|---|---|",
     ]
     for name, robot in robots.items():
@@ -74,10 +78,10 @@ def auto_study(robots: dict, seeds: int, out: list[str]) -> None:
                 data = dataset(robot, level, kind, 100 + seed)(40)
                 sel = select(robot, data, kind, NOISE, ladder(None), np.random.default_rng(seed), 5)
                 score = {row.candidate.level: row.score_mm for row in sel.rows}
+                by_level = {row.candidate.level: row for row in sel.rows}
                 pick = sel.best.level
-                smaller_tied = LEVELS.index(pick) < LEVELS.index(level) and score[pick] <= score[
-                    level
-                ] * (1 + TIE_TOLERANCE)
+                d, se = paired(by_level[level].scores, by_level[pick].scores)
+                smaller_tied = LEVELS.index(pick) < LEVELS.index(level) and d <= ONE_SE * se
                 ok += pick == level or smaller_tied
                 picks.append(pick)
                 scores.append([score[lv] for lv in LEVELS])
@@ -140,8 +144,8 @@ def ladder_study(out: list[str]) -> None:
         "## 3. Ladder on the lift arm (prismatic torso lift + 7 revolute), generic truth, "
         f"{kind}, 40 training, 60 new held-out configurations",
         "",
-        "| level | estimated | 5-fold CV score [mm] | held-out measured [mm] | held-out model "
-        "error [mm] |",
+        "| level | estimated | 5-fold CV score ± SE [mm] (used for the choice) | new held-out "
+        "measured [mm] | new held-out model error [mm] |",
         "|---|---|---|---|---|",
     ]
     for row in sel.rows:
@@ -149,7 +153,8 @@ def ladder_study(out: list[str]) -> None:
         measured = sensor_errors(problem, x, noisy)["position_rms_mm"]
         model = sensor_errors(problem, x, exact)["position_rms_mm"]
         out.append(
-            f"| {row.candidate.label} | {row.n_estimated} | {row.score_mm:.3f} | {measured:.3f} | "
+            f"| {row.candidate.label} | {row.n_estimated} | {row.score_mm:.3f} ± "
+            f"{row.score_se_mm:.3f} | {measured:.3f} | "
             f"{model:.3f} |"
         )
         print(out[-1], flush=True)

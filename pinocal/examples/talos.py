@@ -107,6 +107,7 @@ LEFT_HEADER = (
     "parameters",
     f"{FOLDS}-fold held-out position RMS [mm]",
     "held-out orientation RMS [mrad]",
+    "score ± SE [mm] (used for the choice)",
 )
 PUBLISHED_HEADER = (
     "publisher's model",
@@ -342,12 +343,14 @@ def left_rows(record: Mapping) -> list[list[str]]:
         if label == selection["chosen"]:
             label = f"**{label}** (the default's pick)"
         ori = row["orientation_rms_mrad"]
+        se = row.get("score_se_mm")
         rows.append(
             [
                 label,
                 str(row["n_estimated"]),
                 f"{row['position_rms_mm']:.3f}",
                 "" if ori is None else f"{ori:.2f}",
+                f"{row['score_mm']:.3f}" + ("" if se is None else f" ± {se:.3f}"),
             ]
         )
     return rows
@@ -379,6 +382,12 @@ def _left_section(left: Run, seed: int) -> list[str]:
         f"The default's pick, `{chosen['label']}`, fitted on all the rows: residual RMS "
         f"{fit['position_rms_mm']:.3f} mm, {fit['orientation_rms_mrad']:.2f} mrad. Why this "
         f"model: {left.record['model_selection']['reason']}.",
+        "",
+        f"Which figures are held out: each row's {FOLDS}-fold figure is held out for that model "
+        "(each fold's configurations predicted by the fit of the others), but the default chose "
+        "its pick by these same scores, so the pick's figure is also *used for the choice*: "
+        "slightly optimistic (the lowest of several noisy scores), by about one standard error "
+        "at most. A model named with `--error-model` is not chosen, and its figure is held out.",
         "",
         f"The publisher's figures ({PUBLISHED_SOURCE}):",
         "",
