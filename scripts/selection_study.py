@@ -3,9 +3,11 @@
 For each robot and seed: ``pinocal simulate`` (a geometric truth, no compliance), then
 ``pinocal calibrate --truth`` with plain flags (the default ladder, ``--compliance auto``), and
 each single rung (``--error-model frames|offsets|dh|generic --compliance off``). Even seeds have
-40 postures, odd seeds 15-20 postures with 1 mm noise (the weak case). The figure is the aligned
-position error against the truth at the reference configurations [mm] (what the calibration
-achieved, the gauge fixed from the truth).
+40 postures, odd seeds 15-20 postures with 1 mm noise (the weak case). The figures are the
+position errors against the truth at the reference configurations [mm]: ``relative`` (between
+pairs of reference configurations, no gauge at all: what the calibration predicts) and ``aligned``
+(the unidentifiable gauge taken from the truth; it penalises a model that leaves out an
+identifiable parameter which the others absorb, so it can disagree with the relative view).
 
 The targets (issue 26): compliance taken in at most 1 run of 50; where taken, the truth error not
 more than 5 % above ``--compliance off``'s; and per robot, the default's mean truth error within 5 %
@@ -78,10 +80,15 @@ def _calibrate(common: list[str], data: Path, out: Path, flags: list[str]) -> di
     return json.loads(path.read_text()) if path.exists() else None
 
 
-def _truth_mm(record: dict | None) -> float:
+#: The truth view of the table (``--view``).
+VIEW = {"view": "relative"}
+
+
+def _truth_mm(record: dict | None, view: str | None = None) -> float:
     if record is None or "truth_comparison" not in record:
         return float("nan")
-    return float(record["truth_comparison"]["errors"]["identified"]["aligned"]["position_rms_mm"])
+    errors = record["truth_comparison"]["errors"]["identified"]
+    return float(errors[view or VIEW["view"]]["position_rms_mm"])
 
 
 def run(name: str, seed: int, folder: Path) -> dict:
@@ -101,12 +108,15 @@ def run(name: str, seed: int, folder: Path) -> dict:
         "compliance": taken,
         "default_mm": _truth_mm(default),
         "off_mm": float("nan"),
+        "aligned": {"default": _truth_mm(default, "aligned")},
     }
     if taken:
         row["off_mm"] = _truth_mm(_calibrate(common, data, folder / "off", ["--compliance", "off"]))
     for rung in RUNGS:
         flags = ["--error-model", rung, "--compliance", "off"]
-        row[rung] = _truth_mm(_calibrate(common, data, folder / rung, flags))
+        record = _calibrate(common, data, folder / rung, flags)
+        row[rung] = _truth_mm(record)
+        row["aligned"][rung] = _truth_mm(record, "aligned")
     return row
 
 
@@ -114,6 +124,7 @@ def summarise(rows: list[dict], markdown: bool) -> list[str]:
     """Per robot: the default's mean truth error, each rung's, the ratio to the best; then the
     compliance counts."""
     head = ["robot", "runs", "default [mm]", *[f"{r} [mm]" for r in RUNGS], "best", "ratio", "met"]
+    head += ["aligned: default / best rung [mm]"]
     lines = []
     if markdown:
         lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
@@ -125,8 +136,13 @@ def summarise(rows: list[dict], markdown: bool) -> list[str]:
         means = {rung: float(np.nanmean([r[rung] for r in mine])) for rung in RUNGS}
         best = min(means, key=lambda k: means[k])
         ratio = default / means[best]
+        aligned = {
+            k: float(np.nanmean([r["aligned"][k] for r in mine])) for k in ("default", *RUNGS)
+        }
+        best_aligned = min(aligned[r] for r in RUNGS)
         cells = [name, str(len(mine)), f"{default:.3f}", *[f"{means[r]:.3f}" for r in RUNGS]]
         cells += [best, f"{ratio:.3f}", "yes" if ratio <= 1.05 else "NO"]
+        cells += [f"{aligned['default']:.3f} / {best_aligned:.3f}"]
         lines.append(("| " + " | ".join(cells) + " |") if markdown else "  ".join(cells))
     taken = [r for r in rows if r["compliance"]]
     target = max(1, len(rows) // 50)
@@ -148,7 +164,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--robots", default=",".join(ROBOTS), help="comma-separated robots")
     parser.add_argument("--markdown", action="store_true", help="a markdown table")
     parser.add_argument("--json", type=Path, help="also write the rows to this JSON file")
+    parser.add_argument(
+        "--view", choices=("relative", "aligned"), default="relative", help="the table's view"
+    )
     args = parser.parse_args(argv)
+    VIEW["view"] = args.view
     rows = []
     clock = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
