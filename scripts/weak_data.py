@@ -8,6 +8,10 @@ with no other flag; the table has the exit code, LM's iterations, the largest es
 [mm]. The targets (issue 19): exit 0, every estimate within 30 mm / 50 mrad, absolute error no
 worse than nominal, relative at least 2x better, predicted <= 5 mm.
 
+Which figures chose: none of the table's. The default chooses by leave-one-configuration-out
+errors of the training data; the figures against the truth are at other (reference)
+configurations and were not used for the choice.
+
 Usage: python scripts/weak_data.py [--markdown] [--cases so101-1,xarm7-tracker]
 """
 
