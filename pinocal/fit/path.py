@@ -87,7 +87,7 @@ def physical_scale(problem: Problem, tolerance: Tolerance) -> np.ndarray:
     units = np.asarray(model.units)
     scale = np.where(units == "m", 1.0, 1.0 / L)
     limit = limits(tolerance, problem)
-    angular = tolerance.of(units)
+    angular = tolerance.of(model.units)
     compliance = ~np.isin(units, ("m", "rad"))
     scale[compliance] = (limit[compliance] / angular[compliance]) / L  # 1/tau_max / L
     return scale
@@ -237,9 +237,8 @@ def _press(sub: Problem, r: np.ndarray, J: np.ndarray, free: list[int], order: l
     else:  # unequal blocks (markers, pixels): a dense loop
         return _press_loop(sub, r, J, free, order, columns)
     c = Q.T @ rr
-    press = np.full(n + 1, np.nan)
     eye = np.eye(size)
-    per = []
+    per: list[np.ndarray | None] = []
     for k in range(n + 1):
         if k:
             j = N.shape[1] + k - 1

@@ -460,7 +460,7 @@ def select(
             )
         else:
             stats = _pooled(
-                *(np.concatenate(a) for a in pooled[:2]), k_w, np.concatenate(pooled[2])
+                np.concatenate(pooled[0]), np.concatenate(pooled[1]), k_w, np.concatenate(pooled[2])
             )
         log.info("%s: held-out score %.4f %s", candidate.label, stats["score_mm"], unit)
         return Row(candidate, n_estimated, **stats, sessions=per_session)
