@@ -31,6 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from pinocal.cli import main as pinocal
+from pinocal.fit import path
 
 RUNGS = ("frames", "offsets", "dh", "generic")
 
@@ -167,8 +168,16 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--view", choices=("relative", "aligned"), default="relative", help="the table's view"
     )
+    parser.add_argument(
+        "--subset",
+        choices=path.METHODS,
+        default=path.METHOD,
+        help="which parameters each level estimates: path (the data's subset, the default) or "
+        "cap (the former fixed cap on each standard error), to compare",
+    )
     args = parser.parse_args(argv)
     VIEW["view"] = args.view
+    path.METHOD = args.subset
     rows = []
     clock = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:

@@ -20,6 +20,13 @@ every data set (issue 26). Here the subset comes from the data:
    are then compared with the one-standard-error rule). A parameter the data determine, many
    standard errors from zero, lowers the PRESS when it enters, whatever its standard error in
    absolute terms, so it is kept.
+
+   The path starts from a floor: the parameters whose standard error is within their tolerance
+   (:func:`~pinocal.fit.precision.precise_set`, the former cap) come first and are always
+   estimated; the data decide on the others, in pivot order. Why: letting PRESS drop a
+   well-determined parameter (a 0.4 mm link length of the space arm) changed the predictions by
+   nothing measurable but left an identifiable parameter at nominal, and cost up to 70 % in the
+   truth error of the aligned view on simulated panda data (``scripts/selection_study.py``).
 3. **The near-gauge guard.** A parameter of the chosen subset whose estimate is within
    :data:`GAUGE_Z` standard errors of zero *and* whose standard error is beyond its tolerance
    (:class:`pinocal.fit.precision.Tolerance`, what it could plausibly be off by), or whose
@@ -108,14 +115,16 @@ def data_subset(
     if problem.prior is not None or problem.formulation != "plate" or not free:
         return precise_set(problem, free, noise, tolerance)
     candidates = sorted(int(i) for i in free)
+    floor = precise_set(problem, candidates, noise, tolerance).free
     reasons: dict[str, str] = {}
     for _ in range(GUARD_ROUNDS):
-        chosen, order, press, estimate = _path_pick(problem, candidates, tolerance)
+        chosen, order, press, estimate = _path_pick(problem, candidates, tolerance, floor)
         gauge = _near_gauge(problem, chosen, estimate, noise, tolerance)
         if not gauge:
             break
         reasons.update(gauge)
         candidates = [i for i in candidates if problem.error_model.names[i] not in gauge]
+        floor = tuple(i for i in floor if i in candidates)
     names = problem.error_model.names
     k = len(chosen)
     left = [i for i in candidates if i not in chosen]
@@ -177,7 +186,7 @@ def _partners(C: np.ndarray, names: Sequence[str]):  # noqa: ANN202
 
 
 def _path_pick(
-    problem: Problem, free: list[int], tolerance: Tolerance
+    problem: Problem, free: list[int], tolerance: Tolerance, floor: Sequence[int] = ()
 ) -> tuple[list[int], list[int], np.ndarray, dict[int, float]]:
     """The chosen prefix, the path's order, the PRESS of each prefix (0..n), and the linear
     estimate of each parameter at the pick (its start value if not chosen)."""
@@ -190,9 +199,12 @@ def _path_pick(
         # the linear model about x, in steps from the start: a parameter left out of a prefix
         # is then at its starting value, not where the previous pass moved it
         r = r - J @ (x - start)
-        order = _order(sub, J, free, tolerance)
+        pivoted = _order(sub, J, free, tolerance)
+        order = [i for i in pivoted if i in floor] + [i for i in pivoted if i not in floor]
         press, step = _press(sub, r, J, free, order)
-        k = int(np.nanargmin(press)) if np.any(np.isfinite(press)) else 0
+        allowed = press.copy()
+        allowed[: len(floor)] = np.nan  # the floor is always estimated
+        k = int(np.nanargmin(allowed)) if np.any(np.isfinite(allowed)) else len(floor)
         chosen = order[:k]
         x = start + step(k)  # relinearise at the linear solution of the pick
     estimate = {i: float(x[j]) for j, i in enumerate(free)}
