@@ -297,3 +297,4 @@ def detect_folder(
         images.append(image)
         detections.append(detect(image, target))
     return joint_names, joints, poses, names, images, detections
+
