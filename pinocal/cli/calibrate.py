@@ -90,16 +90,34 @@ def _selection_lines(selection: dict | None, fitted: str) -> list[str]:
     }[selection["protocol"]]
     unit = selection.get("unit", "mm")
     picked = selection["chosen"] == fitted
+    used = selection.get("used_for_choice") or []
+    if used:
+        how += ", used for the choice: " + ", ".join(used)
     lines = [f"held-out errors per error model ({how}, score [{unit}]: {selection['score']}):"]
+    if selection.get("rule"):
+        lines.append(f"  rule: {selection['rule']}")
     for row in selection["rows"]:
         ori = row["orientation_rms_mrad"]
         mark = ("chosen" if picked else "fitted") if row["label"] == fitted else ""
+        se = row.get("score_se_mm")
+        vs, vs_se = row.get("vs_chosen_mm"), row.get("vs_chosen_se_mm")
         lines.append(
             f"  {row['label']:<34} {row['n_estimated']:>3} parameters  score {row['score_mm']:.4f}"
-            f" {unit}  {'reprojection' if unit == 'px' else 'position'}"  # px: image points
+            + (f" ± {se:.4f}" if se is not None else "")
+            + f" {unit}"
+            + (f" (vs chosen {vs:+.4f} ± {vs_se:.4f})" if vs_se is not None and not mark else "")
+            + f"  {'reprojection' if unit == 'px' else 'position'}"  # px: image points
             f" {row['position_rms_mm']:.4f} {unit}"
             + (f"  orientation {ori:.4f} mrad" if ori is not None else "")
             + (f"  ({mark})" if mark else "")
+        )
+    other = selection.get("not_used_for_choice")
+    if other:
+        lines.append(
+            f"  not used for the choice: {other['label']} leave-one-configuration-out score "
+            f"{other['score_mm']:.4f}"
+            + (f" ± {other['score_se_mm']:.4f}" if other.get("score_se_mm") is not None else "")
+            + f" {unit} of the training data"
         )
     if picked:
         lines.append(f"best by held-out error: {selection['reason']}")
@@ -109,6 +127,17 @@ def _selection_lines(selection: dict | None, fitted: str) -> list[str]:
             f"pick by held-out error would be {selection['reason']})"
         )
     return lines
+
+
+def _session_lines(sessions: list[dict]) -> list[str]:
+    """Each --validate / --select-on file: its errors, predicted band, and whether it chose."""
+    from pinocal.report.sessions import band_words
+
+    if not sessions:
+        return []
+    return ["per file (predicted: the fit's uncertainty and the noise, 95 % band):"] + [
+        f"  {band_words(s)}" for s in sessions
+    ]
 
 
 def _errors_text(nominal: dict, calibrated: dict) -> str:
@@ -252,13 +281,15 @@ def summary(record: dict) -> str:
     if record["validation"]:
         v = record["validation"]
         lines.append(
-            f"held-out RMS of {w.measured}: " + _errors_text(v["nominal"], v["calibrated"])
+            f"held-out RMS of {w.measured} (--validate, not used for the choice): "
+            + _errors_text(v["nominal"], v["calibrated"])
         )
         if "relative" in v:
             r = v["relative"]
             lines.append(
                 "held-out relative pose RMS: " + _errors_text(r["nominal"], r["calibrated"])
             )
+    lines += _session_lines(record.get("validation_files") or [])
     comparison = record.get("truth_comparison")
     if comparison:
         n, errors = comparison["reference"]["n_configurations"], comparison["errors"]

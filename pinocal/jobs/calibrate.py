@@ -70,6 +70,7 @@ class CalibrateOptions:
     method: str = _DEFAULT["method"]
     formulation: str = _DEFAULT["formulation"]
     validate: tuple[Path, ...] | None = None
+    select_on: tuple[Path, ...] | None = None
     cv: int | None = None
     prior_mm: float | None = None
     prior_deg: float | None = None
@@ -265,6 +266,7 @@ def calibrate_job(args: CalibrateOptions) -> FileCalibration:
     from pinocal.fit.robust import RobustOptions
     from pinocal.report.truth import record_truth_comparison, truth_model
     from pinocal.workflows.crossval import choose, concatenate
+    from pinocal.workflows.held_out import not_used_for_choice, session_records
     from pinocal.workflows.pipeline import calibration_record, make_error_model, run_calibration
 
     stages, clock = {}, time.perf_counter()  # wall time of each stage [s], in timing.json
@@ -280,7 +282,10 @@ def calibrate_job(args: CalibrateOptions) -> FileCalibration:
     measurements = _read(args.data, robot, kind, args)
     files: tuple[Path, ...] = args.validate or ()
     sessions = [(path.name, _read(path, robot, kind, args)) for path in files]
-    validation = concatenate([data for _, data in sessions]) if sessions else None
+    choosers = [(path.name, _read(path, robot, kind, args)) for path in args.select_on or []]
+    used = tuple(label for label, _ in choosers)
+    held = [(label, data) for label, data in sessions if label not in used]  # truly held out
+    validation = concatenate([data for _, data in held]) if held else None
     robust = RobustOptions(args.robust, args.robust_threshold)
     lap("read")
 
@@ -314,6 +319,7 @@ def calibrate_job(args: CalibrateOptions) -> FileCalibration:
             tolerance,
             robust,
             options.compliance_options(args),
+            choosers,
         )
         level, spec = candidate.level, candidate.prior
         model = make_error_model(robot, level, candidate.compliance, options.payload_of(args))
@@ -357,17 +363,20 @@ def calibrate_job(args: CalibrateOptions) -> FileCalibration:
         fitted.truth,
         fitted.cal,
     )
-    extra = {
+    extra: dict[str, Any] = {
         "data": str(Path(args.data).resolve()),
         "validate": None,
         "validate_files": [str(Path(path).resolve()) for path in files],
         "prior": options.prior_record(model, prior),
         "model_selection": None if selection is None else selection.as_dict(),
+        "validation_files": session_records(cal, held + choosers, used),
         "noise": cal.noise_record(),
         "tolerance": {"length_mm": args.tolerance_mm, "angle_deg": args.tolerance_deg},
         "seed": args.seed,
         "true_parameters": truth,
     }
+    if used and extra["model_selection"] is not None:  # a figure not used for the choice
+        extra["model_selection"]["not_used_for_choice"] = not_used_for_choice(candidate, cal)
     info = {**options.robot_record(args, robot, folder), "error_model": candidate.level}
     if candidate.directions is not None:
         info["directions"] = candidate.directions

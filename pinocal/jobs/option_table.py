@@ -112,8 +112,9 @@ ERROR_MODEL_HELP = (
     "how much to calibrate: frames (measured-frame mount only), offsets (+ joint zero "
     "offsets), dh (+ D-H lengths and twists of each axis pair; the space arm: the paper's "
     "table), generic (6-D error per joint placement; simulate's default), auto (calibrate's "
-    "default: the model of the ladder with the lowest held-out error, by leave-one-"
-    "configuration-out errors, or --cv K folds, or the --validate sessions)"
+    "default: the simplest model of the ladder within one paired standard error of the "
+    "lowest held-out error, by leave-one-configuration-out errors of the data, or --cv K "
+    "folds, or the --select-on sessions; never by --validate)"
 )
 _ESTIMATED = (
     "default: estimated from the fit's residual if no configuration is measured twice, "
@@ -209,7 +210,13 @@ TABLE: tuple[Option, ...] = (
            choices=("adjacent", "all-pairs", "plate")),
     Option("validate", ("--validate",), "paths",
            "held-out measurement CSV(s) of the same kind (one or several sessions), judged "
-           "with the fixed frames of the fit; also tabulates every error-model level", CAL,
+           "with the fixed frames of the fit, each with its predicted band; never used to choose "
+           "the error model (the ladder's table shows them for information)", CAL,
+           metavar="FILE"),
+    Option("select_on", ("--select-on",), "paths",
+           "measurement CSV(s) of the same kind that drive --error-model auto's choice "
+           "instead of leave-one-configuration-out errors; their figures are labelled 'used for "
+           "the choice' (optimistic), beside the chosen model's leave-one-out score", CAL,
            metavar="FILE"),
     Option("cv", ("--cv",), "int",
            "K-fold cross-validation over the configurations (seeded by --seed): held-out "
