@@ -42,11 +42,15 @@ _SOURCES = {
     "sample_calibration_configurations": "pinocal.simulation.camera",
     "simulate_measurements": "pinocal.simulation.camera",
     "view_stats": "pinocal.report.validation",
+    "CalibratedArm": "pinocal.geometric_compensation",
+    "compensate_geometry": "pinocal.geometric_compensation",
+    "load_calibrated_arm": "pinocal.geometric_compensation",
     "Plate": "pinocal.simulation.camera",
     "Visibility": "pinocal.simulation.camera",
 }
 
 __all__ = [
+    "CalibratedArm",
     "CalibrationResult",
     "DHErrorModel",
     "ErrorModel",
@@ -72,6 +76,8 @@ __all__ = [
     "analyse",
     "calibrate",
     "calibrate_files",
+    "compensate_geometry",
+    "load_calibrated_arm",
     "load_robot",
     "paper_scenario",
     "sample_calibration_configurations",
@@ -91,6 +97,11 @@ if TYPE_CHECKING:  # for type checkers and IDEs; at run time the names come from
     from pinocal.fit.identifiability import Identifiability, analyse
     from pinocal.fit.problem import Problem
     from pinocal.fit.solvers import CalibrationResult, LMOptions, PSOOptions, calibrate
+    from pinocal.geometric_compensation import (
+        CalibratedArm,
+        compensate_geometry,
+        load_calibrated_arm,
+    )
     from pinocal.jobs.calibrate import FileCalibration, calibrate_files
     from pinocal.jobs.simulate import SimulatedFiles, simulate_files
     from pinocal.model.error_models import DHErrorModel, ErrorModel, GenericErrorModel, Parameter

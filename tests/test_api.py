@@ -90,8 +90,16 @@ def python_blocks(text: str) -> list[str]:
     return re.findall(r"^```python\n(.*?)^```", text, flags=re.S | re.M)
 
 
+def is_ros_launch_file(block: str) -> bool:
+    """A ROS 2 launch file (``from launch import ...``): it runs in a ROS install's ``ros2
+    launch``, and ``launch`` is not on the package registry, so it is not run here."""
+    return re.search(r"^from launch(_ros)?[. ]", block, flags=re.M) is not None
+
+
 def test_the_readme_python_section_uses_top_level_names_only() -> None:
     for block in python_blocks(README.read_text()):
+        if is_ros_launch_file(block):
+            continue
         imports = re.findall(r"^\s*(?:from (\S+) import|import (\S+))", block, flags=re.M)
         modules = {a or b for a, b in imports}
         assert modules <= {"pinocal", "numpy"}, modules
@@ -103,6 +111,8 @@ def test_every_readme_python_block_runs(
 ) -> None:
     monkeypatch.chdir(tmp_path)  # the blocks write into the working folder
     block = python_blocks(README.read_text())[index]
+    if is_ros_launch_file(block):
+        pytest.skip("a ROS 2 launch file: needs a ROS install's launch package")
     scope: dict = {"__name__": f"readme_block_{index}"}
     exec(compile(block, f"README.md python block {index}", "exec"), scope)  # noqa: S102
     for name, value in list(scope.items()):  # a pytest-style example: run its tests
