@@ -1,4 +1,4 @@
-"""The folder-level import graph of pinocal: which folder imports which, and any circle.
+"""The import graph of pinocal: which folder imports which, and any circle between folders or files.
 
 Every module under ``pinocal/`` is parsed (``ast``), and every ``import`` / ``from ... import`` of a
 ``pinocal`` module counts, wherever it is written: at module level, inside a function, or under
@@ -6,10 +6,16 @@ Every module under ``pinocal/`` is parsed (``ast``), and every ``import`` / ``fr
 below ``pinocal`` (``pinocal/model/error_models/dh.py`` is in ``model``); a top-level module
 (``pinocal/io.py``) is its own node (``io``). Arrows within a folder are not shown.
 
+Between files (:func:`file_arrows`), each module is a node; ``from pinocal.fit import problem``
+is an arrow to ``pinocal.fit.problem`` (the package's ``__init__`` runs first, but counting it
+too would make every package that re-exports its modules a circle with them). A circle between
+files is refused unless it is one of :data:`KNOWN_FILE_CIRCLES`, each named with why it is left.
+
 Usage::
 
     python scripts/import_graph.py            # the arrows, then the circles (none: "no circle")
-    python scripts/import_graph.py --check    # exit status 1 if there is a circle between folders
+    python scripts/import_graph.py --check    # exit status 1 on a circle between folders, or
+                                              # between files other than the known ones
 """
 
 from __future__ import annotations
@@ -51,6 +57,52 @@ def imported_modules(path: Path, root: Path = PACKAGE) -> Iterator[str]:
                 base = ".".join([*anchor, base] if base else anchor)
             yield base
             yield from (f"{base}.{alias.name}" for alias in node.names)  # maybe submodules
+
+
+def file_imports(path: Path, modules: dict[str, Path], root: Path = PACKAGE) -> Iterator[str]:
+    """The pinocal modules that the file at ``path`` imports, each import resolved to one module:
+    ``from a.b import c`` is ``a.b.c`` if that is a module, else ``a.b``."""
+    name = module_name(path, root)
+    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"), str(path))):
+        if isinstance(node, ast.Import):
+            yield from (alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:  # relative: resolve against the importing package
+                anchor = package.split(".")[: len(package.split(".")) - node.level + 1]
+                base = ".".join([*anchor, base] if base else anchor)
+            for alias in node.names:
+                sub = f"{base}.{alias.name}"
+                yield sub if sub in modules else base
+
+
+def file_arrows(root: Path = PACKAGE) -> dict[str, set[str]]:
+    """For each module, the other pinocal modules it imports (arrows importer -> imported)."""
+    modules = {module_name(p, root): p for p in sorted(root.rglob("*.py"))}
+    arrows: dict[str, set[str]] = {name: set() for name in modules}
+    for name, path in modules.items():
+        arrows[name] = {t for t in file_imports(path, modules, root) if t in modules} - {name}
+    return arrows
+
+
+#: Circles between files left on purpose, each with why (``--check`` reports them, and fails
+#: on any other). Both are the CLI's, and go with its restructure (issue 27 points 1-2).
+KNOWN_FILE_CIRCLES: dict[frozenset[str], str] = {
+    frozenset({"pinocal.cli.api", "pinocal.cli.calibrate"}): (
+        "the Python API runs the command's calibrate_args, and the command uses the API's "
+        "calibration: goes with the jobs leaving cli/ (issue 27 point 1)"
+    ),
+    frozenset({"pinocal.cli", "pinocal.cli.example"}): (
+        "main() imports each subcommand lazily, and the TALOS example runs main() in process "
+        "(cli/example.calibrate_in_process): goes with the same CLI restructure"
+    ),
+}
+
+
+def unexpected_file_circles(arrows: dict[str, set[str]]) -> list[list[str]]:
+    """The circles between files that are not :data:`KNOWN_FILE_CIRCLES`."""
+    return [group for group in circles(arrows) if frozenset(group) not in KNOWN_FILE_CIRCLES]
 
 
 def folder_arrows(root: Path = PACKAGE) -> dict[str, set[str]]:
@@ -113,7 +165,11 @@ def circles(arrows: dict[str, set[str]]) -> list[list[str]]:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--check", action="store_true", help="exit 1 on a circle between folders")
+    parser.add_argument(
+        "--check",
+        action="store_true",
+        help="exit 1 on a circle between folders, or between files other than the known ones",
+    )
     args = parser.parse_args(argv)
     arrows = folder_arrows()
     for source in sorted(arrows):
@@ -127,7 +183,14 @@ def main(argv: list[str] | None = None) -> int:
             for target in sorted(arrows[source] & set(group)):
                 edges = module_arrows(source, target)
                 print(f"  {source} -> {target}: " + "; ".join(f"{a} -> {b}" for a, b in edges))
-    return 1 if args.check and found else 0
+    files = circles(file_arrows())
+    unexpected = unexpected_file_circles(file_arrows())
+    if not files:
+        print("no circle between files")
+    for group in files:
+        why = KNOWN_FILE_CIRCLES.get(frozenset(group))
+        print(f"circle between files: {' <-> '.join(group)}" + (f" (known: {why})" if why else ""))
+    return 1 if args.check and (found or unexpected) else 0
 
 
 if __name__ == "__main__":

@@ -125,3 +125,67 @@ def test_kinematics_poses_equal_pinocchio_in_every_path(scenario, robot):
     with_jacobians, _ = kin.poses_and_jacobians(p, qs)
     for have in (with_jacobians, kin.poses(p, qs), kin.poses(p, qs[:3])):
         np.testing.assert_allclose(have.homogeneous, want[: len(have)], rtol=0, atol=1e-13)
+
+
+@pytest.mark.parametrize("consistent", [True, False])
+@pytest.mark.parametrize("formulation", ["plate", "adjacent", "all-pairs"])
+def test_stacked_noise_blocks_equal_the_loop(scenario, formulation, consistent):
+    problem, rng = _problem(scenario, "ur5", "target-in-camera", formulation, consistent)
+    x = rng.normal(0, 1e-3, problem.size)
+    poses = problem.kinematics.poses(problem.parameters(x), problem.measurements.qs)
+    have = problem.kind.noise_blocks(poses, problem.nuisance(x))
+    want = problem.kind.noise_blocks_loop(list(poses), problem.nuisance(x))
+    np.testing.assert_allclose(have.blocks, want.blocks, rtol=0, atol=TOL)
+    assert np.array_equal(have.columns, want.columns) and have.n_groups == want.n_groups
+
+
+def test_local_noise_maps_equal_pinocchio_at_and_near_gimbal_lock():
+    from pinocal.observations.base import local_noise_map, local_noise_maps
+
+    pin.seed(4)
+    rng = np.random.default_rng(4)
+    pitches = [np.pi / 2, -np.pi / 2, np.pi / 2 - 1e-4, np.pi / 2 - 2e-3, -np.pi / 2 + 1e-9]
+    near = [pin.SE3(pin.rpy.rpyToMatrix(*rng.normal(size=1), p, *rng.normal(size=1)), np.ones(3))
+            for p in pitches]
+    Ts = [pin.SE3.Random() for _ in range(40)] + near + [pin.SE3.Identity()]
+    have = local_noise_maps(np.array([T.homogeneous for T in Ts]))
+    np.testing.assert_allclose(have, [local_noise_map(T) for T in Ts], rtol=0, atol=TOL)
+
+
+def test_largest_step_equals_the_loop_over_splits():
+    """The cumulative-sum scan of :func:`pinocal.fit.relabelling.mid_run_change` finds the split
+    and the significance the loop over every split finds (with a step, and without)."""
+    from pinocal.fit.relabelling import _largest_step
+
+    rng = np.random.default_rng(5)
+    for step in (0.0, 3e-3):
+        t = 0.2 + rng.normal(0, 1e-3, (200, 3))
+        t[130:] += step
+        best, split = 0.0, 0
+        for s in range(3, len(t) - 2):
+            a, b = t[:s], t[s:]
+            scatter = np.sqrt((a.var(axis=0).sum() * len(a) + b.var(axis=0).sum() * len(b)) / 200)
+            z = np.linalg.norm(a.mean(axis=0) - b.mean(axis=0)) / (
+                scatter * np.sqrt(1 / len(a) + 1 / len(b)) + 1e-12
+            )
+            if z > best:
+                best, split = z, s
+        have = _largest_step(t)
+        assert have[1] == split and have[0] == pytest.approx(best, rel=1e-10)
+    assert split == 130
+
+
+def test_a_reweighted_problem_shares_its_kind_and_equals_a_rebuilt_one(scenario):
+    problem, rng = _problem(scenario, "ur5", "target-in-camera", "plate", False)
+    weights = rng.uniform(0.2, 1.0, len(problem.measurements))
+    fast = problem.with_free(problem.free[3:]).with_row_weights(weights)
+    assert fast.kind is problem.kind and fast.kinematics is problem.kinematics
+    slow = Problem(
+        problem.error_model, problem.measurements, "plate", problem.free[3:], problem.k_w,
+        problem.p0, problem.observation, weights,
+    )
+    x = rng.normal(0, 1e-3, fast.size)
+    for a, b in zip(fast.residuals_and_jacobian(x), slow.residuals_and_jacobian(x), strict=True):
+        np.testing.assert_array_equal(a, b)
+    with pytest.raises(Exception, match="row weights"):
+        problem.with_row_weights(weights[:-1])

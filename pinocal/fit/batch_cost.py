@@ -24,7 +24,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
-from typing import TYPE_CHECKING, Any, cast
+from typing import TYPE_CHECKING, Any, Protocol, cast
 
 import numpy as np
 import numpy.typing as npt
@@ -46,8 +46,41 @@ from pinocal.observations.target_in_camera import TargetInCamera, pairs
 from pinocal.progress import stage
 
 if TYPE_CHECKING:
-    from pinocal.fit.problem import Problem
-    from pinocal.observations.measurements import Measurements
+    import pinocchio as pin
+
+    from pinocal.fit.prior import Prior
+    from pinocal.model.error_models.base import ErrorModel
+    from pinocal.observations.measurements import Measurements, PointMeasurements
+
+
+class Problem(Protocol):
+    """What :class:`BatchCost` reads of a :class:`pinocal.fit.problem.Problem`, named here
+    rather than imported: ``problem.py`` builds the batch, and the batch must not import it
+    back (no circle between files, ``scripts/import_graph.py --check``)."""
+
+    @property
+    def error_model(self) -> ErrorModel: ...
+    @property
+    def measurements(self) -> Measurements | PointMeasurements: ...
+    @property
+    def formulation(self) -> str: ...
+    @property
+    def free(self) -> tuple[int, ...]: ...
+    @property
+    def k_w(self) -> float: ...
+    @property
+    def p0(self) -> np.ndarray: ...
+    @property
+    def observation(self) -> str: ...
+    @property
+    def row_weights(self) -> np.ndarray | None: ...
+    @property
+    def prior(self) -> Prior | None: ...
+    @property
+    def size(self) -> int: ...
+    @property
+    def _oMc0(self) -> pin.SE3 | None: ...
+    def cost(self, x: npt.ArrayLike) -> float: ...
 
 
 ENGINES = ("auto", "numba", "numpy")

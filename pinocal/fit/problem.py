@@ -286,6 +286,8 @@ class Problem:
 
     def _with(self, **changes: Any) -> Problem:
         """A new problem with these constructor arguments changed (the others as here)."""
+        if set(changes) <= _REWEIGHTINGS:
+            return self._reweighted(**changes)
         arguments: dict[str, Any] = {
             "error_model": self.error_model,
             "measurements": self.measurements,
@@ -299,6 +301,37 @@ class Problem:
             "engine": self.engine,
         }
         return Problem(**{**arguments, **changes})
+
+    def _reweighted(self, **changes: Any) -> Problem:
+        """:meth:`_with` for changes of :data:`_REWEIGHTINGS` only: the kind, the kinematics
+        and the reference frame depend on none of them, and are shared (the data are not read
+        again, nor the kinematics evaluated at p0)."""
+        free = _check_free(self.error_model, changes.get("free", self.free))
+        k_w = float(changes.get("k_w", self.k_w))
+        row_weights = _check_row_weights(self.kind, changes.get("row_weights", self.row_weights))
+        out = object.__new__(Problem)
+        out._init(
+            error_model=self.error_model,
+            measurements=self.measurements,
+            formulation=self.formulation,
+            free=free,
+            k_w=k_w,
+            p0=self.p0,
+            observation=self.observation,
+            row_weights=row_weights,
+            prior=_check_prior(self.error_model, changes.get("prior", self.prior)),
+            engine=self.engine,
+            kinematics=self.kinematics,
+            kind=self.kind,
+            _reference=self._reference,
+            _w=_component_weights(self.kind, k_w, row_weights, len(self._w) // self.kind.dim),
+            _free_index=np.array(free, dtype=np.int64),
+        )
+        return out
+
+
+#: The arguments of :meth:`Problem._with` that leave the kind, kinematics and reference alone.
+_REWEIGHTINGS = frozenset({"free", "k_w", "row_weights", "prior"})
 
 
 def _component_weights(

@@ -26,6 +26,7 @@ import pinocchio as pin
 
 from pinocal.fit.goodness import configuration_ids
 from pinocal.fit.problem import Problem
+from pinocal.model.kinematics import PoseStack
 from pinocal.observations.measurements import Measurements, average_poses
 
 #: Rows whose residual transforms differ by less than this belong to one cluster.
@@ -94,13 +95,18 @@ class Cluster:
 
 def residual_transforms(problem: Problem, x: np.ndarray) -> list[pin.SE3]:
     """``F_k = P_k⁻¹ M_k`` of each configuration of a pose kind (absolute formulation)."""
+    return [pin.SE3(F) for F in residual_stack(problem, x)]
+
+
+def residual_stack(problem: Problem, x: np.ndarray) -> np.ndarray:
+    """:func:`residual_transforms` as one array, shape (N, 4, 4): ``F_k = oMc⁻¹ oMt_k tMc_k``
+    (predicted ``P_k = oMt_k⁻¹ oMc``)."""
     poses = problem.kinematics.poses(problem.parameters(x), problem.measurements.qs)
-    predicted = problem.kind.measure(None, poses, problem.nuisance(x))
-    measured = problem.measurements
-    return [
-        pin.SE3(np.linalg.inv(P) @ M)
-        for P, M in zip(predicted.tMc, measured.tMc, strict=True)  # type: ignore[union-attr]
-    ]
+    frame = problem.nuisance(x).frame
+    oMc = np.eye(4) if frame is None else frame.homogeneous
+    T = PoseStack.of(poses).homogeneous
+    measured = problem.measurements.tMc  # type: ignore[union-attr]
+    return np.linalg.inv(oMc) @ T @ measured
 
 
 def _close(a: pin.SE3, b: pin.SE3) -> bool:
@@ -142,26 +148,43 @@ def mid_run_change(problem: Problem, x: np.ndarray, outliers: np.ndarray) -> Clu
     difference; the shorter part as a cluster, None without such a step."""
     if problem.kind.dim != 6 or problem.formulation != "plate":
         return None
-    F = residual_transforms(problem, x)
     rows = [int(k) for k in np.flatnonzero(~np.asarray(outliers))]
     if len(rows) < 6:
         return None
-    t = np.array([F[k].translation for k in rows])
-    best, split = 0.0, 0
-    for s in range(3, len(rows) - 2):
-        a, b = t[:s], t[s:]
-        scatter = np.sqrt((a.var(axis=0).sum() * len(a) + b.var(axis=0).sum() * len(b)) / len(t))
-        error = scatter * np.sqrt(1 / len(a) + 1 / len(b)) + 1e-12
-        z = float(np.linalg.norm(a.mean(axis=0) - b.mean(axis=0)) / error)
-        if z > best:
-            best, split = z, s
+    F = residual_stack(problem, x)
+    best, split = _largest_step(F[rows, :3, 3])
     if best < STEP_SIGNIFICANCE:
         return None
     part = rows[:split] if split <= len(rows) - split else rows[split:]
-    rest = [k for k in rows if k not in part]
+    rest = sorted(set(rows) - set(part))
     ids = [int(i) for i in configuration_ids(problem)]
-    step = average_poses([F[k] for k in rest]).inverse() * average_poses([F[k] for k in part])
+    step = average_poses([pin.SE3(F[k]) for k in rest]).inverse() * average_poses(
+        [pin.SE3(F[k]) for k in part]
+    )
     return Cluster(tuple(part), tuple(ids[k] for k in part), step, "mid-run change")
+
+
+def _largest_step(t: np.ndarray) -> tuple[float, int]:
+    """The split s (3 <= s <= n - 3) of the rows t, shape (n, 3) [m], whose two parts' mean
+    positions differ most against their pooled scatter, and that difference in its standard
+    errors (the first split of the largest); all splits at once, from cumulative sums."""
+    n = len(t)
+    t = t - t.mean(axis=0)  # centred: the sums of squares keep their digits
+    s = np.arange(3, n - 2)
+    first, squares = np.cumsum(t, axis=0), np.cumsum(np.sum(t * t, axis=1))
+    sum_a, sum_b = first[s - 1], first[-1] - first[s - 1]  # (splits, 3)
+    sq_a, sq_b = squares[s - 1], squares[-1] - squares[s - 1]
+    n_a, n_b = s.astype(float), (n - s).astype(float)
+    # n var summed over the axes = sum of squares less n |mean|^2, for each part
+    spread_a = sq_a - np.sum(sum_a * sum_a, axis=1) / n_a
+    spread_b = sq_b - np.sum(sum_b * sum_b, axis=1) / n_b
+    scatter = np.sqrt(np.clip(spread_a + spread_b, 0.0, None) / n)
+    error = scatter * np.sqrt(1 / n_a + 1 / n_b) + 1e-12
+    z = np.linalg.norm(sum_a / n_a[:, None] - sum_b / n_b[:, None], axis=1) / error
+    if not len(z):
+        return 0.0, 0
+    k = int(np.argmax(z))
+    return float(z[k]), int(s[k])
 
 
 def repaired(measurements: Measurements, clusters: tuple[Cluster, ...]) -> Measurements:

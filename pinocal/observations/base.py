@@ -110,6 +110,33 @@ def local_noise_map(T: pin.SE3) -> np.ndarray:
     return out
 
 
+#: Pitch [rad] within which of +-pi/2 :func:`local_noise_maps` leaves roll and yaw to Pinocchio
+#: (its gimbal-lock branch).
+GIMBAL_MARGIN = 1e-3
+
+
+def local_noise_maps(T: np.ndarray) -> np.ndarray:
+    """:func:`local_noise_map` of a stack of poses T, shape (N, 4, 4) -> (N, 6, 6).
+
+    Roll, pitch and yaw as ``pin.rpy.matrixToRpy`` gives them (to ~1e-15; rows within
+    :data:`GIMBAL_MARGIN` of gimbal lock are computed by it), then the LOCAL Jacobian of
+    ``pin.rpy.computeRpyJacobian``: ``[[1, 0, -sp], [0, cr, sr cp], [0, -sr, cr cp]]``.
+    """
+    R = np.asarray(T, dtype=float)[:, :3, :3]
+    roll = np.arctan2(R[:, 2, 1], R[:, 2, 2])
+    pitch = np.arctan2(-R[:, 2, 0], np.sqrt(R[:, 2, 1] ** 2 + R[:, 2, 2] ** 2))
+    for k in np.flatnonzero(np.abs(np.abs(pitch) - np.pi / 2) < GIMBAL_MARGIN):
+        roll[k], pitch[k], _ = pin.rpy.matrixToRpy(R[k])
+    sr, cr, sp, cp = np.sin(roll), np.cos(roll), np.sin(pitch), np.cos(pitch)
+    out = np.zeros((len(R), 6, 6))
+    out[:, :3, :3] = np.swapaxes(R, 1, 2)
+    out[:, 3, 3] = 1.0
+    out[:, 3, 5] = -sp
+    out[:, 4, 4], out[:, 4, 5] = cr, sr * cp
+    out[:, 5, 4], out[:, 5, 5] = -sr, cr * cp
+    return out
+
+
 class ObservationKind(ABC):
     """A measurement model and its data (see the module docstring).
 

@@ -20,6 +20,7 @@ import numpy as np
 import pinocchio as pin
 
 from pinocal.exceptions import NotIdentifiable
+from pinocal.model.lie import inverse, log6_jlog6
 from pinocal.observations.measurements import Measurements
 
 
@@ -70,8 +71,17 @@ def _orthonormal(R: np.ndarray) -> np.ndarray:
 
 
 def hand_eye_residual(A: Sequence[pin.SE3], B: Sequence[pin.SE3], X: pin.SE3, Z: pin.SE3) -> float:
-    """RMS of |log6((A_k X)^-1 Z B_k)| (mixed units, for comparing starts)."""
-    errors = [
-        np.linalg.norm(pin.log6((a * X).actInv(Z * b)).vector) for a, b in zip(A, B, strict=True)
-    ]
-    return float(np.sqrt(np.mean(np.square(errors))))
+    """RMS of |log6((A_k X)^-1 Z B_k)| (mixed units, for comparing starts), on stacked arrays."""
+    AX = _stack(A) @ X.homogeneous
+    ZB = Z.homogeneous @ _stack(B)
+    E = inverse(AX) @ ZB
+    twists = log6_jlog6(E[:, :3, :3], E[:, :3, 3], jacobian=False)[0]
+    return float(np.sqrt(np.mean(np.sum(twists * twists, axis=1))))
+
+
+def _stack(poses: Sequence[pin.SE3]) -> np.ndarray:
+    """Poses as one array (N, 4, 4) (a pose stack's own array)."""
+    homogeneous = getattr(poses, "homogeneous", None)
+    if isinstance(homogeneous, np.ndarray):
+        return homogeneous
+    return np.array([T.homogeneous for T in poses]).reshape(-1, 4, 4)

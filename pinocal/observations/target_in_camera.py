@@ -37,6 +37,7 @@ from pinocal.model.lie import (
     inverse,
     log6_jlog6,
     relative_pose,
+    skew,
 )
 from pinocal.observations.base import (
     AXES,
@@ -45,6 +46,7 @@ from pinocal.observations.base import (
     ObservationKind,
     frame_correction,
     local_noise_map,
+    local_noise_maps,
     pose_noise_block,
 )
 from pinocal.observations.measurements import Measurements
@@ -166,6 +168,15 @@ def check_formulation(formulation: str) -> str:
     if formulation not in FORMULATIONS:
         raise InvalidName("formulation", formulation, FORMULATIONS)
     return formulation
+
+
+def action_matrix(T: np.ndarray) -> np.ndarray:
+    """``toActionMatrix`` of a stack (N, 4, 4): [[R, [p]x R], [0, R]], shape (N, 6, 6)."""
+    R, p = T[:, :3, :3], T[:, :3, 3]
+    out = np.zeros((len(T), 6, 6))
+    out[:, :3, :3] = out[:, 3:, 3:] = R
+    out[:, :3, 3:] = skew(p) @ R
+    return out
 
 
 @dataclass(frozen=True)
@@ -290,6 +301,24 @@ class TargetInCamera(ObservationKind):
         return self.noise_blocks(poses, nuisance).dense()
 
     def noise_blocks(self, poses: Sequence[pin.SE3], nuisance: Nuisance) -> NoiseBlocks:
+        """The blocks on stacked arrays (:meth:`noise_blocks_loop` is the reference)."""
+        T, M = PoseStack.of(poses).homogeneous, self.measurements.tMc
+        maps = local_noise_maps(M)
+        if self.formulation == "plate":
+            E = inverse(M) @ inverse(T) @ nuisance.frame.homogeneous  # M^-1 T^-1 oMc
+            R, p = E[:, :3, :3], E[:, :3, 3]
+            J = log6_jlog6(R, p)[1]
+            blocks = -J @ action_inverse(R, p) @ maps
+            return NoiseBlocks(blocks[:, None], np.arange(len(M))[:, None], len(M))
+        k, l = np.array(self._pairs, dtype=int).reshape(-1, 2).T
+        Ml = M[l]
+        E = inverse(inverse(T[k]) @ T[l]) @ M[k] @ inverse(Ml)  # dT^-1 M_k M_l^-1
+        Jl = log6_jlog6(E[:, :3, :3], E[:, :3, 3])[1] @ action_matrix(Ml)
+        blocks = np.stack([Jl @ maps[k], -Jl @ maps[l]], axis=1)
+        return NoiseBlocks(blocks, np.stack([k, l], axis=1), len(M))
+
+    def noise_blocks_loop(self, poses: Sequence[pin.SE3], nuisance: Nuisance) -> NoiseBlocks:
+        """:meth:`noise_blocks`, one configuration at a time with Pinocchio (the reference)."""
         meas, N = self.measurements, len(self)
         if self.formulation == "plate":
             blocks = np.empty((N, 1, 6, 6))

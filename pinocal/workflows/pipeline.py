@@ -505,19 +505,48 @@ def start_parameters(
     too_few = len(measurements) < 3  # the identifiability check then says what is missing
     if start == "nominal" or columns is None or observation not in POSE_KINDS or too_few:
         return p0
-    A = Kinematics(model).poses(p0, measurements.qs)
-    B = hand_eye_B(observation, cast(Measurements, measurements))  # a pose kind
+    mount = _hand_eye_mount(model, cast(Measurements, measurements), observation)  # a pose kind
+    if mount is not None:
+        p0[columns] = mount
+    return p0
+
+
+#: The last hand-eye start: its inputs (by identity) and its mount correction. The candidates
+#: of one calibration (the ladder's, then the fit of its pick) start from the same nominal
+#: mount and data, so the closed form is solved once, not once per candidate.
+_LAST_START: list[tuple[tuple, np.ndarray | None]] = []
+
+
+def _hand_eye_mount(
+    model: ErrorModel, measurements: Measurements, observation: str
+) -> np.ndarray | None:
+    """The mount correction log6(X) of the hand-eye solution, None where it explains the data
+    no better than the nominal mount (or the hand-eye equations are degenerate)."""
+    key = (model.robot, type(model), model.names, measurements, observation)
+    for cached, mount in _LAST_START:
+        if all(a is b for a, b in zip(cached[:2], key[:2], strict=True)) and cached[2] == key[2]:
+            if cached[3] is key[3] and cached[4] == key[4]:
+                return None if mount is None else mount.copy()
+    mount = _solve_mount(model, measurements, observation)
+    _LAST_START[:] = [(key, mount)]
+    return None if mount is None else mount.copy()
+
+
+def _solve_mount(
+    model: ErrorModel, measurements: Measurements, observation: str
+) -> np.ndarray | None:
+    A = Kinematics(model).poses(model.zeros(), measurements.qs)
+    B = hand_eye_B(observation, measurements)
     try:
         X, Z = solve_hand_eye(A, B)
     except NotIdentifiable as exc:
         log.warning("no hand-eye start, using the nominal mount: %s", exc)
-        return p0
+        return None
     Z_nominal = A[0] * B[0].inverse()
     if hand_eye_residual(A, B, X, Z) >= hand_eye_residual(A, B, pin.SE3.Identity(), Z_nominal):
-        return p0
-    p0[columns] = pin.log6(X).vector
+        return None
     log.info("hand-eye start: mount corrected by %s", np.round(pin.log6(X).vector, 4))
-    return p0
+    return pin.log6(X).vector
 
 
 def held_out_errors(
