@@ -34,6 +34,15 @@ def loo_errors(problem: Problem, x: np.ndarray) -> np.ndarray:
     Q, _ = np.linalg.qr(J)
     w = problem._weights(len(configurations))  # noqa: SLF001 (component weights)
     out = np.full(m, np.nan)
+    if np.array_equal(configurations, np.arange(len(configurations))):  # one row each: batched
+        Qs = Q[:m].reshape(len(configurations), dim, -1)
+        A = np.eye(dim) - Qs @ np.swapaxes(Qs, 1, 2)
+        solvable = np.abs(np.linalg.det(A)) > 0  # the loop's LinAlgError cases stay NaN
+        out.reshape(-1, dim)[solvable] = np.linalg.solve(
+            A[solvable], r[:m].reshape(-1, dim, 1)[solvable]
+        )[..., 0]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return (out / w).reshape(-1, dim)
     rows_of = np.repeat(configurations, dim)
     for k in np.unique(configurations):
         index = np.flatnonzero(rows_of == k)

@@ -105,8 +105,11 @@ def _noise_gradient(J: np.ndarray, B: NoiseBlocks) -> np.ndarray:
     n_rows, b, dim, g = B.blocks.shape
     Jr = J[: n_rows * dim].reshape(n_rows, dim, -1)  # measurement rows (any prior rows follow)
     contributions = np.einsum("rds,rbdg->rbsg", Jr, B.blocks)
-    G = np.zeros((B.n_groups, Jr.shape[2], g))
-    np.add.at(G, B.columns, contributions)
+    if b == 1 and np.array_equal(B.columns[:, 0], np.arange(B.n_groups)):  # a group per row
+        G = contributions[:, 0]
+    else:
+        G = np.zeros((B.n_groups, Jr.shape[2], g))
+        np.add.at(G, B.columns, contributions)
     return G.transpose(1, 0, 2).reshape(Jr.shape[2], B.n_groups * g)
 
 

@@ -337,7 +337,8 @@ class TargetInCamera(ObservationKind):
 
     def noise_variances(self, sigma_position: float, sigma_angle: float) -> np.ndarray:
         diag = np.array([sigma_position] * 3 + [sigma_angle] * 3) ** 2
-        return np.concatenate([diag / r for r in self.measurements.repetitions])
+        reps = np.asarray(self.measurements.repetitions)
+        return (diag[None, :] / reps[:, None]).ravel()  # each pose's six, in order
 
     def subset(self, index: npt.ArrayLike) -> TargetInCamera:
         return TargetInCamera(self.measurements.subset(index), self.formulation, self.engine)

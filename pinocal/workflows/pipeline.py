@@ -511,10 +511,10 @@ def start_parameters(
     return p0
 
 
-#: The last hand-eye start: its inputs (by identity) and its mount correction. The candidates
-#: of one calibration (the ladder's, then the fit of its pick) start from the same nominal
-#: mount and data, so the closed form is solved once, not once per candidate.
-_LAST_START: list[tuple[tuple, np.ndarray | None]] = []
+#: The last hand-eye start: its robot and data (by identity), kind, and mount correction. Every
+#: error model is the nominal robot at zero errors, so the candidates of one calibration (the
+#: ladder's, then the fit of its pick) share one start: it is solved once, not per candidate.
+_LAST_START: list[tuple[Robot, Measurements, str, np.ndarray | None]] = []
 
 
 def _hand_eye_mount(
@@ -522,13 +522,11 @@ def _hand_eye_mount(
 ) -> np.ndarray | None:
     """The mount correction log6(X) of the hand-eye solution, None where it explains the data
     no better than the nominal mount (or the hand-eye equations are degenerate)."""
-    key = (model.robot, type(model), model.names, measurements, observation)
-    for cached, mount in _LAST_START:
-        if all(a is b for a, b in zip(cached[:2], key[:2], strict=True)) and cached[2] == key[2]:
-            if cached[3] is key[3] and cached[4] == key[4]:
-                return None if mount is None else mount.copy()
+    for robot, data, kind, mount in _LAST_START:
+        if robot is model.robot and data is measurements and kind == observation:
+            return None if mount is None else mount.copy()
     mount = _solve_mount(model, measurements, observation)
-    _LAST_START[:] = [(key, mount)]
+    _LAST_START[:] = [(model.robot, measurements, observation, mount)]
     return None if mount is None else mount.copy()
 
 
