@@ -10,20 +10,44 @@ Configurations: visible ones sampled once, then repeated with a small joint jitt
 that 10,000 need no 10,000-fold visibility search.
 
 Usage: python scripts/scale.py [--n 400 2000 10000] [--markdown]
+
+``--stages`` (issue 26's speed target) instead times plain ``pinocal calibrate`` (the model ladder
+included) of one data set, by stage, as ratios against baselines measured in the same run:
+
+- the libraries' import (``python -c "import numpy, scipy.linalg, pinocchio"``, a process);
+- the solve: one Levenberg-Marquardt fit of the generic model to the data (in this process);
+
+then the end-to-end wall and CPU time of the ``calibrate`` process (``--runs``, median) and of
+the same command on another source tree (``--compare DIR``, e.g. an older commit's ``git
+archive``, on ``PYTHONPATH``: before and after in one run), and the inclusive wall time and call
+count of each library step of one ``calibrate`` run in this process. BLAS runs one thread
+(``OPENBLAS_NUM_THREADS=1`` unless set): on a loaded 2-core machine OpenBLAS's spinning threads
+make a 54,000 x 48 product 300 times slower, which measures the machine, not pinocal.
+
+    python scripts/scale.py --stages --data ur5_9000.csv [--compare DIR] [--runs 3]
+
+(``ur5_9000.csv`` from ``pinocal simulate --robot ur5 --n-poses 9000 --repetitions 1 --seed 0
+--out ur5_9000.csv``; without ``--data``, 9,000 configurations made as above.)
 """
 
 from __future__ import annotations
 
 import argparse
+import functools
 import json
+import os
 import re
+import resource
+import statistics
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # before numpy: see the docstring
+
+import numpy as np  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 PINOCAL = [sys.executable, "-m", "pinocal.cli"]
@@ -121,11 +145,182 @@ def profile(data: Path, formulation: str) -> dict[str, float]:
     return out
 
 
+#: The library steps of ``calibrate`` timed by :func:`stage_profile` (module, function), in the
+#: order they first run; the times are inclusive (a ladder fit contains its start and its robust
+#: fit), and every module that imported a function by name is patched too.
+STEPS = (
+    ("pinocal.workflows.pipeline", "check_configurations"),
+    ("pinocal.workflows.pipeline", "estimate_noise"),
+    ("pinocal.workflows.crossval", "choose"),
+    ("pinocal.workflows.crossval", "fit"),
+    ("pinocal.workflows.crossval", "loo_row"),
+    ("pinocal.workflows.pipeline", "run_calibration"),
+    ("pinocal.workflows.pipeline", "fit_noise"),
+    ("pinocal.workflows.pipeline", "start_parameters"),
+    ("pinocal.fit.identifiability", "analyse"),
+    ("pinocal.fit.precision", "precise_set"),
+    ("pinocal.fit.robust", "robust_calibrate"),
+    ("pinocal.fit.solvers.lm", "solve_lm"),
+    ("pinocal.fit.uncertainty", "covariance"),
+    ("pinocal.fit.uncertainty", "whitened_noise_blocks"),
+    ("pinocal.fit.goodness", "assess"),
+    ("pinocal.workflows.pipeline", "frame_clusters"),
+    ("pinocal.workflows.pipeline", "predicted_errors"),
+)
+LABELS = {"choose": "the ladder (choose)", "fit": "ladder fits (crossval.fit)"}
+
+
+def cpu_children() -> float:
+    """CPU time [s] (user + system) of the finished child processes so far."""
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def calibrate_process(data: Path, out: Path, pythonpath: str | None = None) -> dict:
+    """Wall and CPU time [s] of one plain ``pinocal calibrate`` process, and its stages."""
+    env = dict(os.environ)
+    if pythonpath is not None:
+        env["PYTHONPATH"] = pythonpath
+    cmd = [*PINOCAL, "calibrate", "--robot", "ur5", "--data", str(data), "--out", str(out)]
+    cpu, start = cpu_children(), time.perf_counter()
+    subprocess.run([*cmd, "--force", "-q"], check=True, cwd=ROOT, env=env, capture_output=True)
+    wall = time.perf_counter() - start
+    stages = json.loads((out / "timing.json").read_text()).get("stages_s", {})
+    return {"wall_s": wall, "cpu_s": cpu_children() - cpu, "stages": stages}
+
+
+def import_baseline(runs: int) -> float:
+    """Median wall time [s] of the libraries' import (``scripts/startup.py``'s baseline)."""
+    cmd = [sys.executable, "-c", "import numpy, scipy.linalg, pinocchio"]
+    times = []
+    for _ in range(runs + 1):
+        start = time.perf_counter()
+        subprocess.run(cmd, check=True)
+        times.append(time.perf_counter() - start)
+    return statistics.median(times[1:])
+
+
+def solve_baseline(data: Path) -> float:
+    """Wall time [s] of one LM fit of the generic model to the data (plate, no robust loss),
+    the faster of two (the first also loads what the process had not loaded yet)."""
+    from pinocal.fit.problem import Problem
+    from pinocal.fit.solvers.lm import solve_lm
+    from pinocal.model.robot import load_robot
+    from pinocal.observations.datafile import read_measurements
+    from pinocal.workflows.pipeline import make_error_model
+
+    robot = load_robot("ur5")
+    problem = Problem(make_error_model(robot, "generic"), read_measurements(data, robot), "plate")
+    times = []
+    for _ in range(2):
+        start = time.perf_counter()
+        solve_lm(problem)
+        times.append(time.perf_counter() - start)
+    return min(times)
+
+
+def stage_profile(data: Path, out: Path) -> tuple[float, dict[str, tuple[float, int]]]:
+    """Wall time [s] of one ``calibrate`` in this process, and each of :data:`STEPS`' inclusive
+    wall time [s] and calls."""
+    import importlib
+
+    from pinocal.cli import main
+
+    for module in {m for m, _ in STEPS} | {"pinocal.cli.api", "pinocal.cli.calibrate"}:
+        importlib.import_module(module)
+    totals: dict[str, list[float]] = {}
+
+    def timed(name: str, function):  # noqa: ANN001, ANN202
+        @functools.wraps(function)
+        def wrapper(*args, **kwargs):  # noqa: ANN002, ANN003, ANN202
+            start = time.perf_counter()
+            try:
+                return function(*args, **kwargs)
+            finally:
+                entry = totals.setdefault(name, [0.0, 0])
+                entry[0] += time.perf_counter() - start
+                entry[1] += 1
+
+        return wrapper
+
+    patched = []
+    for module_name, name in STEPS:
+        original = getattr(sys.modules[module_name], name)
+        wrapper = timed(name, original)
+        for module in [m for k, m in sys.modules.items() if k.startswith("pinocal")]:
+            if getattr(module, name, None) is original:
+                patched.append((module, name, original))
+                setattr(module, name, wrapper)
+    argv = ["calibrate", "--robot", "ur5", "--data", str(data), "--out", str(out), "--force"]
+    start = time.perf_counter()
+    try:
+        main([*argv, "-q"])
+    finally:
+        for module, name, original in patched:
+            setattr(module, name, original)
+    wall = time.perf_counter() - start
+    return wall, {name: (t, int(n)) for name, (t, n) in totals.items()}
+
+
+def stages_table(args: argparse.Namespace) -> int:
+    """``--stages``: the module docstring's table, printed as markdown."""
+    with tempfile.TemporaryDirectory() as tmp:
+        data = args.data
+        if data is None:
+            data = Path(tmp) / "ur5.csv"
+            make_data(data, args.n[0])
+        imports = import_baseline(args.runs)
+        solve = solve_baseline(data)
+        trees = {"this tree": None}
+        if args.compare is not None:
+            trees[f"--compare {args.compare}"] = str(args.compare)
+        runs: dict[str, list[dict]] = {label: [] for label in trees}
+        for _ in range(args.runs):  # interleaved: a busy machine is busy for both
+            for label, path in trees.items():
+                runs[label].append(calibrate_process(data, Path(tmp) / "cal", path))
+        wall, steps = stage_profile(data, Path(tmp) / "profile")
+    lines = [
+        f"data: {data}; OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS')}; "
+        f"baselines: libraries' import {imports:.3f} s, the solve (one LM fit, generic) "
+        f"{solve:.3f} s",
+        "",
+        "| `pinocal calibrate` process | wall [s] | CPU [s] | wall / import | CPU / solve "
+        "| fit stage [s] |",
+        "|---|---:|---:|---:|---:|---:|",
+    ]
+    for label, found in runs.items():
+        w = statistics.median(r["wall_s"] for r in found)
+        c = statistics.median(r["cpu_s"] for r in found)
+        fit = statistics.median(r["stages"].get("fit", float("nan")) for r in found)
+        lines.append(
+            f"| {label} (median of {len(found)}) | {w:.2f} | {c:.2f} | {w / imports:.1f} "
+            f"| {c / solve:.1f} | {fit:.2f} |"
+        )
+    lines += ["", f"one `calibrate` in this process: {wall:.2f} s", ""]
+    lines += ["| step (inclusive) | calls | wall [s] | / solve | share |"]
+    lines += ["|---|---:|---:|---:|---:|"]
+    for _, name in STEPS:
+        if name in steps:
+            t, n = steps[name]
+            label = LABELS.get(name, name)
+            lines.append(f"| {label} | {n} | {t:.2f} | {t / solve:.1f} | {t / wall:.0%} |")
+    print("\n".join(lines))
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--n", type=int, nargs="+", default=[400, 2000, 10000])
     parser.add_argument("--formulations", nargs="+", default=["plate", "adjacent"])
+    parser.add_argument("--stages", action="store_true", help="the by-stage table (docstring)")
+    parser.add_argument("--data", type=Path, help="--stages: the measurement file (ur5)")
+    parser.add_argument("--compare", type=Path, help="--stages: another source tree to time")
+    parser.add_argument("--runs", type=int, default=1, help="--stages: calibrate processes each")
     args = parser.parse_args(argv)
+    if args.stages:
+        if args.data is None:
+            args.n = [9000]
+        return stages_table(args)
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for n in args.n:

@@ -31,7 +31,7 @@ logger = logging.getLogger(__name__)
 
 ENGINES = ("auto", "numba", "pinocchio")
 #: From this many configurations (or error rows) on, ``auto`` takes the compiled engine.
-COMPILED_FROM = 10_000
+COMPILED_FROM = 5_000
 
 
 def check_engine(engine: str) -> str:

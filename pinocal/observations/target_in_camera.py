@@ -117,7 +117,7 @@ def plate_jacobian(
     return dp, dxi
 
 
-def initial_plate_pose(poses: list[pin.SE3], measurements: Measurements) -> pin.SE3:
+def initial_plate_pose(poses: Sequence[pin.SE3], measurements: Measurements) -> pin.SE3:
     """The plate pose seen from the first configuration: oMt_0 tMc_0."""
     return poses[0] * measurements.pose(0)
 
@@ -229,7 +229,7 @@ class TargetInCamera(ObservationKind):
     def reference(self, poses: Sequence[pin.SE3]) -> Nuisance:
         if self.formulation != "plate":
             return Nuisance(None)
-        return Nuisance(initial_plate_pose(list(poses), self.measurements))
+        return Nuisance(initial_plate_pose(poses, self.measurements))  # the first pose only
 
     def nuisance(self, xi: npt.ArrayLike, reference: Nuisance) -> Nuisance:
         if reference.frame is None:
