@@ -14,8 +14,13 @@ they differ in what they cost:
 ``auto`` (the default) therefore takes numba from :data:`COMPILED_FROM` configurations (or error
 rows) on, where one ``pinocal calibrate`` breaks even (``scripts/scale.py``, UR5: the fit of 2,000
 configurations took 0.60 s with Pinocchio + numpy and 1.41 s with numba, start-up included; of
-10,000, 2.4-3.2 s either way), and Pinocchio + numpy below. Long-lived processes that fit many
-problems (scripts, notebooks, benchmarks, studies) ask for ``numba`` outright.
+10,000, 2.4-3.2 s either way), and Pinocchio + numpy below. That was one fit; plain ``calibrate``
+now also fits the model ladder (~10 fits, their checks and leave-one-out errors), so the compiled
+kernels pay off earlier: 9,000 UR5 configurations took 13.0 s of CPU with numba against 19.5 s
+with Pinocchio + numpy (numba's cache warm; ``scripts/scale.py --stages``), hence 5,000. The first
+process in a fresh cache compiles the kernels (tens of seconds, once per user and version).
+Long-lived processes that fit many problems (scripts, notebooks, benchmarks, studies) ask for
+``numba`` outright.
 """
 
 from __future__ import annotations
