@@ -183,25 +183,31 @@ def calibrate_process(data: Path, out: Path, pythonpath: str | None = None) -> d
         env["PYTHONPATH"] = pythonpath
     cmd = [*PINOCAL, "calibrate", "--robot", "ur5", "--data", str(data), "--out", str(out)]
     cpu, start = cpu_children(), time.perf_counter()
-    subprocess.run([*cmd, "--force", "-q"], check=True, cwd=ROOT, env=env, capture_output=True)
+    # cwd: out's folder, not the checkout (``-m`` puts the cwd first on sys.path: PYTHONPATH
+    # would lose to the checkout's own pinocal)
+    subprocess.run(
+        [*cmd, "--force", "-q"], check=True, cwd=out.parent, env=env, capture_output=True
+    )
     wall = time.perf_counter() - start
     stages = json.loads((out / "timing.json").read_text()).get("stages_s", {})
     return {"wall_s": wall, "cpu_s": cpu_children() - cpu, "stages": stages}
 
 
-def import_baseline(runs: int) -> float:
-    """Median wall time [s] of the libraries' import (``scripts/startup.py``'s baseline)."""
+def import_baseline(runs: int) -> tuple[float, float]:
+    """Median wall and CPU time [s] of the libraries' import (``scripts/startup.py``'s
+    baseline), after one untimed run."""
     cmd = [sys.executable, "-c", "import numpy, scipy.linalg, pinocchio"]
-    times = []
+    walls, cpus = [], []
     for _ in range(runs + 1):
-        start = time.perf_counter()
+        cpu, start = cpu_children(), time.perf_counter()
         subprocess.run(cmd, check=True)
-        times.append(time.perf_counter() - start)
-    return statistics.median(times[1:])
+        walls.append(time.perf_counter() - start)
+        cpus.append(cpu_children() - cpu)
+    return statistics.median(walls[1:]), statistics.median(cpus[1:])
 
 
 def solve_baseline(data: Path) -> float:
-    """Wall time [s] of one LM fit of the generic model to the data (plate, no robust loss),
+    """CPU time [s] of one LM fit of the generic model to the data (plate, no robust loss),
     the faster of two (the first also loads what the process had not loaded yet)."""
     from pinocal.fit.problem import Problem
     from pinocal.fit.solvers.lm import solve_lm
@@ -213,15 +219,15 @@ def solve_baseline(data: Path) -> float:
     problem = Problem(make_error_model(robot, "generic"), read_measurements(data, robot), "plate")
     times = []
     for _ in range(2):
-        start = time.perf_counter()
+        start = time.process_time()
         solve_lm(problem)
-        times.append(time.perf_counter() - start)
+        times.append(time.process_time() - start)
     return min(times)
 
 
 def stage_profile(data: Path, out: Path) -> tuple[float, dict[str, tuple[float, int]]]:
-    """Wall time [s] of one ``calibrate`` in this process, and each of :data:`STEPS`' inclusive
-    wall time [s] and calls."""
+    """CPU time [s] of one ``calibrate`` in this process, and each of :data:`STEPS`' inclusive
+    CPU time [s] and calls (CPU, not wall: a loaded machine's waits are not pinocal's)."""
     import importlib
 
     from pinocal.cli import main
@@ -233,12 +239,12 @@ def stage_profile(data: Path, out: Path) -> tuple[float, dict[str, tuple[float, 
     def timed(name: str, function):  # noqa: ANN001, ANN202
         @functools.wraps(function)
         def wrapper(*args, **kwargs):  # noqa: ANN002, ANN003, ANN202
-            start = time.perf_counter()
+            start = time.process_time()
             try:
                 return function(*args, **kwargs)
             finally:
                 entry = totals.setdefault(name, [0.0, 0])
-                entry[0] += time.perf_counter() - start
+                entry[0] += time.process_time() - start
                 entry[1] += 1
 
         return wrapper
@@ -252,14 +258,14 @@ def stage_profile(data: Path, out: Path) -> tuple[float, dict[str, tuple[float, 
                 patched.append((module, name, original))
                 setattr(module, name, wrapper)
     argv = ["calibrate", "--robot", "ur5", "--data", str(data), "--out", str(out), "--force"]
-    start = time.perf_counter()
+    start = time.process_time()
     try:
         main([*argv, "-q"])
     finally:
         for module, name, original in patched:
             setattr(module, name, original)
-    wall = time.perf_counter() - start
-    return wall, {name: (t, int(n)) for name, (t, n) in totals.items()}
+    cpu = time.process_time() - start
+    return cpu, {name: (t, int(n)) for name, (t, n) in totals.items()}
 
 
 def stages_table(args: argparse.Namespace) -> int:
@@ -269,7 +275,7 @@ def stages_table(args: argparse.Namespace) -> int:
         if data is None:
             data = Path(tmp) / "ur5.csv"
             make_data(data, args.n[0])
-        imports = import_baseline(args.runs)
+        imports, imports_cpu = import_baseline(max(args.runs, 3))
         solve = solve_baseline(data)
         trees = {"this tree": None}
         if args.compare is not None:
@@ -281,12 +287,12 @@ def stages_table(args: argparse.Namespace) -> int:
         wall, steps = stage_profile(data, Path(tmp) / "profile")
     lines = [
         f"data: {data}; OPENBLAS_NUM_THREADS={os.environ.get('OPENBLAS_NUM_THREADS')}; "
-        f"baselines: libraries' import {imports:.3f} s, the solve (one LM fit, generic) "
-        f"{solve:.3f} s",
+        f"baselines: libraries' import {imports:.3f} s wall, {imports_cpu:.3f} s CPU; the solve "
+        f"(one LM fit, generic) {solve:.3f} s CPU",
         "",
-        "| `pinocal calibrate` process | wall [s] | CPU [s] | wall / import | CPU / solve "
-        "| fit stage [s] |",
-        "|---|---:|---:|---:|---:|---:|",
+        "| `pinocal calibrate` process | wall [s] | CPU [s] | wall / import | CPU / import CPU "
+        "| CPU / solve | fit stage [s] |",
+        "|---|---:|---:|---:|---:|---:|---:|",
     ]
     for label, found in runs.items():
         w = statistics.median(r["wall_s"] for r in found)
@@ -294,10 +300,10 @@ def stages_table(args: argparse.Namespace) -> int:
         fit = statistics.median(r["stages"].get("fit", float("nan")) for r in found)
         lines.append(
             f"| {label} (median of {len(found)}) | {w:.2f} | {c:.2f} | {w / imports:.1f} "
-            f"| {c / solve:.1f} | {fit:.2f} |"
+            f"| {c / imports_cpu:.1f} | {c / solve:.1f} | {fit:.2f} |"
         )
-    lines += ["", f"one `calibrate` in this process: {wall:.2f} s", ""]
-    lines += ["| step (inclusive) | calls | wall [s] | / solve | share |"]
+    lines += ["", f"one `calibrate` in this process: {wall:.2f} s CPU", ""]
+    lines += ["| step (inclusive) | calls | CPU [s] | / solve | share |"]
     lines += ["|---|---:|---:|---:|---:|"]
     for _, name in STEPS:
         if name in steps:
