@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from pinocal.fit.chi_square import survival
 from pinocal.fit.noise import PLAUSIBLE, NoiseEstimate
 from pinocal.fit.problem import Problem
 from pinocal.fit.uncertainty import covariance, row_covariances
@@ -298,10 +299,8 @@ def assess(
         residual_scale = covariance(tested, x, noise).residual_scale
     scale = residual_scale
     chi2 = dof * scale**2 if dof > 0 else float("nan")
-    # chdtrc is chi2.sf itself (scipy.stats calls it), without scipy.stats' 1-2 s import
-    from scipy.special import chdtrc
-
-    p = float(chdtrc(dof, chi2)) if dof > 0 else float("nan")
+    # chi2.sf without scipy.special's import (pinocal.fit.chi_square; scipy's chdtrc to ~1e-9)
+    p = survival(dof, chi2) if dof > 0 else float("nan")
     estimated = estimate_noise(problem)
     estimated_scale = None
     if estimated is not None and _positive(estimated, problem.kind.dim):
