@@ -108,3 +108,38 @@ def test_a_registered_kind_is_built_by_make_kind(monkeypatch):
         make_kind("new-kind", measurements, "adjacent")
     with pytest.raises(InvalidName, match="formulation"):
         make_kind("new-kind", measurements, "sideways")
+
+
+def test_no_circle_between_files_but_the_known_ones():
+    """No module imports one that imports it back (directly or round a longer circle), but the
+    named exceptions of ``import_graph.KNOWN_FILE_CIRCLES`` (the CLI's, left to its
+    restructure); ``fit/problem.py`` <-> ``fit/batch_cost.py`` is gone."""
+    arrows = graph.file_arrows()
+    assert graph.unexpected_file_circles(arrows) == []
+    found = {frozenset(group) for group in graph.circles(arrows)}
+    assert frozenset({"pinocal.cli.api", "pinocal.cli.calibrate"}) in graph.KNOWN_FILE_CIRCLES
+    assert frozenset({"pinocal.fit.batch_cost", "pinocal.fit.problem"}) not in found
+    assert found <= set(graph.KNOWN_FILE_CIRCLES)
+
+
+def test_fit_imports_nothing_from_simulation():
+    """No arrow from fit up to simulation (issue 27 point 3)."""
+    arrows = graph.folder_arrows()["fit"]
+    assert "simulation" not in arrows, graph.module_arrows("fit", "simulation")
+
+
+def test_file_graph_sees_a_circle_between_two_files_of_one_folder(tmp_path):
+    """The file check can fail: two modules of one folder importing each other (one lazily) are
+    a circle, which the folder graph cannot see; ``from package import module`` is an arrow to
+    the module, not to the package's ``__init__``."""
+    package = tmp_path / "pinocal"
+    (package / "fit").mkdir(parents=True)
+    for path in (package / "__init__.py", package / "fit" / "__init__.py"):
+        path.write_text("")
+    (package / "fit" / "a.py").write_text("from pinocal.fit import b\n")
+    (package / "fit" / "b.py").write_text("def f():\n    from pinocal.fit.a import g\n")
+    (package / "fit" / "c.py").write_text("from pinocal.fit import a\n")
+    arrows = graph.file_arrows(package)
+    assert arrows["pinocal.fit.c"] == {"pinocal.fit.a"}
+    assert graph.circles(graph.folder_arrows(package)) == []
+    assert graph.unexpected_file_circles(arrows) == [["pinocal.fit.a", "pinocal.fit.b"]]

@@ -27,7 +27,7 @@ from pinocal.fit.chi_square import survival
 from pinocal.fit.noise import PLAUSIBLE, NoiseEstimate
 from pinocal.fit.problem import Problem
 from pinocal.fit.uncertainty import covariance, row_covariances
-from pinocal.simulation.camera import NoiseModel
+from pinocal.observations.noise import NoiseModel
 
 P_FAIL = 1e-6  # chi-square p-value below which the fit is rejected (with SCALE_FAIL)
 SCALE_FAIL = 3.0  # residual / noise above which the fit is rejected (with P_FAIL)

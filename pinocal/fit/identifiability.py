@@ -14,7 +14,7 @@ import numpy as np
 
 from pinocal.fit.branches import branch_reasons
 from pinocal.fit.problem import Problem
-from pinocal.simulation.camera import random_configurations
+from pinocal.model.sampling import random_configurations
 
 
 @dataclass(frozen=True)

@@ -23,7 +23,7 @@ import numpy as np
 
 from pinocal.fit.problem import Problem
 from pinocal.fit.uncertainty import row_covariances
-from pinocal.simulation.camera import NoiseModel
+from pinocal.observations.noise import NoiseModel
 
 #: The largest noise a calibration sensor plausibly has (10 mm, 2 deg per axis): beyond it the
 #: residual is a set-up or data error. Motion capture is ~0.1 mm, laser trackers ~0.05 mm, a

@@ -43,7 +43,7 @@ from pinocal.fit.identifiability import consistent_problem
 from pinocal.fit.problem import Problem
 from pinocal.fit.uncertainty import covariance
 from pinocal.model.error_models.compliance import PRISMATIC_UNIT, REVOLUTE_UNIT, CompliantErrorModel
-from pinocal.simulation.camera import NoiseModel
+from pinocal.observations.noise import NoiseModel
 
 #: Estimates or standard errors beyond this many tolerances are physically implausible.
 BOUND_FACTOR = 10.0

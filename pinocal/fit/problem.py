@@ -33,7 +33,7 @@ from pinocal.observations import (
     check_formulation,
 )
 from pinocal.observations.measurements import Measurements, PointMeasurements
-from pinocal.simulation.camera import NoiseModel
+from pinocal.observations.noise import NoiseModel
 
 
 def default_kw(noise: NoiseModel = NoiseModel()) -> float:

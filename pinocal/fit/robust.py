@@ -24,7 +24,7 @@ from pinocal.fit.goodness import configuration_ids, noise_units
 from pinocal.fit.problem import Problem
 from pinocal.fit.solvers import CalibrationResult, LMOptions, PSOOptions, calibrate, check_method
 from pinocal.fit.solvers.lm import solve_lm
-from pinocal.simulation.camera import NoiseModel
+from pinocal.observations.noise import NoiseModel
 
 LOSSES = ("off", "huber", "cauchy")
 KEEP = 0.5  # configurations whose rows all weigh at least this place a relative fit's frame

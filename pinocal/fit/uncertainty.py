@@ -22,7 +22,7 @@ import numpy.typing as npt
 from pinocal.fit.problem import Problem
 from pinocal.model.kinematics import Kinematics
 from pinocal.observations.base import NoiseBlocks
-from pinocal.simulation.camera import NoiseModel
+from pinocal.observations.noise import NoiseModel
 
 
 @dataclass(frozen=True)

@@ -10,9 +10,15 @@ import numpy.typing as npt
 import pinocchio as pin
 
 from pinocal.exceptions import InvalidInput
-from pinocal.model.robot import Robot, camera_pose, configuration_from_angles, joint_limits
+from pinocal.model.robot import Robot, camera_pose
+from pinocal.model.sampling import (  # noqa: F401 (re-exported: simulation's own names)
+    random_configuration,
+    random_configurations,
+    sampling_limits,
+)
 from pinocal.model.two_chains import relative_jacobian
 from pinocal.observations.measurements import Measurements, average_poses
+from pinocal.observations.noise import NoiseModel
 
 
 def _holes() -> np.ndarray:
@@ -52,21 +58,6 @@ class Visibility:
     min_singular_value: float = 0.05
 
 
-@dataclass(frozen=True)
-class NoiseModel:
-    """Zero-mean Gaussian noise on tMc as (x, y, z, roll, pitch, yaw).
-
-    Defaults are the paper's camera: 2.4 mm and 0.3 deg at 3 sigma.
-    """
-
-    sigma_position: float = 0.8e-3  # [m]
-    sigma_angle: float = np.deg2rad(0.1)  # [rad]
-
-    def scaled(self, factor: float) -> NoiseModel:
-        """The same noise times ``factor`` (0 gives noise-free data)."""
-        return NoiseModel(self.sigma_position * factor, self.sigma_angle * factor)
-
-
 def sees_plate(oMt: pin.SE3, plate: Plate, visibility: Visibility) -> bool:
     """Whether the camera at oMt sees the plate within the visibility limits."""
     tMc = oMt.actInv(plate.oMc)
@@ -101,27 +92,6 @@ def far_from_singular(robot: Robot, data: pin.Data, q: np.ndarray, threshold: fl
     else:
         J = pin.computeFrameJacobian(robot.model, data, q, robot.camera_frame_id, pin.LOCAL)
     return bool(np.linalg.svd(J, compute_uv=False)[-1] > threshold)
-
-
-def random_configuration(robot: Robot, rng: np.random.Generator) -> np.ndarray:
-    """A configuration q (nq,) with joint values uniform within the limits.
-
-    A continuous joint, whose limits are infinite, turns uniformly in [-pi, pi] [rad].
-    """
-    return configuration_from_angles(robot, rng.uniform(*sampling_limits(robot)))
-
-
-def random_configurations(robot: Robot, rng: np.random.Generator, n: int) -> np.ndarray:
-    """n configurations as n calls of :func:`random_configuration` give them, shape (n, nq)."""
-    angles = rng.uniform(*sampling_limits(robot), size=(n, robot.model.nv))
-    return np.array([configuration_from_angles(robot, a) for a in angles]).reshape(n, -1)
-
-
-def sampling_limits(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
-    """The joint limits configurations are drawn within: a continuous joint's are [-pi, pi]."""
-    lower, upper = joint_limits(robot)
-    unbounded = np.isinf(lower) | np.isinf(upper)
-    return np.where(unbounded, -np.pi, lower), np.where(unbounded, np.pi, upper)
 
 
 def sample_calibration_configurations(
