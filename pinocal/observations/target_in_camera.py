@@ -305,6 +305,7 @@ class TargetInCamera(ObservationKind):
         T, M = PoseStack.of(poses).homogeneous, self.measurements.tMc
         maps = local_noise_maps(M)
         if self.formulation == "plate":
+            assert nuisance.frame is not None  # the plate formulation estimates the target
             E = inverse(M) @ inverse(T) @ nuisance.frame.homogeneous  # M^-1 T^-1 oMc
             R, p = E[:, :3, :3], E[:, :3, 3]
             J = log6_jlog6(R, p)[1]
