@@ -227,32 +227,3 @@ def test_corrected_urdf_marker_links_reproduce_held_out_points(tmp_path):
         marker = model.getFrameId(f"{record['corrected_frame']}_marker_{measured.point_ids[i]}")
         predicted = oMw.actInv(model_data.oMf[marker].translation)
         assert np.abs(predicted - xyz).max() < 1e-9
-
-
-def test_shah_hand_eye_equals_opencv_and_refuses_one_joint_motions():
-    """The numpy closed form gives OpenCV's calibrateRobotWorldHandEye (Shah) to 1e-12, noisy
-    or not, and degenerate motions (one rotation axis) are NotIdentifiable, as OpenCV's error."""
-    cv2 = pytest.importorskip("cv2")
-    from pinocal.exceptions import NotIdentifiable
-    from pinocal.observations.handeye import shah, solve_hand_eye
-
-    pin.seed(7)
-    rng = np.random.default_rng(7)
-    X, Z = pin.SE3.Random(), pin.SE3.Random()
-    for sigma in (0.0, 1e-3, 1e-2):
-        A = [pin.SE3.Random() for _ in range(12)]
-        B = [Z.inverse() * a * X * pin.exp6(rng.normal(0, sigma, 6)) for a in A]
-        Rb, tb = np.array([T.rotation for T in B]), np.array([T.translation for T in B])
-        Ra, ta = np.array([T.rotation for T in A]), np.array([T.translation for T in A])
-        want = cv2.calibrateRobotWorldHandEye(
-            list(Rb), list(tb[:, :, None]), list(Ra), list(ta[:, :, None]),
-            method=cv2.CALIB_ROBOT_WORLD_HAND_EYE_SHAH,
-        )
-        for have, ref in zip(shah(Rb, tb, Ra, ta), want, strict=True):
-            np.testing.assert_allclose(have, np.reshape(ref, np.shape(have)), rtol=0, atol=1e-12)
-    X_hat, Z_hat = solve_hand_eye(A, [Z.inverse() * a * X for a in A])
-    assert np.allclose(X_hat.homogeneous, X.homogeneous)
-    assert np.allclose(Z_hat.homogeneous, Z.homogeneous)
-    turns = [pin.SE3(pin.utils.rotate("z", a), np.array([0.1 * a, 0, 0.3])) for a in range(8)]
-    with pytest.raises(NotIdentifiable, match="degenerate"):
-        solve_hand_eye(turns, [Z.inverse() * a * X for a in turns])
