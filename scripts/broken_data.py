@@ -150,7 +150,11 @@ def run(case: Case, files: dict, folder: Path, robust: str) -> dict:
     args += ["--out", str(out), "--force", "-q"]
     stderr = io.StringIO()
     with contextlib.redirect_stderr(stderr), contextlib.redirect_stdout(io.StringIO()):
-        code = pinocal(args)
+        try:
+            code: int | str = pinocal(args)
+        except Exception as exc:  # noqa: BLE001 (a crash is a row of the table: a bug to show)
+            return {"code": "crash", "message": f"crash: {type(exc).__name__}: {exc}",
+                    "held_out_mm": None}
     errors = [line for line in stderr.getvalue().splitlines() if "error:" in line]
     record_path = out / "calibration.json"
     record = json.loads(record_path.read_text()) if record_path.exists() else None
