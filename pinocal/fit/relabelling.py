@@ -26,7 +26,6 @@ import pinocchio as pin
 
 from pinocal.fit.goodness import configuration_ids
 from pinocal.fit.problem import Problem
-from pinocal.model.kinematics import PoseStack
 from pinocal.observations.measurements import Measurements, average_poses
 
 #: Rows whose residual transforms differ by less than this belong to one cluster.
@@ -99,14 +98,11 @@ def residual_transforms(problem: Problem, x: np.ndarray) -> list[pin.SE3]:
 
 
 def residual_stack(problem: Problem, x: np.ndarray) -> np.ndarray:
-    """:func:`residual_transforms` as one array, shape (N, 4, 4): ``F_k = oMc⁻¹ oMt_k tMc_k``
-    (predicted ``P_k = oMt_k⁻¹ oMc``)."""
+    """:func:`residual_transforms` as one array, shape (N, 4, 4) (the kind's own prediction)."""
     poses = problem.kinematics.poses(problem.parameters(x), problem.measurements.qs)
-    frame = problem.nuisance(x).frame
-    oMc = np.eye(4) if frame is None else frame.homogeneous
-    T = PoseStack.of(poses).homogeneous
-    measured = problem.measurements.tMc  # type: ignore[union-attr]
-    return np.linalg.inv(oMc) @ T @ measured
+    predicted = problem.kind.measure(None, poses, problem.nuisance(x))
+    measured = problem.measurements
+    return np.linalg.inv(predicted.tMc) @ measured.tMc  # type: ignore[union-attr]
 
 
 def _close(a: pin.SE3, b: pin.SE3) -> bool:
