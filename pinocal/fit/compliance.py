@@ -36,7 +36,7 @@ from pinocal.fit.robust import RobustFit, RobustOptions, robust_calibrate
 from pinocal.fit.uncertainty import Uncertainty, covariance
 from pinocal.model.chain import PRISMATIC_JOINTS
 from pinocal.model.error_models.compliance import SUFFIX, CompliantErrorModel
-from pinocal.simulation.camera import NoiseModel
+from pinocal.observations.noise import NoiseModel
 
 #: Largest deflection of a joint at its effort limit that the gate allows for: 0.5 rad for a
 #: revolute joint, 50 mm for a prismatic one. Far beyond a real joint (harmonic drives and

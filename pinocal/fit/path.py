@@ -52,7 +52,7 @@ from pinocal.fit.identifiability import consistent_problem
 from pinocal.fit.precision import BOUND_FACTOR, Precision, Tolerance, limits, precise_set
 from pinocal.fit.problem import Problem
 from pinocal.fit.uncertainty import covariance
-from pinocal.simulation.camera import NoiseModel
+from pinocal.observations.noise import NoiseModel
 
 #: An estimate within this many standard errors of zero is "not determined" (guard).
 GAUGE_Z = 3.0
