@@ -432,3 +432,27 @@ def test_too_few_configurations_to_plan_are_refused_with_the_number_needed(tmp_p
     err = capsys.readouterr().err
     assert "plan at least 5 configurations" in err and "Traceback" not in err
     assert not out.exists()
+
+
+def test_without_an_srdf_every_pair_but_adjacent_links_is_checked():
+    """so101 has no SRDF and several geometries per link: the pairs checked are those of
+    geometries on two joints neither of which is the other's parent, counted here directly
+    (removing adjacent pairs through the vector's references once skipped every other one)."""
+    from itertools import combinations
+
+    from pinocal.plan.candidates import CollisionChecker
+
+    so101 = load_robot("so101")
+    checker = CollisionChecker(so101, Setup("target-in-camera", PLATE, View(), floor=None))
+    assert checker.srdf is None
+    objects, parents = checker.geom.geometryObjects, so101.model.parents
+    expected = set()
+    for i, j in combinations(range(checker.n_geometries), 2):
+        a, b = objects[i].parentJoint, objects[j].parentJoint
+        if a != b and parents[a] != b and parents[b] != a:
+            expected.add((i, j))
+    checked = {
+        (p.first, p.second) for p in checker.geom.collisionPairs if p.second < checker.n_geometries
+    }
+    assert len(expected) > 50
+    assert checked == expected

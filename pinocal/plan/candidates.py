@@ -246,6 +246,19 @@ def _example_robot_srdf(name: str) -> Path | None:
     return Path(model_path, loader.path, loader.srdf_subpath, loader.srdf_filename)
 
 
+def adjacent_pairs(model: pin.Model, geom: pin.GeometryModel) -> list[pin.CollisionPair]:
+    """The collision pairs of ``geom`` between geometries of a joint and of its parent joint, as
+    copies: the vector hands out references, which each removal shifts to the next pair (removing
+    through them skipped every other adjacent pair of a link with several geometries)."""
+    parents, objects = model.parents, geom.geometryObjects
+    return [
+        pin.CollisionPair(pair.first, pair.second)
+        for pair in geom.collisionPairs
+        if parents[objects[pair.first].parentJoint] == objects[pair.second].parentJoint
+        or parents[objects[pair.second].parentJoint] == objects[pair.first].parentJoint
+    ]
+
+
 class CollisionChecker:
     """Self-, floor and target collision of configurations (see the module docstring).
 
@@ -293,12 +306,8 @@ class CollisionChecker:
         if self.srdf is not None:
             pin.removeCollisionPairs(self.model, self.geom, str(self.srdf))
             return
-        parents = self.model.parents
-        for pair in list(self.geom.collisionPairs):
-            a = self.geom.geometryObjects[pair.first].parentJoint
-            b = self.geom.geometryObjects[pair.second].parentJoint
-            if parents[a] == b or parents[b] == a:
-                self.geom.removeCollisionPair(pair)
+        for pair in adjacent_pairs(self.model, self.geom):
+            self.geom.removeCollisionPair(pair)
 
     def _environment_pairs(self) -> None:
         import coal
