@@ -339,3 +339,33 @@ def test_scene_of_a_reduced_level_shows_the_generic_truth(tmp_path):
         assert set(scene.models) == {"nominal", "identified", "true"}
         errors = {k: np.linalg.norm(v, axis=1) for k, v in viewer.error_vectors(scene).items()}
         assert errors["identified"].mean() < errors["nominal"].mean(), view
+
+
+def test_the_scene_of_a_plan_keeps_its_measured_frame_offset(tmp_path):
+    """plan --offset adds a frame ``camera`` the URDF does not have: the scene mounts it again
+    on the frame that carried it (it used to load the bare robot and fail on ``camera``)."""
+    from pinocal.model.robot import camera_pose, load_robot
+    from pinocal.plan.planfile import write_plan
+
+    offset = [0.01, 0.02, 0.1, 0.0, 0.3, 0.0]
+    robot = load_robot("ur5", "tool0", offset)
+    qs = np.random.default_rng(0).uniform(-1.0, 1.0, (3, 6))
+    write_plan(tmp_path / "plan.csv", robot, qs)
+    record = {
+        "robot": "ur5",
+        "urdf": None,
+        "observation": "tool-in-tracker",
+        "offset": offset,
+        "measured_frame": robot.camera_frame,
+        "offset_frame": "tool0",
+        "planned": {},
+        "random": {},
+    }
+    scene = viewer.scene_from_plan(record, tmp_path / "plan.json")
+    shown = scene.models["nominal"]
+    assert shown.camera_frame == "camera"
+    for q in qs:
+        expected = camera_pose(robot, robot.model.createData(), q)
+        assert camera_pose(shown, shown.model.createData(), q).isApprox(expected, 1e-12)
+    bare = load_robot("ur5", "tool0")
+    assert not camera_pose(bare, bare.model.createData(), qs[0]).isApprox(expected, 1e-3)

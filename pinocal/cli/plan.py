@@ -185,6 +185,7 @@ def run_plan(args: argparse.Namespace) -> int:
         urdf=str(args.urdf) if args.urdf else None,
         offset=None if args.camera_offset is None else [float(v) for v in args.camera_offset],
         measured_frame=robot.camera_frame,
+        offset_frame=None if args.camera_offset is None else _offset_frame(robot),
         target_frame=args.target_frame,  # a target on the robot: fixed_frame_pose is in it
         target_offset=None
         if args.target_offset is None
@@ -205,6 +206,11 @@ def run_plan(args: argparse.Namespace) -> int:
         print(f"plan report: {report}")
         print(f"wrote {len(plan.qs)} configurations to {args.out}; predictions in {record_path}")
     return 0
+
+
+def _offset_frame(robot) -> str:  # noqa: ANN001
+    """The frame of the URDF that carries the measured frame added at ``--offset``."""
+    return robot.model.frames[robot.model.frames[robot.camera_frame_id].parentFrame].name
 
 
 def summary(record: dict) -> str:

@@ -447,16 +447,19 @@ def scene_from_plan(record: dict, path: Path) -> CalibrationScene:
     """Scene of a plan: the arm through the planned configurations and the target or tracker.
 
     Args:
-        record: plan.json (``observation``, ``robot``, ``measured_frame``, ``fixed_frame_pose``,
-            ``planned``).
+        record: plan.json (``observation``, ``robot``, ``urdf``, ``measured_frame``, ``offset``
+            and its ``offset_frame``, ``fixed_frame_pose``, ``planned``; a plan written before
+            ``offset_frame`` puts its offset on the robot's default frame).
         path: Where plan.json was read; the configurations come from the plan CSV beside it.
     """
     from pinocal.plan.planfile import read_plan
 
     _require(record, ("robot", "observation", "planned"), f"{path}")
+    offset = record.get("offset")  # the measured frame's mount on offset_frame, added again
     robot = load_robot(
-        record["robot"],
-        record.get("measured_frame"),
+        record.get("urdf") or record["robot"],
+        record.get("offset_frame") if offset is not None else record.get("measured_frame"),
+        offset,
         target_frame=record.get("target_frame"),  # a target on the robot: the board in the hand
         target_offset=record.get("target_offset"),
     )
