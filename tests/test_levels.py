@@ -268,3 +268,38 @@ def test_the_ladder_speaks_in_the_data_units():
     record = Selection(tuple(rows), chosen, reason, "cv", 3, 0, unit="px").as_dict()
     assert record["unit"] == "px" and "[px]" in record["score"]
     assert Selection(tuple(rows), chosen, reason, "cv", 3, 0).as_dict()["unit"] == "mm"
+
+
+def test_dh_of_two_branches_from_the_root_spans_the_generic_model(tmp_path):
+    """TIAGo with its torso fixed: the head and the arm both start at the root, and only their
+    relative placement is seen. ``dh`` pairs the arm's first axis with the head's (the relative
+    columns); without them it lacked 3 of the generic model's identifiable directions."""
+    from pinocal.fit.problem import Problem
+
+    tiago = load_robot("tiago", "xtion_rgb_optical_frame", target_frame="arm_tool_link")
+    text = tiago.urdf.read_text()
+    fixed = text.replace(
+        '<joint name="torso_lift_joint" type="prismatic">',
+        '<joint name="torso_lift_joint" type="fixed">',
+    )
+    assert fixed != text
+    (tmp_path / "tiago.urdf").write_text(fixed)
+    robot = load_robot(
+        tmp_path / "tiago.urdf", "xtion_rgb_optical_frame", target_frame="arm_tool_link"
+    )
+    roots = [n for j, n in enumerate(robot.joint_names) if robot.model.parents[j + 1] == 0]
+    assert roots == ["arm_1_joint", "head_1_joint"]
+    board = Plate(pin.SE3(pin.rpy.rpyToMatrix(1.619, 0, -1.716), np.zeros(3)))
+    ranks = {}
+    for level in ("dh", "generic"):
+        model = make_error_model(robot, level)
+        rng = np.random.default_rng(0)
+        data = simulate_dataset(model, model.zeros(), board, 30, 1, NoiseModel(0.0, 0.0), rng)
+        problem = Problem(model, data.measurements(), "plate")
+        s = np.linalg.svd(
+            problem.residuals_and_jacobian(np.zeros(problem.size))[1], compute_uv=False
+        )
+        ranks[level] = int(np.sum(s > 1e-9 * s[0]))
+    pair = [n for n in make_error_model(robot, "dh").names if n.startswith("arm_1_joint.")]
+    assert pair == ["arm_1_joint.offset", "arm_1_joint.a", "arm_1_joint.alpha", "arm_1_joint.beta"]
+    assert ranks["dh"] == ranks["generic"] == 42

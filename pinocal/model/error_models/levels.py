@@ -175,20 +175,39 @@ def pair_geometry(
     return n, o2 + s * z2, False
 
 
+def _paired_joint(robot: Robot, c: int) -> tuple[int | None, pin.SE3]:
+    """The joint whose axis joint c (index in ``robot.joint_names``) pairs with, and joint c's
+    placement in its frame at the neutral configuration; None for an unpaired root joint."""
+    model = robot.model
+    i = model.parents[c + 1] - 1
+    if i >= 0:
+        return i, model.jointPlacements[c + 1]
+    if robot.target_frame is None:
+        return None, pin.SE3.Identity()
+    support = model.supports[model.frames[robot.camera_frame_id].parentJoint]
+    camera_root = int(support[1]) if len(support) > 1 else 0
+    if camera_root in (0, c + 1):
+        return None, pin.SE3.Identity()
+    M = model.jointPlacements[camera_root].inverse() * model.jointPlacements[c + 1]
+    return camera_root - 1, M
+
+
 def pair_columns(robot: Robot) -> list[Column]:
     """D-H-like d, a, alpha (Hayati's a, alpha, beta where parallel) of consecutive axes.
 
     Consecutive: a joint and its parent joint (in a tree, such as a two-chain robot, each branch's
-    first joint pairs with the joint it branches from).
+    first joint pairs with the joint it branches from). A root joint's placement in the world is
+    the fixed frame's, except where two branches start at the root (a two-chain robot with no
+    shared joint): there only their relative placement is seen, and the other branch's root pairs
+    with the camera branch's root, seen from it (the relative columns).
     """
     model, S = robot.model, motion_subspaces(robot)
     names, out = robot.joint_names, []
-    for c in range(1, len(names)):  # each joint c (index in names) with a parent joint i
-        i = model.parents[c + 1] - 1
-        if i < 0:
-            continue  # a root joint: its placement in the world is the fixed frame's
+    for c in range(len(names)):  # each joint c (index in names) with a parent joint i
+        i, M = _paired_joint(robot, c)  # M: joint c's placement in joint i's frame
+        if i is None:
+            continue
         o, z = joint_axis(S[i])
-        M = model.jointPlacements[c + 1]  # joint c's placement in joint i's frame
         o2, z2 = M.act(joint_axis(S[c])[0]), M.rotation @ joint_axis(S[c])[1]
         n, foot, parallel = pair_geometry(o, z, o2, z2)
         y = np.cross(z, n)
