@@ -4,21 +4,47 @@
 from __future__ import annotations
 
 import contextlib
+import contextvars
 import csv
+import functools
 import io
 import json
 import math
 import os
 import shutil
 import tempfile
-from collections.abc import Iterator, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, TypeVar
 
 from pinocal.exceptions import InvalidInput
 
 if TYPE_CHECKING:
     import pinocchio as pin
+
+_F = TypeVar("_F", bound=Callable[..., Any])
+#: How the option that allows replacing outputs is spelled to whoever called: ``--force`` on the
+#: command line, ``force=True`` in the Python API (:func:`speaks_python`).
+_FORCE = contextvars.ContextVar("pinocal_force_spelling", default="--force")
+
+
+def force_option() -> str:
+    """``--force``, or ``force=True`` inside a Python API function (:func:`speaks_python`)."""
+    return _FORCE.get()
+
+
+def speaks_python(function: _F) -> _F:
+    """Decorate a Python API function: its messages name ``force=True``, not ``--force``."""
+
+    @functools.wraps(function)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:  # noqa: ANN401
+        token = _FORCE.set("force=True")
+        try:
+            return function(*args, **kwargs)
+        finally:
+            _FORCE.reset(token)
+
+    return wrapper  # type: ignore[return-value]
 
 
 def read_text_file(path: str | Path, what: str) -> str:
@@ -73,9 +99,9 @@ def save_figure_atomic(figure: Any, path: str | Path, dpi: int = 110) -> Path:
 def staged_output_dir(path: str | Path, force: bool = False) -> Iterator[Path]:
     """Write a whole output folder or nothing.
 
-    Yields a hidden temporary folder beside ``path``; when the block ends normally its files are
-    moved into ``path`` (created, or, with ``force``, files replaced one by one). On any exception,
-    Ctrl-C included, the temporary folder is removed and ``path`` is left as it was.
+    Yields a hidden temporary folder beside ``path``; when the block ends normally it becomes
+    ``path`` (created, or, with ``force``, replacing the old folder and all it held). On any
+    exception, Ctrl-C included, the temporary folder is removed and ``path`` is left as it was.
     """
     path = Path(path)
     check_output_dir(path, force)
@@ -90,14 +116,19 @@ def staged_output_dir(path: str | Path, force: bool = False) -> Iterator[Path]:
     if not path.exists():
         os.replace(staging, path)
         return
-    for item in staging.iterdir():
-        target = path / item.name
-        if target.is_dir() and not item.is_dir():
-            raise InvalidInput(f"{target}: is a folder; cannot replace it with a file")
-        if target.is_dir():
-            shutil.rmtree(target)
-        os.replace(item, target)
-    staging.rmdir()
+    # --force: the old content goes as a whole (no stale file of an earlier run stays beside the
+    # new ones); the old folder is moved aside first, so a failure leaves one of the two.
+    if Path.cwd().resolve().is_relative_to(path.resolve()):  # the working folder stays put
+        for item in path.iterdir():
+            shutil.rmtree(item) if item.is_dir() and not item.is_symlink() else item.unlink()
+        for item in staging.iterdir():
+            os.replace(item, path / item.name)
+        staging.rmdir()
+        return
+    old = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".old", dir=path.parent))
+    os.replace(path, old / path.name)
+    os.replace(staging, path)
+    shutil.rmtree(old, ignore_errors=True)
 
 
 def _umask() -> int:
@@ -106,14 +137,23 @@ def _umask() -> int:
     return mask
 
 
-def check_output_dir(path: str | Path, force: bool = False) -> Path:
-    """Raise unless ``path`` is absent, an empty folder, or ``force`` is given for a folder."""
+def check_output_dir(
+    path: str | Path, force: bool = False, inputs: Sequence[str | Path | None] = ()
+) -> Path:
+    """Raise unless ``path`` is absent, an empty folder, or ``force`` is given for a folder
+    that holds none of the ``inputs`` (``force`` replaces the folder and all it holds)."""
     path = Path(path)
     if path.exists() and not path.is_dir():
         raise InvalidInput(f"{path}: exists and is not a folder")
+    inside = [p for p in inputs if p and Path(p).resolve().is_relative_to(path.resolve())]
+    if force and path.is_dir() and inside:
+        raise InvalidInput(
+            f"{inside[0]}: an input inside the output folder {path}, which {force_option()} "
+            "replaces as a whole; write the outputs elsewhere"
+        )
     if path.is_dir() and any(path.iterdir()) and not force:
         raise InvalidInput(
-            f"{path}: output folder exists and is not empty; use --force to overwrite"
+            f"{path}: output folder exists and is not empty; use {force_option()} to overwrite"
         )
     return path
 

@@ -111,3 +111,15 @@ def test_every_readme_python_block_runs(
             folder.mkdir()
             value(folder)
     shutil.rmtree(tmp_path, ignore_errors=True)
+
+
+def test_python_messages_name_force_true_not_the_flag(
+    files: pinocal.SimulatedFiles, tmp_path: Path
+) -> None:
+    (tmp_path / "out").mkdir()
+    (tmp_path / "out" / "old.txt").write_text("x")
+    with pytest.raises(pinocal.InvalidInput, match=r"use force=True to overwrite") as caught:
+        pinocal.calibrate_files(files.data, robot="ur5", out=tmp_path / "out")
+    assert "--force" not in str(caught.value)
+    with pytest.raises(pinocal.InvalidInput, match=r"exists; use force=True"):
+        pinocal.simulate_files(files.data, robot="ur5", n_poses=5)

@@ -164,3 +164,24 @@ def test_outputs_get_the_usual_file_mode(tmp_path):
     plain_dir = tmp_path / "plain"
     plain_dir.mkdir()
     assert (tmp_path / "out").stat().st_mode == plain_dir.stat().st_mode
+
+
+def test_force_replaces_the_old_folder_as_a_whole(tmp_path):
+    """A stale file of an earlier run (a scene.html the new run does not write) goes with --force."""
+    from pinocal.exceptions import InvalidInput
+    from pinocal.io import check_output_dir, staged_output_dir, write_text_atomic
+
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "scene.html").write_text("old")
+    (out / "calibration.json").write_text("old")
+    with pytest.raises(InvalidInput, match="not empty; use --force"):
+        check_output_dir(out)
+    with staged_output_dir(out, force=True) as staging:
+        write_text_atomic(staging / "calibration.json", "new")
+    assert sorted(p.name for p in out.iterdir()) == ["calibration.json"]
+    assert (out / "calibration.json").read_text() == "new"
+    assert [p.name for p in tmp_path.iterdir()] == ["out"]  # no staging or old folder left
+    (out / "data.csv").write_text("pose")
+    with pytest.raises(InvalidInput, match="data.csv: an input inside the output folder"):
+        check_output_dir(out, True, [out / "data.csv"])

@@ -19,6 +19,7 @@ import numpy as np
 from pinocal.cli import options
 from pinocal.cli.options import portable_path
 from pinocal.exceptions import InvalidInput
+from pinocal.io import speaks_python
 from pinocal.workflows.pipeline import Calibration
 
 if TYPE_CHECKING:
@@ -103,6 +104,7 @@ class FileCalibration:
             raise InvalidInput("no held-out data: pass validate=[...] to calibrate_files")
         return float(self.held_out["calibrated"]["position_rms_mm"])
 
+    @speaks_python
     def write(self, out: str | Path, force: bool = False, report: bool = True) -> Path:
         """Write ``calibration.json``, the corrected URDF (when ``ok``), the files beside it,
         ``report.html`` (unless ``report=False``) and ``timing.json`` into the folder ``out``,
@@ -135,6 +137,7 @@ class FileCalibration:
         return out
 
 
+@speaks_python
 def calibrate_files(
     data: str | Path,
     *,
@@ -193,6 +196,7 @@ class SimulatedFiles:
     holdout: Path | None
 
 
+@speaks_python
 def simulate_files(
     out: str | Path,
     *,

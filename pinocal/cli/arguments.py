@@ -184,9 +184,10 @@ def check_outputs(files: Iterable[Path], force: bool) -> None:
         InvalidInput: Naming the first existing file.
     """
     from pinocal.exceptions import InvalidInput
+    from pinocal.io import force_option
 
     for path in files:
         if path.is_dir():
             raise InvalidInput(f"{path}: is a folder; give a file name")
         if path.exists() and not force:
-            raise InvalidInput(f"{path}: exists; use --force to overwrite")
+            raise InvalidInput(f"{path}: exists; use {force_option()} to overwrite")
