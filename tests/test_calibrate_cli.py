@@ -167,7 +167,7 @@ def test_outputs_get_the_usual_file_mode(tmp_path):
 
 
 def test_force_replaces_the_old_folder_as_a_whole(tmp_path):
-    """A stale file of an earlier run (a scene.html the new run does not write) goes with --force."""
+    """A stale file of an earlier run (a scene.html the new one lacks) goes with --force."""
     from pinocal.exceptions import InvalidInput
     from pinocal.io import check_output_dir, staged_output_dir, write_text_atomic
 

@@ -201,8 +201,7 @@ def pair_columns(robot: Robot) -> list[Column]:
     shared joint): there only their relative placement is seen, and the other branch's root pairs
     with the camera branch's root, seen from it (the relative columns).
     """
-    model, S = robot.model, motion_subspaces(robot)
-    names, out = robot.joint_names, []
+    S, names, out = motion_subspaces(robot), robot.joint_names, []
     for c in range(len(names)):  # each joint c (index in names) with a parent joint i
         i, M = _paired_joint(robot, c)  # M: joint c's placement in joint i's frame
         if i is None:
