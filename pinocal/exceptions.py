@@ -6,6 +6,7 @@ matches it, so ``except LookupError`` and ``except PinocalError`` both work.
 
 from __future__ import annotations
 
+import difflib
 from collections.abc import Iterable, Mapping
 
 
@@ -18,7 +19,8 @@ class InvalidInput(PinocalError, ValueError):
 
 
 class InvalidName(PinocalError, LookupError):
-    """A frame, joint, robot or parameter name does not exist; the message lists the valid ones."""
+    """A frame, joint, robot or parameter name does not exist; the message names the closest valid
+    one (``did you mean 'tool0'?``) and lists them all."""
 
     def __init__(
         self,
@@ -36,7 +38,9 @@ class InvalidName(PinocalError, LookupError):
         else:
             self.valid = tuple(valid)
             listed = ", ".join(self.valid)
-        super().__init__(f"unknown {kind} {name!r}; valid {kind}s: {listed}")
+        close = difflib.get_close_matches(str(name), self.valid, n=1, cutoff=0.6)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        super().__init__(f"unknown {kind} {name!r}{hint}; valid {kind}s: {listed}")
 
     def __str__(self) -> str:  # LookupError would otherwise repr() the message
         return str(self.args[0])

@@ -6,6 +6,7 @@ from __future__ import annotations
 import contextlib
 import contextvars
 import csv
+import difflib
 import functools
 import io
 import json
@@ -181,13 +182,29 @@ def csv_table(
     if len(rows) < 2:
         raise InvalidInput(f"{source}: no configurations; expected a header and {each}")
     header = [h.strip() for h in rows[0]]
-    missing = [name for name in required if name not in header]
-    if missing:
-        raise InvalidInput(
-            f"{source}: line 1: missing column(s) {', '.join(missing)}; "
-            f"required: {', '.join(required)}"
-        )
+    check_columns(header, required, source)
     return header, rows
+
+
+def check_columns(header: Sequence[str], required: Sequence[str], source: str) -> None:
+    """Raise unless every ``required`` column is in ``header`` (cells stripped).
+
+    Raises:
+        InvalidInput: Naming the missing columns, the closest unknown column for each (a joint
+            name mistyped: ``did you mean 'shoulder_pan_jiont' for 'shoulder_pan_joint'?``) and
+            the required ones.
+    """
+    missing = [name for name in required if name not in header]
+    if not missing:
+        return
+    unknown = [h for h in header if h not in required]
+    close = {m: difflib.get_close_matches(m, unknown, n=1, cutoff=0.6) for m in missing}
+    hints = [f"{c[0]!r} for {m!r}" for m, c in close.items() if c]
+    hint = f" (did you mean {', '.join(hints)}?)" if hints else ""
+    raise InvalidInput(
+        f"{source}: line 1: missing column(s) {', '.join(missing)}{hint}; "
+        f"required: {', '.join(required)}"
+    )
 
 
 def parse_number(cell: str, column: str, line: int, source: str) -> float:

@@ -42,6 +42,10 @@ def test_column_order_is_free(robot):
     ("edit", "message"),
     [
         (lambda t: t.replace("joint3,", "", 1), "line 1: missing column\\(s\\) joint3"),
+        (
+            lambda t: t.replace("joint3,", "jiont3,", 1),
+            "missing column\\(s\\) joint3 \\(did you mean 'jiont3' for 'joint3'\\?\\)",
+        ),
         (lambda t: t.replace("joint3", "joint2", 1), "duplicate column 'joint2'"),
         (lambda t: t.replace("\n0,", "\n0,abc", 1), "line 2, column 'joint1': 'abc.*not a number"),
         (lambda t: t.replace("\n0,", "\n0,nan", 1), "line 2, column 'joint1'"),

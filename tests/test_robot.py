@@ -86,17 +86,40 @@ def test_robots_list_is_arms_first_and_only_what_pinocal_calibrates():
     from pinocal.model.catalogue import calibratable_robots
 
     groups = calibratable_robots()
-    assert list(groups) == ["embedded", "arms", "short chains"]
+    branched = "branched (the longest chain, the rest locked)"
+    assert list(groups) == ["embedded", "arms", "short chains", branched]
     assert {"ur5", "panda", "kinova", "z1", "so100", "so101", "xarm7"} <= set(groups["arms"])
-    listed = {name for names in groups.values() for name in names}
-    assert not listed & {"go1", "anymal", "talos", "romeo", "baxter", "tiago", "b1_z1", "icub"}
+    assert {"go1", "talos", "tiago", "tiago_no_hand"} <= set(groups[branched])
+    assert not set(groups["arms"]) & set(groups[branched])
     with pytest.raises(InvalidName, match="valid robots: embedded: space_arm; arms: .*ur5") as info:
         load_robot("r2d2")
-    assert "go1" not in str(info.value) and "short chains: " in str(info.value)
+    assert "short chains: " in str(info.value) and "tiago" in str(info.value)
 
 
-def test_branching_robot_asks_for_a_frame():
-    with pytest.raises(InvalidInput, match="not a serial arm.*--camera-frame"):
-        load_robot("go1")
+def test_a_branching_robot_gets_the_end_of_its_longest_chain_said_in_one_line(caplog):
+    """TIAGo (head and wheels off the arm): the arm's end, the rest locked, one warning line."""
+    with caplog.at_level("WARNING", logger="pinocal"):
+        robot = load_robot("tiago")
+    assert robot.joint_names == ("torso_lift_joint", *(f"arm_{i}_joint" for i in range(1, 8)))
+    assert {"head_1_joint", "head_2_joint", "wheel_left_joint"} <= set(robot.locked)
+    assert robot.camera_frame == "wrist_ft_tool_link"
+    (line,) = [r.getMessage() for r in caplog.records]
+    assert "\n" not in line
+    assert "wrist_ft_tool_link, at the end of its longest chain (8 joints" in line
+    assert "head_1_joint, head_2_joint, wheel_left_joint, wheel_right_joint locked" in line
     robot = load_robot("go1", camera_frame="FL_foot")
     assert robot.joint_names == ("FL_hip_joint", "FL_thigh_joint", "FL_calf_joint")
+
+
+@pytest.mark.parametrize(
+    ("name", "frame", "expected"),
+    [
+        ("ur55", None, "unknown robot 'ur55' (did you mean 'ur5'?)"),
+        ("ur5", "tool00", "unknown frame 'tool00' (did you mean 'tool0'?)"),
+        ("tiagoo", None, "(did you mean 'tiago'?)"),
+    ],
+)
+def test_unknown_names_suggest_the_closest(name, frame, expected):
+    with pytest.raises(InvalidName) as info:
+        load_robot(name, frame)
+    assert expected in str(info.value)

@@ -1,9 +1,10 @@
 """The robots pinocal can calibrate by name: its embedded arm and example-robot-data's serial arms.
 
-The list is derived, not typed: a robot of example-robot-data qualifies when its URDF builds, its
-movable joints outside the gripper form one chain (:func:`pinocal.model.chain.arm_end_joint`), and
-every joint of that chain is of a kind pinocal calibrates. Arms (4 joints or more) come first,
-then shorter chains (pendulums, a finger). Building the ~70 models takes about 0.1 s, once per
+The list is derived, not typed: a robot of example-robot-data qualifies when its URDF builds and
+every joint of its longest chain outside the gripper (:func:`pinocal.model.chain.arm_end_joint`)
+is of a kind pinocal calibrates. Arms (4 joints or more) come first, then shorter chains
+(pendulums, a finger), then the robots whose joints branch (TIAGo, a humanoid: the other
+branches are locked by default). Building the ~70 models takes about 0.1 s, once per
 process.
 """
 
@@ -16,7 +17,12 @@ from pathlib import Path
 import pinocchio as pin
 
 from pinocal.exceptions import InvalidInput
-from pinocal.model.chain import SUPPORTED_JOINTS, chain_joints, default_measured_frame
+from pinocal.model.chain import (
+    SUPPORTED_JOINTS,
+    chain_joints,
+    default_measured_frame,
+    off_chain_joints,
+)
 
 log = logging.getLogger(__name__)
 
@@ -62,11 +68,13 @@ def calibrated_chain(model: pin.Model) -> tuple[str, tuple[str, ...]] | None:
 
 @functools.lru_cache(maxsize=1)
 def calibratable_robots() -> dict[str, tuple[str, ...]]:
-    """Robot names pinocal can calibrate, by group: ``embedded``, ``arms``, ``short chains``."""
+    """Robot names pinocal can calibrate, by group: ``embedded``, ``arms``, ``short chains`` and the
+    robots whose joints branch (a mobile manipulator, a humanoid: their longest chain)."""
     from example_robot_data import robots_loader
 
     arms: list[str] = []
     short: list[str] = []
+    branched: list[str] = []
     for name in robots_loader.ROBOTS:
         path = example_robot_path(name)
         if path is None:
@@ -77,9 +85,16 @@ def calibratable_robots() -> dict[str, tuple[str, ...]]:
             log.debug("%s: URDF does not build (%s)", name, exc)
             continue
         chain = calibrated_chain(model)
-        if chain is not None:
+        if chain is not None and off_chain_joints(model):
+            branched.append(name)
+        elif chain is not None:
             (arms if len(chain[1]) >= MIN_ARM_JOINTS else short).append(name)
-    return {"embedded": EMBEDDED, "arms": tuple(sorted(arms)), "short chains": tuple(sorted(short))}
+    return {
+        "embedded": EMBEDDED,
+        "arms": tuple(sorted(arms)),
+        "short chains": tuple(sorted(short)),
+        "branched (the longest chain, the rest locked)": tuple(sorted(branched)),
+    }
 
 
 def arm_names() -> tuple[str, ...]:

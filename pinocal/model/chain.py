@@ -46,24 +46,26 @@ def gripper_joints(model: pin.Model) -> set[int]:
 
 
 def arm_end_joint(model: pin.Model) -> int:
-    """The last joint of the arm: the deepest joint that is not a gripper joint.
+    """The last joint of the arm: the deepest joint that is not a gripper joint, the end of the
+    longest chain where the joints branch (a mobile manipulator's head and wheels, a humanoid's
+    other limbs: :func:`off_chain_joints`, locked); the first such chain in URDF order on a tie.
 
     Raises:
-        InvalidInput: The model has no such joint, or its non-gripper joints branch (a humanoid,
-            a quadruped, two arms): then a measured frame must be given.
+        InvalidInput: The model has no such joint.
     """
     grippers = gripper_joints(model)
     arm = [j for j in range(1, model.njoints) if j not in grippers]
     if not arm:
         raise InvalidInput("the model has no movable joint outside its gripper to calibrate")
-    end = max(arm, key=lambda j: len(model.supports[j]))
-    off_chain = [model.names[j] for j in arm if j not in model.supports[end]]
-    if off_chain:
-        raise InvalidInput(
-            f"not a serial arm: joints {', '.join(off_chain[:6])} are not on the chain to "
-            f"{model.names[end]!r}; choose the frame that carries the camera (--camera-frame)"
-        )
-    return end
+    return max(arm, key=lambda j: len(model.supports[j]))
+
+
+def off_chain_joints(model: pin.Model) -> tuple[str, ...]:
+    """The movable joints, grippers aside, off the chain to :func:`arm_end_joint` (empty for a
+    serial arm)."""
+    end, grippers = arm_end_joint(model), gripper_joints(model)
+    on_chain = set(model.supports[end])
+    return tuple(model.names[j] for j in range(1, model.njoints) if j not in grippers | on_chain)
 
 
 def default_measured_frame(model: pin.Model) -> str:

@@ -29,9 +29,11 @@ from pinocal.model.catalogue import EMBEDDED
 from pinocal.model.chain import (
     PRISMATIC_JOINTS,
     SUPPORTED_JOINTS,
+    arm_end_joint,
     default_measured_frame,
     frame_id,
     is_unbounded,
+    off_chain_joints,
 )
 
 log = logging.getLogger(__name__)
@@ -145,7 +147,7 @@ def load_robot(
     if camera_frame is None:
         if target_frame is not None:
             raise InvalidInput("a target on the robot needs the camera frame (--frame)")
-        camera_frame = DEFAULT_CAMERA.get(name) or default_measured_frame(model)
+        camera_frame = DEFAULT_CAMERA.get(name) or _default_frame(model, name)
     target = None if target_frame is None else check_frame(model, target_frame)
     robot_ = Robot(model, check_frame(model, camera_frame), name, path, target_frame=target)
     robot_ = reduce_to_chain(robot_)
@@ -154,6 +156,27 @@ def load_robot(
     if target_offset is not None:
         robot_ = add_target_offset(robot_, target_offset)
     return robot_
+
+
+def _default_frame(model: pin.Model, name: str) -> str:
+    """The default measured frame; where the joints branch, said in one line (the frame, the
+    joints of the chain, those locked)."""
+    frame = default_measured_frame(model)
+    locked = off_chain_joints(model)
+    if locked:
+        chain = [model.names[j] for j in model.supports[arm_end_joint(model)][1:]]
+        shown = ", ".join(locked[:6]) + (f" and {len(locked) - 6} more" if len(locked) > 6 else "")
+        log.warning(
+            "%s branches: measured frame %s, at the end of its longest chain (%d joints, %s to "
+            "%s); %s locked; choose another with --frame",
+            name,
+            frame,
+            len(chain),
+            chain[0],
+            chain[-1],
+            shown,
+        )
+    return frame
 
 
 def _resolve(robot: str | Path) -> tuple[Path, str]:

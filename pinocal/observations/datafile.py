@@ -26,7 +26,7 @@ import numpy as np
 import pinocchio as pin
 
 from pinocal.exceptions import InvalidInput
-from pinocal.io import parse_number, read_text_file, write_text_atomic
+from pinocal.io import check_columns, parse_number, read_text_file, write_text_atomic
 from pinocal.model.robot import (
     Robot,
     angles_from_configuration,
@@ -100,12 +100,7 @@ def _columns(
             raise InvalidInput(f"{source}: line 1: duplicate column {name!r}")
         seen[name] = index
     required = ("pose", *robot.joint_names, *measured)
-    missing = [name for name in required if name not in seen]
-    if missing:
-        raise InvalidInput(
-            f"{source}: line 1: missing column(s) {', '.join(missing)}; "
-            f"required: {', '.join(required)}"
-        )
+    check_columns(list(seen), required, source)
     optional = ("point",) if measured == POINT_COLUMNS else ()
     extra = [name for name in names if name not in required and name not in optional]
     if extra:

@@ -19,7 +19,7 @@ import numpy as np
 import numpy.typing as npt
 
 from pinocal.exceptions import InvalidInput
-from pinocal.io import parse_number, read_text_file, write_text_atomic
+from pinocal.io import check_columns, parse_number, read_text_file, write_text_atomic
 from pinocal.model.robot import (
     Robot,
     angles_from_configuration,
@@ -117,12 +117,7 @@ def _columns(header: list[str], robot: Robot, source: str) -> dict[str, int]:
     if len(set(names)) != len(names):
         raise InvalidInput(f"{source}: line 1: duplicate column names")
     required = ("pose", *robot.joint_names, *PIXEL_COLUMNS)
-    missing = [name for name in required if name not in names]
-    if missing:
-        raise InvalidInput(
-            f"{source}: line 1: missing column(s) {', '.join(missing)}; "
-            f"required: {', '.join(required)}"
-        )
+    check_columns(list(names), required, source)
     return {name: names.index(name) for name in required}
 
 
