@@ -81,21 +81,61 @@ def test_the_table_has_no_missing_or_different_option():
 
 
 @pytest.mark.parametrize("name", sorted(SUBCOMMANDS))
-def test_a_wrong_flag_prints_the_subcommands_usage(name, capsys):
+def test_a_wrong_flag_is_one_line_and_where_the_usage_is(name, capsys):
     argv = [name, *grammar.required_argv(SUBCOMMANDS[name]), "--no-such-flag"]
     with pytest.raises(SystemExit) as exit_:
         main(argv)
     assert exit_.value.code == 2
     err = capsys.readouterr().err
-    assert err.startswith(f"usage: pinocal {name} ")
-    assert f"pinocal {name}: error: unrecognized arguments: --no-such-flag" in err
+    assert err.splitlines() == [
+        f"pinocal {name}: error: unrecognized arguments: --no-such-flag",
+        f"see 'pinocal {name} --help'",
+    ]
 
 
-def test_a_wrong_top_level_flag_prints_the_top_level_usage(capsys):
+def test_a_wrong_top_level_flag_names_the_top_level(capsys):
     with pytest.raises(SystemExit):
         main(["--no-such-flag", "demo"])
     err = capsys.readouterr().err
-    assert err.startswith("usage: pinocal [-h]") and "pinocal: error: unrecognized" in err
+    assert err.splitlines() == [
+        "pinocal: error: unrecognized arguments: --no-such-flag",
+        "see 'pinocal --help'",
+    ]
+
+
+@pytest.mark.parametrize(
+    ("argv", "hint"),
+    [
+        (["simulate", "--robot", "ur5", "--out", "x.csv", "--noise_mm", "1"], "--noise-mm"),
+        (
+            ["calibrate", "--robot", "ur5", "--data", "d.csv", "--out", "o", "--nosie-mm=1"],
+            "--noise-mm",
+        ),
+        (["calibrate", "--robot", "ur5", "--data", "d.csv", "--error-model", "genric"], "generic"),
+        (["calibrat", "--robot", "ur5"], "calibrate"),
+    ],
+)
+def test_a_mistyped_flag_or_choice_gets_did_you_mean(argv, hint, capsys):
+    with pytest.raises(SystemExit) as exit_:
+        main(argv)
+    assert exit_.value.code == 2
+    first, second = capsys.readouterr().err.splitlines()
+    assert first.endswith(f"(did you mean {hint}?)") and second.startswith("see 'pinocal")
+
+
+def test_log_lines_name_the_command_not_internal_modules(tmp_path):
+    """A warning of the library, as a user reads it from the command (a subprocess: pytest's
+    own logging handler would hide the format)."""
+    import subprocess
+    import sys
+
+    argv = ["simulate", "--robot", "tiago", "--n-poses", "3", "--out", str(tmp_path / "d.csv")]
+    run = subprocess.run(
+        [sys.executable, "-m", "pinocal.cli", *argv], capture_output=True, text=True, check=True
+    )
+    (line,) = [w for w in run.stderr.splitlines() if "warning" in w]
+    assert line.startswith("pinocal simulate: warning: tiago branches: measured frame ")
+    assert "pinocal.model" not in run.stderr
 
 
 def _simulate(out: Path, *extra: str) -> list[str]:

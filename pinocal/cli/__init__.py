@@ -16,6 +16,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 from pinocal.cli.arguments import (
+    Parser,
     add_force,
     add_out,
     add_quiet,
@@ -139,7 +140,7 @@ class _VersionAction(argparse.Action):
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of every subcommand."""
-    parser = argparse.ArgumentParser(
+    parser = Parser(
         prog="pinocal",
         description="Geometric calibration of URDF robot arms from hand-eye camera measurements.",
         epilog="Exit codes: 0 success, 1 fit did not converge or failed the goodness-of-fit "
@@ -197,11 +198,26 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parse_args(parser, argv)
     level = _log_level(args)
-    logging.basicConfig(level=level, format="%(levelname)s %(name)s: %(message)s")
+    handler = logging.StreamHandler()
+    handler.setFormatter(_LogFormat(f"pinocal {args.command}"))
+    logging.basicConfig(level=level, handlers=[handler])
     with _logging_at(level):
         for note in getattr(args, "_deprecated", ()):
             log.warning("%s", note)
         return _run(args)
+
+
+class _LogFormat(logging.Formatter):
+    """``pinocal calibrate: warning: ...``: the command and the level, as the error lines say
+    them, and no internal module name."""
+
+    def __init__(self, command: str):
+        super().__init__()
+        self.command = command
+
+    def format(self, record: logging.LogRecord) -> str:
+        line = f"{self.command}: {record.levelname.lower()}: {record.getMessage()}"
+        return f"{line}\n{self.formatException(record.exc_info)}" if record.exc_info else line
 
 
 def parse_args(parser: argparse.ArgumentParser, argv: Sequence[str] | None) -> argparse.Namespace:

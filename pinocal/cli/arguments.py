@@ -4,9 +4,11 @@ is parsed): one spelling, one meaning and one help text of each common option.""
 from __future__ import annotations
 
 import argparse
+import difflib
+import re
 from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, NoReturn
 
 if TYPE_CHECKING:
     import numpy as np
@@ -167,6 +169,37 @@ class DeprecatedAlias(argparse.Action):
         if option_string in self.old:
             note = f"{option_string} is deprecated; use {self.option_strings[0]} (same meaning)"
             namespace._deprecated = [*getattr(namespace, "_deprecated", []), note]
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse, but an error is two short lines, not the whole usage: what is wrong, with the
+    closest valid spelling of a mistyped option or choice, and where the usage is::
+
+        pinocal calibrate: error: unrecognized arguments: --noise-m (did you mean --noise-mm?)
+        see 'pinocal calibrate --help'
+
+    (the exit code stays argparse's 2). The subcommand parsers are of this class too.
+    """
+
+    def error(self, message: str) -> NoReturn:  # type: ignore[override]
+        self.exit(
+            2,
+            f"{self.prog}: error: {message}{self.suggestion(message)}\nsee '{self.prog} --help'\n",
+        )
+
+    def suggestion(self, message: str) -> str:
+        """`` (did you mean --noise-mm?)`` for the words of ``message`` that are close to an
+        option or a choice of this parser; empty if none is."""
+        if message.startswith("unrecognized arguments: "):
+            words = [w.split("=")[0] for w in message.split(": ", 1)[1].split() if w[:1] == "-"]
+            valid: list[str] = list(self._option_string_actions)
+        else:
+            invalid = re.search(r"invalid choice: '([^']*)' \(choose from (.*)\)", message)
+            if invalid is None:
+                return ""
+            words, valid = [invalid.group(1)], re.findall(r"'?([^', ]+)'?", invalid.group(2))
+        close = [m[0] for w in words if (m := difflib.get_close_matches(w, valid, 1, 0.6))]
+        return f" (did you mean {' or '.join(close)}?)" if close else ""
 
 
 def subcommands(parser: argparse.ArgumentParser) -> dict[str, argparse.ArgumentParser]:
