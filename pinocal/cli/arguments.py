@@ -181,7 +181,7 @@ class Parser(argparse.ArgumentParser):
     (the exit code stays argparse's 2). The subcommand parsers are of this class too.
     """
 
-    def error(self, message: str) -> NoReturn:  # type: ignore[override]
+    def error(self, message: str) -> NoReturn:
         self.exit(
             2,
             f"{self.prog}: error: {message}{self.suggestion(message)}\nsee '{self.prog} --help'\n",
