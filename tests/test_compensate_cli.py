@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 
-from pinocal.compliance import compliance_of, compliance_record
+from pinocal.compliance import compensate, compliance_of, compliance_record
 from pinocal.model.error_models import GenericErrorModel, Payload
 from pinocal.model.robot import load_robot
 from pinocal.simulation.camera import sample_reference_configurations
@@ -34,7 +35,18 @@ def test_compensate_cli_writes_the_commands_and_keeps_other_columns(tmp_path, ca
     argv = ["compensate", "--robot", "ur10", "--calibration", str(calibration)]
     argv += ["--in", str(joints), "--out", str(out)]
     assert main(argv) == 0
-    assert "compensated 5 configurations" in capsys.readouterr().out
+    said = capsys.readouterr().out
+    assert "compensated 5 configurations" in said
+    amount = re.search(
+        r"largest correction (-?[\d.e-]+) mrad \((-?[\d.e-]+) deg\) \((\w+), row (\d)", said
+    )
+    assert amount is not None, said
+    mrad, deg, joint, row = amount.groups()
+    corrections = compensate(truth.robot, compliance_of(truth, p_true), targets) - targets
+    j, k = truth.robot.joint_names.index(joint), int(row) - 1
+    assert np.abs(corrections).max() == abs(corrections[k, j])
+    assert float(mrad) == float(f"{corrections[k, j] * 1e3:.3g}")
+    assert float(deg) == float(f"{np.degrees(corrections[k, j]):.3g}")
     lines = out.read_text().splitlines()
     assert lines[0].split(",") == ["pose", *truth.robot.joint_names]
     assert [line.split(",")[0] for line in lines[1:]] == ["0", "1", "2", "3", "4"]

@@ -43,6 +43,7 @@ def run_compensate(args: argparse.Namespace) -> int:
 
     from pinocal.compliance import compensate_table, load_compliance
     from pinocal.io import read_text_file, write_text_atomic
+    from pinocal.model.robot import prismatic
     from pinocal.model.robot import load_robot
 
     check_outputs([args.out], args.force)
@@ -55,6 +56,16 @@ def run_compensate(args: argparse.Namespace) -> int:
         k, j = np.unravel_index(int(np.argmax(np.abs(corrections))), corrections.shape)
         print(
             f"compensated {len(corrections)} configurations; largest correction "
-            f"{corrections[k, j]:.3g} ({robot.joint_names[j]}, row {k + 1}); wrote {args.out}"
+            f"{_amount(corrections[k, j], bool(prismatic(robot)[j]))} ({robot.joint_names[j]}, "
+            f"row {k + 1}); wrote {args.out}"
         )
     return 0
+
+
+def _amount(value: float, is_prismatic: bool) -> str:
+    """A joint correction with its unit: ``3.49 mrad (0.2 deg)``, or ``1.2 mm``."""
+    import math
+
+    if is_prismatic:
+        return f"{value * 1e3:.3g} mm"
+    return f"{value * 1e3:.3g} mrad ({math.degrees(value):.3g} deg)"
