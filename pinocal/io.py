@@ -97,12 +97,16 @@ def save_figure_atomic(figure: Any, path: str | Path, dpi: int = 110) -> Path:
 
 
 @contextlib.contextmanager
-def staged_output_dir(path: str | Path, force: bool = False) -> Iterator[Path]:
+def staged_output_dir(
+    path: str | Path, force: bool = False, keep: Sequence[str | Path | None] = ()
+) -> Iterator[Path]:
     """Write a whole output folder or nothing.
 
     Yields a hidden temporary folder beside ``path``; when the block ends normally it becomes
     ``path`` (created, or, with ``force``, replacing the old folder and all it held). On any
     exception, Ctrl-C included, the temporary folder is removed and ``path`` is left as it was.
+    The files of ``keep`` (the run's inputs) that lie in the old folder stay, in the new one:
+    only what an earlier run wrote goes.
     """
     path = Path(path)
     check_output_dir(path, force)
@@ -119,6 +123,7 @@ def staged_output_dir(path: str | Path, force: bool = False) -> Iterator[Path]:
         return
     # --force: the old content goes as a whole (no stale file of an earlier run stays beside the
     # new ones); the old folder is moved aside first, so a failure leaves one of the two.
+    _carry_inputs(path, staging, keep)
     if Path.cwd().resolve().is_relative_to(path.resolve()):  # the working folder stays put
         for item in path.iterdir():
             shutil.rmtree(item) if item.is_dir() and not item.is_symlink() else item.unlink()
@@ -132,26 +137,37 @@ def staged_output_dir(path: str | Path, force: bool = False) -> Iterator[Path]:
     shutil.rmtree(old, ignore_errors=True)
 
 
+def _carry_inputs(path: Path, staging: Path, keep: Sequence[str | Path | None]) -> None:
+    """Copy the inputs that lie in the old folder ``path`` into ``staging``.
+
+    Raises:
+        InvalidInput: An output of the run has an input's name (before anything is moved; the
+            staging folder is removed).
+    """
+    root = path.resolve()
+    inside = {Path(p).resolve() for p in keep if p}
+    inside = {p for p in inside if p.is_relative_to(root) and p.is_file()}
+    for p in inside:
+        if (staging / p.relative_to(root)).exists():
+            shutil.rmtree(staging, ignore_errors=True)
+            raise InvalidInput(f"{p}: an input the run would overwrite; nothing was written")
+    for p in inside:  # copies: until the swap, the old folder stays whole
+        target = staging / p.relative_to(root)
+        target.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(p, target)
+
+
 def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)
     return mask
 
 
-def check_output_dir(
-    path: str | Path, force: bool = False, inputs: Sequence[str | Path | None] = ()
-) -> Path:
-    """Raise unless ``path`` is absent, an empty folder, or ``force`` is given for a folder
-    that holds none of the ``inputs`` (``force`` replaces the folder and all it holds)."""
+def check_output_dir(path: str | Path, force: bool = False) -> Path:
+    """Raise unless ``path`` is absent, an empty folder, or ``force`` is given for a folder."""
     path = Path(path)
     if path.exists() and not path.is_dir():
         raise InvalidInput(f"{path}: exists and is not a folder")
-    inside = [p for p in inputs if p and Path(p).resolve().is_relative_to(path.resolve())]
-    if force and path.is_dir() and inside:
-        raise InvalidInput(
-            f"{inside[0]}: an input inside the output folder {path}, which {force_option()} "
-            "replaces as a whole; write the outputs elsewhere"
-        )
     if path.is_dir() and any(path.iterdir()) and not force:
         raise InvalidInput(
             f"{path}: output folder exists and is not empty; use {force_option()} to overwrite"

@@ -182,6 +182,12 @@ def test_force_replaces_the_old_folder_as_a_whole(tmp_path):
     assert sorted(p.name for p in out.iterdir()) == ["calibration.json"]
     assert (out / "calibration.json").read_text() == "new"
     assert [p.name for p in tmp_path.iterdir()] == ["out"]  # no staging or old folder left
-    (out / "data.csv").write_text("pose")
-    with pytest.raises(InvalidInput, match="data.csv: an input inside the output folder"):
-        check_output_dir(out, True, [out / "data.csv"])
+    (out / "data.csv").write_text("pose")  # an input in the folder stays, with the new outputs
+    with staged_output_dir(out, True, [out / "data.csv", None]) as staging:
+        write_text_atomic(staging / "report.html", "new")
+    assert sorted(p.name for p in out.iterdir()) == ["data.csv", "report.html"]
+    with pytest.raises(InvalidInput, match="data.csv: an input the run would overwrite"):
+        with staged_output_dir(out, True, [out / "data.csv"]) as staging:
+            write_text_atomic(staging / "data.csv", "new")
+    assert (out / "data.csv").read_text() == "pose"
+    assert [p.name for p in tmp_path.iterdir()] == ["out"]

@@ -30,6 +30,15 @@ def test_demo_writes_results(tmp_path, capsys):
     assert (
         lm["identified"]["aligned"]["position_rms_mm"] < lm["nominal"]["aligned"]["position_rms_mm"]
     )
+    units = results["units"]
+    assert set(units["parameters"]) == set(case2["solvers"]["lm"]["parameters"])
+    assert units["parameters"]["theta1"] == "rad" and units["parameters"]["d1"] == "m"
+    assert {"cost", "k_w", "configurations", "plate_pose"} <= set(units)
+    # Compiling the PSO's kernels is its warm-up, not case 1's solving time (it was 100x case
+    # 2's); 0.5 s of slack for a loaded machine, compiling takes seconds.
+    pso1, pso2 = (c["solvers"]["pso"] for c in (case1, case2))
+    assert pso1["warm_up_s"] > 0 and pso2["warm_up_s"] > 0
+    assert pso1["time_s"] < 2 * pso2["time_s"] + 0.5
     for png in ("convergence.png", "calibration_errors.png", "reference_errors.png"):
         assert (out / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 

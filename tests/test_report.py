@@ -231,3 +231,23 @@ def test_plan_report(tmp_path):
     assert "Planned configurations (10, in visiting order)" in html
     assert "<th>shoulder_pan_joint</th>" in html and "random / planned" in html
     assert html.count("<tr>") >= 10 + 2 + len(record["identified"])
+
+
+def test_axes_of_configuration_numbers_have_whole_ticks(tmp_path):
+    """1..12 configurations: ticks 5, 10 (not 2.5, 7.5), in the SVG and in the demo's PNG."""
+    from pinocal.report import charts, plots
+
+    assert list(charts.nice_ticks(1.0, 12.0)) == [0.0, 2.5, 5.0, 7.5, 10.0, 12.5]
+    assert list(charts.nice_ticks(1.0, 12.0, integer=True)) == [0.0, 5.0, 10.0, 15.0]
+    assert list(charts.nice_ticks(0.0, 3.0, integer=True)) == [0.0, 1.0, 2.0, 3.0]
+    x = np.arange(1, 13)
+    svg = charts.figure([charts.Panel("t", (charts.Series("s", x, x * 0.1),))], "t")
+    texts = [t.text for t in ET.fromstring(svg).iter("{http://www.w3.org/2000/svg}text")]
+    assert "5" in texts and "10" in texts and "2.5" not in texts and "7.5" not in texts
+    plt = plots._pyplot()
+    fig, ax = plt.subplots()
+    ax.plot(x, x * 0.1)
+    ax.xaxis.set_major_locator(plots._whole_numbers())
+    fig.canvas.draw()
+    assert all(float(t).is_integer() for t in ax.get_xticks())
+    plt.close(fig)

@@ -105,17 +105,26 @@ class FileCalibration:
         return float(self.held_out["calibrated"]["position_rms_mm"])
 
     @speaks_python
-    def write(self, out: str | Path, force: bool = False, report: bool = True) -> Path:
+    def write(
+        self,
+        out: str | Path,
+        force: bool = False,
+        report: bool = True,
+        keep: tuple[str | Path | None, ...] = (),
+    ) -> Path:
         """Write ``calibration.json``, the corrected URDF (when ``ok``), the files beside it,
         ``report.html`` (unless ``report=False``) and ``timing.json`` into the folder ``out``,
-        all at once; an existing non-empty folder is replaced only with ``force``."""
+        all at once; an existing non-empty folder is replaced as a whole only with ``force``,
+        the input files in it (data, held-out files, URDF, and ``keep``) kept."""
         from pinocal.io import staged_output_dir, write_json_atomic, write_text_atomic
 
         out = Path(out)
         record = with_paths(self.record, self.inputs, out)
         stages = dict(self.stages_s)
         clock = time.perf_counter()
-        with staged_output_dir(out, force) as staging:
+        given = self.inputs
+        inputs = (given.get("data"), *given.get("validate", ()), given.get("urdf"), *keep)
+        with staged_output_dir(out, force, inputs) as staging:
             if self.urdf is not None:
                 write_text_atomic(staging / record["corrected_urdf"], self.urdf)
             for name, text in self.files.items():

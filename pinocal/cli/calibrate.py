@@ -568,10 +568,10 @@ def run_calibrate(args: argparse.Namespace) -> int:
     from pinocal.io import check_output_dir
 
     check_method(args.method, args.robust)  # a combination that needs no data fails at once
-    inputs = (args.data, *(args.validate or ()), args.truth)
-    check_output_dir(args.out, args.force, inputs)  # fail before the work, not after
+    check_output_dir(args.out, args.force)  # fail before the work, not after
     result = calibrate_args(args)
-    result.write(args.out, args.force, report=not args.no_report)
+    inputs = (args.data, *(args.validate or ()), args.truth)  # kept in the folder --force replaces
+    result.write(args.out, args.force, report=not args.no_report, keep=inputs)
     cal, record = result.calibration, result.record
     where = f"the record is in {args.out / 'calibration.json'}"
     if result.status == "implausible":

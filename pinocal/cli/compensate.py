@@ -43,8 +43,7 @@ def run_compensate(args: argparse.Namespace) -> int:
 
     from pinocal.compliance import compensate_table, load_compliance
     from pinocal.io import read_text_file, write_text_atomic
-    from pinocal.model.robot import prismatic
-    from pinocal.model.robot import load_robot
+    from pinocal.model.robot import load_robot, prismatic
 
     check_outputs([args.out], args.force)
     robot = load_robot(args.robot or args.urdf, args.camera_frame, args.camera_offset)

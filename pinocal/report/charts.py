@@ -183,13 +183,16 @@ def _y_extent(panel: Panel) -> tuple[float, float]:
     return float(every.min()), float(every.max())
 
 
-def nice_ticks(low: float, high: float, count: int = 5) -> np.ndarray:
-    """About ``count`` round tick values (1, 2, 5 × 10^k steps) covering [low, high]."""
+def nice_ticks(low: float, high: float, count: int = 5, integer: bool = False) -> np.ndarray:
+    """About ``count`` round tick values (1, 2, 2.5, 5 × 10^k steps) covering [low, high];
+    ``integer``: whole numbers only (steps 1, 2, 5 × 10^k, at least 1), for counts such as
+    configuration numbers and iterations."""
     if high <= low:
         low, high = low - 0.5 * (abs(low) or 1.0), high + 0.5 * (abs(high) or 1.0)
-    raw = (high - low) / count
+    raw = max((high - low) / count, 1.0) if integer else (high - low) / count
     power = 10 ** math.floor(math.log10(raw))
-    step = next(m * power for m in (1, 2, 2.5, 5, 10) if m * power >= raw)
+    steps = (1, 2, 5, 10) if integer else (1, 2, 2.5, 5, 10)
+    step = next(m * power for m in steps if m * power >= raw)
     first = math.floor(low / step + 1e-9) * step
     last = math.ceil(high / step - 1e-9) * step
     return np.round(np.arange(first, last + step / 2, step), 12)
@@ -294,7 +297,8 @@ def _x_axis(panel: Panel, left: float, right: float) -> tuple[_Axis, np.ndarray]
     xs = [_finite(s.x, log=False) for s in panel.series]
     every = np.concatenate(xs) if xs else np.zeros(0)
     low, high = (float(every.min()), float(every.max())) if len(every) else (0.0, 1.0)
-    ticks = nice_ticks(low, high)
+    whole = len(every) > 0 and bool(np.all(every == np.round(every)))  # numbers of things
+    ticks = nice_ticks(low, high, integer=whole)
     ticks = ticks[(ticks >= low - 1e-9) & (ticks <= high + 1e-9)] if high > low else ticks
     pad = 0.03 * (high - low or 1.0)
     return _Axis(low - pad, high + pad, left, right, log=False), ticks

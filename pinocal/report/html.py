@@ -328,6 +328,15 @@ def demo_report(results: dict, figures: list[tuple[str, str]], scene: str | None
                     for m, s in c["solvers"].items()
                 ],
             ),
+            *(
+                [
+                    f"<p>PSO's time leaves out its untimed one-iteration warm-up "
+                    f"({c['solvers']['pso']['warm_up_s']:.3g} s: numba compiling or loading "
+                    "its kernels).</p>"
+                ]
+                if "warm_up_s" in c["solvers"].get("pso", {})
+                else []
+            ),
             "<h3>Identified parameters</h3>",
             *(
                 [

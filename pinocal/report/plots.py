@@ -78,6 +78,7 @@ def convergence(runs: list, path: str | Path) -> Path:
             xlabel="iteration",
             ylabel="cost H [m²]",
         )
+        ax.xaxis.set_major_locator(_whole_numbers())
         ax.grid(True, which="both", alpha=0.3)
         ax.legend()
     return _save(plt, fig, path)
@@ -109,6 +110,7 @@ def _error_axes(axes, errors: dict[str, tuple], title: str, xlabel: str, label_o
                 color=COLOURS.get(label),
             )
         ax.set(title=title, xlabel=xlabel, ylabel=unit)
+        ax.xaxis.set_major_locator(_whole_numbers())  # configuration numbers: no 2.5, 7.5
         ax.set_yscale("log")
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=8)
@@ -129,6 +131,13 @@ def per_configuration(runs: list, which: str, path: str | Path, view: str = "abs
     for row, run in zip(axes, runs, strict=True):
         _error_axes(row, *_run_errors(run, which, view), _identified_label)
     return _save(plt, fig, path)
+
+
+def _whole_numbers() -> Any:  # noqa: ANN401
+    """matplotlib's tick locator of an axis of counts (configurations, iterations)."""
+    from matplotlib.ticker import MaxNLocator
+
+    return MaxNLocator(integer=True)
 
 
 def _save(plt: Any, fig: Any, path: str | Path) -> Path:

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import inspect
 import logging
-from dataclasses import dataclass, field
+import time
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import pinocchio as pin
@@ -40,6 +41,9 @@ class CaseRun:
     calibration_errors: dict  # "nominal" | method -> (position [m], orientation [rad]) per pair
     reference_errors: dict  # "nominal" | method -> view -> (position, orientation) per pose
     singular_values: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))
+    #: Wall time [s] of an untimed one-iteration PSO run first: numba's compilation or cache
+    #: load (seconds in a fresh process), kept out of the PSO's own time_s.
+    warm_up_s: float = 0.0
 
 
 def run_case(
@@ -67,6 +71,7 @@ def run_case(
     full = Problem(model, measurements, "adjacent", k_w=default_kw(scenario.noise))
     ident = analyse(full)
     problem = full.with_free(ident.free)
+    warm_up_s = _warm_up(problem, pso) if "pso" in methods else 0.0
     results = {
         m: calibrate(problem, m, rng=streams[3], pso=pso, lm=lm, show_progress=show_progress)
         for m in methods
@@ -86,7 +91,16 @@ def run_case(
         calibration,
         reference,
         ident.singular_values,
+        warm_up_s,
     )
+
+
+def _warm_up(problem: Problem, pso: PSOOptions) -> float:
+    """Run the PSO once for one iteration (its own generator: the timed run's draws are
+    untouched) so that compiling or loading its kernels is not counted as solving; its time [s]."""
+    clock = time.perf_counter()
+    calibrate(problem, "pso", rng=np.random.default_rng(0), pso=replace(pso, max_iterations=1))
+    return time.perf_counter() - clock
 
 
 def _pair_errors(problem: Problem, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -106,6 +120,7 @@ def case_record(scenario: Scenario, run: CaseRun) -> dict:
     for m, result in run.results.items():
         solvers[m] = {
             "time_s": result.time_s,
+            **({"warm_up_s": run.warm_up_s} if m == "pso" else {}),
             "nfev": result.nfev,
             "nit": result.nit,
             "success": result.success,
@@ -158,8 +173,27 @@ def run_demo(seed: int = 0, show_progress: bool = False) -> tuple[dict, list[Cas
         "robot": "space_arm",
         "seed": seed,
         "cases": [case_record(scenario, run) for run in runs],
+        "units": results_units(scenario),
     }
     return results, runs
+
+
+def results_units(scenario: Scenario) -> dict:
+    """The ``units`` entry of results.json: the unit of every value without a unit suffix (keys
+    ending in ``_mm``, ``_mrad`` or ``_s`` are in that unit)."""
+    model = scenario.error_model
+    return {
+        "length": "m",
+        "angle": "rad",
+        "parameters": dict(zip(model.names, model.units, strict=True)),
+        "applies_to": ["cases.true_errors", "cases.solvers.parameters"],
+        "cost": "m^2: H = sum |dp|^2 + k_w |dtheta|^2 (cost_initial, cost, cost_history)",
+        "k_w": "m^2/rad^2",
+        "configurations": "rad (calibration_qs, reference_qs)",
+        "plate_pose": "x, y, z [m], then the unit quaternion qx, qy, qz, qw",
+        "singular_values": "m per unit of the parameter (residuals dp [m], sqrt(k_w) dtheta [m])",
+        "warm_up_s": "s: the PSO's untimed first run (numba compiling or loading its kernels)",
+    }
 
 
 def format_table(results: dict) -> str:
