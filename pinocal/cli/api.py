@@ -453,6 +453,12 @@ def calibrate_args(args: argparse.Namespace) -> FileCalibration:
     }
     lap("fit")
     status, message = verdict(cal)
+    if status in ("inconsistent", "implausible"):  # test the commonest causes on the data
+        from pinocal.workflows.diagnosis import diagnosis_text, try_hypotheses
+
+        tested = diagnosis_text(*try_hypotheses(args.data, robot, kind, cal.noise_model), robot)
+        message = message.replace("\nNo corrected URDF", f"\n{tested}\nNo corrected URDF", 1)
+        message += "" if not tested or tested in message else f"\n{tested}"
     urdf, texts = None, dict[str, str]()
     if status == "calibrated":
         urdf, texts = _corrected_files(cal, robot, record)

@@ -172,6 +172,11 @@ class Calibration:
     clusters: tuple[Cluster, ...] = ()
     repaired: bool = False
 
+    @property
+    def noise_model(self) -> NoiseModel:
+        """The noise the fit used (assumed if none was given or estimated)."""
+        return NoiseModel() if self.noise is None else self.noise.noise
+
     def noise_record(self) -> dict:
         """The noise the fit used and its source, for calibration.json."""
         unit = self.problem.kind.length_unit
