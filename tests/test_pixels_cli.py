@@ -2,9 +2,12 @@
 
 import json
 
+import pytest
+
 from pinocal.cli import main
 
 
+@pytest.mark.slow
 def test_noise_free_pixels_calibrate_to_zero_held_out_reprojection(tmp_path, camera):
     data = tmp_path / "px.csv"
     kind = ["--robot", "ur5", "--observation", "pixels", *camera]
@@ -63,6 +66,7 @@ def test_pixels_need_a_target_and_intrinsics(tmp_path, capsys):
     assert "needs --target and --intrinsics" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_rendered_images_detected_and_calibrated(tmp_path, camera, capsys):
     """simulate --images -> detect -> calibrate: the image chain end to end, every image found."""
     data, images = tmp_path / "px.csv", tmp_path / "images"

@@ -111,6 +111,7 @@ def test_repeated_rows_read_back_as_averaged_repetitions(scenario, space_camera,
         noisy_detections(m.uv, rng, 0.5, 0)
 
 
+@pytest.mark.slow
 def test_held_out_file_has_the_asked_noise(tmp_path, camera):
     common = ["--n-poses", "3", "--repetitions", "1", "--holdout", "10"]
     assert _simulate(tmp_path, camera, "exact.csv", *common, "--sigma-px", "0") == 0
@@ -134,6 +135,7 @@ def test_every_simulated_board_is_inside_the_image_with_the_margin(tmp_path, cam
     assert truth["views"] == {"margin_px": 20.0, "min_corner_angle_deg": 40.0}
 
 
+@pytest.mark.slow
 def test_sampled_views_keep_the_board_inside_with_the_margin(scenario, board):
     true_robot = scenario.error_model.apply(scenario.p_true)
     oMt = centred(board, scenario.plate.oMc)

@@ -7,6 +7,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from pinocal import progress
 from pinocal.cli import main
 
@@ -32,6 +34,7 @@ def test_a_bar_on_a_terminal_unless_quiet(monkeypatch, capsys):
         assert bar._bar is None
 
 
+@pytest.mark.slow
 def test_redirected_stderr_of_calibrate_has_no_progress_lines(tmp_path):
     data = tmp_path / "d.csv"
     simulate = ["simulate", "--robot", "ur5", "--n-poses", "20", "--repetitions", "2"]

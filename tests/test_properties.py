@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
+import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
@@ -167,6 +168,7 @@ def test_relative_residuals_ignore_plate(scenario, formulation):
         np.testing.assert_allclose(one.residuals(p), two.residuals(p), rtol=0, atol=1e-9)
 
 
+@pytest.mark.slow
 @_settings("lm_recovers_identifiable_errors")
 @given(scenario=scenarios(), formulation=st.sampled_from(FORMULATIONS))
 def test_lm_recovers_identifiable_errors(scenario, formulation):

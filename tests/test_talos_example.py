@@ -89,6 +89,7 @@ def _record(out, run: str) -> dict:
     return json.loads((out / run / "calibration.json").read_text())
 
 
+@pytest.mark.slow
 def test_example_writes_its_data_runs_and_report_quietly(example):
     code, printed, out = example
     assert code == 0 and printed == ""
@@ -100,6 +101,7 @@ def test_example_writes_its_data_runs_and_report_quietly(example):
     assert "CNRS, Toward SAS" in report and "5.389" in report and "8.093" in report
 
 
+@pytest.mark.slow
 def test_left_arm_default_predicts_held_out_postures_better_than_the_publisher(example):
     _, _, out = example
     selection = _record(out, "1354_left_cv5")["model_selection"]
@@ -112,6 +114,7 @@ def test_left_arm_default_predicts_held_out_postures_better_than_the_publisher(e
     assert f"| {chosen['position_rms_mm']:.3f} |" in (out / "talos_example.md").read_text()
 
 
+@pytest.mark.slow
 def test_right_arm_flipped_rows_are_reported_then_repaired(example):
     _, _, out = example
     flips = _record(out, "1418_right")
@@ -125,6 +128,7 @@ def test_right_arm_flipped_rows_are_reported_then_repaired(example):
     assert repaired["frame_clusters"]["repaired"] and "corrected_urdf" in repaired
 
 
+@pytest.mark.slow
 def test_right_arm_mid_run_change_is_reported_not_a_crash(example):
     _, _, out = example
     change = _record(out, "1439_right")
@@ -138,6 +142,7 @@ def test_right_arm_mid_run_change_is_reported_not_a_crash(example):
     assert "--out 1439_right`: exit 1" in report
 
 
+@pytest.mark.slow
 def test_example_refuses_an_unknown_name_and_an_existing_folder(example, capsys):
     _, _, out = example
     assert main(["example", "ur5", "--out", str(out.parent / "other")]) == 2
@@ -148,6 +153,7 @@ def test_example_refuses_an_unknown_name_and_an_existing_folder(example, capsys)
     assert (out / "talos_example.md").read_text() == before
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("left", "repaired", "code"), [(0, 0, 0), (1, 0, 1), (0, 1, 1)])
 def test_example_prints_its_report_and_exits_1_if_an_expected_calibration_failed(
     left, repaired, code, monkeypatch, tmp_path, capsys

@@ -301,6 +301,7 @@ def test_batched_frame_kinematics_of_two_chains_is_the_camera_in_the_link():
     assert np.allclose(FrameKinematics(robot).poses(qs), expected, atol=1e-12)
 
 
+@pytest.mark.slow
 def test_plan_of_both_branches(tmp_path):
     """pinocal plan --target-frame: configurations of the arm and the head that see the board in
     the hand, free of self-collision, and better than random by the plan's own prediction."""
