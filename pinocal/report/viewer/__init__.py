@@ -1,0 +1,133 @@
+"""Meshcat view of a calibration or a plan: the arm, the target or tracker, and the errors.
+
+The scene shows, in the robot base frame Σ0:
+
+- the arm (the identified model if there is one) stepping through the calibration (or planned)
+  configurations as a Meshcat animation ("Animations" → play); the measured frame goes with it:
+  a camera drawn to scale (body and view frustum) for camera kinds, a triad and the marker spheres
+  for tracker kinds;
+- the fixed frame: the calibration plate with its 4 holes at its pose, or, for ``tool-in-tracker``
+  and ``point-in-tracker``, the tracker (a box, its triad and its view cone);
+- at the configuration shown, the measured frame's position error of each model as an arrow
+  scaled by ``ViewOptions.error_scale``, in the **aligned** view by default: from the truth
+  expressed in the identifiable parameters (:func:`pinocal.report.validation.equivalent_truth`,
+  green) to the nominal (red) and identified (blue) models, i.e. what the calibration can and did
+  correct; the base offset and other unidentifiable combinations are left out. In the
+  **absolute** view the arrows start from the raw truth. Without a truth the red arrow is the
+  correction the calibration made (nominal against identified);
+- under ``all_configurations`` (hidden; tick it in the controls' scene tree), every
+  configuration at once: the camera or triad at each, and a sphere at the measured frame
+  coloured by the identified model's error (green 0 → red at the scale's top), where arrows
+  would clutter.
+
+A plan (``pinocal plan``'s plan.json) shows the arm stepping through the planned configurations,
+a triad (and frustum) at each, the tour joining them, and the target or tracker.
+
+The arm's mesh files are sent once each, as binary triangle meshes split per material
+(:func:`mesh_parts`), and the configurations are joint transforms of the one arm: a static page
+of 40 configurations of the UR5 is about 3 MB, of which 0.85 MB is meshcat's viewer script.
+Meshcat 0.3.2's bundled viewer would parse a Collada (``.dae``) file itself and, in its
+``merge_geometries``, drop the sub-meshes that carry a second material (the UR5's shoulder and
+wrist housings; meshcat-dev/meshcat PR #170); the file's text is also 4 times the size.
+
+A scene is built into any meshcat window. :class:`SceneRecorder` is a window that only records the
+commands, so a self-contained static page is written without starting a server; :func:`serve`
+starts Meshcat's server (on 127.0.0.1) for a live view. Meshcat is imported lazily.
+
+The modules: ``scene`` (the options and the scene), ``loading`` (a scene from an output folder),
+``geometry`` (shapes, meshes, poses, errors), ``drawing`` (into a meshcat window), ``page``
+(the static page, the legend, the live server).
+"""
+
+# ruff: noqa: F401 - the package re-exports the names its modules define
+from __future__ import annotations
+
+from pinocal.io import pose_from_record  # as the one module had it
+from pinocal.report.viewer.drawing import (
+    _arrow_parts,
+    _draw_arm,
+    _draw_camera,
+    _draw_current_errors,
+    _draw_error_markers,
+    _draw_every_configuration,
+    _draw_floor,
+    _draw_mesh_file,
+    _draw_plate,
+    _draw_sensor,
+    _draw_tracker,
+    _frame_view,
+    _material,
+    build_scene,
+    camera_eye,
+    scene_bounds,
+)
+from pinocal.report.viewer.geometry import (
+    _TYPED,
+    MESH_SUFFIXES,
+    MeshPart,
+    MeshPartGeometry,
+    _joined,
+    _mesh_colour,
+    _typed_array,
+    _y_towards,
+    arrow_transform,
+    board_poses,
+    colour_top,
+    error_colour,
+    error_vectors,
+    frustum_points,
+    has_mesh_file,
+    joint_poses,
+    mesh_parts,
+    nice_ceiling,
+    plate_mesh,
+    shown_configuration,
+    tool_poses,
+    tool_positions,
+    visual_model,
+)
+from pinocal.report.viewer.loading import (
+    _pick,
+    _plate_in_view,
+    _read_json,
+    _require,
+    _stack,
+    _tracker_in_view,
+    bent_models,
+    check_view,
+    error_model_of,
+    load_scene,
+    markers_from_record,
+    plan_csv,
+    plate_from_xyzquat,
+    scene_from_calibration,
+    scene_from_demo,
+    scene_from_plan,
+    true_robot,
+    truth_in_view,
+)
+from pinocal.report.viewer.page import (
+    _PAGE,
+    SceneRecorder,
+    _swatches,
+    export_static,
+    legend,
+    recording_visualizer,
+    serve,
+    static_html,
+    stop,
+)
+from pinocal.report.viewer.scene import (
+    CAMERA_COLOUR,
+    CAMERA_FOV_DEG,
+    COLOURS,
+    CSS_COLOURS,
+    MARKER_COLOUR,
+    TRACKER_COLOUR,
+    TRACKER_KINDS,
+    VIEW_DIRECTION,
+    VIEWS,
+    CalibrationScene,
+    ViewOptions,
+)
+from pinocal.simulation.camera import Plate
