@@ -153,7 +153,6 @@ def test_example_refuses_an_unknown_name_and_an_existing_folder(example, capsys)
     assert (out / "talos_example.md").read_text() == before
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize(("left", "repaired", "code"), [(0, 0, 0), (1, 0, 1), (0, 1, 1)])
 def test_example_prints_its_report_and_exits_1_if_an_expected_calibration_failed(
     left, repaired, code, monkeypatch, tmp_path, capsys
