@@ -131,7 +131,7 @@ CASES = (
         "unknown camera frame",
         lambda f: _calibrate(_good(f), "--camera-frame", "camra"),
         2,
-        "unknown frame 'camra'; valid frames: .*camera",
+        "unknown frame 'camra' \\(did you mean 'camera'\\?\\); valid frames: .*camera",
     ),
     Case(
         "unknown robot",
@@ -149,7 +149,8 @@ CASES = (
         "missing column",
         lambda f: _calibrate(_edited(f, _set(0, 3, "joint9"))),
         2,
-        "line 1: missing column\\(s\\) joint3; required: pose, joint1",
+        "line 1: missing column\\(s\\) joint3 \\(did you mean 'joint9' for 'joint3'\\?\\); "
+        "required: pose, joint1",
     ),
     Case(
         "duplicate column",
