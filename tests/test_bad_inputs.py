@@ -118,7 +118,7 @@ def test_demo_is_deterministic_apart_from_timings(tmp_path):
 
     def strip(obj):
         if isinstance(obj, dict):
-            return {k: strip(v) for k, v in obj.items() if k != "time_s"}
+            return {k: strip(v) for k, v in obj.items() if k not in ("time_s", "warm_up_s")}
         return [strip(v) for v in obj] if isinstance(obj, list) else obj
 
     a, b = (json.loads((tmp_path / o / "results.json").read_text()) for o in ("a", "b"))
