@@ -4,21 +4,48 @@
 from __future__ import annotations
 
 import contextlib
+import contextvars
 import csv
+import difflib
+import functools
 import io
 import json
 import math
 import os
 import shutil
 import tempfile
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, TypeVar
 
 from pinocal.exceptions import InvalidInput
 
 if TYPE_CHECKING:
     import pinocchio as pin
+
+_F = TypeVar("_F", bound=Callable[..., Any])
+#: How the option that allows replacing outputs is spelled to whoever called: ``--force`` on the
+#: command line, ``force=True`` in the Python API (:func:`speaks_python`).
+_FORCE = contextvars.ContextVar("pinocal_force_spelling", default="--force")
+
+
+def force_option() -> str:
+    """``--force``, or ``force=True`` inside a Python API function (:func:`speaks_python`)."""
+    return _FORCE.get()
+
+
+def speaks_python(function: _F) -> _F:
+    """Decorate a Python API function: its messages name ``force=True``, not ``--force``."""
+
+    @functools.wraps(function)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:  # noqa: ANN401
+        token = _FORCE.set("force=True")
+        try:
+            return function(*args, **kwargs)
+        finally:
+            _FORCE.reset(token)
+
+    return wrapper  # type: ignore[return-value]
 
 
 def read_text_file(path: str | Path, what: str) -> str:
@@ -70,12 +97,16 @@ def save_figure_atomic(figure: Any, path: str | Path, dpi: int = 110) -> Path:
 
 
 @contextlib.contextmanager
-def staged_output_dir(path: str | Path, force: bool = False) -> Iterator[Path]:
+def staged_output_dir(
+    path: str | Path, force: bool = False, keep: Sequence[str | Path | None] = ()
+) -> Iterator[Path]:
     """Write a whole output folder or nothing.
 
-    Yields a hidden temporary folder beside ``path``; when the block ends normally its files are
-    moved into ``path`` (created, or, with ``force``, files replaced one by one). On any exception,
-    Ctrl-C included, the temporary folder is removed and ``path`` is left as it was.
+    Yields a hidden temporary folder beside ``path``; when the block ends normally it becomes
+    ``path`` (created, or, with ``force``, replacing the old folder and all it held). On any
+    exception, Ctrl-C included, the temporary folder is removed and ``path`` is left as it was.
+    The files of ``keep`` (the run's inputs) that lie in the old folder stay, in the new one:
+    only what an earlier run wrote goes.
     """
     path = Path(path)
     check_output_dir(path, force)
@@ -90,14 +121,40 @@ def staged_output_dir(path: str | Path, force: bool = False) -> Iterator[Path]:
     if not path.exists():
         os.replace(staging, path)
         return
-    for item in staging.iterdir():
-        target = path / item.name
-        if target.is_dir() and not item.is_dir():
-            raise InvalidInput(f"{target}: is a folder; cannot replace it with a file")
-        if target.is_dir():
-            shutil.rmtree(target)
-        os.replace(item, target)
-    staging.rmdir()
+    # --force: the old content goes as a whole (no stale file of an earlier run stays beside the
+    # new ones); the old folder is moved aside first, so a failure leaves one of the two.
+    _carry_inputs(path, staging, keep)
+    if Path.cwd().resolve().is_relative_to(path.resolve()):  # the working folder stays put
+        for item in path.iterdir():
+            shutil.rmtree(item) if item.is_dir() and not item.is_symlink() else item.unlink()
+        for item in staging.iterdir():
+            os.replace(item, path / item.name)
+        staging.rmdir()
+        return
+    old = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".old", dir=path.parent))
+    os.replace(path, old / path.name)
+    os.replace(staging, path)
+    shutil.rmtree(old, ignore_errors=True)
+
+
+def _carry_inputs(path: Path, staging: Path, keep: Sequence[str | Path | None]) -> None:
+    """Copy the inputs that lie in the old folder ``path`` into ``staging``.
+
+    Raises:
+        InvalidInput: An output of the run has an input's name (before anything is moved; the
+            staging folder is removed).
+    """
+    root = path.resolve()
+    inside = {Path(p).resolve() for p in keep if p}
+    inside = {p for p in inside if p.is_relative_to(root) and p.is_file()}
+    for p in inside:
+        if (staging / p.relative_to(root)).exists():
+            shutil.rmtree(staging, ignore_errors=True)
+            raise InvalidInput(f"{p}: an input the run would overwrite; nothing was written")
+    for p in inside:  # copies: until the swap, the old folder stays whole
+        target = staging / p.relative_to(root)
+        target.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(p, target)
 
 
 def _umask() -> int:
@@ -113,7 +170,7 @@ def check_output_dir(path: str | Path, force: bool = False) -> Path:
         raise InvalidInput(f"{path}: exists and is not a folder")
     if path.is_dir() and any(path.iterdir()) and not force:
         raise InvalidInput(
-            f"{path}: output folder exists and is not empty; use --force to overwrite"
+            f"{path}: output folder exists and is not empty; use {force_option()} to overwrite"
         )
     return path
 
@@ -141,13 +198,29 @@ def csv_table(
     if len(rows) < 2:
         raise InvalidInput(f"{source}: no configurations; expected a header and {each}")
     header = [h.strip() for h in rows[0]]
-    missing = [name for name in required if name not in header]
-    if missing:
-        raise InvalidInput(
-            f"{source}: line 1: missing column(s) {', '.join(missing)}; "
-            f"required: {', '.join(required)}"
-        )
+    check_columns(header, required, source)
     return header, rows
+
+
+def check_columns(header: Sequence[str], required: Sequence[str], source: str) -> None:
+    """Raise unless every ``required`` column is in ``header`` (cells stripped).
+
+    Raises:
+        InvalidInput: Naming the missing columns, the closest unknown column for each (a joint
+            name mistyped: ``did you mean 'shoulder_pan_jiont' for 'shoulder_pan_joint'?``) and
+            the required ones.
+    """
+    missing = [name for name in required if name not in header]
+    if not missing:
+        return
+    unknown = [h for h in header if h not in required]
+    close = {m: difflib.get_close_matches(m, unknown, n=1, cutoff=0.6) for m in missing}
+    hints = [f"{c[0]!r} for {m!r}" for m, c in close.items() if c]
+    hint = f" (did you mean {', '.join(hints)}?)" if hints else ""
+    raise InvalidInput(
+        f"{source}: line 1: missing column(s) {', '.join(missing)}{hint}; "
+        f"required: {', '.join(required)}"
+    )
 
 
 def parse_number(cell: str, column: str, line: int, source: str) -> float:
@@ -207,4 +280,4 @@ def check_outputs(files: Iterable[Path], force: bool) -> None:
         if path.is_dir():
             raise InvalidInput(f"{path}: is a folder; give a file name")
         if path.exists() and not force:
-            raise InvalidInput(f"{path}: exists; use --force to overwrite")
+            raise InvalidInput(f"{path}: exists; use {force_option()} to overwrite")

@@ -52,7 +52,9 @@ def run_calibrate(args: argparse.Namespace) -> int:
     options = CalibrateOptions(**values(args, "calibrate"))  # checked: before any work
     check_output_dir(args.out, args.force)  # fail before the work, not after
     result = calibrate_job(options)
-    result.write(args.out, args.force, report=not args.no_report)
+    # the inputs are kept in the folder that --force replaces
+    inputs = (args.data, *(args.validate or ()), *(args.select_on or ()), args.truth)
+    result.write(args.out, args.force, report=not args.no_report, keep=inputs)
     cal, record = result.calibration, result.record
     where = f"the record is in {args.out / 'calibration.json'}"
     if result.status == "implausible":

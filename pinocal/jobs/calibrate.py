@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from pinocal.exceptions import InvalidInput
+from pinocal.io import speaks_python
 from pinocal.jobs import options
 from pinocal.jobs.keywords import normalise, options_from_keywords, robot_values
 from pinocal.jobs.option_table import defaults
@@ -179,17 +180,27 @@ class FileCalibration:
             raise InvalidInput("no held-out data: pass validate=[...] to calibrate_files")
         return float(self.held_out["calibrated"]["position_rms_mm"])
 
-    def write(self, out: str | Path, force: bool = False, report: bool = True) -> Path:
+    @speaks_python
+    def write(
+        self,
+        out: str | Path,
+        force: bool = False,
+        report: bool = True,
+        keep: tuple[str | Path | None, ...] = (),
+    ) -> Path:
         """Write ``calibration.json``, the corrected URDF (when ``ok``), the files beside it,
         ``report.html`` (unless ``report=False``) and ``timing.json`` into the folder ``out``,
-        all at once; an existing non-empty folder is replaced only with ``force``."""
+        all at once; an existing non-empty folder is replaced as a whole only with ``force``,
+        the input files in it (data, held-out files, URDF, and ``keep``) kept."""
         from pinocal.io import staged_output_dir, write_json_atomic, write_text_atomic
 
         out = Path(out)
         record = with_paths(self.record, self.inputs, out)
         stages = dict(self.stages_s)
         clock = time.perf_counter()
-        with staged_output_dir(out, force) as staging:
+        given = self.inputs
+        inputs = (given.get("data"), *given.get("validate", ()), given.get("urdf"), *keep)
+        with staged_output_dir(out, force, inputs) as staging:
             if self.urdf is not None:
                 write_text_atomic(staging / record["corrected_urdf"], self.urdf)
             for name, text in self.files.items():
@@ -211,6 +222,7 @@ class FileCalibration:
         return out
 
 
+@speaks_python
 def calibrate_files(
     data: str | Path,
     *,
@@ -389,6 +401,12 @@ def calibrate_job(args: CalibrateOptions) -> FileCalibration:
     }
     lap("fit")
     status, message = verdict(cal)
+    if status in ("inconsistent", "implausible"):  # test the commonest causes on the data
+        from pinocal.workflows.diagnosis import diagnosis_text, try_hypotheses
+
+        tested = diagnosis_text(*try_hypotheses(args.data, robot, kind, cal.noise_model), robot)
+        message = message.replace("\nNo corrected URDF", f"\n{tested}\nNo corrected URDF", 1)
+        message += "" if not tested or tested in message else f"\n{tested}"
     urdf, texts = None, dict[str, str]()
     if status == "calibrated":
         urdf, texts = _corrected_files(cal, robot, record)

@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from pinocal.exceptions import InvalidInput
+from pinocal.io import speaks_python
 from pinocal.jobs.keywords import normalise, options_from_keywords, robot_values
 from pinocal.jobs.option_table import defaults
 from pinocal.jobs.options import check_noise, check_payload, check_robot, payload_of
@@ -92,6 +93,7 @@ class SimulatedFiles:
     images: int | None = None
 
 
+@speaks_python
 def simulate_files(
     out: str | Path,
     *,
