@@ -35,12 +35,13 @@ def test_the_nodes_write_nothing_and_are_quiet_on_request(name):
     assert options["--quiet"].help == arguments.QUIET_HELP
 
 
-def test_a_wrong_flag_prints_the_actions_usage(capsys):
+def test_a_wrong_flag_names_the_action_and_its_help(capsys):
     with pytest.raises(SystemExit) as exit_:
         main(["ros", "description", "x", "--no-such-flag"])
     assert exit_.value.code == 2
     err = capsys.readouterr().err
-    assert err.startswith("usage: pinocal ros description ") and "--no-such-flag" in err
+    assert err.startswith("pinocal ros description: error: ") and "--no-such-flag" in err
+    assert "see 'pinocal ros description --help'" in err  # the action's help, one line
 
 
 def test_description_of_a_folder_without_calibration_exits_2(tmp_path, capsys):

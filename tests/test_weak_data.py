@@ -174,3 +174,18 @@ def test_relabelled_rows_are_clustered_and_repaired():
     assert clusters[0].angle_deg == pytest.approx(180.0, abs=1.0)
     fixed = repaired(flipped, clusters)
     assert np.allclose(fixed.tMc[rows][:, :3, 3], m.tMc[rows][:, :3, 3], atol=5e-3)
+
+
+def test_a_large_zero_offset_the_data_determine_is_kept():
+    """8 deg on a joint's zero at 1.6 deg SE (5 SE from zero) is a real offset, not a near
+    gauge; the same value at 2 deg SE (4 SE) or a 254 mm link length determined to 0.1 mm
+    is still refused, and so is a zero offset beyond half a turn."""
+    names = ["arm_2_joint.offset", "arm_3_joint.offset", "arm_4_joint.tx", "arm_5_joint.offset"]
+    units = ["rad", "rad", "m", "rad"]
+    tol = Tolerance()  # 5 mm, 0.5 deg: the bound is 5 deg, 50 mm
+    values = np.array([np.deg2rad(8.0), np.deg2rad(8.0), 0.254, np.deg2rad(200.0)])
+    errors = np.array([np.deg2rad(1.6), np.deg2rad(2.0), 1e-4, np.deg2rad(1.0)])
+    offsets = [names[0], names[1], names[3]]
+    bad = implausible(names, units, values, errors, tol, (), None, offsets)
+    assert set(bad) == {"arm_3_joint.offset", "arm_4_joint.tx", "arm_5_joint.offset"}
+    assert "estimate 8 deg beyond 5 deg" in bad["arm_3_joint.offset"]

@@ -47,6 +47,9 @@ from pinocal.observations.noise import NoiseModel
 
 #: Estimates or standard errors beyond this many tolerances are physically implausible.
 BOUND_FACTOR = 10.0
+#: A revolute joint's zero offset this many standard errors from zero is determined by the data
+#: and kept whatever its size (an encoder can be zeroed anywhere: 8 deg seen at 15 mm noise).
+DETERMINED_SE = 5.0
 
 
 @dataclass(frozen=True)
@@ -199,6 +202,7 @@ def implausible(
     tolerance: Tolerance,
     free_values: Sequence[str] = (),
     tolerances: np.ndarray | None = None,
+    zero_offsets: Sequence[str] = (),
 ) -> dict[str, str]:
     """The estimated parameters physically implausible: ``{name: why}``.
 
@@ -210,12 +214,19 @@ def implausible(
         free_values: Names whose value may be anything (the measured frame's mount): only
             their standard error is bounded.
         tolerances: Of each parameter (:func:`limits`), instead of ``tolerance.of(units)``.
+        zero_offsets: Names of revolute joints' zero offsets [rad]: an estimate beyond the
+            bound is kept where the data determine it (:data:`DETERMINED_SE` standard errors
+            from zero, within half a turn), since a joint's zero may be off by any angle.
     """
     bounds = BOUND_FACTOR * (tolerance.of(units) if tolerances is None else tolerances)
     out = {}
     for name, unit, value, error, limit in zip(names, units, values, errors, bounds, strict=True):
         if not error <= limit:
             out[name] = f"standard error {_quantity(error, unit)} beyond {_quantity(limit, unit)}"
-        elif name not in free_values and not abs(value) <= limit:
+        elif name in free_values or abs(value) <= limit:
+            continue
+        elif name in zero_offsets and DETERMINED_SE * error <= abs(value) <= np.pi:
+            continue  # a large zero offset the data determine: a real one, kept
+        else:
             out[name] = f"estimate {_quantity(value, unit)} beyond {_quantity(limit, unit)}"
     return out

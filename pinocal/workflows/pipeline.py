@@ -431,18 +431,22 @@ def implausible_estimates(
     problem: Problem, x: np.ndarray, uncertainty: Uncertainty, tolerance: Tolerance
 ) -> dict[str, str]:
     """The estimated parameters beyond :data:`pinocal.fit.precision.BOUND_FACTOR` tolerances
-    (the measured frame's mount excepted: it may be anything)."""
+    (the measured frame's mount excepted: it may be anything; a revolute joint's zero offset
+    excepted where the data determine it: :data:`pinocal.fit.precision.DETERMINED_SE`)."""
     model = problem.error_model
     free = list(problem.free)
     names = [model.names[i] for i in free]
+    units = [model.units[i] for i in free]
+    offsets = [n for n, u in zip(names, units, strict=True) if n.endswith(".offset") and u == "rad"]
     return implausible(
         names,
-        [model.units[i] for i in free],
+        units,
         problem.parameters(x)[free],
         uncertainty.standard_errors[: len(free)],
         tolerance,
         [name for name in names if "_mount." in name],
         limits(tolerance, problem)[free],
+        offsets,
     )
 
 
