@@ -726,6 +726,10 @@ def calibration_record(calibration: Calibration, robot_info: dict, extra: dict) 
         "parameters": result.as_dict(),
         "standard_errors": {k: float(v) for k, v in errors.items() if k in model.names},
         "plate_standard_errors": {k: float(v) for k, v in errors.items() if k.startswith("plate.")},
+        "covariance": {  # of the estimated unknowns (`estimated`, then the fixed frame's)
+            "names": list(cal.problem.names),
+            "matrix": cal.uncertainty.covariance.tolist(),
+        },
         "identified": list(ident.identified),
         "estimated": [model.names[i] for i in cal.problem.free],
         "parameter_table": parameter_table(
