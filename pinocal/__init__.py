@@ -36,6 +36,8 @@ _SOURCES = {
     "NoiseModel": "pinocal.simulation.camera",
     "FileCalibration": "pinocal.cli.api",
     "calibrate_files": "pinocal.cli.api",
+    "CheckResult": "pinocal.check.job",
+    "check_files": "pinocal.check.job",
     "SimulatedFiles": "pinocal.cli.api",
     "simulate_files": "pinocal.cli.api",
     "paper_scenario": "pinocal.simulation.scenario",
@@ -48,6 +50,7 @@ _SOURCES = {
 
 __all__ = [
     "CalibrationResult",
+    "CheckResult",
     "DHErrorModel",
     "ErrorModel",
     "FileCalibration",
@@ -72,6 +75,7 @@ __all__ = [
     "analyse",
     "calibrate",
     "calibrate_files",
+    "check_files",
     "load_robot",
     "paper_scenario",
     "sample_calibration_configurations",
@@ -81,6 +85,7 @@ __all__ = [
 ]
 
 if TYPE_CHECKING:  # for type checkers and IDEs; at run time the names come from __getattr__
+    from pinocal.check.job import CheckResult, check_files
     from pinocal.cli.api import (
         FileCalibration,
         SimulatedFiles,

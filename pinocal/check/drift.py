@@ -34,13 +34,17 @@ from pinocal.exceptions import InvalidInput
 from pinocal.model.error_models.base import ErrorModel
 from pinocal.model.error_models.compliance import CompliantErrorModel
 from pinocal.model.error_models.generic import GenericErrorModel
-from pinocal.model.error_models.levels import level_model
+from pinocal.model.error_models.levels import LevelErrorModel, level_model
 
 #: A direction is testable if the check data determine it better than this [per unit].
 TOLERANCES = {"m": 0.01, "rad": 0.01, "rad/(N m)": 1e-3, "m/N": 1e-4}
 #: What a change is shown in: (factor, unit) per SI unit.
-DISPLAY = {"m": (1e3, "mm"), "rad": (1e3, "mrad"), "rad/(N m)": (1e3, "mrad/(N m)"),
-           "m/N": (1e3, "mm/N")}
+DISPLAY = {
+    "m": (1e3, "mm"),
+    "rad": (1e3, "mrad"),
+    "rad/(N m)": (1e3, "mrad/(N m)"),
+    "m/N": (1e3, "mm/N"),
+}
 
 
 @dataclass(frozen=True)
@@ -94,13 +98,15 @@ def _groups(drift: ErrorModel, generic: GenericErrorModel) -> tuple[Group, ...]:
     n, groups = drift.size, []
     robot = generic.robot
     offsets = level_model(robot, "offsets")
+    assert isinstance(offsets, LevelErrorModel)  # the offsets level is always a reduction
     for k, name in enumerate(offsets.names):
         if not name.endswith(".offset"):
             continue
         Z = np.zeros((n, 1))
         Z[: generic.size, 0] = offsets.T[:, k]
-        groups.append(Group(f"offset {name[: -len('.offset')]}", "offset", (name,),
-                            (offsets.units[k],), Z))
+        groups.append(
+            Group(f"offset {name[: -len('.offset')]}", "offset", (name,), (offsets.units[k],), Z)
+        )
     owners = [*robot.joint_names, f"{robot.camera_frame}_mount"]
     for j, owner in enumerate(owners):
         Z = np.zeros((n, 6))
@@ -119,9 +125,15 @@ def _groups(drift: ErrorModel, generic: GenericErrorModel) -> tuple[Group, ...]:
         columns = list(drift.compliance_columns)
         Z = np.zeros((n, len(columns)))
         Z[columns, np.arange(len(columns))] = 1.0
-        groups.append(Group("compliance", "compliance",
-                            tuple(drift.names[i] for i in columns),
-                            tuple(drift.units[i] for i in columns), Z))
+        groups.append(
+            Group(
+                "compliance",
+                "compliance",
+                tuple(drift.names[i] for i in columns),
+                tuple(drift.units[i] for i in columns),
+                Z,
+            )
+        )
     return tuple(groups)
 
 

@@ -60,7 +60,7 @@ class CalibratedArm:
 
     @classmethod
     def from_calibration(cls, cal: Calibration) -> CalibratedArm:
-        """The arm of a fit done in this process (:func:`pinocal.workflows.pipeline.run_calibration`)."""
+        """The arm of a fit done in this process (``pipeline.run_calibration``'s result)."""
         problem = cal.problem
         n = len(problem.free)
         noise = cal.noise.noise if cal.noise is not None else NoiseModel()
@@ -122,7 +122,9 @@ def load_calibration_folder(folder: str | Path) -> CalibratedArm:
         float(record.get("k_w", 0.21)),
         str(folder),
     )
-    _check_urdf(arm, folder / record["corrected_urdf"], record, np.asarray(record["calibration_qs"]))
+    _check_urdf(
+        arm, folder / record["corrected_urdf"], record, np.asarray(record["calibration_qs"])
+    )
     return arm
 
 
@@ -179,7 +181,8 @@ def _covariance(record: dict, estimated: list[str], path: Path) -> np.ndarray:
         return C[np.ix_(index, index)]
     log.warning(
         "%s has no covariance (written by an older pinocal): the band uses the standard errors "
-        "alone, without their correlations", path
+        "alone, without their correlations",
+        path,
     )
     errors = record.get("standard_errors", {})
     return np.diag([float(errors.get(name, 0.0)) ** 2 for name in estimated])

@@ -121,6 +121,7 @@ class CheckResult:
 
     def figures(self) -> dict:
         """RMS over the poses: errors, band, nominal [mm, mrad]."""
+
         def rms(values: list[float | None]) -> float | None:
             kept = [v for v in values if v is not None]
             return float(np.sqrt(np.mean(np.square(kept)))) if kept else None
@@ -247,9 +248,7 @@ def check(options: CheckOptions) -> CheckResult:
     arm = load_calibration_folder(options.folder)
     robot = arm.model.robot
     measurements = datafile.read_measurements(options.data, robot, arm.observation)
-    result = check_measurements(
-        arm, measurements, options.level, str(options.data), options.date
-    )
+    result = check_measurements(arm, measurements, options.level, str(options.data), options.date)
     if options.log:
         from pinocal.check.log import append_entry
 
@@ -293,10 +292,14 @@ def summary_lines(result: CheckResult) -> list[str]:
         + "  chi2",
     ]
     for p in result.poses:
-        row = f"{p.pose:4d}  {p.position_mm:13.3f}  {p.band_position_mm:9.3f}  " \
-              f"{p.nominal_position_mm:12.3f}"
+        row = (
+            f"{p.pose:4d}  {p.position_mm:13.3f}  {p.band_position_mm:9.3f}  "
+            f"{p.nominal_position_mm:12.3f}"
+        )
         if angles:
-            row += f"  {p.angle_mrad:12.3f}  {p.band_angle_mrad:11.3f}  {p.nominal_angle_mrad:14.3f}"
+            row += (
+                f"  {p.angle_mrad:12.3f}  {p.band_angle_mrad:11.3f}  {p.nominal_angle_mrad:14.3f}"
+            )
         lines.append(row + f"  {p.chi2:5.1f}")
     f = result.figures()
     lines.append(
@@ -311,8 +314,10 @@ def summary_lines(result: CheckResult) -> list[str]:
     strongest = sorted((t for t in result.tests if t.dof), key=lambda t: t.log_p)[:3]
     lines.append(
         "strongest score tests: "
-        + "; ".join(f"{t.group} chi2 {t.statistic:.1f} ({t.dof} dof, p = {t.p_value:.2g})"
-                    for t in strongest)
+        + "; ".join(
+            f"{t.group} chi2 {t.statistic:.1f} ({t.dof} dof, p = {t.p_value:.2g})"
+            for t in strongest
+        )
     )
     if not result.drifted:
         lines.append("verdict: still valid (exit 0)")
@@ -328,8 +333,9 @@ def summary_lines(result: CheckResult) -> list[str]:
             + f" the new data (chi2 {cause.remaining:.1f} with {cause.remaining_dof} dof, "
             f"p = {cause.remaining_p:.3g})"
         )
-        others = [t.group for t in result.tests
-                  if t is not cause and t.dof and t.explains(th.level)]
+        others = [
+            t.group for t in result.tests if t is not cause and t.dof and t.explains(th.level)
+        ]
         if others:
             lines.append("also consistent with a re-fit of: " + ", ".join(others[:6]))
     return lines

@@ -172,6 +172,9 @@ def build_parser() -> argparse.ArgumentParser:
     from pinocal.cli import example
 
     example.add_parser(sub)
+    from pinocal.cli import check
+
+    check.add_parser(sub)
     return parser
 
 

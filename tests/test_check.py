@@ -1,0 +1,109 @@
+"""pinocal check (issue 29): the verdict on undrifted and drifted data, the log, bad input."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pinocal.cli import main
+from pinocal.io import pose_from_record
+from pinocal.model.error_models import GenericErrorModel
+from pinocal.model.robot import load_robot
+from pinocal.observations.datafile import write_measurements
+from pinocal.simulation.camera import NoiseModel, Plate
+from pinocal.workflows.pipeline import simulate_dataset
+
+NOISE = NoiseModel(0.8e-3, float(np.deg2rad(0.1)))
+
+
+@pytest.fixture(scope="module")
+def calibrated(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, dict]:
+    """A ur5 calibration folder (30 poses, 10 repetitions, the paper's camera) and its truth."""
+    from pinocal import calibrate_files, simulate_files
+
+    tmp = tmp_path_factory.mktemp("check")
+    files = simulate_files(tmp / "data.csv", robot="ur5", n_poses=30, repetitions=10, seed=3)
+    calibrate_files(
+        files.data,
+        robot="ur5",
+        error_model="generic",
+        noise_mm=0.8,
+        noise_deg=0.1,
+        out=tmp / "cal",
+        report=False,
+    )
+    return tmp / "cal", json.loads(files.truth.read_text())
+
+
+def _check_data(truth: dict, path: Path, seed: int, drift: dict[str, float]) -> Path:
+    """8 poses of the true ur5 with ``drift`` added to its generic errors, written to path."""
+    model = GenericErrorModel(load_robot("ur5"))
+    p = model.vector(truth["true_parameters"]) + model.vector(drift)
+    plate = Plate(pose_from_record(truth["fixed_frame_pose"]))
+    data = simulate_dataset(model, p, plate, 8, 10, NOISE, np.random.default_rng(seed))
+    return write_measurements(path, data.qs, data.raw, model.robot)
+
+
+def test_undrifted_data_are_still_valid_and_the_log_grows(calibrated, tmp_path):
+    folder, truth = calibrated
+    data = _check_data(truth, tmp_path / "today.csv", 11, {})
+    before = (
+        len((folder / "checks.jsonl").read_text().splitlines())
+        if (folder / "checks.jsonl").exists()
+        else 0
+    )
+    assert main(["check", str(folder), "--data", str(data), "-q"]) == 0
+    lines = (folder / "checks.jsonl").read_text().splitlines()
+    assert len(lines) == before + 1
+    entry = json.loads(lines[-1])
+    assert entry["verdict"] == "still valid" and entry["n_poses"] == 8
+    assert entry["position_rms_mm"] < 3 * entry["band_position_rms_mm"]
+    assert "<svg" in (folder / "checks.html").read_text()
+
+
+def test_a_bumped_mount_is_drifted_and_named(calibrated, tmp_path, capsys):
+    folder, truth = calibrated
+    frame = json.loads((folder / "calibration.json").read_text())["robot"]["camera_frame"]
+    bump = {f"{frame}_mount.tx": 1e-3, f"{frame}_mount.ry": float(np.deg2rad(0.2))}
+    data = _check_data(truth, tmp_path / "bumped.csv", 12, bump)
+    out = tmp_path / "result.json"
+    code = main(["check", str(folder), "--data", str(data), "--no-log", "--out", str(out)])
+    printed = capsys.readouterr().out
+    assert code == 1, printed
+    assert "likeliest cause: mount" in printed
+    result = json.loads(out.read_text())
+    mount = next(t for t in result["tests"] if t["group"] == "mount")
+    change = dict(zip(mount["names"], mount["change"], strict=True))
+    assert change[f"{frame}_mount.tx"] == pytest.approx(1e-3, abs=4e-4)
+    assert change[f"{frame}_mount.ry"] == pytest.approx(np.deg2rad(0.2), abs=1e-3)
+
+
+def test_check_files_in_python(calibrated, tmp_path):
+    from pinocal import check_files
+
+    folder, truth = calibrated
+    data = _check_data(truth, tmp_path / "py.csv", 13, {})
+    result = check_files(folder, data, log=False)
+    assert result.verdict == "still valid" and result.exit_code == 0
+    assert len(result.poses) == 8 and result.dof == 6 * 8 - 6
+    assert result.thresholds.chi2 > result.dof
+
+
+def test_bad_input_exits_2(calibrated, tmp_path, capsys):
+    folder, _ = calibrated
+    assert main(["check", str(tmp_path), "--data", str(tmp_path / "x.csv")]) == 2
+    assert "no calibration.json" in capsys.readouterr().err
+    bad = tmp_path / "bad.csv"
+    bad.write_text("pose,nothing\n0,1\n")
+    assert main(["check", str(folder), "--data", str(bad), "--no-log"]) == 2
+    assert main(["check", str(folder), "--data", str(bad), "--level", "2", "--no-log"]) == 2
+
+
+def test_help(capsys):
+    with pytest.raises(SystemExit) as stop:
+        main(["check", "--help"])
+    assert stop.value.code == 0
+    assert "--data" in capsys.readouterr().out
