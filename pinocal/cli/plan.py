@@ -71,6 +71,14 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "--markers is a deprecated alias",
     )
     p.add_argument("--n-poses", type=int, default=20, help="configurations to plan (default 20)")
+    p.add_argument(
+        "--for",
+        dest="purpose",
+        choices=("calibration", "check"),
+        default="calibration",
+        help="calibration (default), or check: a short set for pinocal check, most sensitive "
+        "to a bumped mount and moved joint zeros (8 is typical)",
+    )
     add_seed(p, "the candidates, the fixed frame and the random set compared with")
     p.add_argument(
         "--criterion",
@@ -155,6 +163,8 @@ def run_plan(args: argparse.Namespace) -> int:
     from pinocal.plan.planfile import read_plan, write_plan
     from pinocal.simulation.camera import NoiseModel
 
+    if args.purpose == "check":
+        return run_check_plan(args)
     record_path = json_path(args.out)
     check_outputs(output_paths(args.out, args.error_curve), args.force)
     if args.noise_mm <= 0 or args.noise_deg <= 0:
@@ -203,6 +213,43 @@ def run_plan(args: argparse.Namespace) -> int:
     if not args.quiet:
         print(summary(record))
         print(f"plan report: {report}")
+        print(f"wrote {len(plan.qs)} configurations to {args.out}; predictions in {record_path}")
+    return 0
+
+
+def run_check_plan(args: argparse.Namespace) -> int:
+    """``pinocal plan --for check``: the check set (CSV) and its predicted power (JSON)."""
+    import numpy as np
+
+    from pinocal.check.plan import plan_check_set
+    from pinocal.io import labelled_pose, write_json_atomic
+    from pinocal.model.robot import load_robot
+    from pinocal.plan.planfile import write_plan
+    from pinocal.simulation.camera import NoiseModel
+
+    record_path = json_path(args.out)
+    check_outputs([args.out, record_path], args.force)
+    if args.noise_mm <= 0 or args.noise_deg <= 0:
+        raise InvalidInput("--noise-mm and --noise-deg must be > 0 to plan")
+    robot = load_robot(args.robot or args.urdf, args.camera_frame, args.camera_offset)
+    rng = np.random.default_rng(args.seed)
+    setup = _setup(args, robot, rng)
+    noise = NoiseModel(args.noise_mm * 1e-3, float(np.deg2rad(args.noise_deg)))
+    plan = plan_check_set(robot, setup, args.n_poses, rng, min(args.candidates, 2000), noise)
+    record = {
+        **plan.as_dict(),
+        "robot": robot.name,
+        "observation": args.observation,
+        "measured_frame": robot.camera_frame,
+        "fixed_frame_pose": labelled_pose(setup.oMt),
+        "noise": {"sigma_position_mm": args.noise_mm, "sigma_angle_deg": args.noise_deg},
+        "seed": args.seed,
+    }
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    write_plan(args.out, robot, plan.qs)
+    write_json_atomic(record_path, record)
+    if not args.quiet:
+        print(plan.words())
         print(f"wrote {len(plan.qs)} configurations to {args.out}; predictions in {record_path}")
     return 0
 
