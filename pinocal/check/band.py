@@ -22,6 +22,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import pinocchio as pin
 
 from pinocal.check.folder import CalibratedArm
 from pinocal.exceptions import InvalidInput
@@ -29,25 +30,37 @@ from pinocal.fit.problem import Problem
 from pinocal.fit.solvers import calibrate
 from pinocal.fit.uncertainty import noise_blocks
 from pinocal.model.error_models.base import ErrorModel
+from pinocal.observations import POSE_KINDS
 from pinocal.observations.measurements import Measurements, PointMeasurements
 
-GLS_STEPS = 3  # Gauss-Newton steps of the nuisance with Σ (from the weighted LM fit's point)
+GLS_STEPS = 3  # Gauss-Newton steps with Σ, from the robust (Cauchy) fit's point
+
+
+#: A configuration whose robust-fit residual exceeds this [noise units] is a gross error (a
+#: relabelled body, a flipped pose): named, kept out of the fit and the group tests, and enough
+#: on its own for "drifted" (impossible under the noise).
+GROSS_UNITS = 20.0
 
 
 @dataclass(frozen=True)
 class Whitened:
-    """The linearised check problem at the fitted nuisance, whitened by ``Σ = L Lᵀ``.
+    """The linearised check problem at the fit, whitened by ``Σ = L Lᵀ`` (kept rows only).
 
     Attributes:
-        e: Unweighted errors at the fit, shape (m,) [m, rad].
-        r: ``L⁻¹ e`` (unitless), shape (m,).
-        A: ``L⁻¹ de/dxi``, shape (m, n_nuisance).
-        L: Cholesky factor of Σ, shape (m, m).
-        V: Covariance of the fitted errors e, shape (m, m) [m, rad]^2.
-        problem: The problem of the drift model (all its parameters free) at the fitted nuisance.
-        x: Its unknowns at the fit (drift parameters at the calibration, then xi).
+        e: Unweighted errors of every row at the fit, shape (n_rows * dim,) [m, rad].
+        r: ``L⁻¹ e`` of the kept components (unitless).
+        A: ``L⁻¹ de/dz`` of the kept components, z the fitted unknowns (``free`` drift
+            parameters, then the nuisance), shape (m, len(z)).
+        L: Cholesky factor of Σ over the kept components, shape (m, m).
+        V: Covariance of the fitted errors e over every row, shape (n_rows * dim,)^2 [m, rad]^2
+            (the gross rows' too, predicted from the fit of the others).
+        problem: The problem of the drift model (all its parameters free) at the fit.
+        x: Its unknowns at the fit (drift parameters, then xi).
         dim: Components of one error row.
         rows: The configuration of each error row.
+        kept: Which components enter the fit and the test, boolean (n_rows * dim,).
+        gross: Configurations left out as gross errors (indices in the data).
+        free: Drift parameters fitted with the nuisance (none for the check itself).
     """
 
     e: np.ndarray
@@ -59,6 +72,9 @@ class Whitened:
     x: np.ndarray
     dim: int
     rows: np.ndarray
+    kept: np.ndarray
+    gross: tuple[int, ...]
+    free: tuple[int, ...]
 
     @property
     def statistic(self) -> float:
@@ -67,13 +83,18 @@ class Whitened:
 
     @property
     def dof(self) -> int:
-        """Degrees of freedom of T: error components less the nuisance's rank."""
+        """Degrees of freedom of T: kept error components less the fitted unknowns' rank."""
         rank = np.linalg.matrix_rank(self.A) if self.A.size else 0
         return int(len(self.r) - rank)
 
+    @property
+    def nuisance_columns(self) -> np.ndarray:
+        """``A``'s nuisance columns (after the fitted drift parameters)."""
+        return self.A[:, len(self.free) :]
+
     def whiten(self, J: np.ndarray) -> np.ndarray:
-        """``L⁻¹ J`` for columns J of the errors' Jacobian."""
-        return np.linalg.solve(self.L, J)
+        """``L⁻¹ J`` for the kept rows of columns J of the errors' Jacobian (all rows)."""
+        return np.linalg.solve(self.L, J[self.kept])
 
 
 def fit_nuisance(
@@ -81,8 +102,14 @@ def fit_nuisance(
     drift: ErrorModel,
     p_drift: np.ndarray,
     measurements: Measurements | PointMeasurements,
+    free: tuple[int, ...] = (),
+    gross: tuple[int, ...] | None = None,
 ) -> Whitened:
     """Re-fit the nuisance of ``measurements`` with the calibrated arm fixed (module docstring).
+
+    A robust (Cauchy) fit places the nuisance first, so that a gross error (a flipped pose)
+    cannot drag it; configurations beyond :data:`GROSS_UNITS` there are left out (if fewer than
+    half), then generalised least squares with Σ on the rest.
 
     Args:
         arm: The calibration.
@@ -90,36 +117,95 @@ def fit_nuisance(
             groups of :mod:`pinocal.check.drift` are its columns).
         p_drift: Those parameters.
         measurements: The new data, of the calibration's kind.
-
-    Raises:
-        InvalidInput: Too few data to place the nuisance.
+        free: Drift parameters to fit with the nuisance (a group's re-fit); () for the check.
+        gross: The configurations to leave out (None: found here).
     """
-    frames = Problem(drift, measurements, "plate", (), arm.k_w, p_drift, arm.observation)
-    x = calibrate(frames, "lm").x if frames.size else frames.x0()  # weighted LS: the start
-    xi = x[len(frames.free) :]
+    from pinocal.fit.goodness import noise_units
+
+    frames = Problem(drift, measurements, "plate", free, arm.k_w, p_drift, arm.observation)
+    x = robust_start(frames, arm)
+    rows = frames.kind.row_configurations()
+    if gross is None:
+        units = noise_units(frames, x, arm.noise)
+        bad = np.unique(rows[units > GROSS_UNITS])
+        few = 2 * len(bad) < len(measurements) and len(measurements) - len(bad) >= 3
+        gross = tuple(int(k) for k in bad) if few else ()
     full = Problem(drift, measurements, "plate", None, 1.0, p_drift, arm.observation)
     calibrated = Problem(arm.model, measurements, "plate", arm.free, 1.0, arm.p, arm.observation)
-    n = drift.size
+    dim = full.kind.dim
+    kept = np.repeat(~np.isin(rows, gross), dim)
+    columns = np.r_[np.asarray(free, dtype=int), drift.size + np.arange(full.n_nuisance)]
+    z = x.copy()  # (free drift parameters, nuisance)
+    n_free = len(free)
     for _ in range(GLS_STEPS + 1):
-        z = np.concatenate([p_drift, xi])
-        e, J = full.residuals_and_jacobian(z)
-        _, Jc = calibrated.residuals_and_jacobian(np.concatenate([arm.p[list(arm.free)], xi]))
-        Jc = Jc[:, : len(arm.free)]
-        S = _noise_covariance(full, z, arm)
-        Sigma = S + Jc @ arm.covariance @ Jc.T
+        p = p_drift.copy()
+        p[list(free)] = z[:n_free]
+        point = np.concatenate([p, z[n_free:]])
+        e, J = full.residuals_and_jacobian(point)
+        xc = np.concatenate([arm.p[list(arm.free)], z[n_free:]])
+        Jc = calibrated.residuals_and_jacobian(xc)[1][:, : len(arm.free)]
+        Sigma_all = _noise_covariance(full, point, arm) + Jc @ arm.covariance @ Jc.T
+        Sigma = Sigma_all[np.ix_(kept, kept)]
         L = np.linalg.cholesky(Sigma + 1e-30 * np.eye(len(Sigma)))
-        r, A = np.linalg.solve(L, e), np.linalg.solve(L, J[:, n:])
+        r, A = np.linalg.solve(L, e[kept]), np.linalg.solve(L, J[np.ix_(kept, columns)])
         if not A.size:
             break
         step = np.linalg.lstsq(A, -r, rcond=None)[0]
-        r, e, xi = r + A @ step, e + L @ (A @ step), xi + step  # linearly at the new xi
+        Jall = J[:, columns]
+        r, e, z = r + A @ step, e + Jall @ step, z + step  # linearly at the new point
         if np.linalg.norm(step) < 1e-12:
             break
-    info = A.T @ A if A.size else np.zeros((0, 0))
-    B = L @ A if A.size else np.zeros((len(e), 0))
-    V = Sigma - B @ np.linalg.pinv(info) @ B.T if A.size else Sigma
-    z = np.concatenate([p_drift, xi])
-    return Whitened(e, r, A, L, V, full, z, full.kind.dim, full.kind.row_configurations())
+    p = p_drift.copy()
+    p[list(free)] = z[:n_free]
+    V = Sigma_all
+    if A.size:  # cov(e - J dz): P = Σ[:, kept] L⁻ᵀ A equals J on the kept rows
+        Jz, M = J[:, columns], np.linalg.pinv(A.T @ A)
+        P = Sigma_all[:, kept] @ np.linalg.solve(L.T, A)
+        V = Sigma_all - P @ M @ Jz.T - Jz @ M @ P.T + Jz @ M @ Jz.T
+    return Whitened(
+        e, r, A, L, V, full, np.concatenate([p, z[n_free:]]), dim, rows, kept, gross, free
+    )
+
+
+#: Rows within this many noise units of a candidate fixed frame count as its consensus.
+CONSENSUS_UNITS = 5.0
+ROBUST_ROUNDS = 6
+
+
+def robust_start(frames: Problem, arm: CalibratedArm) -> np.ndarray:
+    """The unknowns of ``frames`` fitted so that gross rows cannot drag the fixed frame.
+
+    For pose kinds every configuration alone gives the fixed frame; the one most other rows
+    agree with (within :data:`CONSENSUS_UNITS`) starts the fit, as RANSAC would (a
+    third of the rows relabelled does not move it). Then a Cauchy-weighted LM (IRLS).
+    """
+    from pinocal.fit.goodness import noise_units
+    from pinocal.fit.robust import loss_weights
+    from pinocal.fit.solvers.lm import solve_lm
+
+    x = frames.x0()
+    n_free = len(frames.free)
+    if arm.observation in POSE_KINDS and frames.n_nuisance == 6:
+        poses = frames.kinematics.poses(frames.parameters(x), frames.measurements.qs)
+        reference = frames.nuisance(x).frame
+        best = (-1, np.inf)
+        for k in range(len(frames.measurements)):
+            one = frames.kind.subset([k]).reference(poses[k : k + 1]).frame
+            trial = x.copy()
+            trial[n_free:] = pin.log6(reference.actInv(one)).vector
+            units = noise_units(frames, trial, arm.noise)
+            score = (int(np.sum(units < CONSENSUS_UNITS)), -float(np.median(units)))
+            if score > best:
+                best, x_best = score, trial
+        x = x_best
+    weights = np.ones(len(frames.kind.row_configurations()))
+    for _ in range(ROBUST_ROUNDS):
+        x = solve_lm(frames.with_row_weights(weights), x).x
+        new = loss_weights("cauchy", noise_units(frames, x, arm.noise), 3.0)
+        if np.max(np.abs(new - weights)) < 1e-3:
+            break
+        weights = new
+    return x
 
 
 def _noise_covariance(problem: Problem, x: np.ndarray, arm: CalibratedArm) -> np.ndarray:
@@ -148,7 +234,9 @@ class PoseBand:
     """One configuration of the new data against the band the calibration predicts.
 
     Attributes:
-        pose: The configuration's index in the data file order.
+        pose: The configuration's index in the data (file order).
+        pose_id: Its ``pose`` id in the file.
+        gross: Whether it was left out as a gross error (:data:`GROSS_UNITS`).
         position_mm: Its position error after the nuisance re-fit [mm].
         angle_mrad: Its angle error [mrad] (None for marker positions).
         band_position_mm: The RMS position error the calibration predicts there [mm].
@@ -159,6 +247,8 @@ class PoseBand:
     """
 
     pose: int
+    pose_id: int
+    gross: bool
     position_mm: float
     angle_mrad: float | None
     band_position_mm: float
@@ -172,7 +262,9 @@ class PoseBand:
         return dict(self.__dict__)
 
 
-def pose_bands(fit: Whitened, nominal_errors: np.ndarray) -> tuple[PoseBand, ...]:
+def pose_bands(
+    fit: Whitened, nominal_errors: np.ndarray, pose_ids: np.ndarray
+) -> tuple[PoseBand, ...]:
     """Each configuration's errors against its band (the rows of one configuration pooled).
 
     Its ``chi2`` is ``e_kᵀ V_kk⁺ e_k``, its errors against their own predicted covariance
@@ -181,6 +273,7 @@ def pose_bands(fit: Whitened, nominal_errors: np.ndarray) -> tuple[PoseBand, ...
     Args:
         fit: The check fit.
         nominal_errors: The nominal robot's errors, shape (n_rows, dim) [m, rad].
+        pose_ids: The ``pose`` id of each configuration.
     """
     dim = fit.dim
     E = fit.e.reshape(-1, dim)
@@ -201,6 +294,8 @@ def pose_bands(fit: Whitened, nominal_errors: np.ndarray) -> tuple[PoseBand, ...
         out.append(
             PoseBand(
                 int(k),
+                int(pose_ids[k]),
+                int(k) in fit.gross,
                 _rms_mm(np.linalg.norm(E[sel, :3], axis=1)),
                 angle,
                 _rms_mm(band),

@@ -23,6 +23,7 @@ that group alone explains the new data.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -154,6 +155,8 @@ class GroupTest:
         remaining: T - LM, the statistic after the group's re-fit.
         remaining_dof: dof - rank.
         remaining_p: Its p-value: whether the group's re-fit explains the new data.
+        refitted: Whether change and remaining come from the non-linear re-fit of the group
+            with the nuisance (:func:`refit`), not the one linear step.
     """
 
     group: str
@@ -168,6 +171,7 @@ class GroupTest:
     remaining: float
     remaining_dof: int
     remaining_p: float
+    refitted: bool = False
 
     @property
     def p_value(self) -> float:
@@ -200,7 +204,7 @@ def score_tests(fit: Whitened, drift: DriftModel) -> tuple[GroupTest, ...]:
     """The score test of every group on the check fit ``fit`` (module docstring)."""
     _, J = fit.problem.residuals_and_jacobian(fit.x)
     J = J[:, : drift.model.size]
-    A = fit.A
+    A = fit.nuisance_columns
     total, dof = fit.statistic, fit.dof
     out = []
     for group in drift.groups:
@@ -237,10 +241,70 @@ def score_tests(fit: Whitened, drift: DriftModel) -> tuple[GroupTest, ...]:
     return tuple(out)
 
 
-def likeliest(tests: tuple[GroupTest, ...]) -> GroupTest | None:
-    """The group the data point to most: the smallest p-value of its score test (one
-    direction that explains as much as six is the likelier), None if nothing is testable."""
+def likeliest(tests: tuple[GroupTest, ...], statistic: float) -> GroupTest | None:
+    """The group the data point to most, None if nothing is testable: among the groups
+    re-fitted non-linearly, the smallest p-value of their likelihood ratio ``T - T_g`` (χ² with
+    the group's dof; one direction that explains as much as six is the likelier); without
+    re-fits, the smallest p-value of the score test (the same to first order)."""
     testable = [t for t in tests if t.dof > 0]
+    refitted = [t for t in testable if t.refitted]
+    if refitted:
+        return min(
+            refitted,
+            key=lambda t: (
+                float(stats.chi2.logsf(max(statistic - t.remaining, 0.0), t.dof)),
+                t.log_p,
+            ),
+        )
     if not testable:
         return None
     return min(testable, key=lambda t: (t.log_p, -t.statistic / t.dof))
+
+
+def parameter_indices(group: Group) -> tuple[int, ...] | None:
+    """The drift-model indices of a group whose parameters are single drift parameters (the
+    mount, a placement, the compliance, an offset about a frame axis); None otherwise."""
+    out = []
+    for column in group.Z.T:
+        nonzero = np.flatnonzero(np.abs(column) > 1e-12)
+        if len(nonzero) != 1 or abs(column[nonzero[0]] - 1.0) > 1e-12:
+            return None
+        out.append(int(nonzero[0]))
+    return tuple(out)
+
+
+def refit(
+    test: GroupTest,
+    group: Group,
+    arm: CalibratedArm,
+    drift: DriftModel,
+    measurements: object,
+    base: Whitened,
+) -> GroupTest:
+    """``test`` with the non-linear re-fit of its group and the nuisance (the one linear step
+    of the score test is exact only for a small change): its change, standard errors and the
+    statistic left (``test`` unchanged if the group is not a set of drift parameters)."""
+    from pinocal.check.band import fit_nuisance
+
+    indices = parameter_indices(group)
+    if indices is None or test.dof == 0:
+        return test
+    start = drift.p.copy()
+    if group.family == "mount":  # a frame changed by tens of degrees: start from hand-eye
+        from pinocal.workflows.pipeline import start_parameters
+
+        hand_eye = start_parameters(drift.model, measurements, arm.observation, "hand-eye")  # type: ignore[arg-type]
+        start[list(indices)] += hand_eye[list(indices)]
+    fit = fit_nuisance(arm, drift.model, start, measurements, indices, base.gross)  # type: ignore[arg-type]
+    n = len(indices)
+    errors = np.sqrt(np.clip(np.diag(np.linalg.pinv(fit.A.T @ fit.A))[:n], 0, None))
+    remaining, dof = fit.statistic, fit.dof
+    return dataclasses.replace(
+        test,
+        change=tuple(float(v) for v in fit.x[list(indices)] - drift.p[list(indices)]),
+        standard_errors=tuple(float(v) for v in errors),
+        remaining=remaining,
+        remaining_dof=dof,
+        remaining_p=float(stats.chi2.sf(remaining, dof)) if dof > 0 else 1.0,
+        refitted=True,
+    )

@@ -18,16 +18,32 @@ from pathlib import Path
 import numpy as np
 from scipy import stats
 
-from pinocal.check.band import PoseBand, check_size, fit_nuisance, nominal_errors, pose_bands
-from pinocal.check.drift import DriftModel, GroupTest, drift_model, likeliest, score_tests
+from pinocal.check.band import (
+    GROSS_UNITS,
+    PoseBand,
+    check_size,
+    fit_nuisance,
+    nominal_errors,
+    pose_bands,
+)
+from pinocal.check.drift import (
+    DriftModel,
+    GroupTest,
+    drift_model,
+    likeliest,
+    refit,
+    score_tests,
+)
 from pinocal.check.folder import CalibratedArm, load_calibration_folder
 from pinocal.exceptions import InvalidInput
+from pinocal.fit.goodness import configuration_ids
 from pinocal.observations.measurements import Measurements, PointMeasurements
 
 log = logging.getLogger(__name__)
 
 VALID, DRIFTED = "still valid", "drifted"
 EXIT_CODES = {VALID: 0, DRIFTED: 1}
+REFITS = 3  # the strongest groups (and the mount) re-fitted non-linearly when drifted
 
 
 @dataclass(frozen=True)
@@ -90,9 +106,12 @@ class CheckResult:
         p_value: Its p-value.
         thresholds: The thresholds.
         tests: The score test of every group.
-        cause: The likeliest group when drifted (None when still valid).
+        cause: The likeliest group when drifted (None when still valid, or when only gross
+            errors say drifted).
         noise: The sensor noise the band assumes, words.
         observation: The kind.
+        gross: Pose ids of the configurations left out as gross errors (each one alone says
+            drifted: beyond :data:`pinocal.check.band.GROSS_UNITS` noise units).
     """
 
     verdict: str
@@ -107,6 +126,7 @@ class CheckResult:
     cause: GroupTest | None
     noise: str
     observation: str
+    gross: tuple[int, ...] = ()
     extra: dict = field(default_factory=dict)
 
     @property
@@ -158,6 +178,7 @@ class CheckResult:
             "level": self.thresholds.level,
             "verdict": self.verdict,
             "cause": cause,
+            "gross": list(self.gross),
         }
 
     def as_dict(self) -> dict:
@@ -202,7 +223,8 @@ def check_measurements(
     check_size(arm, measurements)
     drift = drift_model(arm) if drift is None else drift
     fit = fit_nuisance(arm, drift.model, drift.p, measurements)
-    poses = pose_bands(fit, nominal_errors(arm, measurements))
+    ids = configuration_ids(fit.problem)
+    poses = pose_bands(fit, nominal_errors(arm, measurements), ids)
     tests = score_tests(fit, drift)
     testable = [t for t in tests if t.dof > 0]
     K = max(len(testable), 1)
@@ -212,7 +234,16 @@ def check_measurements(
     T = fit.statistic
     p_value = float(stats.chi2.sf(T, fit.dof))
     group_alarm = any(t.log_p < np.log(thresholds.group_p) for t in testable)
-    drifted = p_value < level / 2 or group_alarm
+    moved = p_value < level / 2 or group_alarm  # beyond the gross rows, something moved
+    drifted = moved or bool(fit.gross)
+    if moved:  # the strongest groups re-fitted non-linearly: their size, whether they explain
+        groups = {g.name: g for g in drift.groups}
+        strongest = sorted(testable, key=lambda t: t.log_p)[:REFITS]
+        strongest += [t for t in testable if t.family == "mount" and t not in strongest]
+        again = {
+            t.group: refit(t, groups[t.group], arm, drift, measurements, fit) for t in strongest
+        }
+        tests = tuple(again.get(t.group, t) for t in tests)
     from pinocal.fit.noise import NoiseEstimate
 
     noise = NoiseEstimate(arm.noise, "given").words().replace(" (given)", "")
@@ -226,9 +257,10 @@ def check_measurements(
         p_value,
         thresholds,
         tests,
-        likeliest(tests) if drifted else None,
+        likeliest(tests, T) if moved else None,
         noise,
         arm.observation,
+        tuple(int(ids[k]) for k in fit.gross),
     )
 
 
@@ -293,14 +325,14 @@ def summary_lines(result: CheckResult) -> list[str]:
     ]
     for p in result.poses:
         row = (
-            f"{p.pose:4d}  {p.position_mm:13.3f}  {p.band_position_mm:9.3f}  "
+            f"{p.pose_id:4d}  {p.position_mm:13.3f}  {p.band_position_mm:9.3f}  "
             f"{p.nominal_position_mm:12.3f}"
         )
         if angles:
             row += (
                 f"  {p.angle_mrad:12.3f}  {p.band_angle_mrad:11.3f}  {p.nominal_angle_mrad:14.3f}"
             )
-        lines.append(row + f"  {p.chi2:5.1f}")
+        lines.append(row + f"  {p.chi2:5.1f}" + ("  gross error: left out" if p.gross else ""))
     f = result.figures()
     lines.append(
         f"RMS: position {f['position_rms_mm']:.3f} mm against a band of "
@@ -323,12 +355,24 @@ def summary_lines(result: CheckResult) -> list[str]:
         lines.append("verdict: still valid (exit 0)")
         return lines
     lines.append("verdict: DRIFTED (exit 1)")
+    if result.gross:
+        lines.append(
+            f"poses {', '.join(map(str, result.gross))}: gross errors (beyond "
+            f"{GROSS_UNITS:g} noise units: a relabelled body, a flipped pose?), left out of the "
+            "fit and the group tests below"
+        )
     cause = result.cause
-    if cause is not None:
+    if cause is None:
+        lines.append(
+            f"the other {len(result.poses) - len(result.gross)} poses agree with the calibration "
+            f"(chi2 above): no parameter group moved; the gross poses were measured in another "
+            "frame or are wrong"
+        )
+    else:
         explains = cause.explains(th.level)
         lines.append(f"likeliest cause: {cause.group}: {cause.change_words()}")
         lines.append(
-            f"a re-fit of {cause.group} alone "
+            f"a {'non-linear ' if cause.refitted else ''}re-fit of {cause.group} alone "
             + ("explains" if explains else "does NOT explain")
             + f" the new data (chi2 {cause.remaining:.1f} with {cause.remaining_dof} dof, "
             f"p = {cause.remaining_p:.3g})"

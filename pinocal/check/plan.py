@@ -9,8 +9,8 @@ power of its score test: non-central χ² with ``rank`` degrees of freedom and n
     lambda_g(S) = deltaᵀ F_g(S) delta,    F_g = M_gg - M_gx M_xx⁻¹ M_xg,
 
 ``M(S) = Σ_k G_kᵀ G_k`` the whitened information of the group's and the nuisance's columns
-(:func:`pinocal.plan.information.raw_blocks`). For the 6-D mount the worst direction counts (a
-bump along its worst axis: the smallest diagonal entry of ``D F D``, D the drift sizes). The plan maximises the smallest
+(:func:`pinocal.plan.information.raw_blocks`). For the 6-D mount its worst axis counts (the
+smallest diagonal entry of ``D F D``, D the drift sizes). The plan maximises the smallest
 ``lambda_g / lambda*_g`` over the groups, ``lambda*_g`` the non-centrality that gives 95 % power
 at the check's threshold (``alpha / 2K``): greedily, then by exchanges. Groups the fixed frame
 absorbs on every candidate (the first joint's zero) are left out and named.
@@ -171,9 +171,9 @@ def _planned_groups(
         if name.endswith(".offset"):
             columns.append(offsets.T[:, [k]])
             names.append(f"offset {name[: -len('.offset')]}")
-    sizes = np.r_[[MOUNT_MM * 1e-3] * 3, [np.deg2rad(MOUNT_DEG)] * 3, [OFFSET_MRAD * 1e-3] * (
-        len(names) - 1
-    )]
+    sizes = np.r_[
+        [MOUNT_MM * 1e-3] * 3, [np.deg2rad(MOUNT_DEG)] * 3, [OFFSET_MRAD * 1e-3] * (len(names) - 1)
+    ]
     return names, np.hstack(columns), sizes
 
 
@@ -270,7 +270,9 @@ def plan_check_set(
 
     assert isinstance(setup, Setup)
     checker = collision_checker(robot, setup, rng)
-    pool = candidate_pool(robot, setup, n_candidates, rng, checker, seeds=max(50, n_candidates // 10))
+    pool = candidate_pool(
+        robot, setup, n_candidates, rng, checker, seeds=max(50, n_candidates // 10)
+    )
     points = setup.markers if setup.observation == "point-in-tracker" else None
     nuisance = fixed_frame(setup.oMt, points)
     return plan_check(robot, setup.observation, pool.qs, nuisance, noise, n, rng, level)
