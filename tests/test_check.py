@@ -107,3 +107,73 @@ def test_help(capsys):
         main(["check", "--help"])
     assert stop.value.code == 0
     assert "--data" in capsys.readouterr().out
+
+
+def test_the_covariance_is_in_calibration_json_and_an_unusable_fit_is_refused(
+    calibrated, tmp_path, capsys
+):
+    folder, _ = calibrated
+    record = json.loads((folder / "calibration.json").read_text())
+    names, matrix = record["covariance"]["names"], np.array(record["covariance"]["matrix"])
+    assert (
+        matrix.shape == (len(names), len(names))
+        and names[: len(record["estimated"])] == record["estimated"]
+    )
+    errors = np.sqrt(np.diag(matrix))[: len(record["estimated"])]
+    expected = [record["standard_errors"][name] for name in record["estimated"]]
+    np.testing.assert_allclose(errors, expected, rtol=1e-9)
+    broken = tmp_path / "broken"
+    broken.mkdir()
+    del record["corrected_urdf"]
+    (broken / "calibration.json").write_text(json.dumps(record))
+    assert main(["check", str(broken), "--data", str(tmp_path / "x.csv")]) == 2
+    assert "not one to use" in capsys.readouterr().err
+
+
+def test_a_moved_joint_zero_is_named_in_memory():
+    """A precise tracker: a 0.5 mrad zero of the elbow is found and sized (Python API)."""
+    from pinocal.check.folder import CalibratedArm
+    from pinocal.check.job import check_measurements
+    from pinocal.fit.robust import RobustOptions
+    from pinocal.model.error_models.levels import level_model
+    from pinocal.simulation.sensors import default_tracker
+    from pinocal.workflows.pipeline import random_errors, run_calibration
+
+    rng = np.random.default_rng(5)
+    model = GenericErrorModel(load_robot("ur5"))
+    tracker = NoiseModel(1e-4, float(np.deg2rad(0.02)))
+    p_true = random_errors(model, rng, 1e-3, np.deg2rad(0.2))
+    plate = Plate(default_tracker(model.robot, rng))
+    data = simulate_dataset(model, p_true, plate, 30, 1, tracker, rng, "tool-in-tracker")
+    cal = run_calibration(
+        model,
+        data.measurements(),
+        "plate",
+        "lm",
+        tracker,
+        rng,
+        observation="tool-in-tracker",
+        robust=RobustOptions("off"),
+    )
+    arm = CalibratedArm.from_calibration(cal)
+    offsets = level_model(model.robot, "offsets")
+    delta = offsets.T[:, offsets.names.index("elbow_joint.offset")] * 5e-4  # type: ignore[attr-defined]
+    new = simulate_dataset(model, p_true + delta, plate, 8, 1, tracker, rng, "tool-in-tracker")
+    result = check_measurements(arm, new.measurements())
+    assert result.drifted and result.cause is not None, result.words()
+    assert result.cause.group == "offset elbow_joint", result.words()
+    assert result.cause.change[0] == pytest.approx(5e-4, abs=4 * result.cause.standard_errors[0])
+    assert result.cause.explains(0.01)
+
+
+def test_plan_for_check_writes_a_short_set(tmp_path, capsys):
+    out = tmp_path / "check.csv"
+    argv = ["plan", "--robot", "ur5", "--for", "check", "--n-poses", "8", "--candidates", "300"]
+    argv += ["--noise-mm", "0.25", "--noise-deg", "0.03", "--out", str(out), "--seed", "2"]
+    assert main(argv) == 0
+    assert "predicted power" in capsys.readouterr().out
+    assert len(out.read_text().splitlines()) == 1 + 8
+    record = json.loads(out.with_suffix(".json").read_text())
+    assert record["for"] == "check" and "mount" in record["power"]
+    assert "offset shoulder_pan_joint" in record["left_out"]  # the tracker pose absorbs it
+    assert all(0.0 <= v <= 1.0 for v in record["power"].values())
