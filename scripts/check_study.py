@@ -38,8 +38,9 @@ def parse() -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--seeds", type=int, default=200)
     p.add_argument("--robot", default="ur5")
-    p.add_argument("--observation", default="target-in-camera",
-                   choices=("target-in-camera", "tool-in-tracker"))
+    p.add_argument(
+        "--observation", default="target-in-camera", choices=("target-in-camera", "tool-in-tracker")
+    )
     p.add_argument("--noise-mm", type=float, default=0.8, help="per measurement [mm]")
     p.add_argument("--noise-deg", type=float, default=0.1, help="per measurement [deg]")
     p.add_argument("--repetitions", type=int, default=10, help="measurements per configuration")
@@ -88,7 +89,13 @@ def main() -> None:
         model, p_true, plate, args.calibration_poses, args.repetitions, noise, rng, kind
     )
     cal = run_calibration(
-        model, data.measurements(), "plate", "lm", noise, rng, observation=kind,
+        model,
+        data.measurements(),
+        "plate",
+        "lm",
+        noise,
+        rng,
+        observation=kind,
         robust=RobustOptions("off"),
     )
     arm = CalibratedArm.from_calibration(cal)

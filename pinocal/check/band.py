@@ -185,9 +185,9 @@ def robust_start(frames: Problem, arm: CalibratedArm) -> np.ndarray:
 
     x = frames.x0()
     n_free = len(frames.free)
-    if arm.observation in POSE_KINDS and frames.n_nuisance == 6:
+    reference = frames.nuisance(x).frame
+    if arm.observation in POSE_KINDS and frames.n_nuisance == 6 and reference is not None:
         poses = frames.kinematics.poses(frames.parameters(x), frames.measurements.qs)
-        reference = frames.nuisance(x).frame
         best = (-1, np.inf)
         for k in range(len(frames.measurements)):
             one = frames.kind.subset([k]).reference(poses[k : k + 1]).frame
