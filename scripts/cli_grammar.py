@@ -32,6 +32,9 @@ NOT_APPLICABLE = {
     ("compensate", "--error-model"): "n/a: read from the calibration",
     ("example", "--robot"): "n/a: the example's robot",
     ("example", "--error-model"): "n/a: the default ladder",
+    ("check", "--seed"): "n/a: nothing random",
+    ("check", "--robot"): "n/a: read from the folder",
+    ("check", "--error-model"): "n/a: read from the folder",
 }
 NOT_APPLICABLE.update({(name, "--frame"): why for (name, flag), why in NOT_APPLICABLE.items()
                        if flag == "--robot"})  # fmt: skip

@@ -133,6 +133,9 @@ def test_every_writer_refuses_to_overwrite_without_force(tmp_path, capsys):
     if "compensate" in SUBCOMMANDS:
         argv = f"compensate --robot ur5 --calibration c.json --in {t}/q.csv --out {t}/c.csv"
         writers["compensate"] = (argv.split(), tmp_path / "c.csv")
+    if "check" in SUBCOMMANDS:
+        argv = f"check {t} --data {t}/d.csv --out {t}/check.json"
+        writers["check"] = (argv.split(), t / "check.json")
     assert {w.split()[0] for w in writers} == set(SUBCOMMANDS)
     for what, (argv, existing) in writers.items():
         existing.parent.mkdir(parents=True, exist_ok=True)
