@@ -88,14 +88,15 @@ def main() -> None:
         for title, folder, data, side, extra, new in runs:
             code = _calibrate(folder, data, side, *extra)
             if code != 0:
-                table.append((title, f"calibrate exit {code}", ""))
+                table.append((title, f"calibrate exit {code}", "", ""))
                 continue
             exit_code, words = _check(folder, new)
             print(f"## {title}\n{words}")
             verdict = next(line for line in words.splitlines() if line.startswith("verdict"))
             rms = next(line for line in words.splitlines() if line.startswith("RMS"))
-            table.append((title, f"{verdict} ", rms))
-        print("| case | verdict | errors |\n|---|---|---|")
+            gross = [line.split(":")[0] for line in words.splitlines() if "gross errors" in line]
+            table.append((title, verdict, rms, ", ".join(gross) or "none"))
+        print("| case | verdict | errors | gross errors |\n|---|---|---|---|")
         for row in table:
             print("| " + " | ".join(row) + " |")
 

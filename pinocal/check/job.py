@@ -140,19 +140,20 @@ class CheckResult:
         return self.verdict == DRIFTED
 
     def figures(self) -> dict:
-        """RMS over the poses: errors, band, nominal [mm, mrad]."""
+        """RMS over the poses (the gross errors left out): errors, band, nominal [mm, mrad]."""
 
         def rms(values: list[float | None]) -> float | None:
             kept = [v for v in values if v is not None]
             return float(np.sqrt(np.mean(np.square(kept)))) if kept else None
 
+        kept = [p for p in self.poses if not p.gross]
         return {
-            "position_rms_mm": rms([p.position_mm for p in self.poses]),
-            "band_position_rms_mm": rms([p.band_position_mm for p in self.poses]),
-            "nominal_position_rms_mm": rms([p.nominal_position_mm for p in self.poses]),
-            "angle_rms_mrad": rms([p.angle_mrad for p in self.poses]),
-            "band_angle_rms_mrad": rms([p.band_angle_mrad for p in self.poses]),
-            "nominal_angle_rms_mrad": rms([p.nominal_angle_mrad for p in self.poses]),
+            "position_rms_mm": rms([p.position_mm for p in kept]),
+            "band_position_rms_mm": rms([p.band_position_mm for p in kept]),
+            "nominal_position_rms_mm": rms([p.nominal_position_mm for p in kept]),
+            "angle_rms_mrad": rms([p.angle_mrad for p in kept]),
+            "band_angle_rms_mrad": rms([p.band_angle_mrad for p in kept]),
+            "nominal_angle_rms_mrad": rms([p.nominal_angle_mrad for p in kept]),
         }
 
     def log_entry(self) -> dict:
@@ -334,8 +335,10 @@ def summary_lines(result: CheckResult) -> list[str]:
             )
         lines.append(row + f"  {p.chi2:5.1f}" + ("  gross error: left out" if p.gross else ""))
     f = result.figures()
+    kept = len(result.poses) - len(result.gross)
+    over = f" of the {kept} poses not gross" if result.gross else ""
     lines.append(
-        f"RMS: position {f['position_rms_mm']:.3f} mm against a band of "
+        f"RMS{over}: position {f['position_rms_mm']:.3f} mm against a band of "
         f"{f['band_position_rms_mm']:.3f} mm (nominal robot {f['nominal_position_rms_mm']:.3f} mm)"
     )
     lines.append(
