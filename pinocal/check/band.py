@@ -104,6 +104,7 @@ def fit_nuisance(
     measurements: Measurements | PointMeasurements,
     free: tuple[int, ...] = (),
     gross: tuple[int, ...] | None = None,
+    start: np.ndarray | None = None,
 ) -> Whitened:
     """Re-fit the nuisance of ``measurements`` with the calibrated arm fixed (module docstring).
 
@@ -119,11 +120,13 @@ def fit_nuisance(
         measurements: The new data, of the calibration's kind.
         free: Drift parameters to fit with the nuisance (a group's re-fit); () for the check.
         gross: The configurations to leave out (None: found here).
+        start: The nuisance correction to start from (that of another fit of these data,
+            whose frame reference is the same); None for the robust consensus start.
     """
     from pinocal.fit.goodness import noise_units
 
     frames = Problem(drift, measurements, "plate", free, arm.k_w, p_drift, arm.observation)
-    x = robust_start(frames, arm)
+    x = robust_start(frames, arm, start)
     rows = frames.kind.row_configurations()
     if gross is None:
         units = noise_units(frames, x, arm.noise)
@@ -172,12 +175,15 @@ CONSENSUS_UNITS = 5.0
 ROBUST_ROUNDS = 6
 
 
-def robust_start(frames: Problem, arm: CalibratedArm) -> np.ndarray:
+def robust_start(
+    frames: Problem, arm: CalibratedArm, start: np.ndarray | None = None
+) -> np.ndarray:
     """The unknowns of ``frames`` fitted so that gross rows cannot drag the fixed frame.
 
     For pose kinds every configuration alone gives the fixed frame; the one most other rows
     agree with (within :data:`CONSENSUS_UNITS`) starts the fit, as RANSAC would (a
-    third of the rows relabelled does not move it). Then a Cauchy-weighted LM (IRLS).
+    third of the rows relabelled does not move it), unless ``start`` is given. Then a
+    Cauchy-weighted LM (IRLS).
     """
     from pinocal.fit.goodness import noise_units
     from pinocal.fit.robust import loss_weights
@@ -186,7 +192,9 @@ def robust_start(frames: Problem, arm: CalibratedArm) -> np.ndarray:
     x = frames.x0()
     n_free = len(frames.free)
     reference = frames.nuisance(x).frame
-    if arm.observation in POSE_KINDS and frames.n_nuisance == 6 and reference is not None:
+    if start is not None:
+        x[n_free:] = start
+    elif arm.observation in POSE_KINDS and frames.n_nuisance == 6 and reference is not None:
         poses = frames.kinematics.poses(frames.parameters(x), frames.measurements.qs)
         best = (-1, np.inf)
         for k in range(len(frames.measurements)):

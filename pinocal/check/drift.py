@@ -289,13 +289,14 @@ def refit(
     indices = parameter_indices(group)
     if indices is None or test.dof == 0:
         return test
-    start = drift.p.copy()
+    start, nuisance = drift.p.copy(), base.x[drift.model.size :]
     if group.family == "mount":  # a frame changed by tens of degrees: start from hand-eye
         from pinocal.workflows.pipeline import start_parameters
 
         hand_eye = start_parameters(drift.model, measurements, arm.observation, "hand-eye")  # type: ignore[arg-type]
         start[list(indices)] += hand_eye[list(indices)]
-    fit = fit_nuisance(arm, drift.model, start, measurements, indices, base.gross)  # type: ignore[arg-type]
+        nuisance = None  # the frame moves with the mount: the consensus start again
+    fit = fit_nuisance(arm, drift.model, start, measurements, indices, base.gross, nuisance)  # type: ignore[arg-type]
     n = len(indices)
     errors = np.sqrt(np.clip(np.diag(np.linalg.pinv(fit.A.T @ fit.A))[:n], 0, None))
     remaining, dof = fit.statistic, fit.dof
