@@ -283,13 +283,13 @@ def check(options: CheckOptions) -> CheckResult:
     measurements = datafile.read_measurements(options.data, robot, arm.observation)
     result = check_measurements(arm, measurements, options.level, str(options.data), options.date)
     if options.log:
-        from pinocal.check.log import append_entry
+        from pinocal.check.log import append_entry, read_log
 
         append_entry(options.folder, result.log_entry())
         if options.report:
             from pinocal.report.check_page import write_check_page
 
-            write_check_page(options.folder)
+            write_check_page(options.folder, read_log(options.folder))
     return result
 
 

@@ -11,17 +11,16 @@ import datetime
 import html
 from pathlib import Path
 
-from pinocal.check.log import read_log
 from pinocal.io import write_text_atomic
 
 PAGE = "checks.html"
 WIDTH, HEIGHT, MARGIN = 720, 300, 56
 
 
-def write_check_page(folder: str | Path) -> Path:
-    """Write ``folder/checks.html`` from the log; returns its path."""
+def write_check_page(folder: str | Path, entries: list[dict]) -> Path:
+    """Write ``folder/checks.html`` from the log's ``entries``
+    (:func:`pinocal.check.log.read_log`); returns its path."""
     folder = Path(folder)
-    entries = read_log(folder)
     return write_text_atomic(folder / PAGE, check_page(entries, folder.name))
 
 
