@@ -5,7 +5,8 @@ Simulated: an arm is calibrated once (40 configurations), then checked on ``--se
 fixed frame moved a little each time (5 mm, 0.5 deg: it is re-fitted), in three cases: no drift,
 the measured frame's mount bumped 1 mm (x) and 0.2 deg (about x), one joint's zero moved
 0.5 mrad. For each case: how often the verdict is "drifted" (the false-alarm rate for no drift),
-and how often the likeliest cause is the right group (``mount``; ``offset <joint>``).
+and how often the likeliest cause is the right group (``mount``; ``offset <joint>``); the mean of
+the χ² statistic over its degrees of freedom (1 if the band is right: an independent check).
 
 Usage: python scripts/check_study.py [--seeds 200] [--robot ur5] [--observation KIND]
     [--noise-mm 0.8] [--noise-deg 0.1] [--repetitions 10] [--joint elbow_joint] [--level 0.01]
@@ -118,10 +119,13 @@ def main() -> None:
         f"{args.n_poses} ({plan_s:.1f} s); {args.seeds} seeds per case, level {args.level:g}"
     )
     print(plan.words())
-    print(f"{'case':28s} {'drifted':>9s} {'right group':>12s}  most named groups   [s]")
+    print(
+        f"{'case':28s} {'drifted':>9s} {'right group':>12s} {'mean T/dof':>10s}  "
+        "most named groups   [s]"
+    )
     for case, (delta, group) in drifts(model, args.joint).items():
         clock = time.perf_counter()
-        verdicts, named = 0, {}
+        verdicts, named, ratios = 0, {}, []
         for seed in range(args.seeds):
             r = np.random.default_rng(10_000 + seed)
             shifted = Plate(moved(plate.oMc, r))
@@ -129,6 +133,7 @@ def main() -> None:
                 model, p_true + delta, shifted, 0, args.repetitions, noise, r, kind, qs=plan.qs
             )
             result = check_measurements(arm, check.measurements(), args.level, drift=drift)
+            ratios.append(result.statistic / result.dof)
             if result.drifted:
                 verdicts += 1
                 name = result.cause.group if result.cause else "?"
@@ -137,7 +142,8 @@ def main() -> None:
         top = ", ".join(f"{k} {v}" for k, v in sorted(named.items(), key=lambda kv: -kv[1])[:3])
         right_words = "" if right is None else f"{right / args.seeds:.1%}"
         print(
-            f"{case:28s} {verdicts / args.seeds:9.1%} {right_words:>12s}  {top or '-':18s} "
+            f"{case:28s} {verdicts / args.seeds:9.1%} {right_words:>12s} "
+            f"{np.mean(ratios):10.3f}  {top or '-':18s} "
             f"{time.perf_counter() - clock:5.1f}"
         )
 
