@@ -289,7 +289,8 @@ def refit(
     indices = parameter_indices(group)
     if indices is None or test.dof == 0:
         return test
-    start, nuisance = drift.p.copy(), base.x[drift.model.size :]
+    start = drift.p.copy()
+    nuisance: np.ndarray | None = base.x[drift.model.size :]
     if group.family == "mount":  # a frame changed by tens of degrees: start from hand-eye
         from pinocal.workflows.pipeline import start_parameters
 
