@@ -177,3 +177,21 @@ def test_plan_for_check_writes_a_short_set(tmp_path, capsys):
     assert record["for"] == "check" and "mount" in record["power"]
     assert "offset shoulder_pan_joint" in record["left_out"]  # the tracker pose absorbs it
     assert all(0.0 <= v <= 1.0 for v in record["power"].values())
+
+
+def test_the_history_page_plots_every_logged_check():
+    from pinocal.report.check_page import check_page
+
+    entries = [
+        {"date": f"2026-12-2{k}T10:00:00+00:00", "data": f"/x/day{k}.csv", "n_poses": 8,
+         "position_rms_mm": 0.4 + k, "band_position_rms_mm": 0.45, "nominal_position_rms_mm": 5.0,
+         "chi2": 40.0 + k, "dof": 42, "p_value": 0.5, "verdict": "drifted" if k == 2 else
+         "still valid", "cause": {"group": "mount", "change": "tx +1 mm", "explains": True}
+         if k == 2 else None}
+        for k in range(3)
+    ]  # fmt: skip
+    page = check_page(entries, "cal")
+    assert page.count("<circle") == 3 and page.count("<rect") == 3
+    assert page.count('fill="#b00"') == 1 and "mount: tx +1 mm" in page and "day1.csv" in page
+    assert "<script" not in page and "http" not in page.replace("http://www.w3.org/2000/svg", "")
+    assert "no checks logged yet" in check_page([], "cal")
