@@ -38,6 +38,8 @@ _SOURCES = {
     "calibrate_files": "pinocal.jobs.calibrate",
     "SimulatedFiles": "pinocal.jobs.simulate",
     "simulate_files": "pinocal.jobs.simulate",
+    "CheckResult": "pinocal.check.job",
+    "check_files": "pinocal.check.job",
     "paper_scenario": "pinocal.simulation.scenario",
     "sample_calibration_configurations": "pinocal.simulation.camera",
     "simulate_measurements": "pinocal.simulation.camera",
@@ -52,6 +54,7 @@ _SOURCES = {
 __all__ = [
     "CalibratedArm",
     "CalibrationResult",
+    "CheckResult",
     "DHErrorModel",
     "ErrorModel",
     "FileCalibration",
@@ -76,6 +79,7 @@ __all__ = [
     "analyse",
     "calibrate",
     "calibrate_files",
+    "check_files",
     "compensate_geometry",
     "load_calibrated_arm",
     "load_robot",
@@ -87,6 +91,7 @@ __all__ = [
 ]
 
 if TYPE_CHECKING:  # for type checkers and IDEs; at run time the names come from __getattr__
+    from pinocal.check.job import CheckResult, check_files
     from pinocal.exceptions import (
         InvalidInput,
         InvalidName,
