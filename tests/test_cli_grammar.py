@@ -82,13 +82,14 @@ def test_the_table_has_no_missing_or_different_option():
 
 @pytest.mark.parametrize("name", sorted(SUBCOMMANDS))
 def test_a_wrong_flag_is_one_line_and_where_the_usage_is(name, capsys):
-    argv = [name, *grammar.required_argv(SUBCOMMANDS[name]), "--no-such-flag"]
+    # a flag like no other (--no-such-flag is close to check's --no-log: "did you mean" then)
+    argv = [name, *grammar.required_argv(SUBCOMMANDS[name]), "--xyzzy-plugh"]
     with pytest.raises(SystemExit) as exit_:
         main(argv)
     assert exit_.value.code == 2
     err = capsys.readouterr().err
     assert err.splitlines() == [
-        f"pinocal {name}: error: unrecognized arguments: --no-such-flag",
+        f"pinocal {name}: error: unrecognized arguments: --xyzzy-plugh",
         f"see 'pinocal {name} --help'",
     ]
 
