@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 
+import example_robot_data
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -78,9 +79,11 @@ def test_select_on_drives_the_choice_and_says_so(files):
         _calibrate(data, select_on=[bumped], cv=3)
 
 
-def _independent_rms_mm(out, holdout) -> tuple[float, float]:  # noqa: ANN001
+def _independent_rms_mm(out, holdout, bent: bool = True) -> tuple[float, float]:  # noqa: ANN001
     """Position and orientation RMS [mm, mrad] of the written URDF on ``holdout``, with the
-    tracker pose calibration.json records, by Pinocchio alone (no pinocal)."""
+    tracker pose calibration.json records, by Pinocchio alone (no pinocal); with the joint
+    compliance of calibration.json applied where one was taken: the URDF at
+    ``q + c * tau_g(q)``, tau_g from the nominal URDF's inertias (example-robot-data's ur5)."""
     record = json.loads((out / "calibration.json").read_text())
     model = pin.buildModelFromUrdf(str(out / record["corrected_urdf"]))
     data = model.createData()
@@ -90,9 +93,17 @@ def _independent_rms_mm(out, holdout) -> tuple[float, float]:  # noqa: ANN001
     rows = np.genfromtxt(holdout, delimiter=",", names=True)
     names = rows.dtype.names
     joints = [model.names[i] for i in range(1, model.njoints)]
+    block = record.get("compliance")
+    c = np.zeros(len(joints))
+    if block is not None and bent:
+        c = np.array([block["joints"][name]["value"] for name in joints])
+        assert block["payload"] is None and block["gravity"] == [0.0, 0.0, -9.81]
+    nominal = example_robot_data.load("ur5").model  # the inertias tau_g is computed from
+    nominal_data = nominal.createData()
     position, angle = [], []
     for row in rows:
         q = np.array([row[name] for name in joints])
+        q = q - c * pin.computeGeneralizedGravity(nominal, nominal_data, q)  # tau_g = -g(q)
         pin.framesForwardKinematics(model, data, q)
         wMf = oMw.actInv(data.oMf[frame])
         measured = pin.XYZQUATToSE3(np.array([row[n] for n in names[-7:]]))
@@ -116,3 +127,24 @@ def test_the_quoted_held_out_figure_is_the_written_calibration_on_the_files(file
         position, angle = _independent_rms_mm(out, path)
         assert quoted["calibrated"]["position_rms_mm"] == pytest.approx(position, rel=1e-6)
         assert quoted["calibrated"]["orientation_rms_mrad"] == pytest.approx(angle, rel=1e-6)
+
+
+def test_the_quoted_held_out_figure_with_compliance_is_the_urdf_bent_by_it(tmp_path):
+    """With joint compliance taken (simulated compliance, --compliance on), each file's quoted
+    RMS equals the corrected URDF at the deflected readings q + c tau_g(q), by Pinocchio alone;
+    the URDF alone (no deflection) is further off, so the check can fail."""
+    data = tmp_path / "c.csv"
+    sim = ["simulate", *COMMON, "--n-poses", "30", "--repetitions", "1", "--seed", "5"]
+    assert main([*sim, "--compliance-scale", "2", "--holdout", "10", "--out", str(data), "-q"]) == 0
+    holdout, out = tmp_path / "c.holdout.csv", tmp_path / "out"
+    argv = ["calibrate", *COMMON, "--data", str(data), "--validate", str(holdout)]
+    assert main([*argv, "--compliance", "on", "--no-report", "--out", str(out), "-q"]) == 0
+    record = json.loads((out / "calibration.json").read_text())
+    assert record["compliance"] is not None
+    assert any(j["value"] > 0 for j in record["compliance"]["joints"].values())
+    (quoted,) = record["validation_files"]
+    position, angle = _independent_rms_mm(out, holdout)
+    assert quoted["calibrated"]["position_rms_mm"] == pytest.approx(position, rel=1e-6)
+    assert quoted["calibrated"]["orientation_rms_mrad"] == pytest.approx(angle, rel=1e-6)
+    alone, _ = _independent_rms_mm(out, holdout, bent=False)
+    assert alone > 1.1 * position  # the compliance matters here: the URDF alone is further off
