@@ -490,18 +490,28 @@ def _ladder_rows(
     unit: str,
 ) -> list[Row]:
     """The rows of the geometric candidates, then (mode ``auto``) of the compliance rungs on
-    top of the geometric pick (:func:`compliance_rungs`)."""
+    top of the geometric pick and of the full geometric level (:func:`compliance_rungs`)."""
     rows = [r for r in map(row, candidates) if r is not None]
     if compliance.mode != "auto" or not rows:
         return rows
     geometric = rows[pick(rows, unit=unit)[0]].candidate
-    return rows + [r for r in map(row, compliance_rungs(geometric)) if r is not None]
+    rungs = compliance_rungs(geometric, [r.candidate for r in rows])
+    return rows + [r for r in map(row, rungs) if r is not None]
 
 
-def compliance_rungs(geometric: Candidate) -> list[Candidate]:
-    """The candidates with compliance: the geometric pick with it (compliance is judged on top
-    of the geometry the data chose; one more fit, not one per geometric rung)."""
-    return [dataclasses.replace(geometric, compliance=True)]
+def compliance_rungs(geometric: Candidate, candidates: Sequence[Candidate] = ()) -> list[Candidate]:
+    """The candidates with compliance: the geometric pick with it, and the largest geometric
+    level without a prior or a subset of directions (if another) with it: one or two more fits,
+    not one per geometric rung. The second because the geometric pick was chosen with the
+    deflection unmodelled: a deflection a smaller level cannot absorb makes the larger levels'
+    scores look no better, and the pick then lacks the directions the compliant fit needs (a
+    UR5 of 20 poses at 0.1 mm: D-H directions + compliance 0.19 mm held out, generic +
+    compliance 0.10 mm, the noise)."""
+    rungs = [dataclasses.replace(geometric, compliance=True)]
+    full = [c for c in candidates if c.prior is None and c.directions is None and not c.compliance]
+    if full and full[-1] != geometric:
+        rungs.append(dataclasses.replace(full[-1], compliance=True))
+    return rungs
 
 
 def _constrains(problem: Problem) -> bool:
@@ -532,7 +542,7 @@ def pick(
     chosen = _one_se(rows, geometric or compliant, tolerance)
     reason = _geometric_words(rows, geometric or compliant, chosen, unit)
     if geometric and compliant:
-        top = min(compliant, key=lambda i: rows[i].score_mm)
+        top = _one_se(rows, compliant, tolerance)  # the smaller compliant rung unless beaten
         d, se = _difference(rows[chosen], rows[top], tolerance)
         taken = d < -COMPLIANCE_Z * se if se == se else d < 0  # se NaN: no scores kept
         reason += _compliance_words(rows[chosen], rows[top], d, se, taken, unit)
