@@ -195,3 +195,13 @@ def test_the_history_page_plots_every_logged_check():
     assert page.count('fill="#b00"') == 1 and "mount: tx +1 mm" in page and "day1.csv" in page
     assert "<script" not in page and "http" not in page.replace("http://www.w3.org/2000/svg", "")
     assert "no checks logged yet" in check_page([], "cal")
+
+
+def test_the_calibration_report_links_the_check_history(calibrated):
+    """report.html says how to check the calibration later and links checks.html, the page
+    ``pinocal check`` draws beside it."""
+    from pinocal.report.html import write_calibration_report
+
+    folder, _ = calibrated
+    text = write_calibration_report(folder).read_text()
+    assert 'href="checks.html"' in text and "pinocal check DIR --data new.csv" in text

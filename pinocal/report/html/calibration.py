@@ -252,6 +252,12 @@ def calibration_report(
         "<p><code>pinocal view DIR --static scene.html</code> (DIR: this folder) writes a "
         "self-contained Meshcat page of the arm at each calibration configuration, with the "
         "errors as arrows; <code>pinocal view DIR</code> serves it live.</p>",
+        "<h2>Is it still good?</h2>",
+        "<p><code>pinocal check DIR --data new.csv</code> tests this calibration on a few new "
+        "measurements (<code>pinocal plan --for check</code> plans them): each run is a line of "
+        "<code>checks.jsonl</code> in this folder, and its history, error against date with the "
+        'predicted band, is drawn in <a href="checks.html">checks.html</a> (there once a check '
+        "has run).</p>",
         "<h2>Figures</h2>",
         *[figure(svg, cap) for svg, cap in figures],
     ]
