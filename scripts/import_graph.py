@@ -63,38 +63,39 @@ def _type_checking(test: ast.expr) -> bool:
     )
 
 
-def imported_modules(path: Path, root: Path = PACKAGE) -> Iterator[str]:
-    """The pinocal modules that the file at ``path`` imports, anywhere in it."""
+def import_statements(path: Path, root: Path = PACKAGE) -> Iterator[tuple[str, list[str]]]:
+    """Each import that runs in the file at ``path``: (module, names), ``import a.b`` as
+    (``a.b``, []) and ``from a.b import c, d`` as (``a.b``, [c, d]), relative ones resolved
+    against the importing package."""
     name = module_name(path, root)
     package = name if path.name == "__init__.py" else name.rpartition(".")[0]
     for node in runtime_nodes(ast.parse(path.read_text(encoding="utf-8"), str(path))):
         if isinstance(node, ast.Import):
-            yield from (alias.name for alias in node.names)
+            yield from ((alias.name, []) for alias in node.names)
         elif isinstance(node, ast.ImportFrom):
             base = node.module or ""
             if node.level:  # relative: resolve against the importing package
                 anchor = package.split(".")[: len(package.split(".")) - node.level + 1]
                 base = ".".join([*anchor, base] if base else anchor)
-            yield base
-            yield from (f"{base}.{alias.name}" for alias in node.names)  # maybe submodules
+            yield base, [alias.name for alias in node.names]
+
+
+def imported_modules(path: Path, root: Path = PACKAGE) -> Iterator[str]:
+    """The pinocal modules that the file at ``path`` imports, anywhere in it."""
+    for base, names in import_statements(path, root):
+        yield base
+        yield from (f"{base}.{name}" for name in names)  # maybe submodules
 
 
 def file_imports(path: Path, modules: dict[str, Path], root: Path = PACKAGE) -> Iterator[str]:
     """The pinocal modules that the file at ``path`` imports, each import resolved to one module:
     ``from a.b import c`` is ``a.b.c`` if that is a module, else ``a.b``."""
-    name = module_name(path, root)
-    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
-    for node in runtime_nodes(ast.parse(path.read_text(encoding="utf-8"), str(path))):
-        if isinstance(node, ast.Import):
-            yield from (alias.name for alias in node.names)
-        elif isinstance(node, ast.ImportFrom):
-            base = node.module or ""
-            if node.level:  # relative: resolve against the importing package
-                anchor = package.split(".")[: len(package.split(".")) - node.level + 1]
-                base = ".".join([*anchor, base] if base else anchor)
-            for alias in node.names:
-                sub = f"{base}.{alias.name}"
-                yield sub if sub in modules else base
+    for base, names in import_statements(path, root):
+        if not names:
+            yield base
+        for name in names:
+            sub = f"{base}.{name}"
+            yield sub if sub in modules else base
 
 
 def file_arrows(root: Path = PACKAGE) -> dict[str, set[str]]:
