@@ -15,7 +15,7 @@ from pathlib import Path
 
 from pinocal.cli.arguments import add_force, add_out, add_quiet, add_robot_arguments, add_seed
 
-KINDS = ("target-in-camera", "tool-in-tracker", "point-in-tracker")
+KINDS = ("target-in-camera", "tool-in-tracker", "point-in-tracker", "pixels")
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -50,7 +50,22 @@ def _add_capture(actions: argparse._SubParsersAction) -> None:
         action="append",
         metavar="TOPIC",
         help="measurement topic: geometry_msgs/PoseStamped (pose kinds), or PointStamped "
-        "(point-in-tracker: repeat once per marker, marker id = its order) (default /pose)",
+        "(point-in-tracker: repeat once per marker, marker id = its order), or sensor_msgs/Image "
+        "(pixels) (default /pose)",
+    )
+    p.add_argument(
+        "--target", type=Path, help="pixels: the target file detected in the images (JSON)"
+    )
+    p.add_argument(
+        "--intrinsics",
+        type=Path,
+        help="pixels: the camera's intrinsics (camera_info YAML; default: heard on --camera-info "
+        "and written to OUT.camera_info.yaml)",
+    )
+    p.add_argument(
+        "--camera-info",
+        default="/camera_info",
+        help="pixels: CameraInfo topic, without --intrinsics (default /camera_info)",
     )
     p.add_argument("--joint-states", default="/joint_states", help="JointState topic")
     p.add_argument(
@@ -179,6 +194,9 @@ def capture_options(args: argparse.Namespace):  # noqa: ANN201  (no import of th
         check_collisions=not args.no_collision_check,
         seed=args.seed,
         progress=not args.quiet,
+        target=args.target,
+        intrinsics=args.intrinsics,
+        camera_info=args.camera_info,
     )
 
 
@@ -214,15 +232,14 @@ def run_capture(args: argparse.Namespace) -> int:
 
 def _kept(options) -> str:  # noqa: ANN001
     from pinocal.model.robot import load_robot
+    from pinocal.ros.capture import rows_per_pose
     from pinocal.ros.rows import header, prepare
 
     if not options.out.exists():
         return f"no pose was written to {options.out}"
     robot = load_robot(options.robot, options.frame, options.offset)
     columns = header(robot.joint_names, options.observation)
-    done = prepare(
-        options.out, columns, options.repetitions * len(options.topics), True, False, False
-    )
+    done = prepare(options.out, columns, rows_per_pose(options), True, False, False)
     return (
         f"{len(done)} complete poses are in {options.out}; carry on with the same command and "
         "--resume"

@@ -19,6 +19,7 @@ from pinocal.exceptions import InvalidInput
 from pinocal.io import read_text_file
 from pinocal.model.robot import Robot, angles_from_configuration, load_robot
 from pinocal.ros.capture_loop import CaptureFailed, Link, LoopOptions, run_capture
+from pinocal.ros.images import ImageDetector
 from pinocal.ros.matching import MatchOptions
 from pinocal.ros.plan_order import Motion, Plan, check_collisions, motions, parse_plan_ids
 from pinocal.ros.rows import KINDS, RowWriter, header, prepare
@@ -43,7 +44,8 @@ class CaptureOptions:
         frame: The measured frame (None: the robot's default).
         offset: Its nominal mount (x, y, z, r, p, y) [m, rad].
         observation: The observation kind.
-        topics: Measurement topics (``PoseStamped``; ``PointStamped``, one per marker).
+        topics: Measurement topics (``PoseStamped``; ``PointStamped``, one per marker;
+            ``Image`` for pixels).
         joint_states: The ``JointState`` topic.
         command: The ``JointTrajectory`` topic.
         repetitions: Accepted measurements per topic and pose.
@@ -58,6 +60,10 @@ class CaptureOptions:
         seed: Draws the configurations that find a robot's links in contact by design.
         progress: A progress bar (on a terminal).
         domain_id: The ROS domain id (None: ``ROS_DOMAIN_ID``).
+        target: The target file (pixels: what is detected in the images).
+        intrinsics: The camera's intrinsics file (pixels; None: from ``camera_info``, written
+            beside the output as ``<out>.camera_info.yaml`` for ``calibrate --intrinsics``).
+        camera_info: The ``CameraInfo`` topic (pixels, without ``intrinsics``).
     """
 
     plan: Path
@@ -81,13 +87,17 @@ class CaptureOptions:
     seed: int = 0
     progress: bool = False
     domain_id: int | None = None
+    target: Path | None = None
+    intrinsics: Path | None = None
+    camera_info: str = "/camera_info"
 
     def __post_init__(self) -> None:
         if self.observation not in KINDS:
             raise InvalidInput(
-                f"unknown observation kind {self.observation!r}; valid: {', '.join(KINDS)} "
-                "(pixels: run pinocal detect on recorded images)"
+                f"unknown observation kind {self.observation!r}; valid: {', '.join(KINDS)}"
             )
+        if self.observation == "pixels" and self.target is None:
+            raise InvalidInput("--observation pixels needs --target (the target file)")
         if self.repetitions < 1:
             raise InvalidInput(f"--repetitions must be at least 1, got {self.repetitions}")
         if not self.topics:
@@ -132,13 +142,23 @@ def prepared(options: CaptureOptions) -> tuple[Robot, Plan, frozenset[int]]:
             log.warning("%s has no collision geometry: self-collision not checked", robot.name)
         check_collisions(plan, checker.free, str(options.plan))
     columns = header(robot.joint_names, options.observation)
-    rows = options.repetitions * len(options.topics)
+    rows = rows_per_pose(options)
     if options.dry_run:
         done: frozenset[int] = frozenset()
         if options.resume and options.out.exists():
             done = prepare(options.out, columns, rows, True, False, rewrite=False)
         return robot, plan, done
     return robot, plan, prepare(options.out, columns, rows, options.resume, options.force)
+
+
+def rows_per_pose(options: CaptureOptions) -> int | None:
+    """Rows of a complete pose (None for pixels: one per detected point)."""
+    return None if options.observation == "pixels" else options.repetitions * len(options.topics)
+
+
+def camera_info_path(out: Path) -> Path:
+    """Where the intrinsics heard on ``camera_info`` are written (pixels without a file)."""
+    return out.with_name(out.name + ".camera_info.yaml")
 
 
 def capture(options: CaptureOptions, link: Link | None = None) -> CaptureResult:
@@ -173,6 +193,7 @@ def capture(options: CaptureOptions, link: Link | None = None) -> CaptureResult:
             options.topics,
             options.joint_states,
             options.command,
+            options.camera_info if options.intrinsics is None else None,
         )
         try:
             return _run(ros, robot, plan, done, options)
@@ -185,7 +206,7 @@ def _run(
 ) -> CaptureResult:
     start = _current(link, options)
     planned = motions(robot, plan, start, options.max_speed, options.min_duration, done)
-    loop = LoopOptions(options.repetitions, options.settle, options.match)
+    loop = LoopOptions(options.repetitions, options.settle, options.match, _detector(link, options))
     with RowWriter(options.out, header(robot.joint_names, options.observation)) as writer:
         try:
             written = run_capture(link, robot, planned, loop, writer, options.progress)
@@ -199,9 +220,15 @@ def _current(link: Link, options: CaptureOptions) -> np.ndarray:
     """The arm's joint values from ``/joint_states`` once every topic has been heard, or
     :class:`CaptureFailed` before anything moves (a silent driver or sensor)."""
     start, heard = link.now(), set[str]()
-    while link.history.latest() is None or len(heard) < len(options.topics):
+    while (
+        link.history.latest() is None
+        or len(heard) < len(options.topics)
+        or _camera_info_pending(link, options)
+    ):
         heard |= {m.topic for m in link.take()}
         if link.now() - start > max(options.match.timeout, DISCOVERY):
+            if link.history.latest() is not None and len(heard) == len(options.topics):
+                break  # no CameraInfo: the detector does without the image size (warned)
             if link.history.latest() is None:
                 raise CaptureFailed(
                     f"{options.joint_states}: no message in {DISCOVERY:g} s; nothing moved: is "
@@ -215,3 +242,31 @@ def _current(link: Link, options: CaptureOptions) -> np.ndarray:
             )
         link.spin(0.01)
     return link.history.latest()[1]  # type: ignore[index]
+
+
+def _camera_info_pending(link: Link, options: CaptureOptions) -> bool:
+    """Pixels without ``--intrinsics`` over a link that listens to ``camera_info``: none yet."""
+    heard = getattr(link, "intrinsics", False)
+    return options.observation == "pixels" and options.intrinsics is None and heard is None
+
+
+def _detector(link: Link, options: CaptureOptions) -> ImageDetector | None:
+    """The pixels kind's detector, its intrinsics from the file or the link's ``camera_info``
+    (written beside the output); None for the other kinds."""
+    if options.observation != "pixels" or options.target is None:
+        return None
+    from pinocal.vision.intrinsics import read_intrinsics, write_intrinsics
+    from pinocal.vision.targets import read_target
+
+    target = read_target(options.target)
+    if options.intrinsics is not None:
+        return ImageDetector(target, read_intrinsics(options.intrinsics))
+    intrinsics = getattr(link, "intrinsics", None)
+    if intrinsics is None:
+        log.warning("no %s heard and no --intrinsics: image size not checked", options.camera_info)
+    else:
+        write_intrinsics(camera_info_path(options.out), intrinsics)
+        log.info(
+            "intrinsics of %s written to %s", options.camera_info, camera_info_path(options.out)
+        )
+    return ImageDetector(target, intrinsics)

@@ -20,6 +20,7 @@ before it stays in the file and ``--resume`` carries on.
 from __future__ import annotations
 
 import logging
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -52,7 +53,7 @@ class Measurement:
         stamp: Its header stamp: when the measured pose was true [s].
         received: When it arrived [s].
         marker: The marker id (point kind: the topic's index), None for a pose.
-        values: x, y, z [m] (+ qx, qy, qz, qw).
+        values: x, y, z [m] (+ qx, qy, qz, qw); for an image, its pixels (H, W) or (H, W, 3).
     """
 
     topic: str
@@ -91,11 +92,14 @@ class LoopOptions:
     repetitions: Accepted measurements per topic and pose.
     settle: When the arm has arrived.
     match: Ages and gaps of the measurements; the sensors' timeout.
+    detect: For images (pixels): a matched measurement's rows (point id, u v [px]) or why it
+        is refused (:class:`pinocal.ros.images.ImageDetector`); None: one row per measurement.
     """
 
     repetitions: int = 1
     settle: SettleOptions = SettleOptions()
     match: MatchOptions = MatchOptions()
+    detect: Callable[[Measurement], list[tuple[int | None, np.ndarray]] | Refusal] | None = None
 
 
 def run_capture(
@@ -159,7 +163,9 @@ def _record(
     link: Link, motion: Motion, detector: SettleDetector, settled_at: float, options: LoopOptions
 ) -> PoseRows:
     need = options.repetitions
-    accepted: dict[str, list[tuple[Measurement, np.ndarray]]] = {t: [] for t in link.topics}
+    accepted: dict[str, list[tuple[list[tuple[int | None, np.ndarray]], np.ndarray]]] = {
+        t: [] for t in link.topics
+    }
     pending: list[Measurement] = []
     heard: dict[str, float] = {}
     refused: dict[str, Refusal] = {}
@@ -183,14 +189,19 @@ def _record(
                 refused[m.topic] = result
                 log.warning("pose %d: %s", motion.pose_id, result)
             else:
-                accepted[m.topic].append((m, result))
+                entries = [(m.marker, m.values)] if options.detect is None else options.detect(m)
+                if isinstance(entries, Refusal):  # an image without the target
+                    refused[m.topic] = entries
+                    log.warning("pose %d: %s", motion.pose_id, entries)
+                else:
+                    accepted[m.topic].append((entries, result))
         pending = keep
         if now - start > options.match.timeout:
             raise CaptureFailed(_silent(accepted, heard, refused, motion, options, now))
         _alive(link, options.match, f"while measuring pose {motion.pose_id}")
     rows = [pair for topic in link.topics for pair in accepted[topic]]
     angles = np.mean([values for _, values in rows], axis=0)
-    return PoseRows(motion.pose_id, angles, tuple((m.marker, m.values) for m, _ in rows))
+    return PoseRows(motion.pose_id, angles, tuple(e for entries, _ in rows for e in entries))
 
 
 def _silent(

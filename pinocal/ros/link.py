@@ -6,6 +6,8 @@
 - measurements: ``geometry_msgs/PoseStamped`` (pose kinds) or ``geometry_msgs/PointStamped``
   (``point-in-tracker``: one topic per marker, marker id = the topic's index), sensor-data QoS
   (best effort: it also hears reliable publishers);
+- images (``pixels``): ``sensor_msgs/Image`` (mono8, bgr8, rgb8, mono16), sensor-data QoS, and
+  the camera's ``sensor_msgs/CameraInfo`` (the latest intrinsics in :attr:`RosLink.intrinsics`);
 - commands: ``trajectory_msgs/JointTrajectory`` of one point (ros2_control's
   joint_trajectory_controller listens on ``~/joint_trajectory``).
 """
@@ -21,6 +23,7 @@ from pinocal.ros import import_rclpy
 from pinocal.ros.capture_loop import Measurement
 from pinocal.ros.context import duration_message, now, seconds
 from pinocal.ros.matching import JointHistory
+from pinocal.vision.intrinsics import Intrinsics
 
 log = logging.getLogger(__name__)
 
@@ -35,6 +38,7 @@ class RosLink:
         topics: The measurement topics.
         joint_states: The joint state topic.
         command: The trajectory topic.
+        camera_info: The ``CameraInfo`` topic (pixels; None: not listened to).
     """
 
     def __init__(
@@ -45,14 +49,16 @@ class RosLink:
         topics: tuple[str, ...],
         joint_states: str = "/joint_states",
         command: str = "/joint_trajectory_controller/joint_trajectory",
+        camera_info: str | None = None,
     ):
         rclpy = import_rclpy()
         from geometry_msgs.msg import PointStamped, PoseStamped
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.qos import qos_profile_sensor_data
-        from sensor_msgs.msg import JointState
+        from sensor_msgs.msg import CameraInfo, Image, JointState
         from trajectory_msgs.msg import JointTrajectory
 
+        self.intrinsics: Intrinsics | None = None
         self.joint_names, self.topics, self.history = joint_names, topics, JointHistory()
         self.node = rclpy.create_node("pinocal_capture", context=context)
         self.executor = SingleThreadedExecutor(context=context)
@@ -63,13 +69,16 @@ class RosLink:
             JointState, joint_states, self._joint_state, qos_profile_sensor_data
         )
         points = kind == "point-in-tracker"
+        message = {"point-in-tracker": PointStamped, "pixels": Image}.get(kind, PoseStamped)
         for k, topic in enumerate(topics):
             self.node.create_subscription(
-                PointStamped if points else PoseStamped,
+                message,
                 topic,
                 lambda msg, t=topic, m=(k if points else None): self._measured(t, m, msg),
                 qos_profile_sensor_data,
             )
+        if kind == "pixels" and camera_info is not None:
+            self.node.create_subscription(CameraInfo, camera_info, self._camera_info, 10)
         self._trajectory = JointTrajectory
         self.publisher = self.node.create_publisher(JointTrajectory, command, 10)
 
@@ -84,8 +93,15 @@ class RosLink:
         values = np.array([msg.position[index[name]] for name in self.joint_names])
         self.history.add(seconds(msg.header.stamp), values, self.now())
 
+    def _camera_info(self, msg: Any) -> None:
+        from pinocal.vision.intrinsics import from_camera_info
+
+        self.intrinsics = from_camera_info(msg)
+
     def _measured(self, topic: str, marker: int | None, msg: Any) -> None:
-        if marker is None:
+        if hasattr(msg, "encoding"):  # sensor_msgs/Image
+            values = image_array(msg)
+        elif marker is None:
             p, o = msg.pose.position, msg.pose.orientation
             values = np.array([p.x, p.y, p.z, o.x, o.y, o.z, o.w])
         else:
@@ -120,3 +136,22 @@ class RosLink:
         """Destroy the node."""
         self.executor.shutdown()
         self.node.destroy_node()
+
+
+def image_array(msg: Any) -> np.ndarray:
+    """The pixels of a ``sensor_msgs/Image``: (H, W) grey or (H, W, 3) BGR."""
+    from pinocal.exceptions import InvalidInput
+
+    channels = {"mono8": (1, np.uint8), "mono16": (1, np.uint16), "bgr8": (3, np.uint8),
+                "rgb8": (3, np.uint8)}  # fmt: skip
+    if msg.encoding not in channels:
+        raise InvalidInput(
+            f"image encoding {msg.encoding!r} not supported; valid: {', '.join(channels)}"
+        )
+    n, dtype = channels[msg.encoding]
+    raw = np.frombuffer(bytes(msg.data), dtype=dtype)
+    if msg.is_bigendian != (raw.dtype.byteorder == ">") and raw.itemsize > 1:
+        raw = raw.byteswap()
+    rows = raw.reshape(msg.height, msg.step // raw.itemsize)[:, : msg.width * n]
+    image = rows.reshape(msg.height, msg.width, n) if n > 1 else rows.copy()
+    return image[..., ::-1].copy() if msg.encoding == "rgb8" else image

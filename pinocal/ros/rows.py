@@ -1,11 +1,14 @@
 """The measurement file ``pinocal ros capture`` writes, pose by pose, and ``--resume``.
 
 The file is the one ``pinocal calibrate`` reads (:mod:`pinocal.observations.datafile`): ``pose``,
-the joints [rad or m], then ``x, y, z, qx, qy, qz, qw`` for the pose kinds or ``point, x, y, z``
-for ``point-in-tracker``. A pose's rows (its repetitions, every marker) are appended in one write
-and flushed to disk once all of them are recorded, so an interrupted or failed run keeps every
-complete pose and never half of one. ``--resume`` reads the file back: the poses with all their
-rows are done; rows of an incomplete pose (a torn last write) are dropped, with a warning.
+the joints [rad or m], then ``x, y, z, qx, qy, qz, qw`` for the pose kinds, ``point, x, y, z``
+for ``point-in-tracker`` or ``point, u, v`` for ``pixels`` (:mod:`pinocal.vision.pixelfile`).
+A pose's rows (its repetitions, every marker) are appended in one write and flushed to disk once
+all of them are recorded, so an interrupted or failed run keeps every complete pose and never half
+of one. ``--resume`` reads the file back: the poses with all their rows are done; rows of an
+incomplete pose (a torn last write) are dropped, with a warning. A ``pixels`` pose has as many
+rows as points detected (a ChArUco board is seen in part): its rows are not counted, every pose in
+the file is complete but, after a torn last line, the last one.
 """
 
 from __future__ import annotations
@@ -23,16 +26,19 @@ import numpy as np
 from pinocal.exceptions import InvalidInput
 from pinocal.io import write_text_atomic
 from pinocal.observations.datafile import POINT_COLUMNS, POSE_COLUMNS
+from pinocal.vision.pixelfile import PIXEL_COLUMNS
 
 log = logging.getLogger(__name__)
-KINDS = ("target-in-camera", "tool-in-tracker", "point-in-tracker")
+KINDS = ("target-in-camera", "tool-in-tracker", "point-in-tracker", "pixels")
 
 
 def header(joint_names: Sequence[str], kind: str) -> list[str]:
     """The file's columns for an observation kind."""
     if kind not in KINDS:
         raise InvalidInput(f"unknown observation kind {kind!r}; valid: {', '.join(KINDS)}")
-    measured = ("point", *POINT_COLUMNS) if kind == "point-in-tracker" else POSE_COLUMNS
+    measured = {"point-in-tracker": ("point", *POINT_COLUMNS), "pixels": PIXEL_COLUMNS}.get(
+        kind, POSE_COLUMNS
+    )
     return ["pose", *joint_names, *measured]
 
 
@@ -43,7 +49,8 @@ class PoseRows:
     Attributes:
         pose_id: The plan's id.
         angles: The joint readings matched to the measurements, averaged: one value per joint.
-        measured: One entry per row: (marker id or None, x y z [m] (+ qx qy qz qw)).
+        measured: One entry per row: (marker id or None, x y z [m] (+ qx qy qz qw)), or for
+            pixels (target point id, u v [px]).
     """
 
     pose_id: int
@@ -96,7 +103,7 @@ class RowWriter:
 def prepare(
     path: str | Path,
     columns: Sequence[str],
-    rows_per_pose: int,
+    rows_per_pose: int | None,
     resume: bool,
     force: bool,
     rewrite: bool = True,
@@ -106,7 +113,8 @@ def prepare(
     Args:
         path: The measurement file to write.
         columns: Its header (:func:`header`).
-        rows_per_pose: Rows a complete pose has (repetitions x markers).
+        rows_per_pose: Rows a complete pose has (repetitions x markers); None: not known in
+            advance (pixels), every pose complete but a torn last one.
         resume: Carry on an existing file.
         force: Replace an existing file.
         rewrite: Drop the rows of incomplete poses from the file (False: leave it as it is).
@@ -129,11 +137,12 @@ def prepare(
 
 
 def _complete_poses(
-    path: Path, columns: list[str], rows_per_pose: int, rewrite: bool = True
+    path: Path, columns: list[str], rows_per_pose: int | None, rewrite: bool = True
 ) -> frozenset[int]:
     text = path.read_text(encoding="utf-8")
     lines = text.splitlines(keepends=True)
-    if not text.endswith("\n") and lines:  # a torn last write
+    torn = not text.endswith("\n") and bool(lines)
+    if torn:  # a torn last write
         log.warning("%s: dropping the incomplete last line", path)
         lines = lines[:-1]
     if not lines or [c.strip() for c in lines[0].strip().split(",")] != columns:
@@ -144,7 +153,10 @@ def _complete_poses(
     counts: dict[str, int] = {}
     for line in lines[1:]:
         counts[line.split(",", 1)[0]] = counts.get(line.split(",", 1)[0], 0) + 1
-    complete = {pose for pose, n in counts.items() if n == rows_per_pose}
+    if rows_per_pose is None:  # pixels: a torn write leaves its pose last
+        complete = set(counts) - ({list(counts)[-1]} if torn and counts else set())
+    else:
+        complete = {pose for pose, n in counts.items() if n == rows_per_pose}
     kept = [lines[0]] + [line for line in lines[1:] if line.split(",", 1)[0] in complete]
     if rewrite and (len(kept) != len(lines) or not text.endswith("\n")):
         dropped = sorted(set(counts) - complete)

@@ -6,7 +6,10 @@
 values and a duration) is followed along a straight line in joint space through a first-order lag
 of time constant ``lag``; the encoders read the joint values, the measured frame is where the
 deflected arm puts it, measured as :func:`pinocal.simulation.sensors.simulate_sensor` does and
-delivered ``latency`` later with the stamp of the instant it was true. Faults for the tests:
+delivered ``latency`` later with the stamp of the instant it was true; for the ``pixels`` kind the
+measurement is the camera's image of the target (:func:`pinocal.vision.render.render`, as
+``pinocal simulate --observation pixels --images`` renders it), taken every ``every``-th tick.
+Faults for the tests:
 ``tracker_alive``, ``joints_alive``, ``stuck`` (the arm never arrives).
 
 :class:`SimulatedLink` is a :class:`~pinocal.ros.capture_loop.Link` over it on a virtual clock
@@ -22,6 +25,7 @@ from functools import cached_property
 import numpy as np
 import pinocchio as pin
 
+from pinocal.exceptions import InvalidInput
 from pinocal.model.error_models.base import ErrorModel
 from pinocal.model.error_models.compliance import CompliantErrorModel
 from pinocal.model.error_models.generic import GenericErrorModel
@@ -36,6 +40,9 @@ from pinocal.ros.matching import JointHistory
 from pinocal.simulation.camera import NoiseModel
 from pinocal.simulation.compliance import inject_compliance
 from pinocal.simulation.sensors import default_tracker, random_markers, simulate_sensor
+from pinocal.vision.intrinsics import Intrinsics
+from pinocal.vision.render import Texture, render, texture
+from pinocal.vision.targets import Target
 
 
 @dataclass(frozen=True)
@@ -49,6 +56,10 @@ class ArmTruth:
         kind: The observation kind.
         noise: The sensor noise.
         markers: Marker positions in the measured frame (point kind), (K, 3) [m].
+        target: The target the camera sees (pixels; ``frame`` is then its pose oMt).
+        intrinsics: The camera (pixels; its image size is the rendered one).
+        every: The sensor measures every ``every``-th tick of the joint states (a camera slower
+            than the encoders).
     """
 
     model: ErrorModel
@@ -57,6 +68,9 @@ class ArmTruth:
     kind: str = "tool-in-tracker"
     noise: NoiseModel = field(default_factory=NoiseModel)
     markers: np.ndarray | None = None
+    target: Target | None = None
+    intrinsics: Intrinsics | None = None
+    every: int = 1
 
     @cached_property
     def robot(self) -> Robot:
@@ -72,13 +86,28 @@ class ArmTruth:
     def measure(
         self, q: np.ndarray, rng: np.random.Generator
     ) -> list[tuple[int | None, np.ndarray]]:
-        """One noisy measurement at reading q (nq,): (marker or None, xyz (+ quaternion))."""
+        """One noisy measurement at reading q (nq,): (marker or None, xyz (+ quaternion)), or
+        for pixels (None, the grey image (H, W) uint8)."""
+        if self.kind == "pixels":
+            return [(None, self._image(q, rng))]
         raw = simulate_sensor(
             self.kind, self.robot, self.seen(q[None]), self.frame, rng, self.noise, 1, self.markers
         )[0]
         if self.kind == "point-in-tracker":
             return [(int(i), np.asarray(x)) for i, x in raw]
         return [(None, pin.SE3ToXYZQUAT(T)) for T in raw]
+
+    @cached_property
+    def _board(self) -> Texture:
+        if self.target is None or self.intrinsics is None:
+            raise InvalidInput("the pixels kind needs the target and the intrinsics")
+        return texture(self.target)
+
+    def _image(self, q: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+        board = self._board
+        robot = self.robot
+        cMt = camera_pose(robot, robot.model.createData(), self.seen(q[None])[0]).actInv(self.frame)
+        return render(self.target, self.intrinsics, cMt, rng, board=board)  # type: ignore[arg-type]
 
 
 class ArmSimulation:
@@ -177,6 +206,7 @@ class SimulatedLink:
         self._next = 0.0
         self._in_flight: deque[Measurement] = deque()
         self._inbox: list[Measurement] = []
+        self._ticks = 0
 
     def now(self) -> float:
         return self._clock
@@ -194,7 +224,8 @@ class SimulatedLink:
         self.arm.advance(t)
         if self.arm.joints_alive:
             self.history.add(t, self.arm.angles, t)
-        if self.arm.tracker_alive:
+        self._ticks += 1
+        if self.arm.tracker_alive and (self._ticks - 1) % self.arm.truth.every == 0:
             for marker, values in self.arm.measure():
                 topic = self.topics[0 if marker is None else marker]
                 self._in_flight.append(Measurement(topic, t, t + self.arm.latency, marker, values))
