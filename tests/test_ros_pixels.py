@@ -20,12 +20,14 @@ os.environ.setdefault("ROS_DOMAIN_ID", str(1 + (os.getpid() + 50) % 100))
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
 from pinocal.cli import main  # noqa: E402
+from pinocal.exceptions import InvalidInput  # noqa: E402
 from pinocal.model.robot import load_robot  # noqa: E402
 from pinocal.plan.planfile import write_plan  # noqa: E402
 from pinocal.ros.capture import CaptureOptions, capture  # noqa: E402
 from pinocal.ros.capture_loop import CaptureFailed, Measurement  # noqa: E402
 from pinocal.ros.images import ImageDetector  # noqa: E402
 from pinocal.ros.matching import MatchOptions, Refusal  # noqa: E402
+from pinocal.ros.rows import header, prepare  # noqa: E402
 from pinocal.ros.settle import SettleOptions  # noqa: E402
 from pinocal.ros.simulated_arm import ArmSimulation, SimulatedLink, angles_of, make_truth  # noqa: E402
 from pinocal.simulation.camera import sample_calibration_configurations  # noqa: E402
@@ -70,7 +72,7 @@ def files(tmp_path, scene):
     return tmp_path
 
 
-def _arm(scene, seed=1, every=5):
+def _arm(scene, seed=1, every=10):
     robot, oMt, qs = scene
     rng = np.random.default_rng(seed)
     truth = make_truth(robot, rng, "target-in-camera", compliance_scale=0.0)
@@ -164,3 +166,56 @@ def test_loopback_capture_of_images_and_camera_info_over_ros(scene, files):
             "--intrinsics", str(heard),
             "--out", str(files / "cal"), "--no-report", "-q"]  # fmt: skip
     assert main(argv) == 0
+
+
+def test_resume_of_pixels_counts_every_pose_but_a_torn_last_one(tmp_path):
+    columns = header(("a", "b"), "pixels")
+    assert columns == ["pose", "a", "b", "point", "u", "v"]
+    path = tmp_path / "px.csv"
+    rows = "0,0.1,0.2,0,1.5,2.5\n0,0.1,0.2,3,4.5,5.5\n1,0.3,0.4,0,1.5,2.5\n"  # 2 points, then 1
+    path.write_text(",".join(columns) + "\n" + rows)
+    assert prepare(path, columns, None, True, False) == {0, 1}
+    path.write_text(",".join(columns) + "\n" + rows + "2,0.5,0.6,0,1.5,2.5\n2,0.5,0.6,3,4")
+    assert prepare(path, columns, None, True, False) == {0, 1}  # pose 2 was torn: again
+    assert path.read_text() == ",".join(columns) + "\n" + rows
+
+
+def test_interrupt_then_resume_of_pixels_captures_each_pose_once(scene, files):
+    class Interrupted(SimulatedLink):
+        sent = 0
+
+        def send(self, angles, duration):
+            self.sent += 1
+            if self.sent == 3:
+                raise KeyboardInterrupt
+            super().send(angles, duration)
+
+    with pytest.raises(KeyboardInterrupt):
+        capture(_options(files), Interrupted(_arm(scene), topics=("/image",)))
+    result = capture(_options(files, resume=True), SimulatedLink(_arm(scene), topics=("/image",)))
+    assert (result.resumed, result.written) == (2, 4)
+    lines = (files / "px.csv").read_text().splitlines()[1:]
+    counts = {p: sum(line.split(",")[0] == p for line in lines) for p in map(str, range(6))}
+    assert counts == {str(k): 2 * 28 for k in range(6)}  # 2 images x 28 corners, nothing twice
+
+
+def test_image_messages_become_arrays_whatever_their_encoding_and_row_padding():
+    from types import SimpleNamespace
+
+    from pinocal.ros.link import image_array
+
+    grey = np.arange(12, dtype=np.uint8).reshape(3, 4)
+    padded = np.hstack([grey, np.zeros((3, 2), np.uint8)])  # step 6 > width 4
+    msg = SimpleNamespace(encoding="mono8", height=3, width=4, step=6, is_bigendian=0,
+                          data=padded.tobytes())  # fmt: skip
+    assert np.array_equal(image_array(msg), grey)
+    bgr = np.arange(36, dtype=np.uint8).reshape(3, 4, 3)
+    rgb = SimpleNamespace(encoding="rgb8", height=3, width=4, step=12, is_bigendian=0,
+                          data=bgr[..., ::-1].tobytes())  # fmt: skip
+    assert np.array_equal(image_array(rgb), bgr)
+    deep = np.arange(12, dtype=">u2").reshape(3, 4)
+    big = SimpleNamespace(encoding="mono16", height=3, width=4, step=8, is_bigendian=1,
+                          data=deep.tobytes())  # fmt: skip
+    assert np.array_equal(image_array(big), deep.astype(np.uint16))
+    with pytest.raises(InvalidInput, match="encoding 'yuv422' not supported; valid: mono8"):
+        image_array(SimpleNamespace(encoding="yuv422"))

@@ -7,6 +7,7 @@ registry: no system ROS, no ``source /opt/ros/...``). Only the node modules (:mo
 it: :mod:`.plan_order` (what to visit, in which order, refused before moving), :mod:`.settle`
 (when the arm has arrived), :mod:`.matching` (each measurement's joint state, or why it is
 refused), :mod:`.rows` (the measurement file, written pose by pose, and ``--resume``),
+:mod:`.images` (the ``pixels`` kind: an image's target detected into rows, or refused),
 :mod:`.capture_loop` (the loop itself, over a :class:`~.capture_loop.Link`) and
 :mod:`.trajectory` (a trajectory's points compensated).
 """
