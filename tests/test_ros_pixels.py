@@ -112,7 +112,13 @@ def test_capture_writes_the_pixels_rows_calibrate_reads(scene, files):
             "--intrinsics", str(files / "cam.yaml"),
             "--out", str(files / "cal"), "--no-report", "-q"]  # fmt: skip
     assert main(argv) == 0
-    assert json.loads((files / "cal" / "calibration.json").read_text())["observation"] == "pixels"
+    record = json.loads((files / "cal" / "calibration.json").read_text())
+    fit = record["fit"]["residuals"]
+    nominal, calibrated = fit["nominal"]["pixel_rms_px"], fit["calibrated"]["pixel_rms_px"]
+    print("pixel RMS [px]:", nominal, "->", calibrated)
+    assert record["observation"] == "pixels" and record["n_measurements"] == 6 * 28 * 2
+    # the detector's noise on the rendered images (grey noise 2, blur 0.7 px): about 0.1 px
+    assert calibrated < 0.3 < nominal
 
 
 def test_an_image_without_the_target_is_refused_and_stops_the_run(scene, files, caplog):
