@@ -14,10 +14,15 @@ from pinocal.cli.table import values
 from pinocal.exceptions import InvalidInput
 from pinocal.jobs import option_table
 from pinocal.jobs.calibrate import CalibrateOptions
+from pinocal.jobs.compensate import CompensateOptions
 from pinocal.jobs.keywords import options_from_keywords
 from pinocal.jobs.simulate import SimulateOptions
 
-OPTIONS = {"calibrate": CalibrateOptions, "simulate": SimulateOptions}
+OPTIONS = {
+    "calibrate": CalibrateOptions,
+    "simulate": SimulateOptions,
+    "compensate": CompensateOptions,
+}
 
 
 @pytest.mark.parametrize("job", option_table.JOBS)
@@ -124,6 +129,26 @@ def test_calibrate_options_are_checked_once_with_the_commands_messages(options, 
 def test_simulate_options_are_checked_once_with_the_commands_messages(options, message):
     with pytest.raises(InvalidInput, match=message):
         SimulateOptions(out=Path("d.csv"), robot="ur5", **options)
+
+
+def test_compensate_flags_and_keywords_make_the_same_checked_options():
+    argv = "compensate --urdf a.urdf --offset 0,0,0.1,0,0,0 --calibration c.json --in q.csv "
+    argv += "--out o.csv --geometry --position-only -q"
+    parsed = CompensateOptions(**values(build_parser().parse_args(argv.split()), "compensate"))
+    keywords = options_from_keywords(
+        CompensateOptions,
+        "compensate",
+        {"urdf": "a.urdf", "camera_offset": "0,0,0.1,0,0,0", "calibration": "c.json",
+         "input": "q.csv", "out": "o.csv", "geometry": True, "position_only": True,
+         "quiet": True},
+    )  # fmt: skip
+    assert parsed == keywords and keywords.input == Path("q.csv")
+    assert keywords.camera_offset == (0.0, 0.0, 0.1, 0.0, 0.0, 0.0)
+    with pytest.raises(InvalidInput, match="give one of robot= .* or urdf="):
+        CompensateOptions(Path("c.json"), Path("q.csv"), Path("o.csv"))
+    with pytest.raises(InvalidInput, match="camera_offset: six numbers"):
+        CompensateOptions(Path("c.json"), Path("q.csv"), Path("o.csv"), "ur5",
+                          camera_offset=(0, 0, 1))  # fmt: skip
 
 
 def test_unknown_keywords_list_the_valid_ones():

@@ -1,10 +1,11 @@
 """Every option of the jobs, declared once: its name, flags, kind, default, unit, help and the jobs
 that take it (plain data: no argparse, no numpy; ``pinocal --help`` imports it).
 
-From this table ``pinocal.cli.table`` builds the ``simulate`` and ``calibrate`` parsers (in the
-table's order, which is each job's ``--help`` order), the jobs build the defaults of their options
-dataclasses (:class:`pinocal.jobs.calibrate.CalibrateOptions`,
-:class:`pinocal.jobs.simulate.SimulateOptions`) and check keyword values
+From this table ``pinocal.cli.table`` builds the ``simulate``, ``calibrate`` and ``compensate``
+parsers (in the table's order, which is each job's ``--help`` order), the jobs build the defaults
+of their options dataclasses (:class:`pinocal.jobs.calibrate.CalibrateOptions`,
+:class:`pinocal.jobs.simulate.SimulateOptions`,
+:class:`pinocal.jobs.compensate.CompensateOptions`) and check keyword values
 (:mod:`pinocal.jobs.keywords`), and ``scripts/cli_grammar.py`` reads the shared help texts.
 
 One name can have one row per meaning: ``--noise-mm`` has a default in ``simulate`` (the noise it
@@ -30,8 +31,9 @@ from typing import Any
 KINDS = ("str", "int", "float", "path", "paths", "flag", "vector6", "vector3")
 #: The mutually exclusive groups, and whether one of each must be given.
 GROUPS = {"robot": True, "injected compliance": False}
-JOBS = ("simulate", "calibrate")
+JOBS = ("simulate", "calibrate", "compensate")
 SIM, CAL, BOTH = ("simulate",), ("calibrate",), ("simulate", "calibrate")
+COMP, ALL = ("compensate",), JOBS
 
 
 @dataclass(frozen=True)
@@ -173,11 +175,11 @@ def _payload(jobs: tuple[str, ...]) -> tuple[Option, ...]:
 
 # In each job's order (its --help lists them so); rows of other jobs interleave.
 TABLE: tuple[Option, ...] = (
-    Option("robot", ("--robot",), "str", ROBOT_HELP, BOTH, group="robot"),
-    Option("urdf", ("--urdf",), "path", URDF_HELP, BOTH, group="robot"),
-    Option("camera_frame", ("--frame", "--camera-frame"), "str", FRAME_HELP, BOTH,
+    Option("robot", ("--robot",), "str", ROBOT_HELP, ALL, group="robot"),
+    Option("urdf", ("--urdf",), "path", URDF_HELP, ALL, group="robot"),
+    Option("camera_frame", ("--frame", "--camera-frame"), "str", FRAME_HELP, ALL,
            metavar="FRAME"),
-    Option("camera_offset", ("--offset", "--camera-offset"), "vector6", OFFSET_HELP, BOTH,
+    Option("camera_offset", ("--offset", "--camera-offset"), "vector6", OFFSET_HELP, ALL,
            unit="m, rad", metavar="X,Y,Z,R,P,Y"),
     Option("target_frame", ("--target-frame",), "str", TARGET_FRAME_HELP, BOTH, metavar="LINK"),
     Option("target_offset", ("--target-offset",), "vector6", TARGET_OFFSET_HELP, BOTH,
@@ -329,14 +331,30 @@ TABLE: tuple[Option, ...] = (
     _seed(CAL, "PSO and the --cv folds"),
     Option("max_iterations", ("--max-iterations",), "int",
            "iteration budget of the solver (default: LM 100, PSO 500)", CAL),
+    # compensate: the calibration and the targets
+    Option("calibration", ("--calibration",), "path",
+           "calibration.json with a compliance block (or a file with the block alone); "
+           "with --geometry, the calibrate folder or its calibration.json", COMP, required=True),
+    Option("geometry", ("--geometry",), "flag",
+           "also compensate the geometry: the commands with which the calibrated arm (and its "
+           "compliance, if calibrated) puts the measured frame where the nominal URDF puts it at "
+           "each row (for targets from the nominal URDF's IK); appends residual_mm, residual_mrad "
+           "and ok columns, and exits 1 if a row does not converge or leaves the joint limits",
+           COMP, False),
+    Option("position_only", ("--position-only",), "flag",
+           "with --geometry: reach the nominal position alone, the orientation reported (an "
+           "arm with fewer than 6 joints cannot reach every 6-D pose)", COMP, False),
+    Option("input", ("--in",), "path", "joint targets (CSV)", COMP, required=True),
     # what the command writes
     Option("out", ("--out",), "path",
            "measurement CSV to write; the truth goes to <stem>.truth.json", SIM, required=True),
     Option("out", ("--out",), "path",
            "output folder (calibration.json, the corrected URDF, report.html)", CAL,
            required=True),
-    Option("force", ("--force",), "flag", FORCE_HELP, BOTH, False),
-    Option("quiet", ("-q", "--quiet"), "flag", QUIET_HELP, BOTH, False),
+    Option("out", ("--out",), "path", "compensated commands (CSV, the input's columns)", COMP,
+           required=True),
+    Option("force", ("--force",), "flag", FORCE_HELP, ALL, False),
+    Option("quiet", ("-q", "--quiet"), "flag", QUIET_HELP, ALL, False),
     Option("no_report", ("--no-report",), "flag",
            "write no report.html and no figures (calibration.json, URDF and timing.json only)",
            CAL, False),

@@ -19,14 +19,16 @@ from pinocal.jobs.option_table import DEFAULT_NOISE_DEG, DEFAULT_NOISE_MM
 
 if TYPE_CHECKING:
     from pinocal.jobs.calibrate import CalibrateOptions
+    from pinocal.jobs.compensate import CompensateOptions
     from pinocal.jobs.simulate import SimulateOptions
 
     Options = CalibrateOptions | SimulateOptions
+    Robotic = Options | CompensateOptions  # the options that name a robot
 
 log = logging.getLogger("pinocal")
 
 
-def check_robot(args: Options) -> None:
+def check_robot(args: Robotic) -> None:
     """Exactly one of ``robot`` (a name) and ``urdf`` (a path)."""
     if (args.robot is None) == (args.urdf is None):
         raise InvalidInput("give one of robot= (a name) or urdf= (a path)")
@@ -57,7 +59,7 @@ def check_payload(args: Options) -> None:
         raise InvalidInput("--payload-com needs --payload-kg (the payload's mass)")
 
 
-def robot_of(args: Options):  # noqa: ANN202
+def robot_of(args: Robotic):  # noqa: ANN202
     """The robot of ``--robot``/``--urdf``, ``--frame`` and ``--offset``."""
     from pinocal.model.robot import load_robot
 
@@ -109,7 +111,7 @@ def urdf_path(args: Options) -> Path:
     return Path(_source(args))
 
 
-def _source(args: Options) -> str | Path:
+def _source(args: Robotic) -> str | Path:
     """``--robot`` or ``--urdf``, whichever was given (:func:`check_robot`: one of them)."""
     source = args.robot or args.urdf
     if source is None:
