@@ -150,13 +150,13 @@ def profile(data: Path, formulation: str) -> dict[str, float]:
 #: fit), and every module that imported a function by name is patched too.
 STEPS = (
     ("pinocal.workflows.pipeline", "check_configurations"),
-    ("pinocal.workflows.pipeline", "estimate_noise"),
+    ("pinocal.workflows.noise_estimate", "estimate_noise"),
     ("pinocal.workflows.crossval", "choose"),
-    ("pinocal.workflows.crossval", "fit"),
-    ("pinocal.workflows.crossval", "loo_row"),
+    ("pinocal.workflows.ladder", "fit"),
+    ("pinocal.workflows.select_loo", "loo_row"),
     ("pinocal.workflows.pipeline", "run_calibration"),
-    ("pinocal.workflows.pipeline", "fit_noise"),
-    ("pinocal.workflows.pipeline", "start_parameters"),
+    ("pinocal.workflows.noise_estimate", "fit_noise"),
+    ("pinocal.workflows.start", "start_parameters"),
     ("pinocal.fit.identifiability", "analyse"),
     ("pinocal.fit.precision", "precise_set"),
     ("pinocal.fit.robust", "robust_calibrate"),
@@ -165,7 +165,7 @@ STEPS = (
     ("pinocal.fit.uncertainty", "whitened_noise_blocks"),
     ("pinocal.fit.goodness", "assess"),
     ("pinocal.workflows.pipeline", "frame_clusters"),
-    ("pinocal.workflows.pipeline", "predicted_errors"),
+    ("pinocal.workflows.errors", "predicted_errors"),
 )
 LABELS = {"choose": "the ladder (choose)", "fit": "ladder fits (crossval.fit)"}
 

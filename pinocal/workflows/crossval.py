@@ -2,7 +2,7 @@
 
 Each candidate (a level of :mod:`pinocal.model.error_models.levels`, with or without the user's
 prior) is fitted and judged on data it did not see, in the sensor's frame with the fixed frames
-carried over from its fit (:func:`pinocal.workflows.pipeline.sensor_errors`):
+carried over from its fit (:func:`pinocal.workflows.errors.sensor_errors`):
 
 - ``--cv K``: K folds over the configurations (a seeded random partition); each fold's
   configurations are predicted by the fit of the other K - 1 folds, and the errors of all folds
@@ -36,6 +36,12 @@ more than a missed small compliance. A stiff arm keeps its geometric model.
 With ``--validate`` and no ``--cv``, the default still chooses by leave-one-configuration-out
 errors of the training data (:func:`choose`): the files stay held out. ``--select-on FILE``
 makes a session drive the choice instead (its figure is then used for the choice).
+
+Where the pieces live: the candidates, rows and table in :mod:`~pinocal.workflows.ladder`, the
+rule in :mod:`~pinocal.workflows.ladder_rule`, the pooled scores in
+:mod:`~pinocal.workflows.scoring`, the K-fold and session tables in
+:mod:`~pinocal.workflows.select_cv`, the leave-one-out table in
+:mod:`~pinocal.workflows.select_loo`; this module's :func:`choose` is the front door.
 """
 
 from __future__ import annotations

@@ -17,22 +17,16 @@ if TYPE_CHECKING:
     from pinocal.workflows.ladder import Candidate, Row
 
 #: Paired standard errors within which a simpler geometric candidate ties with the lowest
-#: (the one-standard-error rule; module docstring).
+#: (the one-standard-error rule; :mod:`pinocal.workflows.crossval`).
 ONE_SE = 1.0
-
-
 #: Paired standard errors by which the compliance rung must beat the geometric pick.
 COMPLIANCE_Z = 2.0
-
-
 #: The rule, in words (calibration.json's ``model_selection.rule``).
 RULE = (
     f"one-standard-error rule on paired differences: the simplest geometric model within "
     f"{ONE_SE:g} paired SE of the lowest score; compliance only where it beats that pick by more "
     f"than {COMPLIANCE_Z:g} paired SE"
 )
-
-
 #: Kept for callers of the former fixed tie margin (no longer used by :func:`pick`).
 TIE_TOLERANCE = 0.02
 
@@ -55,7 +49,7 @@ def compliance_rungs(geometric: Candidate, candidates: Sequence[Candidate] = ())
 def pick(
     rows: Sequence[Row], tolerance: float = TIE_TOLERANCE, unit: str = "mm"
 ) -> tuple[int, str]:
-    """The row the rule of the module docstring picks, and why (the scores in ``unit``).
+    """The row the rule (:mod:`pinocal.workflows.crossval`) picks, and why (scores in ``unit``).
 
     Among the geometric rows, the first (smallest model) whose paired difference to the lowest
     is within :data:`ONE_SE` of its standard error; then the best compliance row, only where it

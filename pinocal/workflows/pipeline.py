@@ -1,4 +1,11 @@
-"""The two user workflows behind the CLI: simulate a data set, and calibrate from one."""
+"""The two user workflows behind the CLI: simulate a data set, and calibrate from one.
+
+The calibration's pieces live beside it: the starting parameters in
+:mod:`~pinocal.workflows.start`, the noise estimate in :mod:`~pinocal.workflows.noise_estimate`,
+the implausible-estimate guard in :mod:`~pinocal.workflows.guard`, the errors (held out, sensor,
+predicted) in :mod:`~pinocal.workflows.errors`, and calibration.json's record in
+:mod:`~pinocal.workflows.records`.
+"""
 
 from __future__ import annotations
 
