@@ -198,10 +198,10 @@ def test_the_history_page_plots_every_logged_check():
 
 
 def test_the_calibration_report_links_the_check_history(calibrated):
-    """report.html says how to check the calibration later and links checks.html, the page
-    ``pinocal check`` draws beside it."""
+    """report.html says how to check the calibration later and names checks.html, the page
+    ``pinocal check`` draws beside it (named, not linked: the report stays self-contained)."""
     from pinocal.report.html import write_calibration_report
 
     folder, _ = calibrated
     text = write_calibration_report(folder).read_text()
-    assert 'href="checks.html"' in text and "pinocal check DIR --data new.csv" in text
+    assert "<code>checks.html</code>" in text and "pinocal check DIR --data new.csv" in text

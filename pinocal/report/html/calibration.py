@@ -256,7 +256,7 @@ def calibration_report(
         "<p><code>pinocal check DIR --data new.csv</code> tests this calibration on a few new "
         "measurements (<code>pinocal plan --for check</code> plans them): each run is a line of "
         "<code>checks.jsonl</code> in this folder, and its history, error against date with the "
-        'predicted band, is drawn in <a href="checks.html">checks.html</a> (there once a check '
+        "predicted band, is drawn in <code>checks.html</code> beside this report (once a check "
         "has run).</p>",
         "<h2>Figures</h2>",
         *[figure(svg, cap) for svg, cap in figures],
