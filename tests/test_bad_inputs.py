@@ -130,13 +130,17 @@ def test_ctrl_c_stops_cleanly_and_writes_nothing(tmp_path):
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
     # A job started in the background of a non-interactive shell (as a CI runner may) inherits
     # SIGINT ignored, and Python then keeps ignoring it: give the demo a terminal's Ctrl-C.
-    proc = subprocess.Popen([sys.executable, "-m", "pinocal.cli", "demo", "--out", str(out)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env,
+    argv = [sys.executable, "-m", "pinocal.cli", "-v", "demo", "--out", str(out)]
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env,
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
-    # the demo takes several seconds; progress bars are drawn only on a terminal, so nothing on
-    # stderr says when its work starts: interrupt it once it has started (imports done)
-    time.sleep(2.5)
+    # the demo takes several seconds; -v logs "case case1: ..." on stderr when its work starts:
+    # interrupt it then (a fixed sleep raced the start-up on a loaded machine)
     seen = b""
+    while b"case case1" not in seen:
+        line = proc.stderr.readline()
+        assert line, f"the demo ended before its work started: {seen!r}"
+        seen += line
+    time.sleep(0.5)
     assert proc.poll() is None, "the demo ended before it could be interrupted"
     proc.send_signal(signal.SIGINT)
     _, rest = proc.communicate(timeout=60)  # stderr

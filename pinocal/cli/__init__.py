@@ -199,10 +199,14 @@ def _log_level(args: argparse.Namespace) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the CLI; returns the exit code."""
-    _single_threaded_blas()
-    parser = build_parser()
-    args = parse_args(parser, argv)
+    """Run the CLI; returns the exit code (130 for Ctrl-C, during start-up too)."""
+    try:
+        _single_threaded_blas()
+        parser = build_parser()
+        args = parse_args(parser, argv)
+    except KeyboardInterrupt:
+        print("pinocal: interrupted; nothing was written", file=sys.stderr)
+        return 130
     level = _log_level(args)
     handler = logging.StreamHandler()
     handler.setFormatter(_LogFormat(f"pinocal {args.command}"))
