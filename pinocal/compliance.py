@@ -41,8 +41,6 @@ goal), and keep reporting the encoder readings unchanged: the joint encoders mea
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 import logging
 from collections.abc import Mapping
@@ -54,7 +52,8 @@ import numpy as np
 import numpy.typing as npt
 
 from pinocal.exceptions import InvalidInput, InvalidName, NotConverged
-from pinocal.io import csv_table, parse_number, read_text_file
+from pinocal.io import read_text_file
+from pinocal.joint_table import format_joint_table, read_joint_table, within_limits
 from pinocal.model.error_models.compliance import (
     SUFFIX,
     CompliantErrorModel,
@@ -67,13 +66,10 @@ from pinocal.model.error_models.compliance import (
 )
 from pinocal.model.kinematics import PoseStack
 from pinocal.model.robot import (
-    LIMIT_TOLERANCE,
     Robot,
     angles_from_configuration,
     camera_pose,
-    check_limits,
     configuration_from_angles,
-    joint_limits,
 )
 
 log = logging.getLogger(__name__)
@@ -302,32 +298,16 @@ def compensate_table(
         InvalidInput: Not a CSV file, a missing joint column (the message lists the required
             ones), a value that is not a finite number or outside the URDF limits.
     """
-    header, rows = csv_table(text, source, robot.joint_names, "one row each")
-    columns = [header.index(name) for name in robot.joint_names]
-    targets = np.array(
-        [
-            [parse_number(r[c] if c < len(r) else "", header[c], line, source) for c in columns]
-            for line, r in enumerate(rows[1:], start=2)
-        ]
-    )
-    check_limits(robot, targets, [f"{source}: line {k}" for k in range(2, len(targets) + 2)])
+    table = read_joint_table(text, robot, source)
+    targets = table.values
     commands = compensate(robot, compliance, configuration_from_angles(robot, targets))
     values = angles_from_configuration(robot, commands)
     _warn_beyond_limits(robot, values)
-    buffer = io.StringIO()
-    writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow(rows[0])
-    for row, command in zip(rows[1:], values, strict=True):
-        out = list(row) + [""] * (len(header) - len(row))
-        for c, value in zip(columns, command, strict=True):
-            out[c] = repr(float(value))
-        writer.writerow(out)
-    return buffer.getvalue(), values - targets
+    return format_joint_table(table, values), values - targets
 
 
 def _warn_beyond_limits(robot: Robot, values: np.ndarray) -> None:
-    low, high = joint_limits(robot)
-    beyond = (values < low - LIMIT_TOLERANCE) | (values > high + LIMIT_TOLERANCE)
+    beyond = ~within_limits(robot, values)
     if beyond.any():
         k, j = (int(v) for v in np.argwhere(beyond)[0])
         log.warning(

@@ -24,8 +24,6 @@ compliance block.
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 from dataclasses import dataclass
 from pathlib import Path
@@ -36,15 +34,13 @@ import pinocchio as pin
 
 from pinocal.compliance import Compliance, compensate, deflect, read_compliance_record
 from pinocal.exceptions import InvalidInput
-from pinocal.io import csv_table, parse_number, read_text_file
+from pinocal.io import read_text_file
+from pinocal.joint_table import format_joint_table, read_joint_table, within_limits
 from pinocal.model.robot import (
-    LIMIT_TOLERANCE,
     Robot,
     angles_from_configuration,
     camera_pose,
-    check_limits,
     configuration_from_angles,
-    joint_limits,
     load_robot,
 )
 
@@ -307,9 +303,7 @@ def _met(error: np.ndarray, options: IkOptions) -> bool:
 
 
 def _within_limits(robot: Robot, qs: np.ndarray) -> np.ndarray:
-    values = angles_from_configuration(robot, qs)
-    low, high = joint_limits(robot)
-    return np.all((values >= low - LIMIT_TOLERANCE) & (values <= high + LIMIT_TOLERANCE), axis=1)
+    return np.all(within_limits(robot, angles_from_configuration(robot, qs)), axis=1)
 
 
 def compensate_geometry_table(
@@ -324,28 +318,12 @@ def compensate_geometry_table(
         InvalidInput: As :func:`pinocal.compliance.compensate_table`.
     """
     robot = arm.nominal
-    header, rows = csv_table(text, source, robot.joint_names, "one row each")
-    columns = [header.index(name) for name in robot.joint_names]
-    values = np.array(
-        [
-            [parse_number(r[c] if c < len(r) else "", header[c], line, source) for c in columns]
-            for line, r in enumerate(rows[1:], start=2)
-        ]
-    )
-    check_limits(robot, values, [f"{source}: line {k}" for k in range(2, len(values) + 2)])
-    result = compensate_geometry(arm, configuration_from_angles(robot, values), options)
+    table = read_joint_table(text, robot, source)
+    result = compensate_geometry(arm, configuration_from_angles(robot, table.values), options)
+    appended = {
+        "residual_mm": [f"{r * 1e3:.6g}" for r in result.position_residuals],
+        "residual_mrad": [f"{r * 1e3:.6g}" for r in result.orientation_residuals],
+        "ok": [str(int(ok)) for ok in result.ok],
+    }
     commands = angles_from_configuration(robot, result.commands)
-    buffer = io.StringIO()
-    writer = csv.writer(buffer, lineterminator="\n")
-    writer.writerow([*rows[0], "residual_mm", "residual_mrad", "ok"])
-    for k, row in enumerate(rows[1:]):
-        out = list(row) + [""] * (len(header) - len(row))
-        for c, value in zip(columns, commands[k], strict=True):
-            out[c] = repr(float(value))
-        out += [
-            f"{result.position_residuals[k] * 1e3:.6g}",
-            f"{result.orientation_residuals[k] * 1e3:.6g}",
-            str(int(result.ok[k])),
-        ]
-        writer.writerow(out)
-    return buffer.getvalue(), result
+    return format_joint_table(table, commands, appended), result
