@@ -15,7 +15,9 @@ from pathlib import Path
 
 import numpy as np
 
-from pinocal.io import csv_table, parse_number, read_text_file, write_text_atomic
+from pinocal.exceptions import InvalidInput
+from pinocal.io import csv_table, read_text_file, write_text_atomic
+from pinocal.joint_table import row_numbers
 from pinocal.model.robot import (
     Robot,
     angles_from_configuration,
@@ -44,8 +46,7 @@ def read_plan(path: str | Path, robot: Robot) -> np.ndarray:
     """The configurations of a plan or measurement file, in file order, shape (N, nq).
 
     Raises:
-        InvalidInput: Unreadable file, missing column (the message lists the required ones),
-            a value that is not a finite number, or a joint value outside the URDF limits.
+        InvalidInput: Unreadable file, or as :func:`parse_plan_poses`.
     """
     path = Path(path)
     text = read_text_file(path, "plan file")
@@ -53,18 +54,30 @@ def read_plan(path: str | Path, robot: Robot) -> np.ndarray:
 
 
 def parse_plan(text: str, robot: Robot, source: str = "<text>") -> np.ndarray:
-    """Configurations of the CSV text of a plan (see :func:`read_plan`)."""
+    """Configurations of the CSV text of a plan (see :func:`read_plan`), (N, nq)."""
+    return parse_plan_poses(text, robot, source)[1]
+
+
+def parse_plan_poses(
+    text: str, robot: Robot, source: str = "<text>"
+) -> tuple[np.ndarray, np.ndarray]:
+    """The pose ids, (N,) int, and configurations, (N, nq), of a plan's CSV text, in file order
+    (rows sharing an id are one configuration: the first row's joint values).
+
+    Raises:
+        InvalidInput: A missing column (the message lists the required ones), a value that is
+            not a finite number, an id that is not an integer, a joint value outside the URDF
+            limits (the message names the pose id).
+    """
     required = ("pose", *robot.joint_names)
     header, rows = csv_table(text, source, required, "one row per pose")
     columns = [header.index(name) for name in required]
-    seen: dict[float, np.ndarray] = {}
+    seen: dict[int, np.ndarray] = {}
     for line, row in enumerate(rows[1:], start=2):
-        values = [_number(row, c, header[c], line, source) for c in columns]
-        seen.setdefault(values[0], np.array(values[1:]))
+        values = row_numbers(header, row, columns, line, source)
+        if values[0] != int(values[0]):
+            raise InvalidInput(f"{source}: line {line}: pose id {values[0]} is not an integer")
+        seen.setdefault(int(values[0]), np.array(values[1:]))
     angles = np.array(list(seen.values()))
-    check_limits(robot, angles, [f"{source}: pose {k}" for k in range(len(angles))])
-    return configuration_from_angles(robot, angles)
-
-
-def _number(row: list[str], column: int, name: str, line: int, source: str) -> float:
-    return parse_number(row[column] if column < len(row) else "", name, line, source)
+    check_limits(robot, angles, [f"{source}: pose {k}" for k in seen])
+    return np.array(list(seen), dtype=int), configuration_from_angles(robot, angles)

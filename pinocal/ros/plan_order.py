@@ -14,14 +14,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from pinocal.exceptions import InvalidInput
-from pinocal.io import csv_table, parse_number
 from pinocal.model.chain import is_unbounded
 from pinocal.model.robot import (
     Robot,
     angles_from_configuration,
-    check_limits,
     configuration_from_angles,
 )
+from pinocal.plan.planfile import parse_plan_poses
 from pinocal.plan.tour import tour
 
 
@@ -50,26 +49,9 @@ class Motion:
 
 
 def parse_plan_ids(text: str, robot: Robot, source: str = "<text>") -> Plan:
-    """The plan's pose ids and configurations (rows sharing an id are one configuration).
-
-    Raises:
-        InvalidInput: A missing column, a value that is not a number, an id that is not an
-            integer, a joint value outside the URDF limits (the message names the pose).
-    """
-    required = ("pose", *robot.joint_names)
-    header, rows = csv_table(text, source, required, "one row per pose")
-    columns = [header.index(name) for name in required]
-    seen: dict[int, np.ndarray] = {}
-    for line, row in enumerate(rows[1:], start=2):
-        values = [
-            parse_number(row[c] if c < len(row) else "", header[c], line, source) for c in columns
-        ]
-        if values[0] != int(values[0]):
-            raise InvalidInput(f"{source}: line {line}: pose id {values[0]} is not an integer")
-        seen.setdefault(int(values[0]), np.array(values[1:]))
-    angles = np.array(list(seen.values()))
-    check_limits(robot, angles, [f"{source}: pose {k}" for k in seen])
-    return Plan(np.array(list(seen), dtype=int), configuration_from_angles(robot, angles))
+    """The plan's pose ids and configurations
+    (:func:`pinocal.plan.planfile.parse_plan_poses`, which says what it refuses)."""
+    return Plan(*parse_plan_poses(text, robot, source))
 
 
 def check_collisions(plan: Plan, free: object, source: str = "plan") -> None:
