@@ -18,7 +18,7 @@ from typing import Any
 from pinocal.exceptions import PinocalError
 from pinocal.geometric_compensation import IkOptions, load_calibrated_arm
 from pinocal.ros import import_rclpy
-from pinocal.ros.context import ros_context
+from pinocal.ros.context import serve_node
 from pinocal.ros.trajectory import Compensator
 
 log = logging.getLogger(__name__)
@@ -87,18 +87,8 @@ def compensator_of(options: CompensateOptions) -> Compensator:
 def serve(options: CompensateOptions, ready: Any = None) -> None:
     """Run the node until Ctrl-C (``KeyboardInterrupt``); ``ready(node)`` is called once up."""
     compensator = compensator_of(options)
-    import_rclpy()  # RosUnavailable, naming the extra, before rclpy's own modules
-    from rclpy.executors import SingleThreadedExecutor
-
-    with ros_context(options.domain_id) as context:
-        node = CompensateNode(context, compensator, options.input, options.output)
-        executor = SingleThreadedExecutor(context=context)
-        executor.add_node(node.node)
-        if ready is not None:
-            ready(node)
-        try:
-            while context.ok():
-                executor.spin_once(timeout_sec=0.1)
-        finally:
-            executor.shutdown()
-            node.destroy()
+    serve_node(
+        options.domain_id,
+        lambda context: CompensateNode(context, compensator, options.input, options.output),
+        ready,
+    )

@@ -8,9 +8,9 @@ environment as by any ROS 2 process.
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from typing import Any
+from typing import Any, Protocol
 
 from pinocal.ros import import_rclpy
 
@@ -27,6 +27,41 @@ def ros_context(domain_id: int | None = None) -> Iterator[Any]:
         yield context
     finally:
         context.try_shutdown()
+
+
+class Served(Protocol):
+    """A node object :func:`serve_node` runs: the rclpy node, and how to destroy it."""
+
+    node: Any
+
+    def destroy(self) -> None: ...
+
+
+def serve_node(
+    domain_id: int | None, make: Callable[[Any], Served], ready: Callable[[Any], object] | None
+) -> None:
+    """Run one node in its own context until Ctrl-C (``KeyboardInterrupt``) or a shutdown.
+
+    Args:
+        domain_id: The ROS domain id (None: ``ROS_DOMAIN_ID``).
+        make: Builds the node object from the context.
+        ready: Called once with the node object, when it spins (None: nothing).
+    """
+    import_rclpy()  # RosUnavailable, naming the extra, before rclpy's own modules
+    from rclpy.executors import SingleThreadedExecutor
+
+    with ros_context(domain_id) as context:
+        node = make(context)
+        executor = SingleThreadedExecutor(context=context)
+        executor.add_node(node.node)
+        if ready is not None:
+            ready(node)
+        try:
+            while context.ok():
+                executor.spin_once(timeout_sec=0.1)
+        finally:
+            executor.shutdown()
+            node.destroy()
 
 
 def seconds(stamp: Any) -> float:

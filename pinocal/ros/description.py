@@ -16,7 +16,7 @@ from typing import Any
 from pinocal.exceptions import InvalidInput
 from pinocal.io import read_text_file
 from pinocal.ros import import_rclpy
-from pinocal.ros.context import ros_context
+from pinocal.ros.context import serve_node
 
 
 @dataclass(frozen=True)
@@ -69,22 +69,14 @@ class DescriptionNode:
         self.publisher = self.node.create_publisher(String, topic, description_qos())
         self.publisher.publish(String(data=text))
 
+    def destroy(self) -> None:
+        """Destroy the node."""
+        self.node.destroy_node()
+
 
 def serve(options: DescriptionOptions, ready: Any = None) -> None:
     """Publish and keep the node alive until Ctrl-C (``KeyboardInterrupt``)."""
     _, text = corrected_urdf_text(options.calibration)
-    import_rclpy()  # RosUnavailable, naming the extra, before rclpy's own modules
-    from rclpy.executors import SingleThreadedExecutor
-
-    with ros_context(options.domain_id) as context:
-        node = DescriptionNode(context, text, options.topic)
-        executor = SingleThreadedExecutor(context=context)
-        executor.add_node(node.node)
-        if ready is not None:
-            ready(node)
-        try:
-            while context.ok():
-                executor.spin_once(timeout_sec=0.1)
-        finally:
-            executor.shutdown()
-            node.node.destroy_node()
+    serve_node(
+        options.domain_id, lambda context: DescriptionNode(context, text, options.topic), ready
+    )
