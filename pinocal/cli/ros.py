@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
 from pinocal.cli.arguments import add_force, add_out, add_quiet, add_robot_arguments, add_seed
@@ -26,20 +27,53 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         description="ROS 2 Jazzy nodes (install with: pip install 'pinocal[ros]').",
     )
     actions = ros.add_subparsers(dest="ros_command", required=True)
-    _add_capture(actions)
-    _add_compensate(actions)
-    _add_description(actions)
-
-
-def _add_capture(actions: argparse._SubParsersAction) -> None:
-    p = actions.add_parser(
+    _subcommand(
+        actions,
         "capture",
+        _capture_flags,
+        run_capture,
         help="drive the arm through a plan and write the measurement file",
         description="Order the plan's poses for short motions from the current state, refuse "
         "any outside the limits or in self-collision, send each as a JointTrajectory, wait "
         "until /joint_states has settled, record the repetitions matched in time to the joint "
         "states, and append each pose's rows as soon as they are complete.",
     )
+    _subcommand(
+        actions,
+        "compensate",
+        _compensate_flags,
+        run_compensate,
+        help="republish JointTrajectory messages with every point compensated",
+        description="Take JointTrajectory messages on --input and publish them on --output "
+        "with every point compensated: for the joint compliance (default), or with --geometry "
+        "also for the geometry (the commands with which the calibrated arm reaches the pose the "
+        "nominal URDF gives; for planners that use the nominal URDF).",
+    )
+    _subcommand(
+        actions,
+        "description",
+        _description_flags,
+        run_description,
+        help="publish the corrected URDF on /robot_description (transient local)",
+    )
+
+
+def _subcommand(
+    actions: argparse._SubParsersAction,
+    name: str,
+    flags: Callable[[argparse.ArgumentParser], None],
+    run: Callable[[argparse.Namespace], int],
+    help: str,
+    description: str | None = None,
+) -> None:
+    """Register ``pinocal ros NAME``: its own ``flags``, then ``--quiet``, which all take."""
+    p = actions.add_parser(name, help=help, description=description)
+    flags(p)
+    add_quiet(p)
+    p.set_defaults(run=run)
+
+
+def _capture_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--plan", type=Path, required=True, help="plan file (pinocal plan's CSV)")
     add_out(p, "measurement file to write (what pinocal calibrate reads)")
     add_robot_arguments(p)
@@ -126,19 +160,9 @@ def _add_capture(actions: argparse._SubParsersAction) -> None:
     p.add_argument("--no-collision-check", action="store_true", help="do not check self-collision")
     add_seed(p, "the configurations that find links in contact by design (robots without SRDF)")
     add_force(p)
-    add_quiet(p)
-    p.set_defaults(run=run_capture)
 
 
-def _add_compensate(actions: argparse._SubParsersAction) -> None:
-    p = actions.add_parser(
-        "compensate",
-        help="republish JointTrajectory messages with every point compensated",
-        description="Take JointTrajectory messages on --input and publish them on --output "
-        "with every point compensated: for the joint compliance (default), or with --geometry "
-        "also for the geometry (the commands with which the calibrated arm reaches the pose the "
-        "nominal URDF gives; for planners that use the nominal URDF).",
-    )
+def _compensate_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--calibration", type=Path, required=True, help="pinocal calibrate folder")
     p.add_argument("--geometry", action="store_true", help="compensate the geometry too")
     p.add_argument(
@@ -152,19 +176,11 @@ def _add_compensate(actions: argparse._SubParsersAction) -> None:
         default="/joint_trajectory_controller/joint_trajectory",
         help="controller's topic",
     )
-    add_quiet(p)
-    p.set_defaults(run=run_compensate)
 
 
-def _add_description(actions: argparse._SubParsersAction) -> None:
-    p = actions.add_parser(
-        "description",
-        help="publish the corrected URDF on /robot_description (transient local)",
-    )
+def _description_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("calibration", type=Path, help="pinocal calibrate folder")
     p.add_argument("--topic", default="/robot_description", help="(default /robot_description)")
-    add_quiet(p)
-    p.set_defaults(run=run_description)
 
 
 def capture_options(args: argparse.Namespace):  # noqa: ANN201  (no import of the job for --help)
@@ -254,20 +270,8 @@ def run_compensate(args: argparse.Namespace) -> int:
     mode = "geometry" if args.geometry else "compliance"
     ik = IkOptions(position_only=args.position_only)
     options = CompensateOptions(args.calibration, mode, args.input, args.output, ik)
-
-    def ready(node) -> None:  # noqa: ANN001
-        if not args.quiet:
-            print(
-                f"compensating ({options.mode}) {options.input} -> {options.output} "
-                "(Ctrl-C to stop)",
-                flush=True,
-            )
-
-    try:
-        serve(options, ready)
-    except KeyboardInterrupt:
-        return 130
-    return 0
+    line = f"compensating ({options.mode}) {options.input} -> {options.output} (Ctrl-C to stop)"
+    return _until_interrupted(serve, options, None if args.quiet else line)
 
 
 def run_description(args: argparse.Namespace) -> int:
@@ -276,10 +280,17 @@ def run_description(args: argparse.Namespace) -> int:
 
     options = DescriptionOptions(args.calibration, args.topic)
     path, _ = corrected_urdf_text(options.calibration)
+    line = f"publishing {path} on {options.topic} (transient local; Ctrl-C to stop)"
+    return _until_interrupted(serve, options, None if args.quiet else line)
+
+
+def _until_interrupted(serve: Callable[..., None], options: object, line: str | None) -> int:
+    """Run a node's ``serve(options, ready)`` until Ctrl-C (exit status 130); ``line`` is
+    printed once the node is up (None: nothing)."""
 
     def ready(node) -> None:  # noqa: ANN001
-        if not args.quiet:
-            print(f"publishing {path} on {options.topic} (transient local; Ctrl-C to stop)")
+        if line is not None:
+            print(line, flush=True)
 
     try:
         serve(options, ready)
