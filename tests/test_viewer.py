@@ -10,8 +10,9 @@ import pytest
 
 from pinocal.cli import main
 from pinocal.exceptions import InvalidInput, InvalidName
-from pinocal.io import write_json_atomic
+from pinocal.io import pose_from_record, write_json_atomic
 from pinocal.report import viewer
+from pinocal.report.viewer.drawing import _arrow_parts
 from pinocal.simulation.scenario import Case
 from pinocal.workflows.demo import case_record, run_case
 
@@ -257,15 +258,15 @@ def test_view_of_a_plan(tmp_path):
 def test_pose_from_record_reads_both_forms():
     xyzquat = [0.1, 0.2, 0.3, 0.0, 0.0, np.sin(0.25), np.cos(0.25)]
     labelled = {"xyz": xyzquat[:3], "quat_xyzw": xyzquat[3:]}
-    a, b = viewer.pose_from_record(xyzquat), viewer.pose_from_record(labelled)
+    a, b = pose_from_record(xyzquat), pose_from_record(labelled)
     assert np.allclose(a.homogeneous, b.homogeneous)
     with pytest.raises(InvalidInput, match="xyz"):
-        viewer.pose_from_record({"xyz": [0, 0, 0]})
+        pose_from_record({"xyz": [0, 0, 0]})
 
 
 def test_arrow_parts_span_the_vector():
     start, vector = np.array([0.1, 0.2, 0.3]), np.array([0.0, 0.05, -0.2])
-    parts = viewer._arrow_parts(start, vector, 0.03)
+    parts = _arrow_parts(start, vector, 0.03)
     group = parts["group"][0]
     T, scale = parts["head"]
     tip = group @ T @ np.diag([*scale, 1.0]) @ [0, 0.015, 0, 1]  # the cone's apex

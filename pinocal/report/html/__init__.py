@@ -11,55 +11,26 @@ drawn once each and only when shown; a PNG already in the folder (the demo's) is
 ``True`` or ``None``.
 
 The modules: ``pieces`` (tables, figures, the page, the views in words, units), ``demo``,
-``calibration`` and its ``sections`` (one per block of calibration.json), ``plan``.
+``calibration`` and its ``sections`` (one per block of calibration.json), ``plan``; the package
+holds the front doors (the three reports) and the texts a reader may quote, the rest stays in its
+module.
 """
 
-# ruff: noqa: F401 - the package re-exports the names its modules define
 from __future__ import annotations
 
-from pinocal.report.html.calibration import (
-    _converged_text,
-    _noise_text,
-    calibration_figures,
-    calibration_report,
-    fit_quality_sections,
-    resolved,
-    truth_of,
-    write_calibration_report,
-)
-from pinocal.report.html.demo import (
-    demo_figures,
-    demo_report,
-    write_demo_report,
-)
-from pinocal.report.html.pieces import (
-    _PAGE,
-    DISPLAY_UNITS,
-    RELATIVE_TEXT,
-    STATS,
-    STATS_HEAD,
-    VIEWS,
-    VIEWS_TEXT,
-    display_unit,
-    figure,
-    identifiability_section,
-    page,
-    parameter_rows,
-    png_figure,
-    stats_rows,
-    table,
-    text_of,
-)
-from pinocal.report.html.plan import (
-    plan_report,
-    planned_configurations,
-    write_plan_report,
-)
-from pinocal.report.html.sections import (
-    EQUIVALENT_TEXT,
-    compliance_section,
-    held_out_files_section,
-    selection_section,
-    significance_section,
-    truth_table,
-)
+from pinocal.report.html.calibration import calibration_report, write_calibration_report
+from pinocal.report.html.demo import demo_report, write_demo_report
+from pinocal.report.html.pieces import RELATIVE_TEXT, VIEWS_TEXT, table
+from pinocal.report.html.plan import plan_report, write_plan_report
+
+__all__ = [
+    "RELATIVE_TEXT",
+    "VIEWS_TEXT",
+    "calibration_report",
+    "demo_report",
+    "plan_report",
+    "table",
+    "write_calibration_report",
+    "write_demo_report",
+    "write_plan_report",
+]

@@ -36,80 +36,31 @@ starts Meshcat's server (on 127.0.0.1) for a live view. Meshcat is imported lazi
 
 The modules: ``scene`` (the options and the scene), ``loading`` (a scene from an output folder),
 ``geometry`` (shapes, meshes, poses, errors), ``drawing`` (into a meshcat window), ``page``
-(the static page, the legend, the live server).
+(the static page, the legend, the live server); the package holds what a caller uses, the rest
+stays in its module.
 """
 
-# ruff: noqa: F401 - the package re-exports the names its modules define
 from __future__ import annotations
 
-from pinocal.io import pose_from_record  # as the one module had it
-from pinocal.report.viewer.drawing import (
-    _arrow_parts,
-    _draw_arm,
-    _draw_camera,
-    _draw_current_errors,
-    _draw_error_markers,
-    _draw_every_configuration,
-    _draw_floor,
-    _draw_mesh_file,
-    _draw_plate,
-    _draw_sensor,
-    _draw_tracker,
-    _frame_view,
-    _material,
-    build_scene,
-    camera_eye,
-    scene_bounds,
-)
+from pinocal.report.viewer.drawing import build_scene, camera_eye, scene_bounds
 from pinocal.report.viewer.geometry import (
-    _TYPED,
-    MESH_SUFFIXES,
-    MeshPart,
-    MeshPartGeometry,
-    _joined,
-    _mesh_colour,
-    _typed_array,
-    _y_towards,
     arrow_transform,
     board_poses,
-    colour_top,
-    error_colour,
     error_vectors,
     frustum_points,
-    has_mesh_file,
     joint_poses,
     mesh_parts,
-    nice_ceiling,
     plate_mesh,
-    shown_configuration,
     tool_poses,
-    tool_positions,
     visual_model,
 )
 from pinocal.report.viewer.loading import (
-    _pick,
-    _plate_in_view,
-    _read_json,
-    _require,
-    _stack,
-    _tracker_in_view,
-    bent_models,
-    check_view,
-    error_model_of,
     load_scene,
-    markers_from_record,
-    plan_csv,
-    plate_from_xyzquat,
     scene_from_calibration,
     scene_from_demo,
     scene_from_plan,
-    true_robot,
-    truth_in_view,
 )
 from pinocal.report.viewer.page import (
-    _PAGE,
-    SceneRecorder,
-    _swatches,
     export_static,
     legend,
     recording_visualizer,
@@ -117,17 +68,34 @@ from pinocal.report.viewer.page import (
     static_html,
     stop,
 )
-from pinocal.report.viewer.scene import (
-    CAMERA_COLOUR,
-    CAMERA_FOV_DEG,
-    COLOURS,
-    CSS_COLOURS,
-    MARKER_COLOUR,
-    TRACKER_COLOUR,
-    TRACKER_KINDS,
-    VIEW_DIRECTION,
-    VIEWS,
-    CalibrationScene,
-    ViewOptions,
-)
+from pinocal.report.viewer.scene import CAMERA_FOV_DEG, CalibrationScene, ViewOptions
 from pinocal.simulation.camera import Plate
+
+__all__ = [
+    "CAMERA_FOV_DEG",
+    "CalibrationScene",
+    "Plate",
+    "ViewOptions",
+    "arrow_transform",
+    "board_poses",
+    "build_scene",
+    "camera_eye",
+    "error_vectors",
+    "export_static",
+    "frustum_points",
+    "joint_poses",
+    "legend",
+    "load_scene",
+    "mesh_parts",
+    "plate_mesh",
+    "recording_visualizer",
+    "scene_bounds",
+    "scene_from_calibration",
+    "scene_from_demo",
+    "scene_from_plan",
+    "serve",
+    "static_html",
+    "stop",
+    "tool_poses",
+    "visual_model",
+]
