@@ -284,6 +284,11 @@ def test_plan_file_errors_name_the_problem(ur5):
         parse_plan(f"{header}\n0,9,0,0,0,0,0\n", ur5)
     with pytest.raises(InvalidInput, match="is not a number"):
         parse_plan(f"{header}\n0,a,0,0,0,0,0\n", ur5)
+    # one reader with ros capture's: integer ids, and a refused row named by its id
+    with pytest.raises(InvalidInput, match="p.csv: pose 7, column 'shoulder_pan_joint'.*outside"):
+        parse_plan(f"{header}\n3,0,0,0,0,0,0\n7,9,0,0,0,0,0\n", ur5, "p.csv")
+    with pytest.raises(InvalidInput, match="line 2: pose id 0.5 is not an integer"):
+        parse_plan(f"{header}\n0.5,0,0,0,0,0,0\n", ur5)
 
 
 def test_unknown_criterion_lists_the_valid_ones(ur5, setup):

@@ -7,6 +7,7 @@ its own heading.
 
 from __future__ import annotations
 
+import importlib
 import importlib.util
 import json
 import re
@@ -251,3 +252,9 @@ def test_axes_of_configuration_numbers_have_whole_ticks(tmp_path):
     fig.canvas.draw()
     assert all(float(t).is_integer() for t in ax.get_xticks())
     plt.close(fig)
+
+
+@pytest.mark.parametrize("package", ["pinocal.report.html", "pinocal.report.viewer"])
+def test_every_name_the_report_packages_export_exists(package):
+    module = importlib.import_module(package)
+    assert module.__all__ and all(hasattr(module, name) for name in module.__all__)
