@@ -15,6 +15,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from pinocal.cli.arguments import add_force, add_out, add_quiet, add_robot_arguments, add_seed
+from pinocal.ros import COMMAND_TOPIC
 
 KINDS = ("target-in-camera", "tool-in-tracker", "point-in-tracker", "pixels")
 
@@ -105,9 +106,8 @@ def _capture_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--command",
         dest="command_topic",  # args.command is the subcommand's name
-        default="/joint_trajectory_controller/joint_trajectory",
-        help="JointTrajectory topic of the controller (default "
-        "/joint_trajectory_controller/joint_trajectory)",
+        default=COMMAND_TOPIC,
+        help=f"JointTrajectory topic of the controller (default {COMMAND_TOPIC})",
     )
     p.add_argument(
         "--repetitions", type=int, default=5, help="measurements per pose and topic (default 5)"
@@ -173,7 +173,7 @@ def _compensate_flags(p: argparse.ArgumentParser) -> None:
     p.add_argument("--input", default="/pinocal/joint_trajectory", help="planner's topic")
     p.add_argument(
         "--output",
-        default="/joint_trajectory_controller/joint_trajectory",
+        default=COMMAND_TOPIC,
         help="controller's topic",
     )
 

@@ -20,6 +20,9 @@ from pinocal.exceptions import PinocalError
 
 #: What to run when the extra is missing.
 INSTALL = "pip install 'pinocal[ros]'"
+#: ros2_control's joint_trajectory_controller's topic, under its usual name: where the capture
+#: sends its motions and the compensate node its trajectories.
+COMMAND_TOPIC = "/joint_trajectory_controller/joint_trajectory"
 
 
 class RosUnavailable(PinocalError, ImportError):
@@ -42,4 +45,4 @@ def import_rclpy() -> ModuleType:
     return rclpy
 
 
-__all__ = ["INSTALL", "RosUnavailable", "import_rclpy"]
+__all__ = ["COMMAND_TOPIC", "INSTALL", "RosUnavailable", "import_rclpy"]

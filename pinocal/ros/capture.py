@@ -18,6 +18,7 @@ import numpy as np
 from pinocal.exceptions import InvalidInput
 from pinocal.io import read_text_file
 from pinocal.model.robot import Robot, angles_from_configuration, load_robot
+from pinocal.ros import COMMAND_TOPIC
 from pinocal.ros.capture_loop import CaptureFailed, Link, LoopOptions, run_capture
 from pinocal.ros.images import ImageDetector
 from pinocal.ros.matching import MatchOptions
@@ -26,8 +27,6 @@ from pinocal.ros.rows import KINDS, RowWriter, header, prepare
 from pinocal.ros.settle import SettleOptions
 
 log = logging.getLogger(__name__)
-#: ros2_control's joint_trajectory_controller's topic, under its usual name.
-COMMAND_TOPIC = "/joint_trajectory_controller/joint_trajectory"
 #: Longest wait for the first message of the joint states and of each sensor [s] (DDS discovery
 #: takes up to a second or two).
 DISCOVERY = 5.0

@@ -17,7 +17,7 @@ from typing import Any
 
 from pinocal.exceptions import PinocalError
 from pinocal.geometric_compensation import IkOptions, load_calibrated_arm
-from pinocal.ros import import_rclpy
+from pinocal.ros import COMMAND_TOPIC, import_rclpy
 from pinocal.ros.context import serve_node
 from pinocal.ros.trajectory import Compensator
 
@@ -40,7 +40,7 @@ class CompensateOptions:
     calibration: Path
     mode: str = "compliance"
     input: str = "/pinocal/joint_trajectory"
-    output: str = "/joint_trajectory_controller/joint_trajectory"
+    output: str = COMMAND_TOPIC
     ik: IkOptions = field(default_factory=IkOptions)
     domain_id: int | None = None
 

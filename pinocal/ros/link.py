@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from pinocal.ros import import_rclpy
+from pinocal.ros import COMMAND_TOPIC, import_rclpy
 from pinocal.ros.capture_loop import Measurement
 from pinocal.ros.context import duration_message, now, seconds
 from pinocal.ros.matching import JointHistory
@@ -48,7 +48,7 @@ class RosLink:
         kind: str,
         topics: tuple[str, ...],
         joint_states: str = "/joint_states",
-        command: str = "/joint_trajectory_controller/joint_trajectory",
+        command: str = COMMAND_TOPIC,
         camera_info: str | None = None,
     ):
         rclpy = import_rclpy()

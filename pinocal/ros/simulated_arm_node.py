@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from pinocal.ros import import_rclpy
+from pinocal.ros import COMMAND_TOPIC, import_rclpy
 from pinocal.ros.context import now, seconds
 from pinocal.ros.simulated_arm import ArmSimulation
 
@@ -44,7 +44,7 @@ class SimulatedArmNode:
         joint_names: tuple[str, ...],
         topics: tuple[str, ...] = ("/pose",),
         joint_states: str = "/joint_states",
-        command: str = "/joint_trajectory_controller/joint_trajectory",
+        command: str = COMMAND_TOPIC,
         rate: float = 100.0,
         frame_id: str = "tracker",
         camera_info: str = "/camera_info",
