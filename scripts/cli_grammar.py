@@ -2,9 +2,10 @@
 
 Columns: ``--out`` (what it writes), ``--force``, ``--quiet``, ``--seed``, ``--robot/--urdf``,
 ``--frame/--offset``, ``--error-model`` (its levels), which usage a wrong flag prints, and where
-its options are declared ("table": built from the one option table,
-``pinocal.jobs.option_table``; "parser": written in its parser). "shared" means the option has the
-one spelling and help text of that table (the helpers of ``pinocal.cli.arguments`` use them for
+its options are declared ("fields": the fields of its options dataclass, from which its parser
+is built, :mod:`pinocal.jobs.declare`; the cells then read those declarations; "parser": written
+in its parser, the cells read its actions). "shared" means the option has the one spelling and
+help text of ``pinocal.jobs.option_table`` (the helpers of ``pinocal.cli.arguments`` use them for
 the other subcommands); "n/a" says why the option has no meaning there. The usage column runs
 ``pinocal <sub> <its required arguments> --no-such-flag`` and reports whose usage came out.
 
@@ -19,7 +20,10 @@ import io
 
 from pinocal.cli import build_parser, main
 from pinocal.cli.arguments import subcommands
+from pinocal.cli.table import CLASS
 from pinocal.jobs import option_table as shared
+from pinocal.jobs.declare import options_of
+from pinocal.jobs.option_table import Option
 
 #: Why an option is absent where it is (a missing option without a reason is a defect).
 NOT_APPLICABLE = {
@@ -63,41 +67,63 @@ def option(parser: argparse.ArgumentParser, flag: str) -> argparse.Action | None
     return parser._option_string_actions.get(flag)
 
 
-def _out(action: argparse.Action) -> str:
-    what = action.help or ""
-    kind = "folder" if "folder" in what.split(";")[0] else "file"
-    flags = "/".join(action.option_strings)
-    when = "required" if action.required else "optional"
-    when += f", default {action.default}" if action.default is not None else ""
+def declarations(parser: argparse.ArgumentParser) -> dict[str, Option]:
+    """Each flag of ``parser`` and its option: the fields of the options dataclass the parser was
+    built from (:func:`pinocal.jobs.declare.options_of`), else read from its actions."""
+    cls = parser.get_default(CLASS)
+    if cls is not None:
+        return {flag: o for o in options_of(cls) for flag in o.flags}
+    return {flag: _from_action(a) for flag, a in parser._option_string_actions.items()}
+
+
+def _from_action(action: argparse.Action) -> Option:
+    """The option an argparse action defines (as much of it as the cells read)."""
+    return Option(
+        name=action.dest,
+        flags=tuple(action.option_strings),
+        kind="int" if action.type is int else "str",
+        help=(action.help or "").replace("%%", "%"),
+        default=action.default,
+        choices=None if action.choices is None else tuple(action.choices),
+        required=action.required,
+    )
+
+
+def _out(o: Option) -> str:
+    kind = "folder" if "folder" in o.help.split(";")[0] else "file"
+    flags = "/".join(o.flags)
+    when = "required" if o.required else "optional"
+    when += f", default {o.default}" if o.default is not None else ""
     return f"{kind} ({when}; {flags})" if flags != "--out" else f"{kind} ({when})"
 
 
 def cell(name: str, parser: argparse.ArgumentParser, flag: str) -> str:
-    """One table cell: how ``flag`` is defined in subcommand ``name``."""
-    action = option(parser, flag)
-    if action is None:
+    """One table cell: how ``flag`` is declared in subcommand ``name``."""
+    declared = declarations(parser)
+    o = declared.get(flag)
+    if o is None:
         return NOT_APPLICABLE.get((name, flag), "MISSING")
     if flag == "--out":
-        return _out(action)
+        return _out(o)
     if flag == "--force":
-        return "shared" if action.help == shared.FORCE_HELP else "DIFFERENT"
+        return "shared" if o.help == shared.FORCE_HELP else "DIFFERENT"
     if flag == "--quiet":
-        same = action.help == shared.QUIET_HELP and "-q" in action.option_strings
+        same = o.help == shared.QUIET_HELP and "-q" in o.flags
         return "shared (-q)" if same else "DIFFERENT"
     if flag == "--seed":
-        same = (action.help or "").startswith(shared.SEED_HELP) and action.default == 0
+        same = o.help.startswith(shared.SEED_HELP) and o.default == 0
         return "shared (0)" if same else "DIFFERENT"
     if flag == "--robot":
-        urdf = option(parser, "--urdf")
-        same = action.help == shared.ROBOT_HELP and urdf is not None
+        urdf = declared.get("--urdf")
+        same = o.help == shared.ROBOT_HELP and urdf is not None
         return "shared" if same and urdf.help == shared.URDF_HELP else "DIFFERENT"
     if flag == "--frame":
-        offset = option(parser, "--offset")
-        same = action.help == shared.FRAME_HELP and offset is not None
+        offset = declared.get("--offset")
+        same = o.help == shared.FRAME_HELP and offset is not None
         return "shared" if same and offset.help == shared.OFFSET_HELP else "DIFFERENT"
-    levels = [c for c in action.choices or () if c != "auto"]
-    described = all(f"{c} ({shared.LEVEL_WORDS[c]}" in (action.help or "") for c in levels)
-    extra = "+auto" if "auto" in (action.choices or ()) else ""
+    levels = [c for c in o.choices or () if c != "auto"]
+    described = all(f"{c} ({shared.LEVEL_WORDS[c]}" in o.help for c in levels)
+    extra = "+auto" if "auto" in (o.choices or ()) else ""
     return f"{len(levels)} levels{extra}" if described else "DIFFERENT"
 
 
@@ -140,7 +166,7 @@ def rows() -> list[list[str]]:
     table = []
     for name, parser in commands(build_parser()).items():
         cells = [cell(name, parser, flag) for flag in COLUMNS]
-        where = "table" if name in shared.JOBS else "parser"
+        where = "parser" if parser.get_default(CLASS) is None else "fields"
         table.append([name, *cells, bad_flag_usage(name, parser), where])
     return table
 

@@ -15,7 +15,7 @@ def run_simulate(args: argparse.Namespace) -> int:
     from pinocal.cli.table import values
     from pinocal.jobs.simulate import SimulateOptions, simulate_job
 
-    files = simulate_job(SimulateOptions(**values(args, "simulate")))
+    files = simulate_job(SimulateOptions(**values(args, SimulateOptions)))
     if files.images is not None:
         print(
             f"rendered {files.n_poses} x {files.repetitions} images ({files.images} files) and "
@@ -30,15 +30,17 @@ def run_simulate(args: argparse.Namespace) -> int:
 
 
 def add_parsers(sub: argparse._SubParsersAction) -> None:
-    """Register ``simulate`` and ``calibrate``, their options from the one table
-    (:mod:`pinocal.jobs.option_table`)."""
+    """Register ``simulate`` and ``calibrate``, their options from the fields of their options
+    dataclasses (:mod:`pinocal.jobs.declare`)."""
     from pinocal.cli.table import add_options
+    from pinocal.jobs.calibrate_options import CalibrateOptions
+    from pinocal.jobs.simulate_options import SimulateOptions
 
     sim = sub.add_parser("simulate", help="write a simulated measurement file (and its truth)")
-    add_options(sim, "simulate")
+    add_options(sim, SimulateOptions)
     sim.set_defaults(run=run_simulate)
     cal = sub.add_parser("calibrate", help="identify the geometric errors from a measurement file")
-    add_options(cal, "calibrate")
+    add_options(cal, CalibrateOptions)
     cal.set_defaults(run=run_calibrate)
 
 
@@ -49,7 +51,7 @@ def run_calibrate(args: argparse.Namespace) -> int:
     from pinocal.io import check_output_dir
     from pinocal.jobs.calibrate import CalibrateOptions, calibrate_job
 
-    options = CalibrateOptions(**values(args, "calibrate"))  # checked: before any work
+    options = CalibrateOptions(**values(args, CalibrateOptions))  # checked: before any work
     check_output_dir(args.out, args.force)  # fail before the work, not after
     result = calibrate_job(options)
     # the inputs are kept in the folder that --force replaces

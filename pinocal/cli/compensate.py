@@ -4,7 +4,8 @@ The arm twists under gravity by ``c ⊙ τ_g(q)`` (the ``compliance`` block of c
 :mod:`pinocal.compliance`); the commands are the targets minus that deflection, so the arm reaches
 the configuration the (corrected) geometric model was asked for. Give the robot as to ``pinocal
 calibrate`` (its torques are the ones the fit used). The job is
-:func:`pinocal.jobs.compensate.compensate_job`; its options are rows of the one option table.
+:func:`pinocal.jobs.compensate.compensate_job`; its options are the fields of
+:class:`pinocal.jobs.compensate_options.CompensateOptions`.
 """
 
 from __future__ import annotations
@@ -13,10 +14,11 @@ import argparse
 import sys
 
 from pinocal.cli.table import add_options, values
+from pinocal.jobs.compensate_options import CompensateOptions
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
-    """Register ``compensate``, its options from the one table."""
+    """Register ``compensate``, its options from the fields of its options dataclass."""
     p = sub.add_parser(
         "compensate",
         help="compensate joint commands for the calibrated joint compliance under gravity",
@@ -24,16 +26,16 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "other columns are copied), write the commands that reach them once the joints twist "
         "under gravity as the calibration's compliance block says.",
     )
-    add_options(p, "compensate")
+    add_options(p, CompensateOptions)
     p.set_defaults(run=run_compensate)
 
 
 def run_compensate(args: argparse.Namespace) -> int:
     """Compensate, write the CSV, print a one-line summary; with ``--geometry``, a line per row
     that is not ok (exit 1 if any)."""
-    from pinocal.jobs.compensate import CompensateOptions, compensate_job
+    from pinocal.jobs.compensate import compensate_job
 
-    done = compensate_job(CompensateOptions(**values(args, "compensate")))
+    done = compensate_job(CompensateOptions(**values(args, CompensateOptions)))
     for line in done.failures:
         print(f"pinocal compensate: {line}", file=sys.stderr)
     if not args.quiet:

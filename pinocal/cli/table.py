@@ -1,5 +1,13 @@
-"""The parsers of the jobs, built from :data:`pinocal.jobs.option_table.TABLE` (one
-``add_argument`` per row, in the table's order) and the options dataclass from parsed arguments."""
+"""The parsers of the jobs, built from the fields of their options dataclasses
+(:func:`pinocal.jobs.declare.options_of`: one ``add_argument`` per field, in the ``--help``
+order), and the options dataclass from parsed arguments.
+
+    add_options(parser, CalibrateOptions)             # the flags of every field
+    options = CalibrateOptions(**values(args, CalibrateOptions))
+
+The parser remembers the class it was built from (``parser.get_default("options_class")``), so
+that ``scripts/cli_grammar.py`` reads the same declarations.
+"""
 
 from __future__ import annotations
 
@@ -9,7 +17,8 @@ from pathlib import Path
 from typing import Any
 
 from pinocal.cli.arguments import DeprecatedAlias, numbers, vector6
-from pinocal.jobs.option_table import GROUPS, Option, options_of
+from pinocal.jobs.declare import options_of
+from pinocal.jobs.option_table import GROUPS, Option
 
 #: The argparse type of each kind of option (``str`` and ``flag``: none).
 TYPES: dict[str, Callable[[str], Any]] = {
@@ -20,12 +29,15 @@ TYPES: dict[str, Callable[[str], Any]] = {
     "vector6": vector6,
     "vector3": numbers(3, "x,y,z"),
 }
+#: The parser default that names the options class a parser was built from.
+CLASS = "options_class"
 
 
-def add_options(parser: argparse.ArgumentParser, job: str) -> None:
-    """Every option of ``job`` on ``parser``, with its flags, type, default, help and group."""
+def add_options(parser: argparse.ArgumentParser, cls: type) -> None:
+    """Every option of the options dataclass ``cls`` on ``parser``, with its flags, type,
+    default, help and group."""
     groups: dict[str, argparse._MutuallyExclusiveGroup] = {}
-    for option in options_of(job):
+    for option in options_of(cls):
         where: argparse.ArgumentParser | argparse._MutuallyExclusiveGroup = parser
         if option.group is not None:
             if option.group not in groups:
@@ -34,6 +46,7 @@ def add_options(parser: argparse.ArgumentParser, job: str) -> None:
                 )
             where = groups[option.group]
         where.add_argument(*option.flags, **_keywords(option))
+    parser.set_defaults(**{CLASS: cls})
 
 
 def _keywords(option: Option) -> dict[str, Any]:
@@ -55,6 +68,6 @@ def _keywords(option: Option) -> dict[str, Any]:
     return kwargs
 
 
-def values(args: argparse.Namespace, job: str) -> dict[str, Any]:
-    """The parsed value of each option of ``job``, by name (what its options dataclass takes)."""
-    return {option.name: getattr(args, option.name) for option in options_of(job)}
+def values(args: argparse.Namespace, cls: type) -> dict[str, Any]:
+    """The parsed value of each option of ``cls``, by name (what ``cls`` takes)."""
+    return {option.name: getattr(args, option.name) for option in options_of(cls)}

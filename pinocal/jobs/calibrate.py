@@ -19,16 +19,9 @@ import numpy as np
 from pinocal.exceptions import InvalidInput
 from pinocal.io import speaks_python
 from pinocal.jobs import options
-from pinocal.jobs.keywords import normalise, options_from_keywords, robot_values
-from pinocal.jobs.option_table import defaults
-from pinocal.jobs.options import (
-    check_noise,
-    check_payload,
-    check_prior,
-    check_robot,
-    check_tolerance,
-    portable_path,
-)
+from pinocal.jobs.calibrate_options import CalibrateOptions
+from pinocal.jobs.keywords import options_from_keywords, robot_values
+from pinocal.jobs.options import portable_path
 from pinocal.workflows.pipeline import Calibration
 
 if TYPE_CHECKING:
@@ -44,73 +37,6 @@ STATUSES = {
     "frame changed": 1,
     "inconsistent": 1,
 }
-
-
-_DEFAULT = defaults("calibrate")
-
-
-@dataclass(frozen=True)
-class CalibrateOptions:
-    """The options of ``pinocal calibrate``, by the names of its flags (units in the names: ``_mm``,
-    ``_deg``; the rest in :data:`pinocal.jobs.option_table.TABLE`, with their help).
-
-    Values are converted as the command line converts them (numbers, paths, poses as six numbers)
-    and checked once, here, with the messages the command prints.
-    """
-
-    data: Path
-    robot: str | None = None
-    urdf: Path | None = None
-    camera_frame: str | None = None
-    camera_offset: tuple[float, ...] | None = None  # x, y, z [m], roll, pitch, yaw [rad]
-    target_frame: str | None = None
-    target_offset: tuple[float, ...] | None = None  # x, y, z [m], roll, pitch, yaw [rad]
-    observation: str = _DEFAULT["observation"]
-    error_model: str = _DEFAULT["error_model"]
-    start: str = _DEFAULT["start"]
-    method: str = _DEFAULT["method"]
-    formulation: str = _DEFAULT["formulation"]
-    validate: tuple[Path, ...] | None = None
-    select_on: tuple[Path, ...] | None = None
-    cv: int | None = None
-    prior_mm: float | None = None
-    prior_deg: float | None = None
-    prior: Path | None = None
-    truth: Path | None = None
-    noise_mm: float | None = None
-    noise_deg: float | None = None
-    tolerance_mm: float = _DEFAULT["tolerance_mm"]
-    tolerance_deg: float = _DEFAULT["tolerance_deg"]
-    repair_flips: bool = False
-    target: Path | None = None
-    intrinsics: Path | None = None
-    sigma_px: float | None = None
-    estimate_intrinsics: bool = False
-    robust: str = _DEFAULT["robust"]
-    robust_threshold: float = _DEFAULT["robust_threshold"]  # [noise units]
-    scale_errors: bool = False
-    compliance: str = _DEFAULT["compliance"]
-    payload_kg: float | None = None
-    payload_com: tuple[float, ...] | None = None  # x, y, z [m]
-    seed: int = _DEFAULT["seed"]
-    max_iterations: int | None = None
-    out: Path | None = None
-    force: bool = False
-    quiet: bool = False
-    no_report: bool = False
-
-    def __post_init__(self) -> None:
-        from pinocal.fit.solvers import check_method
-
-        normalise(self, "calibrate")
-        check_robot(self)
-        if self.data is None:
-            raise InvalidInput("data= (the measurement file) is required")
-        check_method(self.method, self.robust)  # a combination that needs no data fails at once
-        check_noise(self)
-        check_tolerance(self)
-        check_prior(self)
-        check_payload(self)
 
 
 @dataclass(frozen=True)
@@ -261,7 +187,7 @@ def calibrate_files(
         "quiet": options.pop("quiet", True),
         **options,
     }
-    args = options_from_keywords(CalibrateOptions, "calibrate", values)
+    args = options_from_keywords(CalibrateOptions, values)
     if out is not None:
         from pinocal.io import check_output_dir
 

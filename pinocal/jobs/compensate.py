@@ -11,34 +11,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from pinocal.jobs.keywords import normalise
-from pinocal.jobs.options import check_robot
+from pinocal.jobs.compensate_options import CompensateOptions
 from pinocal.jobs.options import robot_of as _robot
-
-
-@dataclass(frozen=True)
-class CompensateOptions:
-    """The options of ``pinocal compensate``, by the names of its flags (``input`` is ``--in``;
-    the help of each in :data:`pinocal.jobs.option_table.TABLE`).
-
-    Values are converted as the command line converts them and checked once, here.
-    """
-
-    calibration: Path
-    input: Path  # joint targets (CSV) [rad or m]
-    out: Path
-    robot: str | None = None
-    urdf: Path | None = None
-    camera_frame: str | None = None
-    camera_offset: tuple[float, ...] | None = None  # x, y, z [m], roll, pitch, yaw [rad]
-    geometry: bool = False
-    position_only: bool = False
-    force: bool = False
-    quiet: bool = False
-
-    def __post_init__(self) -> None:
-        normalise(self, "compensate")
-        check_robot(self)
 
 
 @dataclass(frozen=True)

@@ -10,33 +10,36 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 from pinocal.exceptions import InvalidInput
-from pinocal.jobs.option_table import Option, options_of
+from pinocal.jobs.declare import options_of
+from pinocal.jobs.option_table import Option
 
 T = TypeVar("T")
 _VECTORS = {"vector6": (6, "six numbers x, y, z, roll, pitch, yaw"), "vector3": (3, "three "
             "numbers x, y, z")}  # fmt: skip
 
 
-def options_from_keywords(cls: type[T], job: str, values: Mapping[str, Any]) -> T:
-    """``job``'s options dataclass ``cls`` from keyword ``values`` (the defaults for the rest).
+def options_from_keywords(cls: type[T], values: Mapping[str, Any]) -> T:
+    """The options dataclass ``cls`` (of the job ``cls.job``) from keyword ``values`` (the
+    defaults for the rest).
 
     Raises:
-        InvalidInput: For a keyword ``job`` does not take (listing those it takes), a value not
+        InvalidInput: For a keyword the job does not take (listing those it takes), a value not
             of the option's kind, or not one of its choices (:func:`normalise`).
     """
-    valid = {option.name for option in options_of(job)}
+    valid = {option.name for option in options_of(cls)}
     unknown = sorted(set(values) - valid)
     if unknown:
+        job = getattr(cls, "job", cls.__name__)
         raise InvalidInput(
             f"unknown option(s) {', '.join(unknown)} of {job}; valid: {', '.join(sorted(valid))}"
         )
     return cls(**values)
 
 
-def normalise(options: object, job: str) -> None:
-    """Convert each option of ``job`` on the frozen dataclass ``options`` in place (its
+def normalise(options: object) -> None:
+    """Convert each option on the frozen options dataclass ``options`` in place (its
     ``__post_init__``): as the command line's parser would give it (:func:`converted_value`)."""
-    for option in options_of(job):
+    for option in options_of(type(options)):
         value = converted_value(option, getattr(options, option.name))
         object.__setattr__(options, option.name, value)  # frozen: only while it is made
 

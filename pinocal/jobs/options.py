@@ -2,8 +2,8 @@
 tolerance, the prior and the truth they name, and the records that refer to them; the checks of
 their values (``check_*``, run once when the options are made, with the messages the CLI prints).
 
-``args`` is a job's options (:class:`pinocal.jobs.calibrate.CalibrateOptions`,
-:class:`pinocal.jobs.simulate.SimulateOptions`), by the names of its flags. Light to import
+``args`` is a job's options (:class:`pinocal.jobs.calibrate_options.CalibrateOptions`,
+:class:`pinocal.jobs.simulate_options.SimulateOptions`), by the names of its flags. Light to import
 (numpy and the rest load when a function runs).
 """
 
@@ -18,9 +18,9 @@ from pinocal.exceptions import InvalidInput
 from pinocal.jobs.option_table import DEFAULT_NOISE_DEG, DEFAULT_NOISE_MM
 
 if TYPE_CHECKING:
-    from pinocal.jobs.calibrate import CalibrateOptions
-    from pinocal.jobs.compensate import CompensateOptions
-    from pinocal.jobs.simulate import SimulateOptions
+    from pinocal.jobs.calibrate_options import CalibrateOptions
+    from pinocal.jobs.compensate_options import CompensateOptions
+    from pinocal.jobs.simulate_options import SimulateOptions
 
     Options = CalibrateOptions | SimulateOptions
     Robotic = Options | CompensateOptions  # the options that name a robot

@@ -15,9 +15,9 @@ from typing import TYPE_CHECKING
 from pinocal.exceptions import InvalidInput
 
 if TYPE_CHECKING:
-    from pinocal.jobs.calibrate import CalibrateOptions
+    from pinocal.jobs.calibrate_options import CalibrateOptions
     from pinocal.jobs.options import Options
-    from pinocal.jobs.simulate import SimulateOptions
+    from pinocal.jobs.simulate_options import SimulateOptions
 
 log = logging.getLogger(__name__)
 

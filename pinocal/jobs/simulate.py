@@ -10,73 +10,17 @@ from typing import TYPE_CHECKING, Any
 
 from pinocal.exceptions import InvalidInput
 from pinocal.io import speaks_python
-from pinocal.jobs.keywords import normalise, options_from_keywords, robot_values
-from pinocal.jobs.option_table import defaults
-from pinocal.jobs.options import check_noise, check_payload, check_robot, payload_of
+from pinocal.jobs.keywords import options_from_keywords, robot_values
 from pinocal.jobs.options import noise_of as _noise
+from pinocal.jobs.options import payload_of
 from pinocal.jobs.options import robot_of as _robot
 from pinocal.jobs.options import robot_record as _robot_info
+from pinocal.jobs.simulate_options import SimulateOptions
 
 if TYPE_CHECKING:
     import numpy as np
 
 log = logging.getLogger("pinocal")
-
-
-_DEFAULT = defaults("simulate")
-
-
-@dataclass(frozen=True)
-class SimulateOptions:
-    """The options of ``pinocal simulate``, by the names of its flags (units in the names: ``_mm``,
-    ``_deg``, ``_px``; the rest in :data:`pinocal.jobs.option_table.TABLE`, with their help).
-
-    Values are converted as the command line converts them (numbers, paths, poses as six numbers)
-    and checked once, here, with the messages the command prints.
-    """
-
-    out: Path
-    robot: str | None = None
-    urdf: Path | None = None
-    camera_frame: str | None = None
-    camera_offset: tuple[float, ...] | None = None  # x, y, z [m], roll, pitch, yaw [rad]
-    target_frame: str | None = None
-    target_offset: tuple[float, ...] | None = None  # x, y, z [m], roll, pitch, yaw [rad]
-    observation: str = _DEFAULT["observation"]
-    error_model: str = _DEFAULT["error_model"]
-    n_poses: int = _DEFAULT["n_poses"]
-    repetitions: int = _DEFAULT["repetitions"]
-    noise_mm: float = _DEFAULT["noise_mm"]
-    noise_deg: float = _DEFAULT["noise_deg"]
-    target: Path | None = None
-    intrinsics: Path | None = None
-    sigma_px: float = _DEFAULT["sigma_px"]
-    images: Path | None = None
-    margin_px: float = _DEFAULT["margin_px"]
-    min_corner_angle: float = _DEFAULT["min_corner_angle"]  # [deg]
-    all_views: bool = False
-    error_mm: float = _DEFAULT["error_mm"]
-    error_deg: float = _DEFAULT["error_deg"]
-    plate: tuple[float, ...] | None = None  # x, y, z [m], roll, pitch, yaw [rad]
-    plan: Path | None = None
-    n_markers: int = _DEFAULT["n_markers"]
-    mount_error_deg: float | None = None
-    holdout: int = _DEFAULT["holdout"]
-    compliance_scale: float | None = None  # [mrad] RMS deflection
-    compliance: Path | None = None
-    payload_kg: float | None = None
-    payload_com: tuple[float, ...] | None = None  # x, y, z [m]
-    seed: int = _DEFAULT["seed"]
-    force: bool = False
-    quiet: bool = False
-
-    def __post_init__(self) -> None:
-        normalise(self, "simulate")
-        check_robot(self)
-        if self.repetitions < 1:
-            raise InvalidInput(f"--repetitions must be at least 1, got {self.repetitions}")
-        check_noise(self)
-        check_payload(self)
 
 
 @dataclass(frozen=True)
@@ -115,7 +59,7 @@ def simulate_files(
         "quiet": options.pop("quiet", True),
         **options,
     }
-    return simulate_job(options_from_keywords(SimulateOptions, "simulate", values))
+    return simulate_job(options_from_keywords(SimulateOptions, values))
 
 
 def truth_path(data: Path) -> Path:
