@@ -111,6 +111,18 @@ def test_a_new_option_is_one_field_in_the_parser_keywords_and_defaults():
         options_from_keywords(Demo, {"speed": 3})
 
 
+def test_the_kind_is_read_from_the_annotation_text_or_type():
+    from pinocal.jobs.declare import _kind
+
+    for text, kind in [("bool", "flag"), ("int | None", "int"), ("None | Path", "path"),
+                       ("tuple[Path, ...] | None", "paths"), ("str", "str")]:  # fmt: skip
+        assert _kind(text) == kind, text
+    assert _kind(Path | None) == "path" and _kind(tuple[Path, ...]) == "paths"
+    assert _kind(float) == "float" and _kind(bool | None) == "flag"
+    for ambiguous in ("tuple[float, ...]", "int | str", tuple[float, ...], int | str):
+        assert _kind(ambiguous) is None, ambiguous
+
+
 def test_an_undeclared_field_an_ambiguous_kind_or_a_bad_order_is_refused():
     @dataclasses.dataclass(frozen=True)
     class Plain:

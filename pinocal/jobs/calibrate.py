@@ -15,8 +15,6 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
 from pinocal.io import speaks_python
 from pinocal.jobs import options
 from pinocal.jobs.calibrate_options import CalibrateOptions
@@ -110,6 +108,8 @@ def calibrate_files(
 def calibrate_job(args: CalibrateOptions) -> FileCalibration:
     """Identify, fit and validate as ``pinocal calibrate`` does with its options ``args``;
     the result holds everything to write (:meth:`FileCalibration.write`), nothing is written."""
+    import numpy as np
+
     from pinocal.fit.robust import RobustOptions
     from pinocal.report.truth import record_truth_comparison, truth_model
     from pinocal.workflows.crossval import choose, concatenate

@@ -74,6 +74,8 @@ _KIND_OF: dict[object, str] = {
     Path: "path",
     tuple[Path, ...]: "paths",
 }
+_KIND_OF_TEXT = {"bool": "flag", "int": "int", "float": "float", "str": "str", "Path": "path",
+                 "tuple[Path, ...]": "paths"}  # fmt: skip
 
 
 def option(  # noqa: PLR0913 - one keyword per attribute of an option
@@ -135,8 +137,7 @@ _READ: dict[type, tuple[Option, ...]] = {}  # each class's options, read once
 
 def _read(cls: type) -> tuple[Option, ...]:
     """The options of ``cls`` (:func:`options_of`), read from its fields."""
-    hints = typing.get_type_hints(cls)
-    records = {f.name: _record(f, hints[f.name]) for f in dataclasses.fields(cls)}
+    records = {f.name: _record(f) for f in dataclasses.fields(cls)}
     order = getattr(cls, "help_order", None) or ()
     unknown = [name for name in order if name not in records]
     if unknown or len(set(order)) != len(order):
@@ -153,21 +154,28 @@ def defaults(cls: type) -> dict[str, Any]:
     return {o.name: o.default for o in options_of(cls)}
 
 
-def _record(f: dataclasses.Field, annotation: object) -> Option:
+def _record(f: dataclasses.Field) -> Option:
     """The option a field declares."""
     declared = f.metadata.get(KEY)
     if declared is None:
         raise TypeError(f"field {f.name}: not declared with pinocal.jobs.declare.option")
-    kind = declared["kind"] or _kind(annotation)
+    kind = declared["kind"] or _kind(f.type)
     if kind is None:
-        raise TypeError(f"field {f.name}: give kind= (its annotation {annotation} is ambiguous)")
+        raise TypeError(f"field {f.name}: give kind= (its annotation {f.type} is ambiguous)")
     default = None if f.default is dataclasses.MISSING else f.default
     attributes = {k: v for k, v in declared.items() if k != "kind"}
     return Option(name=f.name, kind=kind, default=default, **attributes)
 
 
 def _kind(annotation: object) -> str | None:
-    """The kind of an annotation (``X`` or ``X | None``), None if it does not say."""
+    """The kind of an annotation (``X`` or ``X | None``), None if it does not say.
+
+    Under ``from __future__ import annotations`` the annotation is its text, read as written
+    (not evaluated: ``pinocal --help`` stays quick); else the type itself."""
+    if isinstance(annotation, str):
+        named = [part.strip() for part in annotation.split("|")]
+        named = [part for part in named if part != "None"]
+        return _KIND_OF_TEXT.get(named[0]) if len(named) == 1 else None
     if typing.get_origin(annotation) in (Union, types.UnionType):
         args = [a for a in typing.get_args(annotation) if a is not type(None)]
         if len(args) != 1:
