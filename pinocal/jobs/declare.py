@@ -46,6 +46,11 @@ The API (stable; the other jobs declare their options so)::
   (dataclasses' order: the bases' fields, the last-listed base's first, then the class's own).
   A new option is one field; ``help_order`` only places it in ``--help``.
 - ``defaults(cls)`` each option's value when not given, by name.
+- ``job: ClassVar[str]`` names the job in the messages of
+  :func:`pinocal.jobs.keywords.options_from_keywords` (``unknown option(s) ... of plan``);
+  ``normalise(self)`` in ``__post_init__`` converts the values as the command line would.
+- A new mutually exclusive group is a key of :data:`~pinocal.jobs.option_table.GROUPS` (whether
+  one of it must be given).
 - ``pinocal.cli.table.add_options(parser, cls)`` / ``values(args, cls)`` on the CLI side.
 
 Plain Python (dataclasses, typing, pathlib): ``pinocal --help`` imports it.
@@ -74,8 +79,14 @@ _KIND_OF: dict[object, str] = {
     Path: "path",
     tuple[Path, ...]: "paths",
 }
-_KIND_OF_TEXT = {"bool": "flag", "int": "int", "float": "float", "str": "str", "Path": "path",
-                 "tuple[Path, ...]": "paths"}  # fmt: skip
+_KIND_OF_TEXT = {
+    "bool": "flag",
+    "int": "int",
+    "float": "float",
+    "str": "str",
+    "Path": "path",
+    "tuple[Path, ...]": "paths",
+}
 
 
 def option(  # noqa: PLR0913 - one keyword per attribute of an option
