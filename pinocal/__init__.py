@@ -38,6 +38,16 @@ _SOURCES = {
     "calibrate_files": "pinocal.jobs.calibrate",
     "SimulatedFiles": "pinocal.jobs.simulate",
     "simulate_files": "pinocal.jobs.simulate",
+    "PlanOptions": "pinocal.jobs.plan",
+    "plan_job": "pinocal.jobs.plan",
+    "DemoOptions": "pinocal.jobs.demo",
+    "demo_job": "pinocal.jobs.demo",
+    "DetectOptions": "pinocal.jobs.detect",
+    "detect_job": "pinocal.jobs.detect",
+    "ExampleOptions": "pinocal.jobs.example",
+    "example_job": "pinocal.jobs.example",
+    "ViewOptions": "pinocal.jobs.view",
+    "view_job": "pinocal.jobs.view",
     "CheckResult": "pinocal.check.job",
     "check_files": "pinocal.check.job",
     "paper_scenario": "pinocal.simulation.scenario",
@@ -56,7 +66,10 @@ __all__ = [
     "CalibrationResult",
     "CheckResult",
     "DHErrorModel",
+    "DemoOptions",
+    "DetectOptions",
     "ErrorModel",
+    "ExampleOptions",
     "FileCalibration",
     "GenericErrorModel",
     "Identifiability",
@@ -71,22 +84,29 @@ __all__ = [
     "PSOOptions",
     "Parameter",
     "PinocalError",
+    "PlanOptions",
     "Plate",
     "Problem",
     "Robot",
     "SimulatedFiles",
+    "ViewOptions",
     "Visibility",
     "analyse",
     "calibrate",
     "calibrate_files",
     "check_files",
     "compensate_geometry",
+    "demo_job",
+    "detect_job",
+    "example_job",
     "load_calibrated_arm",
     "load_robot",
     "paper_scenario",
+    "plan_job",
     "sample_calibration_configurations",
     "simulate_files",
     "simulate_measurements",
+    "view_job",
     "view_stats",
 ]
 
@@ -108,7 +128,12 @@ if TYPE_CHECKING:  # for type checkers and IDEs; at run time the names come from
         load_calibrated_arm,
     )
     from pinocal.jobs.calibrate import FileCalibration, calibrate_files
+    from pinocal.jobs.demo import DemoOptions, demo_job
+    from pinocal.jobs.detect import DetectOptions, detect_job
+    from pinocal.jobs.example import ExampleOptions, example_job
+    from pinocal.jobs.plan import PlanOptions, plan_job
     from pinocal.jobs.simulate import SimulatedFiles, simulate_files
+    from pinocal.jobs.view import ViewOptions, view_job
     from pinocal.model.error_models import DHErrorModel, ErrorModel, GenericErrorModel, Parameter
     from pinocal.model.kinematics import Kinematics
     from pinocal.model.robot import Robot, load_robot

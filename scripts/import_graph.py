@@ -108,13 +108,9 @@ def file_arrows(root: Path = PACKAGE) -> dict[str, set[str]]:
 
 
 #: Circles between files left on purpose, each with why (``--check`` reports them, and fails
-#: on any other). The CLI's main() and its example subcommand, which runs main() in process.
-KNOWN_FILE_CIRCLES: dict[frozenset[str], str] = {
-    frozenset({"pinocal.cli", "pinocal.cli.example"}): (
-        "main() imports each subcommand lazily, and the TALOS example runs main() in process "
-        "(cli/example.calibrate_in_process): goes when the example calls the jobs instead"
-    ),
-}
+#: on any other). None now: ``pinocal.cli`` <-> ``pinocal.cli.example`` went when main() gave
+#: the example subcommand its in-process calibrate instead of the example importing main().
+KNOWN_FILE_CIRCLES: dict[frozenset[str], str] = {}
 
 
 def unexpected_file_circles(arrows: dict[str, set[str]]) -> list[list[str]]:

@@ -128,16 +128,38 @@ def test_no_argparse_below_cli():
     assert found == []
 
 
-def test_no_circle_between_files_but_the_known_ones():
-    """No module imports one that imports it back (directly or round a longer circle), but the
-    named exceptions of ``import_graph.KNOWN_FILE_CIRCLES`` (the CLI's, left to its
-    restructure); ``fit/problem.py`` <-> ``fit/batch_cost.py`` is gone."""
+#: Each subcommand whose job is a library module (``pinocal/jobs/<job>.py``, a function over a
+#: frozen options dataclass) and the CLI module that parses its flags (``pinocal/cli/<cli>.py``).
+JOB_MODULES = {
+    "calibrate": "calibrate",
+    "simulate": "calibrate",
+    "compensate": "compensate",
+    "plan": "plan",
+    "demo": "demo",
+    "view": "view",
+    "detect": "detect",
+    "example": "example",
+}
+
+
+@pytest.mark.parametrize(("job", "cli"), sorted(JOB_MODULES.items()))
+def test_each_job_is_a_library_module_its_cli_module_calls(job, cli):
+    """The job lives in ``pinocal/jobs/<job>.py`` (no argparse there: the test above) and the
+    CLI module of its subcommand imports it: flags parsed into options, the job run, printed."""
+    arrows = graph.file_arrows()
+    assert (ROOT / "pinocal" / "jobs" / f"{job}.py").is_file()
+    assert f"pinocal.jobs.{job}" in arrows[f"pinocal.cli.{cli}"]
+    assert not any(m.startswith("pinocal.cli") for m in arrows[f"pinocal.jobs.{job}"])
+
+
+def test_no_circle_between_files():
+    """No module imports one that imports it back (directly or round a longer circle), and no
+    circle is left as known: ``fit/problem.py`` <-> ``fit/batch_cost.py``, ``cli/api.py`` <->
+    ``cli/calibrate.py`` and ``cli/__init__.py`` <-> ``cli/example.py`` are gone."""
     arrows = graph.file_arrows()
     assert graph.unexpected_file_circles(arrows) == []
     found = {frozenset(group) for group in graph.circles(arrows)}
-    assert frozenset({"pinocal.cli.api", "pinocal.cli.calibrate"}) not in found  # jobs/ now
-    assert frozenset({"pinocal.fit.batch_cost", "pinocal.fit.problem"}) not in found
-    assert found <= set(graph.KNOWN_FILE_CIRCLES)
+    assert found == set() and graph.KNOWN_FILE_CIRCLES == {}
 
 
 def test_fit_imports_nothing_from_simulation():

@@ -8,113 +8,17 @@ never a traceback on any of them.
 from __future__ import annotations
 
 import argparse
+import contextlib
+import io
 import logging
 import os
 import sys
 from collections.abc import Iterator, Sequence
-from contextlib import contextmanager
-from pathlib import Path
 
-from pinocal.cli.arguments import (
-    Parser,
-    add_force,
-    add_out,
-    add_quiet,
-    add_seed,
-    check_outputs,
-    subcommands,
-)
+from pinocal.cli.arguments import Parser, subcommands
 from pinocal.exceptions import PinocalError
 
 log = logging.getLogger("pinocal")
-
-
-def _demo(args: argparse.Namespace) -> int:
-    from pinocal.io import check_output_dir, staged_output_dir, write_json_atomic, write_text_atomic
-    from pinocal.report import html as report
-    from pinocal.report import plots, viewer
-    from pinocal.workflows import demo
-
-    check_output_dir(args.out, args.force)  # fail before the work, not after
-    results, runs = demo.run_demo(seed=args.seed, show_progress=not args.quiet)
-    table = demo.format_table(results)
-    with staged_output_dir(args.out, args.force) as staging:
-        write_json_atomic(staging / "results.json", results)
-        write_text_atomic(staging / "table.txt", table + "\n")
-        plots.convergence(runs, staging / "convergence.png")
-        plots.per_configuration(runs, "calibration", staging / "calibration_errors.png")
-        plots.per_configuration(runs, "reference", staging / "reference_errors.png")
-        aligned = staging / "reference_errors_aligned.png"
-        plots.per_configuration(runs, "reference", aligned, "aligned")
-        viewer.export_static(viewer.scene_from_demo(results), staging / "scene.html")
-        report.write_demo_report(staging, results, runs, scene="scene.html")
-    out = args.out
-    if not args.quiet:
-        for case in results["cases"]:
-            print(
-                f"{case['name']}: identified {len(case['identified'])} parameters; "
-                f"unidentifiable: {', '.join(case['unidentifiable'])}"
-            )
-        print(table)
-        print(f"wrote {out}/results.json, table.txt, plots, scene.html and report.html")
-    return 0
-
-
-def _view(args: argparse.Namespace) -> int:
-    """Show a demo or calibrate folder in Meshcat: a static page, or a live server until Ctrl-C."""
-    import signal
-    import time
-
-    from pinocal.report import viewer
-
-    if args.static is not None:
-        check_outputs([args.static], args.force)  # before the scene is built
-    scene = viewer.load_scene(args.folder, args.case, args.solver)
-    options = viewer.ViewOptions(error_scale=args.error_scale)
-    if args.static is not None:
-        path = viewer.export_static(scene, args.static, options)
-        if not args.quiet:
-            print(f"wrote {path}")
-        return 0
-    vis = viewer.serve(scene, options)
-    if not args.quiet:
-        print(f"Meshcat view of {args.folder}: {vis.url()} (Ctrl-C to stop)", flush=True)
-    # A SIGTERM would otherwise leave meshcat's server running on its ports (STACK.md).
-    signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))
-    try:
-        while True:
-            time.sleep(1.0)
-    except KeyboardInterrupt:
-        if not args.quiet:
-            print(f"stopped the Meshcat view of {args.folder}", file=sys.stderr)
-        return 130  # the shell's code for Ctrl-C, as every other subcommand
-    finally:
-        viewer.stop(vis)
-
-
-def _add_view_parser(sub: argparse._SubParsersAction) -> None:
-    view = sub.add_parser("view", help="Meshcat view of a demo or calibrate output folder")
-    view.add_argument("folder", type=Path, help="folder with results.json or calibration.json")
-    view.add_argument(
-        "--static",
-        "--out",
-        dest="static",
-        type=Path,
-        metavar="FILE.html",
-        help="write a self-contained offline page to FILE.html instead of serving (--out is the "
-        "same option)",
-    )
-    view.add_argument("--case", help="demo case to show (default: the last)")
-    view.add_argument("--solver", help="demo solver whose result is shown (default: lm)")
-    view.add_argument(
-        "--error-scale",
-        type=float,
-        default=50.0,
-        help="factor on the drawn position errors (default 50)",
-    )
-    add_force(view)
-    add_quiet(view)
-    view.set_defaults(run=_view)
 
 
 def _version() -> str:
@@ -149,15 +53,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("-v", "--verbose", action="store_true", help="log progress details")
     parser.add_argument("--version", action=_VersionAction)
     sub = parser.add_subparsers(dest="command", required=True)
-    demo = sub.add_parser("demo", help="reproduce the paper on the embedded space arm")
-    add_out(
-        demo, "output folder (default pinocal-demo)", required=False, default=Path("pinocal-demo")
-    )
-    add_seed(demo, "the simulated errors, noise and configurations")
-    add_force(demo)
-    add_quiet(demo)
-    demo.set_defaults(run=_demo)
-    _add_view_parser(sub)
+    from pinocal.cli import demo, view
+
+    demo.add_parser(sub)
+    view.add_parser(sub)
     from pinocal.cli import calibrate
 
     calibrate.add_parsers(sub)
@@ -175,7 +74,7 @@ def build_parser() -> argparse.ArgumentParser:
     ros.add_parser(sub)
     from pinocal.cli import example
 
-    example.add_parser(sub)
+    example.add_parser(sub, calibrate_in_process)
     from pinocal.cli import check
 
     check.add_parser(sub)
@@ -285,7 +184,7 @@ def _run(args: argparse.Namespace) -> int:
         return 1
 
 
-@contextmanager
+@contextlib.contextmanager
 def _logging_at(level: int) -> Iterator[None]:
     """pinocal's and Python's warnings at ``level`` during one command (restored after it, for
     callers of main() such as tests): basicConfig does nothing once logging is configured."""
@@ -300,3 +199,30 @@ def _logging_at(level: int) -> Iterator[None]:
         logging.captureWarnings(False)
         for logger, old in zip(loggers, before, strict=True):
             logger.setLevel(old)
+
+
+def calibrate_in_process(argv: Sequence[str]) -> tuple[int, str]:
+    """``pinocal calibrate argv`` in this process: its exit status and all it printed or logged.
+
+    What ``pinocal example`` runs its calibrations with (:data:`pinocal.examples.talos.Calibrate`);
+    here, beside :func:`main`, so that ``pinocal.cli.example`` does not import this module back.
+    """
+    buffer = io.StringIO()
+    handler = logging.StreamHandler(buffer)
+    handler.setFormatter(logging.Formatter("%(levelname)s %(name)s: %(message)s"))
+    loggers = [logging.getLogger(name) for name in ("pinocal", "py.warnings")]
+    propagate = [logger.propagate for logger in loggers]
+    root, guard = logging.getLogger(), logging.NullHandler()
+    root.addHandler(guard)  # main's basicConfig must not bind the root logger to the buffer
+    for logger in loggers:
+        logger.addHandler(handler)
+        logger.propagate = False
+    try:
+        with contextlib.redirect_stdout(buffer), contextlib.redirect_stderr(buffer):
+            code = main(["calibrate", *argv])
+    finally:
+        root.removeHandler(guard)
+        for logger, before in zip(loggers, propagate, strict=True):
+            logger.removeHandler(handler)
+            logger.propagate = before
+    return code, buffer.getvalue()

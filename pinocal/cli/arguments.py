@@ -4,14 +4,17 @@ is parsed): one spelling, one meaning and one help text of each common option.""
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import difflib
 import re
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, NoReturn
+from typing import TYPE_CHECKING, Any, NoReturn, TypeVar
 
 if TYPE_CHECKING:
     import numpy as np
+
+T = TypeVar("T")
 
 
 def numbers(count: int | None, labels: str = "") -> Callable[[str], np.ndarray]:
@@ -207,3 +210,10 @@ def subcommands(parser: argparse.ArgumentParser) -> dict[str, argparse.ArgumentP
         if isinstance(action, argparse._SubParsersAction):
             return dict(action.choices)
     return {}
+
+
+def options_of(args: argparse.Namespace, cls: type[T]) -> T:
+    """The options dataclass ``cls`` of a job from its parsed flags (one per field, by name):
+    converted and checked by ``cls`` itself (:mod:`pinocal.jobs`)."""
+    fields = dataclasses.fields(cls)  # type: ignore[arg-type]
+    return cls(**{f.name: getattr(args, f.name) for f in fields})

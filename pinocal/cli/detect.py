@@ -1,11 +1,15 @@
-"""``pinocal detect``: find the target in images (a folder or a ROS bag), write a pixels file."""
+"""``pinocal detect``: find the target in images (a folder or a ROS bag), write a pixels file.
+
+The job is :func:`pinocal.jobs.detect.detect_job`; this parses the flags into its options and
+prints.
+"""
 
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
 
-from pinocal.cli.arguments import add_force, add_out, add_quiet, check_outputs
+from pinocal.cli.arguments import add_force, add_out, add_quiet, options_of
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -48,57 +52,17 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     det.set_defaults(run=run_detect)
 
 
-def output_paths(args: argparse.Namespace) -> list[Path]:
-    """Every file ``detect`` writes: the pixels CSV, its report and contact sheet (and a bag's
-    camera_info when no --intrinsics are given)."""
-    out = args.out
-    paths = [out, out.with_name(out.stem + "_report.json"), out.with_name(out.stem + "_sheet.png")]
-    if args.bag is not None and args.intrinsics is None:
-        paths.append(out.with_name(out.stem + "_camera_info.yaml"))
-    return paths
-
-
 def run_detect(args: argparse.Namespace) -> int:
-    """Detect, write the outputs, print a one-line summary."""
-    check_outputs(output_paths(args), args.force)  # before the images are read
-    from pinocal.exceptions import InvalidInput
-    from pinocal.vision import detect as vision
-    from pinocal.vision.intrinsics import read_intrinsics, write_intrinsics
-    from pinocal.vision.targets import read_target
+    """Detect (:func:`pinocal.jobs.detect.detect_job`), write the outputs, print a one-line
+    summary."""
+    from pinocal.jobs.detect import DetectOptions, detect_job
 
-    target = read_target(args.target)
-    intrinsics = read_intrinsics(args.intrinsics) if args.intrinsics else None
-    if args.images is not None:
-        if args.joints is None:
-            raise InvalidInput("--images needs --joints (CSV 'image, [pose,] <joint>...')")
-        joint_names, joints, poses, names, images, detections = vision.detect_folder(
-            args.images, args.joints, target
-        )
-    else:
-        from pinocal.vision.bags import StillOptions, read_bag
-
-        options = StillOptions(args.still_tolerance, args.min_still)
-        session = read_bag(args.bag, args.image_topic, args.joints_topic, options=options)
-        joint_names, joints, images = session.joint_names, session.joints, list(session.images)
-        poses = list(range(len(images)))
-        names = [f"{args.bag.name}@{t}" for t in session.stamps]
-        detections = [vision.detect(image, target) for image in images]
-        if intrinsics is None and session.intrinsics is not None:
-            write_intrinsics(args.out.with_name(args.out.stem + "_camera_info.yaml"),
-                             session.intrinsics)  # fmt: skip
-        intrinsics = intrinsics or session.intrinsics
-    if intrinsics is not None and intrinsics.width and images:
-        h, w = images[0].shape[:2]
-        if (w, h) != (intrinsics.width, intrinsics.height):
-            raise InvalidInput(
-                f"images are {w}x{h} px but the intrinsics are for "
-                f"{intrinsics.width}x{intrinsics.height}"
-            )
-    reports = vision.write_outputs(args.out, joint_names, joints, poses, names, images, detections)
-    failed = [r.image for r in reports if r.message]
+    found = detect_job(options_of(args, DetectOptions))
+    found.write(args.force)
+    failed = found.failed
     if not args.quiet:
         print(
-            f"detected the target in {len(reports) - len(failed)} of {len(reports)} images"
+            f"detected the target in {found.n_detected} of {len(found.detections)} images"
             + (f" (failed: {', '.join(failed)})" if failed else "")
             + f"; wrote {args.out}"
         )

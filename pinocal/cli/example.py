@@ -1,26 +1,27 @@
-"""The ``example`` subcommand: pinocal on real data shipped with it."""
+"""The ``example`` subcommand: pinocal on real data shipped with it.
+
+The job is :func:`pinocal.jobs.example.example_job`; this parses the arguments into its options
+and prints.
+"""
 
 from __future__ import annotations
 
 import argparse
-import contextlib
-import io
-import logging
-from collections.abc import Sequence
+import functools
+from typing import TYPE_CHECKING
 
 from pinocal.cli import arguments
-from pinocal.exceptions import InvalidName
+from pinocal.cli.arguments import options_of
+from pinocal.jobs.example import EXAMPLES
 
-#: The examples, with what each shows (``pinocal example NAME``).
-EXAMPLES = {
-    "talos": "TALOS humanoid, torso + arm, Qualisys motion capture (CNRS / Toward SAS, "
-    "Apache-2.0): the left arm cross-validated beside the publisher's figures, the right arm's "
-    "flipped rows and mid-run change",
-}
+if TYPE_CHECKING:
+    from pinocal.examples.talos import Calibrate
 
 
-def add_parser(sub: argparse._SubParsersAction) -> None:
-    """Register ``pinocal example NAME --out DIR``."""
+def add_parser(sub: argparse._SubParsersAction, calibrate: Calibrate) -> None:
+    """Register ``pinocal example NAME --out DIR``, its calibrations run by ``calibrate``
+    (:func:`pinocal.cli.calibrate_in_process`: given by the CLI's main module, which this one
+    does not import)."""
     parser = sub.add_parser(
         "example",
         help="run an example on real data shipped with pinocal (talos)",
@@ -36,45 +37,16 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     arguments.add_force(parser)
     arguments.add_quiet(parser)
     arguments.add_seed(parser, "the cross-validation folds")
-    parser.set_defaults(run=run_example)
+    parser.set_defaults(run=functools.partial(run_example, calibrate=calibrate))
 
 
-def run_example(args: argparse.Namespace) -> int:
-    """``pinocal example NAME``: run it, print its report (unless --quiet)."""
-    if args.name not in EXAMPLES:
-        raise InvalidName("example", args.name, EXAMPLES)
-    from pinocal.examples import talos
+def run_example(args: argparse.Namespace, calibrate: Calibrate) -> int:
+    """``pinocal example NAME``: run it (:func:`pinocal.jobs.example.example_job`, each of its
+    calibrations by ``calibrate``), print its report (unless --quiet)."""
+    from pinocal.jobs.example import ExampleOptions, example_job
 
-    example = talos.run_example(args.out, calibrate_in_process, args.seed, args.force)
+    done = example_job(options_of(args, ExampleOptions), calibrate)
     if not args.quiet:
-        print(example.report, end="")
+        print(done.report, end="")
         print(f"wrote {args.out}/talos_example.md, data/ and the folders of the calibrations")
-    return 0 if example.left.exit_code == 0 and example.repaired.exit_code == 0 else 1
-
-
-def calibrate_in_process(argv: Sequence[str]) -> tuple[int, str]:
-    """``pinocal calibrate argv`` in this process: its exit status and all it printed or logged.
-
-    What an example runs its calibrations with (:data:`pinocal.examples.talos.Calibrate`).
-    """
-    from pinocal.cli import main
-
-    buffer = io.StringIO()
-    handler = logging.StreamHandler(buffer)
-    handler.setFormatter(logging.Formatter("%(levelname)s %(name)s: %(message)s"))
-    loggers = [logging.getLogger(name) for name in ("pinocal", "py.warnings")]
-    propagate = [logger.propagate for logger in loggers]
-    root, guard = logging.getLogger(), logging.NullHandler()
-    root.addHandler(guard)  # main's basicConfig must not bind the root logger to the buffer
-    for logger in loggers:
-        logger.addHandler(handler)
-        logger.propagate = False
-    try:
-        with contextlib.redirect_stdout(buffer), contextlib.redirect_stderr(buffer):
-            code = main(["calibrate", *argv])
-    finally:
-        root.removeHandler(guard)
-        for logger, before in zip(loggers, propagate, strict=True):
-            logger.removeHandler(handler)
-            logger.propagate = before
-    return code, buffer.getvalue()
+    return done.exit_code

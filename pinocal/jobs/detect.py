@@ -1,0 +1,185 @@
+"""Finding the target in images: the job behind ``pinocal detect``.
+
+:func:`detect_job` reads the images (a folder with a joints file, or the still configurations of a
+ROS bag) and detects the chessboard, ChArUco board or circle grid in each; nothing is written
+until :meth:`Detections.write` (the pixels CSV, ``<stem>_report.json``, the contact sheet
+``<stem>_sheet.png`` and, for a bag without ``intrinsics``, its ``<stem>_camera_info.yaml``).
+Images where detection fails are listed, not fatal.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from pinocal.exceptions import InvalidInput
+from pinocal.jobs import coerce
+
+if TYPE_CHECKING:
+    import numpy as np
+
+
+@dataclass(frozen=True)
+class DetectOptions:
+    """The options of ``pinocal detect``, by the names of its flags (the help of each in
+    ``pinocal detect --help``); one of ``images`` and ``bag``.
+
+    Attributes:
+        out: The pixels CSV; ``<stem>_report.json`` and ``<stem>_sheet.png`` go beside it.
+        target: The target file (JSON).
+        images: A folder of images (with ``joints``).
+        bag: A ROS 2 bag folder or a ROS 1 .bag file.
+        joints: CSV ``image, [pose,] <joint>...`` [rad or m] (with ``images``).
+        intrinsics: camera_info / OpenCV YAML, checked against the image size.
+        image_topic: The bag's image topic (None: the first Image topic).
+        joints_topic: The bag's JointState topic (None: the first).
+        still_tolerance: Largest joint motion of a still configuration in a bag [rad or m].
+        min_still: Shortest still stretch [s].
+    """
+
+    out: Path
+    target: Path
+    images: Path | None = None
+    bag: Path | None = None
+    joints: Path | None = None
+    intrinsics: Path | None = None
+    image_topic: str | None = None
+    joints_topic: str | None = None
+    still_tolerance: float = 1e-3
+    min_still: float = 0.5
+    force: bool = False
+    quiet: bool = False
+
+    def __post_init__(self) -> None:
+        for name in ("out", "target", "images", "bag", "joints", "intrinsics"):
+            coerce.set_field(self, name, coerce.path(getattr(self, name)))
+        for name in ("still_tolerance", "min_still"):
+            coerce.set_field(self, name, coerce.number(name, getattr(self, name)))
+        coerce.one_of(self, "images", "bag", "images= (a folder) or bag= (a ROS bag)")
+        if self.images is not None and self.joints is None:
+            raise InvalidInput("--images needs --joints (CSV 'image, [pose,] <joint>...')")
+
+
+@dataclass(frozen=True)
+class Detections:
+    """The target found (or not) in each image.
+
+    Attributes:
+        out: The pixels CSV :meth:`write` writes.
+        joint_names: The joints of the configurations, in the columns' order.
+        joints: Each image's configuration, shape (N, n_joints) [rad or m].
+        poses: Each image's configuration number (the CSV's ``pose`` column).
+        names: Each image's name (file name, or ``bag@stamp``).
+        images: The images (for the contact sheet).
+        detections: What was found in each (:class:`pinocal.vision.detect.Detection`).
+        camera_info: A bag's camera intrinsics to write beside ``out`` (no ``intrinsics`` given),
+            else None.
+    """
+
+    out: Path
+    joint_names: tuple[str, ...]
+    joints: np.ndarray
+    poses: tuple[int, ...]
+    names: tuple[str, ...]
+    images: tuple[Any, ...]
+    detections: tuple[Any, ...]
+    camera_info: Any = None
+
+    @property
+    def failed(self) -> list[str]:
+        """The images where the target was not detected."""
+        return [name for name, d in zip(self.names, self.detections, strict=True) if d.message]
+
+    @property
+    def n_detected(self) -> int:
+        """How many images the target was detected in."""
+        return len(self.detections) - len(self.failed)
+
+    def write(self, force: bool = False) -> Path:
+        """Write the pixels CSV, its report, the contact sheet (and a bag's camera_info); an
+        existing file is replaced only with ``force``. Returns the CSV's path."""
+        from pinocal.io import check_outputs
+        from pinocal.vision import detect as vision
+        from pinocal.vision.intrinsics import write_intrinsics
+
+        check_outputs(output_paths(self.out, self.camera_info is not None), force)
+        if self.camera_info is not None:
+            write_intrinsics(camera_info_path(self.out), self.camera_info)
+        vision.write_outputs(
+            self.out,
+            list(self.joint_names),
+            self.joints,
+            list(self.poses),
+            list(self.names),
+            list(self.images),
+            list(self.detections),
+        )
+        return self.out
+
+
+def camera_info_path(out: Path) -> Path:
+    """Where a bag's camera_info goes: ``<stem>_camera_info.yaml`` beside the pixels CSV."""
+    return out.with_name(out.stem + "_camera_info.yaml")
+
+
+def output_paths(out: Path, camera_info: bool) -> list[Path]:
+    """Every file ``detect`` writes: the pixels CSV, its report and contact sheet (and a bag's
+    camera_info when no intrinsics are given: ``camera_info``)."""
+    paths = [out, out.with_name(out.stem + "_report.json"), out.with_name(out.stem + "_sheet.png")]
+    return paths + ([camera_info_path(out)] if camera_info else [])
+
+
+def detect_job(args: DetectOptions) -> Detections:
+    """``pinocal detect``: detect the target in every image (``args``: its options); write
+    nothing."""
+    from pinocal.io import check_outputs
+    from pinocal.vision import detect as vision
+    from pinocal.vision.intrinsics import read_intrinsics
+    from pinocal.vision.targets import read_target
+
+    bag_camera = args.bag is not None and args.intrinsics is None
+    check_outputs(output_paths(args.out, bag_camera), args.force)  # before the images are read
+    target = read_target(args.target)
+    intrinsics = read_intrinsics(args.intrinsics) if args.intrinsics else None
+    camera_info = None
+    if args.images is not None:
+        assert args.joints is not None  # checked by DetectOptions
+        joint_names, joints, poses, names, images, detections = vision.detect_folder(
+            args.images, args.joints, target
+        )
+    else:
+        from pinocal.vision.bags import StillOptions, read_bag
+
+        assert args.bag is not None  # one of images and bag: DetectOptions
+        options = StillOptions(args.still_tolerance, args.min_still)
+        session = read_bag(args.bag, args.image_topic, args.joints_topic, options=options)
+        joint_names, joints, images = session.joint_names, session.joints, list(session.images)
+        poses = list(range(len(images)))
+        names = [f"{args.bag.name}@{t}" for t in session.stamps]
+        detections = [vision.detect(image, target) for image in images]
+        if intrinsics is None:
+            camera_info = session.intrinsics
+        intrinsics = intrinsics or session.intrinsics
+    _check_size(intrinsics, images)
+    return Detections(
+        args.out,
+        tuple(joint_names),
+        joints,
+        tuple(poses),
+        tuple(names),
+        tuple(images),
+        tuple(detections),
+        camera_info,
+    )
+
+
+def _check_size(intrinsics, images: list) -> None:  # noqa: ANN001
+    """The images are of the size the intrinsics are for (when they say one)."""
+    if intrinsics is not None and intrinsics.width and images:
+        h, w = images[0].shape[:2]
+        if (w, h) != (intrinsics.width, intrinsics.height):
+            raise InvalidInput(
+                f"images are {w}x{h} px but the intrinsics are for "
+                f"{intrinsics.width}x{intrinsics.height}"
+            )
