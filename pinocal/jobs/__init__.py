@@ -3,9 +3,10 @@
 (``pinocal calibrate``), :mod:`pinocal.jobs.compensate` (``pinocal compensate``),
 :mod:`pinocal.jobs.plan` (``pinocal plan``), :mod:`pinocal.jobs.demo` (``pinocal demo``),
 :mod:`pinocal.jobs.view` (``pinocal view``), :mod:`pinocal.jobs.detect` (``pinocal detect``) and
-:mod:`pinocal.jobs.example` (``pinocal example``). The options of simulate, calibrate and
-compensate are declared once, in :mod:`pinocal.jobs.option_table`; ``pinocal.cli`` parses flags
-into those options and prints, nothing here sees argparse.
+:mod:`pinocal.jobs.example` (``pinocal example``). Each option is declared once, as a field of a
+job's options dataclass (:mod:`pinocal.jobs.declare`; the shared ones in
+:mod:`pinocal.jobs.base_options`); ``pinocal.cli`` parses flags into those options and prints,
+nothing here sees argparse.
 
 Light to import: the names below are imported on first use, and each job module loads numpy and
 pinocchio when it runs.
@@ -18,11 +19,11 @@ from typing import TYPE_CHECKING, Any
 
 # public name -> the module of this package that defines it
 _SOURCES = {
-    "CalibrateOptions": "calibrate",
+    "CalibrateOptions": "calibrate_options",
     "calibrate_job": "calibrate",
-    "SimulateOptions": "simulate",
+    "SimulateOptions": "simulate_options",
     "simulate_job": "simulate",
-    "CompensateOptions": "compensate",
+    "CompensateOptions": "compensate_options",
     "compensate_job": "compensate",
     "PlanOptions": "plan",
     "plan_job": "plan",
@@ -56,13 +57,16 @@ __all__ = [
 ]
 
 if TYPE_CHECKING:  # for type checkers and IDEs; at run time the names come from __getattr__
-    from pinocal.jobs.calibrate import CalibrateOptions, calibrate_job
-    from pinocal.jobs.compensate import CompensateOptions, compensate_job
+    from pinocal.jobs.calibrate import calibrate_job
+    from pinocal.jobs.calibrate_options import CalibrateOptions
+    from pinocal.jobs.compensate import compensate_job
+    from pinocal.jobs.compensate_options import CompensateOptions
     from pinocal.jobs.demo import DemoOptions, demo_job
     from pinocal.jobs.detect import DetectOptions, detect_job
     from pinocal.jobs.example import ExampleOptions, example_job
     from pinocal.jobs.plan import PlanOptions, plan_job
-    from pinocal.jobs.simulate import SimulateOptions, simulate_job
+    from pinocal.jobs.simulate import simulate_job
+    from pinocal.jobs.simulate_options import SimulateOptions
     from pinocal.jobs.view import ViewOptions, view_job
 
 
