@@ -12,6 +12,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+import pinocal.jobs
 from pinocal import (
     DemoOptions,
     DetectOptions,
@@ -24,11 +25,42 @@ from pinocal import (
     plan_job,
     view_job,
 )
-from pinocal.cli import main
+from pinocal.cli import build_parser, main
+from pinocal.cli.arguments import subcommands
+from pinocal.cli.table import CLASS
 from pinocal.exceptions import InvalidInput, InvalidName
+from pinocal.jobs.declare import options_of
 from pinocal.jobs.plan import PlannedConfigurations
 
+OPTIONS = {
+    "plan": PlanOptions,
+    "demo": DemoOptions,
+    "view": ViewOptions,
+    "detect": DetectOptions,
+    "example": ExampleOptions,
+}
+
 SMALL_PLAN = {"robot": "ur5", "n_poses": 6, "candidates": 300, "seed": 1}
+
+
+@pytest.mark.parametrize("job", OPTIONS)
+def test_the_parser_is_built_from_the_options_fields(job):
+    """Each flag (or positional argument) of the subcommand is a field of its options dataclass,
+    with its help and default, in the --help order the class gives; nothing else declares it."""
+    cls, parser = OPTIONS[job], subcommands(build_parser())[job]
+    assert parser.get_default(CLASS) is cls
+    actions = [a for a in parser._actions if a.dest != "help"]
+    assert [a.dest for a in actions] == [o.name for o in options_of(cls)]
+    assert {f.name for f in dataclasses.fields(cls)} == {a.dest for a in actions}
+    for action, declared in zip(actions, options_of(cls), strict=True):
+        assert (action.option_strings or [action.dest]) == list(declared.flags)
+        assert (action.help or "") == declared.help and action.default == declared.default
+
+
+def test_every_job_name_of_pinocal_jobs_imports():
+    for name in pinocal.jobs.__all__:
+        assert getattr(pinocal.jobs, name) is not None, name
+    assert pinocal.jobs.plan_job is plan_job and pinocal.jobs.PlanOptions is PlanOptions
 
 
 @pytest.fixture(scope="module")
@@ -83,7 +115,7 @@ def test_plan_options_convert_and_check_as_the_command_does(tmp_path):
         PlanOptions(out=tmp_path / "p.csv", robot="ur5", urdf="arm.urdf")
     with pytest.raises(InvalidInput, match="criterion='F' is not valid; choose from D, E, A"):
         PlanOptions(out=tmp_path / "p.csv", robot="ur5", criterion="F")
-    with pytest.raises(InvalidInput, match="plate: 6 numbers"):
+    with pytest.raises(InvalidInput, match="plate: six numbers expected"):
         PlanOptions(out=tmp_path / "p.csv", robot="ur5", plate="1,2,3")
 
 

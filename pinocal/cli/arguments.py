@@ -4,17 +4,14 @@ is parsed): one spelling, one meaning and one help text of each common option.""
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import difflib
 import re
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, NoReturn, TypeVar
+from typing import TYPE_CHECKING, Any, NoReturn
 
 if TYPE_CHECKING:
     import numpy as np
-
-T = TypeVar("T")
 
 
 def numbers(count: int | None, labels: str = "") -> Callable[[str], np.ndarray]:
@@ -47,6 +44,21 @@ def numbers(count: int | None, labels: str = "") -> Callable[[str], np.ndarray]:
 vector6 = numbers(6, "x,y,z,roll,pitch,yaw")
 
 
+def markers(text: str) -> np.ndarray:
+    """Parse ``x,y,z;x,y,z;...`` marker positions in the measured frame [m]."""
+    import numpy as np
+
+    return np.array([numbers(3)(part) for part in text.split(";") if part.strip()])
+
+
+def floor(text: str) -> float | None:
+    """Parse the floor height [m], or ``none``."""
+    if text.strip().lower() == "none":
+        return None
+    value = numbers(1)(text)[0]
+    return float(value)
+
+
 # The options every subcommand spells and explains the same way (tests/test_cli_grammar.py,
 # scripts/cli_grammar.py), declared in the one option table. Each add_* helper below is the only
 # place its option is defined for the subcommands not built from that table.
@@ -62,6 +74,7 @@ from pinocal.jobs.option_table import (  # noqa: E402
     TARGET_FRAME_HELP,
     TARGET_OFFSET_HELP,
     URDF_HELP,
+    error_model_help,
 )
 
 __all__ = [
@@ -76,6 +89,7 @@ __all__ = [
     "TARGET_FRAME_HELP",
     "TARGET_OFFSET_HELP",
     "URDF_HELP",
+    "error_model_help",
 ]
 
 
@@ -118,35 +132,6 @@ def add_robot_arguments(parser: argparse.ArgumentParser) -> None:
         type=vector6,
         metavar="X,Y,Z,R,P,Y",
         help=OFFSET_HELP,
-    )
-
-
-def add_target_arguments(parser: argparse.ArgumentParser) -> None:
-    """``--target-frame`` and ``--target-offset`` (two chains), as
-    :func:`pinocal.model.robot.load_robot` takes them."""
-    parser.add_argument("--target-frame", metavar="LINK", help=TARGET_FRAME_HELP)
-    parser.add_argument(
-        "--target-offset", type=vector6, metavar="X,Y,Z,R,P,Y", help=TARGET_OFFSET_HELP
-    )
-
-
-def error_model_help(choices: Sequence[str], default: str) -> str:
-    """The ``--error-model`` help over ``choices``, each level in :data:`LEVEL_WORDS`."""
-    levels = ", ".join(
-        f"{c} ({LEVEL_WORDS[c]}{', default' if c == default else ''})" for c in choices
-    )
-    return f"how much to calibrate: {levels}"
-
-
-def add_error_model(
-    parser: argparse.ArgumentParser, choices: Sequence[str], default: str = "generic"
-) -> None:
-    """``--error-model`` over the levels ``choices`` (keys of :data:`LEVEL_WORDS`)."""
-    parser.add_argument(
-        "--error-model",
-        default=default,
-        choices=tuple(choices),
-        help=error_model_help(choices, default),
     )
 
 
@@ -210,10 +195,3 @@ def subcommands(parser: argparse.ArgumentParser) -> dict[str, argparse.ArgumentP
         if isinstance(action, argparse._SubParsersAction):
             return dict(action.choices)
     return {}
-
-
-def options_of(args: argparse.Namespace, cls: type[T]) -> T:
-    """The options dataclass ``cls`` of a job from its parsed flags (one per field, by name):
-    converted and checked by ``cls`` itself (:mod:`pinocal.jobs`)."""
-    fields = dataclasses.fields(cls)  # type: ignore[arg-type]
-    return cls(**{f.name: getattr(args, f.name) for f in fields})

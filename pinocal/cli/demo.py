@@ -1,33 +1,29 @@
 """The ``demo`` subcommand: the paper's two cases on the embedded space arm.
 
-The job is :func:`pinocal.jobs.demo.demo_job`; this parses the flags into its options and prints.
+The job is :func:`pinocal.jobs.demo.demo_job`; its options are the fields of
+:class:`pinocal.jobs.demo.DemoOptions`, from which the parser is built. This prints.
 """
 
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
-from pinocal.cli.arguments import add_force, add_out, add_quiet, add_seed, options_of
+from pinocal.cli.table import add_options, values
+from pinocal.jobs.demo import DemoOptions
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
-    """Register ``demo``."""
+    """Register ``demo``, its options from the fields of its options dataclass."""
     demo = sub.add_parser("demo", help="reproduce the paper on the embedded space arm")
-    add_out(
-        demo, "output folder (default pinocal-demo)", required=False, default=Path("pinocal-demo")
-    )
-    add_seed(demo, "the simulated errors, noise and configurations")
-    add_force(demo)
-    add_quiet(demo)
+    add_options(demo, DemoOptions)
     demo.set_defaults(run=run_demo)
 
 
 def run_demo(args: argparse.Namespace) -> int:
     """Run both cases, write the folder, print the summary and the table."""
-    from pinocal.jobs.demo import DemoOptions, demo_job
+    from pinocal.jobs.demo import demo_job
 
-    demo = demo_job(options_of(args, DemoOptions))
+    demo = demo_job(DemoOptions(**values(args, DemoOptions)))
     demo.write(args.out, args.force)
     if not args.quiet:
         for line in demo.lines:

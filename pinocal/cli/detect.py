@@ -1,19 +1,19 @@
 """``pinocal detect``: find the target in images (a folder or a ROS bag), write a pixels file.
 
-The job is :func:`pinocal.jobs.detect.detect_job`; this parses the flags into its options and
-prints.
+The job is :func:`pinocal.jobs.detect.detect_job`; its options are the fields of
+:class:`pinocal.jobs.detect.DetectOptions`, from which the parser is built. This prints.
 """
 
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
-from pinocal.cli.arguments import add_force, add_out, add_quiet, options_of
+from pinocal.cli.table import add_options, values
+from pinocal.jobs.detect import DetectOptions
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
-    """Register ``detect``."""
+    """Register ``detect``, its options from the fields of its options dataclass."""
     det = sub.add_parser(
         "detect",
         help="detect the target in images and write a pixels measurement file",
@@ -22,42 +22,16 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "(pose, <joints>, point, u, v), OUT_report.json and a contact sheet OUT_sheet.png. Images "
         "where detection fails are listed in the report, not fatal.",
     )
-    source = det.add_mutually_exclusive_group(required=True)
-    source.add_argument("--images", type=Path, metavar="DIR", help="folder of images")
-    source.add_argument("--bag", type=Path, help="ROS 2 bag folder or ROS 1 .bag file")
-    det.add_argument(
-        "--joints", type=Path, help="CSV 'image, [pose,] <joint>...' [rad or m] (with --images)"
-    )
-    det.add_argument("--target", type=Path, required=True, help="target file (JSON)")
-    det.add_argument(
-        "--intrinsics",
-        type=Path,
-        help="camera_info / OpenCV YAML (checked against the image size; a bag's camera_info "
-        "is written next to OUT when not given)",
-    )
-    det.add_argument("--image-topic", help="bag image topic (default: the first Image topic)")
-    det.add_argument("--joints-topic", help="bag JointState topic (default: the first)")
-    det.add_argument(
-        "--still-tolerance",
-        type=float,
-        default=1e-3,
-        help="largest joint motion of a still configuration in a bag [rad or m] (default 1e-3)",
-    )
-    det.add_argument(
-        "--min-still", type=float, default=0.5, help="shortest still stretch [s] (default 0.5)"
-    )
-    add_out(det, "pixels CSV to write; <stem>_report.json and <stem>_sheet.png go beside it")
-    add_force(det)
-    add_quiet(det)
+    add_options(det, DetectOptions)
     det.set_defaults(run=run_detect)
 
 
 def run_detect(args: argparse.Namespace) -> int:
     """Detect (:func:`pinocal.jobs.detect.detect_job`), write the outputs, print a one-line
     summary."""
-    from pinocal.jobs.detect import DetectOptions, detect_job
+    from pinocal.jobs.detect import detect_job
 
-    found = detect_job(options_of(args, DetectOptions))
+    found = detect_job(DetectOptions(**values(args, DetectOptions)))
     found.write(args.force)
     failed = found.failed
     if not args.quiet:

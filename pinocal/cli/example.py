@@ -1,7 +1,7 @@
 """The ``example`` subcommand: pinocal on real data shipped with it.
 
-The job is :func:`pinocal.jobs.example.example_job`; this parses the arguments into its options
-and prints.
+The job is :func:`pinocal.jobs.example.example_job`; its options are the fields of
+:class:`pinocal.jobs.example.ExampleOptions`, from which the parser is built. This prints.
 """
 
 from __future__ import annotations
@@ -10,9 +10,8 @@ import argparse
 import functools
 from typing import TYPE_CHECKING
 
-from pinocal.cli import arguments
-from pinocal.cli.arguments import options_of
-from pinocal.jobs.example import EXAMPLES
+from pinocal.cli.table import add_options, values
+from pinocal.jobs.example import ExampleOptions
 
 if TYPE_CHECKING:
     from pinocal.examples.talos import Calibrate
@@ -31,21 +30,16 @@ def add_parser(sub: argparse._SubParsersAction, calibrate: Calibrate) -> None:
         "purpose: the report says why), 1 a calibration the example expects to succeed did "
         "not, 2 bad input.",
     )
-    names = "; ".join(f"{name}: {what}" for name, what in EXAMPLES.items())
-    parser.add_argument("name", metavar="NAME", help=f"the example ({names})")
-    arguments.add_out(parser, "output folder (the converted data, each calibration, the report)")
-    arguments.add_force(parser)
-    arguments.add_quiet(parser)
-    arguments.add_seed(parser, "the cross-validation folds")
+    add_options(parser, ExampleOptions)
     parser.set_defaults(run=functools.partial(run_example, calibrate=calibrate))
 
 
 def run_example(args: argparse.Namespace, calibrate: Calibrate) -> int:
     """``pinocal example NAME``: run it (:func:`pinocal.jobs.example.example_job`, each of its
     calibrations by ``calibrate``), print its report (unless --quiet)."""
-    from pinocal.jobs.example import ExampleOptions, example_job
+    from pinocal.jobs.example import example_job
 
-    done = example_job(options_of(args, ExampleOptions), calibrate)
+    done = example_job(ExampleOptions(**values(args, ExampleOptions)), calibrate)
     if not args.quiet:
         print(done.report, end="")
         print(f"wrote {args.out}/talos_example.md, data/ and the folders of the calibrations")

@@ -16,7 +16,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from pinocal.cli.arguments import DeprecatedAlias, numbers, vector6
+from pinocal.cli.arguments import DeprecatedAlias, floor, markers, numbers, vector6
 from pinocal.jobs.declare import options_of
 from pinocal.jobs.option_table import GROUPS, Option
 
@@ -28,6 +28,10 @@ TYPES: dict[str, Callable[[str], Any]] = {
     "paths": Path,
     "vector6": vector6,
     "vector3": numbers(3, "x,y,z"),
+    "numbers2": numbers(2),
+    "numbers6": numbers(6),
+    "markers": markers,
+    "floor": floor,
 }
 #: The parser default that names the options class a parser was built from.
 CLASS = "options_class"
@@ -61,7 +65,9 @@ def _keywords(option: Option) -> dict[str, Any]:
     for name in ("default", "metavar", "choices"):
         if getattr(option, name) is not None:
             kwargs[name] = getattr(option, name)
-    if option.required:
+    if not option.flags[0].startswith("-"):  # a positional argument: its name is its dest
+        del kwargs["dest"]
+    elif option.required:
         kwargs["required"] = True
     if option.deprecated:
         kwargs.update(action=DeprecatedAlias, old=option.deprecated)

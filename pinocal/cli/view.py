@@ -1,42 +1,24 @@
 """The ``view`` subcommand: a Meshcat view of a demo or calibrate folder, a static page or a live
 server until Ctrl-C.
 
-The job is :func:`pinocal.jobs.view.view_job`; this parses the flags into its options, prints,
-and keeps the server up.
+The job is :func:`pinocal.jobs.view.view_job`; its options are the fields of
+:class:`pinocal.jobs.view.ViewOptions`, from which the parser is built. This prints and keeps the
+server up.
 """
 
 from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
-from pinocal.cli.arguments import add_force, add_quiet, options_of
+from pinocal.cli.table import add_options, values
+from pinocal.jobs.view import ViewOptions
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
-    """Register ``view``."""
+    """Register ``view``, its options from the fields of its options dataclass."""
     view = sub.add_parser("view", help="Meshcat view of a demo or calibrate output folder")
-    view.add_argument("folder", type=Path, help="folder with results.json or calibration.json")
-    view.add_argument(
-        "--static",
-        "--out",
-        dest="static",
-        type=Path,
-        metavar="FILE.html",
-        help="write a self-contained offline page to FILE.html instead of serving (--out is the "
-        "same option)",
-    )
-    view.add_argument("--case", help="demo case to show (default: the last)")
-    view.add_argument("--solver", help="demo solver whose result is shown (default: lm)")
-    view.add_argument(
-        "--error-scale",
-        type=float,
-        default=50.0,
-        help="factor on the drawn position errors (default 50)",
-    )
-    add_force(view)
-    add_quiet(view)
+    add_options(view, ViewOptions)
     view.set_defaults(run=run_view)
 
 
@@ -45,9 +27,9 @@ def run_view(args: argparse.Namespace) -> int:
     import signal
     import time
 
-    from pinocal.jobs.view import ViewOptions, view_job
+    from pinocal.jobs.view import view_job
 
-    view = view_job(options_of(args, ViewOptions))
+    view = view_job(ViewOptions(**values(args, ViewOptions)))
     if args.static is not None:
         path = view.write(args.static, args.force)
         if not args.quiet:

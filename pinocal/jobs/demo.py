@@ -9,30 +9,33 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
-from pinocal.jobs import coerce
+from pinocal.jobs import option_table as text
+from pinocal.jobs.base_options import OutputOptions
+from pinocal.jobs.declare import option
+from pinocal.jobs.keywords import normalise
 
 
-@dataclass(frozen=True)
-class DemoOptions:
-    """The options of ``pinocal demo``, by the names of its flags.
+@dataclass(frozen=True, kw_only=True)
+class DemoOptions(OutputOptions):
+    """The options of ``pinocal demo``, each declared once as a field (:mod:`pinocal.jobs.declare`)
+    by the name of its flag; ``force`` replaces what ``out`` holds, ``quiet`` also hides the
+    progress bars."""
 
-    Attributes:
-        out: The output folder (absent or empty, unless ``force``).
-        seed: Seeds the simulated errors, noise and configurations.
-        force: Replace what ``out`` holds.
-        quiet: No progress bars (and the command prints nothing but errors).
-    """
-
-    out: Path = Path("pinocal-demo")
-    seed: int = 0
-    force: bool = False
-    quiet: bool = False
+    job: ClassVar[str] = "demo"
+    out: Path = option(
+        "--out", default=Path("pinocal-demo"), help="output folder (default pinocal-demo)"
+    )
+    seed: int = option(
+        "--seed",
+        default=0,
+        help=f"{text.SEED_HELP}; seeds the simulated errors, noise and configurations",
+    )
+    help_order: ClassVar[tuple[str, ...]] = ("out", "seed")  # then force, quiet
 
     def __post_init__(self) -> None:
-        coerce.set_field(self, "out", coerce.path(self.out))
-        coerce.set_field(self, "seed", coerce.number("seed", self.seed, int))
+        normalise(self)
 
 
 @dataclass(frozen=True)

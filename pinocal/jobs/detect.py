@@ -11,52 +11,69 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, ClassVar
 
 from pinocal.exceptions import InvalidInput
-from pinocal.jobs import coerce
+from pinocal.jobs.base_options import OutputOptions
+from pinocal.jobs.declare import option
+from pinocal.jobs.keywords import normalise
 
 if TYPE_CHECKING:
     import numpy as np
 
 
-@dataclass(frozen=True)
-class DetectOptions:
-    """The options of ``pinocal detect``, by the names of its flags (the help of each in
-    ``pinocal detect --help``); one of ``images`` and ``bag``.
+@dataclass(frozen=True, kw_only=True)
+class DetectOptions(OutputOptions):
+    """The options of ``pinocal detect``, each declared once as a field
+    (:mod:`pinocal.jobs.declare`) by the name of its flag; one of ``images`` (with ``joints``)
+    and ``bag``. Checked once, here, with the messages the command prints."""
 
-    Attributes:
-        out: The pixels CSV; ``<stem>_report.json`` and ``<stem>_sheet.png`` go beside it.
-        target: The target file (JSON).
-        images: A folder of images (with ``joints``).
-        bag: A ROS 2 bag folder or a ROS 1 .bag file.
-        joints: CSV ``image, [pose,] <joint>...`` [rad or m] (with ``images``).
-        intrinsics: camera_info / OpenCV YAML, checked against the image size.
-        image_topic: The bag's image topic (None: the first Image topic).
-        joints_topic: The bag's JointState topic (None: the first).
-        still_tolerance: Largest joint motion of a still configuration in a bag [rad or m].
-        min_still: Shortest still stretch [s].
-    """
-
-    out: Path
-    target: Path
-    images: Path | None = None
-    bag: Path | None = None
-    joints: Path | None = None
-    intrinsics: Path | None = None
-    image_topic: str | None = None
-    joints_topic: str | None = None
-    still_tolerance: float = 1e-3
-    min_still: float = 0.5
-    force: bool = False
-    quiet: bool = False
+    job: ClassVar[str] = "detect"
+    images: Path | None = option(
+        "--images", default=None, metavar="DIR", group="images or bag", help="folder of images"
+    )
+    bag: Path | None = option(
+        "--bag", default=None, group="images or bag", help="ROS 2 bag folder or ROS 1 .bag file"
+    )
+    joints: Path | None = option(
+        "--joints",
+        default=None,
+        help="CSV 'image, [pose,] <joint>...' [rad or m] (with --images)",
+    )
+    target: Path = option("--target", help="target file (JSON)")
+    intrinsics: Path | None = option(
+        "--intrinsics",
+        default=None,
+        help="camera_info / OpenCV YAML (checked against the image size; a bag's camera_info "
+        "is written next to OUT when not given)",
+    )
+    image_topic: str | None = option(
+        "--image-topic", default=None, help="bag image topic (default: the first Image topic)"
+    )
+    joints_topic: str | None = option(
+        "--joints-topic", default=None, help="bag JointState topic (default: the first)"
+    )
+    still_tolerance: float = option(
+        "--still-tolerance",
+        default=1e-3,
+        unit="rad or m",
+        help="largest joint motion of a still configuration in a bag [rad or m] (default 1e-3)",
+    )
+    min_still: float = option(
+        "--min-still", default=0.5, unit="s", help="shortest still stretch [s] (default 0.5)"
+    )
+    out: Path = option(
+        "--out", help="pixels CSV to write; <stem>_report.json and <stem>_sheet.png go beside it"
+    )
+    help_order: ClassVar[tuple[str, ...]] = (
+        "images", "bag", "joints", "target", "intrinsics", "image_topic", "joints_topic",
+        "still_tolerance", "min_still", "out",
+    )  # fmt: skip
 
     def __post_init__(self) -> None:
-        for name in ("out", "target", "images", "bag", "joints", "intrinsics"):
-            coerce.set_field(self, name, coerce.path(getattr(self, name)))
-        for name in ("still_tolerance", "min_still"):
-            coerce.set_field(self, name, coerce.number(name, getattr(self, name)))
-        coerce.one_of(self, "images", "bag", "images= (a folder) or bag= (a ROS bag)")
+        normalise(self)
+        if (self.images is None) == (self.bag is None):
+            raise InvalidInput("give one of images= (a folder) or bag= (a ROS bag)")
         if self.images is not None and self.joints is None:
             raise InvalidInput("--images needs --joints (CSV 'image, [pose,] <joint>...')")
 

@@ -12,10 +12,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, ClassVar
 
 from pinocal.exceptions import InvalidName
-from pinocal.jobs import coerce
+from pinocal.jobs import option_table as text
+from pinocal.jobs.base_options import OutputOptions
+from pinocal.jobs.declare import option
+from pinocal.jobs.keywords import normalise
 
 if TYPE_CHECKING:
     from pinocal.examples.talos import Calibrate
@@ -26,31 +29,29 @@ EXAMPLES = {
     "Apache-2.0): the left arm cross-validated beside the publisher's figures, the right arm's "
     "flipped rows and mid-run change",
 }
+_NAMES = "; ".join(f"{name}: {what}" for name, what in EXAMPLES.items())
 
 
-@dataclass(frozen=True)
-class ExampleOptions:
-    """The options of ``pinocal example``, by the names of its arguments.
+@dataclass(frozen=True, kw_only=True)
+class ExampleOptions(OutputOptions):
+    """The options of ``pinocal example``, each declared once as a field
+    (:mod:`pinocal.jobs.declare`) by the name of its argument (``name`` is the positional one, one
+    of :data:`EXAMPLES`; ``force`` replaces what ``out`` holds)."""
 
-    Attributes:
-        name: The example, one of :data:`EXAMPLES`.
-        out: The output folder (absent or empty, unless ``force``).
-        seed: Seeds the cross-validation folds.
-        force: Replace what ``out`` holds.
-        quiet: The command prints nothing but errors.
-    """
-
-    name: str
-    out: Path
-    seed: int = 0
-    force: bool = False
-    quiet: bool = False
+    job: ClassVar[str] = "example"
+    name: str = option("name", metavar="NAME", help=f"the example ({_NAMES})")
+    out: Path = option(
+        "--out", help="output folder (the converted data, each calibration, the report)"
+    )
+    seed: int = option(
+        "--seed", default=0, help=f"{text.SEED_HELP}; seeds the cross-validation folds"
+    )
+    help_order: ClassVar[tuple[str, ...]] = ("name", "out", "force", "quiet", "seed")
 
     def __post_init__(self) -> None:
         if self.name not in EXAMPLES:
             raise InvalidName("example", self.name, EXAMPLES)
-        coerce.set_field(self, "out", coerce.path(self.out))
-        coerce.set_field(self, "seed", coerce.number("seed", self.seed, int))
+        normalise(self)
 
 
 @dataclass(frozen=True)

@@ -14,8 +14,12 @@ from pinocal.jobs.declare import options_of
 from pinocal.jobs.option_table import Option
 
 T = TypeVar("T")
-_VECTORS = {"vector6": (6, "six numbers x, y, z, roll, pitch, yaw"), "vector3": (3, "three "
-            "numbers x, y, z")}  # fmt: skip
+_VECTORS = {
+    "vector6": (6, "six numbers x, y, z, roll, pitch, yaw"),
+    "vector3": (3, "three numbers x, y, z"),
+    "numbers6": (6, "six numbers"),
+    "numbers2": (2, "two numbers"),
+}
 
 
 def options_from_keywords(cls: type[T], values: Mapping[str, Any]) -> T:

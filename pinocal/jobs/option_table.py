@@ -23,10 +23,13 @@ from dataclasses import dataclass
 from typing import Any
 
 #: The kinds of value an option takes. ``vector6`` is x,y,z,roll,pitch,yaw [m, rad, URDF rpy],
-#: ``vector3`` x,y,z [m]; ``paths`` one or more files; ``flag`` on or off.
-KINDS = ("str", "int", "float", "path", "paths", "flag", "vector6", "vector3")
+#: ``vector3`` x,y,z [m]; ``paths`` one or more files; ``flag`` on or off. ``numbers2`` and
+#: ``numbers6`` are two or six numbers (a range, a pose); ``markers`` points ``x,y,z;x,y,z``
+#: [m]; ``floor`` a height [m] or ``none`` (``plan``).
+KINDS = ("str", "int", "float", "path", "paths", "flag", "vector6", "vector3", "numbers2",
+         "numbers6", "markers", "floor")  # fmt: skip
 #: The mutually exclusive groups, and whether one of each must be given.
-GROUPS = {"robot": True, "injected compliance": False}
+GROUPS = {"robot": True, "injected compliance": False, "images or bag": True}
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -96,6 +99,16 @@ LEVEL_WORDS = {
     "dh": "+ D-H lengths and twists of each axis pair; the space arm: the paper's table",
     "generic": "6-D error per joint placement",
 }
+
+
+def error_model_help(choices: tuple[str, ...], default: str) -> str:
+    """The ``--error-model`` help over ``choices``, each level in :data:`LEVEL_WORDS`."""
+    levels = ", ".join(
+        f"{c} ({LEVEL_WORDS[c]}{', default' if c == default else ''})" for c in choices
+    )
+    return f"how much to calibrate: {levels}"
+
+
 OBSERVATION_HELP = (
     "what a row measures: target-in-camera (target pose seen by a camera on the arm, "
     "default), tool-in-tracker (measured frame's pose in a fixed tracker), point-in-tracker "

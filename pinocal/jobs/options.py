@@ -18,6 +18,7 @@ from pinocal.exceptions import InvalidInput
 from pinocal.jobs.option_table import DEFAULT_NOISE_DEG, DEFAULT_NOISE_MM
 
 if TYPE_CHECKING:
+    from pinocal.jobs.base_options import RobotOptions
     from pinocal.jobs.calibrate_options import CalibrateOptions
     from pinocal.jobs.compensate_options import CompensateOptions
     from pinocal.jobs.simulate_options import SimulateOptions
@@ -28,7 +29,7 @@ if TYPE_CHECKING:
 log = logging.getLogger("pinocal")
 
 
-def check_robot(args: Robotic) -> None:
+def check_robot(args: RobotOptions) -> None:
     """Exactly one of ``robot`` (a name) and ``urdf`` (a path)."""
     if (args.robot is None) == (args.urdf is None):
         raise InvalidInput("give one of robot= (a name) or urdf= (a path)")

@@ -9,41 +9,45 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
-from pinocal.jobs import coerce
+from pinocal.jobs.base_options import OutputOptions
+from pinocal.jobs.declare import option
+from pinocal.jobs.keywords import normalise
 
 
-@dataclass(frozen=True)
-class ViewOptions:
-    """The options of ``pinocal view``, by the names of its flags (``static`` is also ``--out``).
+@dataclass(frozen=True, kw_only=True)
+class ViewOptions(OutputOptions):
+    """The options of ``pinocal view``, each declared once as a field (:mod:`pinocal.jobs.declare`)
+    by the name of its flag (``static`` is also ``--out``; ``folder`` is the positional argument;
+    ``force`` replaces an existing ``static`` page).
 
     Not :class:`pinocal.report.viewer.ViewOptions`, how a scene is drawn: that one is made from
     ``error_scale`` here.
-
-    Attributes:
-        folder: The folder with results.json (demo) or calibration.json (calibrate), or a plan's
-            JSON file.
-        static: Where to write a self-contained offline page; None: serve live.
-        case: The demo case to show (None: the last).
-        solver: The demo solver whose result is shown (None: lm).
-        error_scale: Factor on the drawn position errors [m/m].
-        force: Replace an existing ``static`` page.
-        quiet: The command prints nothing but errors.
     """
 
-    folder: Path
-    static: Path | None = None
-    case: str | None = None
-    solver: str | None = None
-    error_scale: float = 50.0
-    force: bool = False
-    quiet: bool = False
+    job: ClassVar[str] = "view"
+    folder: Path = option("folder", help="folder with results.json or calibration.json")
+    static: Path | None = option(
+        "--static",
+        "--out",
+        default=None,
+        metavar="FILE.html",
+        help="write a self-contained offline page to FILE.html instead of serving (--out is the "
+        "same option)",
+    )
+    case: str | None = option("--case", default=None, help="demo case to show (default: the last)")
+    solver: str | None = option(
+        "--solver", default=None, help="demo solver whose result is shown (default: lm)"
+    )
+    #: factor on the drawn position errors [m/m]
+    error_scale: float = option(
+        "--error-scale", default=50.0, help="factor on the drawn position errors (default 50)"
+    )
+    help_order: ClassVar[tuple[str, ...]] = ("folder", "static", "case", "solver", "error_scale")
 
     def __post_init__(self) -> None:
-        coerce.set_field(self, "folder", coerce.path(self.folder))
-        coerce.set_field(self, "static", coerce.path(self.static))
-        coerce.set_field(self, "error_scale", coerce.number("error_scale", self.error_scale))
+        normalise(self)
 
 
 @dataclass(frozen=True)
