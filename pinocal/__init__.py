@@ -38,7 +38,7 @@ _SOURCES = {
     "calibrate_files": "pinocal.jobs.calibrate",
     "SimulatedFiles": "pinocal.jobs.simulate",
     "simulate_files": "pinocal.jobs.simulate",
-    "PlanOptions": "pinocal.jobs.plan",
+    "PlanOptions": "pinocal.jobs.plan_options",
     "plan_job": "pinocal.jobs.plan",
     "DemoOptions": "pinocal.jobs.demo",
     "demo_job": "pinocal.jobs.demo",
@@ -131,7 +131,8 @@ if TYPE_CHECKING:  # for type checkers and IDEs; at run time the names come from
     from pinocal.jobs.demo import DemoOptions, demo_job
     from pinocal.jobs.detect import DetectOptions, detect_job
     from pinocal.jobs.example import ExampleOptions, example_job
-    from pinocal.jobs.plan import PlanOptions, plan_job
+    from pinocal.jobs.plan import plan_job
+    from pinocal.jobs.plan_options import PlanOptions
     from pinocal.jobs.simulate import SimulatedFiles, simulate_files
     from pinocal.jobs.view import ViewOptions, view_job
     from pinocal.model.error_models import DHErrorModel, ErrorModel, GenericErrorModel, Parameter

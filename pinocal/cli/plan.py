@@ -1,7 +1,7 @@
 """The ``plan`` subcommand: which configurations to record, written as a plan file and plan.json.
 
 The job is :func:`pinocal.jobs.plan.plan_job`; its options are the fields of
-:class:`pinocal.jobs.plan.PlanOptions`, from which the parser is built. This prints.
+:class:`pinocal.jobs.plan_options.PlanOptions`, from which the parser is built. This prints.
 """
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 
 from pinocal.cli.table import add_options, values
-from pinocal.jobs.plan import PlanOptions
+from pinocal.jobs.plan_options import PlanOptions
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:

@@ -25,7 +25,7 @@ _SOURCES = {
     "simulate_job": "simulate",
     "CompensateOptions": "compensate_options",
     "compensate_job": "compensate",
-    "PlanOptions": "plan",
+    "PlanOptions": "plan_options",
     "plan_job": "plan",
     "DemoOptions": "demo",
     "demo_job": "demo",
@@ -64,7 +64,8 @@ if TYPE_CHECKING:  # for type checkers and IDEs; at run time the names come from
     from pinocal.jobs.demo import DemoOptions, demo_job
     from pinocal.jobs.detect import DetectOptions, detect_job
     from pinocal.jobs.example import ExampleOptions, example_job
-    from pinocal.jobs.plan import PlanOptions, plan_job
+    from pinocal.jobs.plan import plan_job
+    from pinocal.jobs.plan_options import PlanOptions
     from pinocal.jobs.simulate import simulate_job
     from pinocal.jobs.simulate_options import SimulateOptions
     from pinocal.jobs.view import ViewOptions, view_job
