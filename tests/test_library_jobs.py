@@ -73,7 +73,9 @@ def plan(tmp_path_factory) -> PlannedConfigurations:
     return planned
 
 
-def test_plan_job_returns_the_configurations_and_writes_what_the_command_writes(plan, tmp_path):
+def test_plan_job_returns_the_configurations_and_writes_what_the_command_writes(
+    plan, tmp_path, capsys
+):
     assert isinstance(plan, PlannedConfigurations)
     assert plan.qs.shape == (6, 6) and plan.purpose == "calibration"
     lower, upper = plan.robot.model.lowerPositionLimit, plan.robot.model.upperPositionLimit
@@ -90,7 +92,9 @@ def test_plan_job_returns_the_configurations_and_writes_what_the_command_writes(
     flags = ["--robot", "ur5", "--n-poses", "6", "--candidates", "300", "--seed", "1"]
     assert main(["plan", *flags, "--out", str(out), "-q"]) == 0
     assert out.read_text() == plan.out.read_text()  # the same plan, seed for seed
-    with pytest.raises(InvalidInput, match="use --force"):
+    assert main(["plan", *flags, "--out", str(out), "-q"]) == 2  # the command's words, not ours
+    assert "exists; use --force to overwrite" in capsys.readouterr().err
+    with pytest.raises(InvalidInput, match="use force=True"):
         plan.write()
     assert plan.write(force=True) == plan.out
 
@@ -135,7 +139,7 @@ def test_view_job_writes_the_scene_of_a_plan(plan, tmp_path):
     assert view.drawing.error_scale == 20.0 and not page.exists()
     assert view.write(page) == page
     assert page.read_text().startswith("<!DOCTYPE html>")
-    with pytest.raises(InvalidInput, match="use --force"):
+    with pytest.raises(InvalidInput, match="use force=True"):
         view_job(ViewOptions(folder=plan.record_path, static=page))  # before the scene is built
 
 
@@ -149,7 +153,7 @@ def test_demo_options_and_the_refusal_before_the_work(tmp_path, monkeypatch):
         raise AssertionError("demo ran")
 
     monkeypatch.setattr(demo, "run_demo", never)
-    with pytest.raises(InvalidInput, match="use --force"):
+    with pytest.raises(InvalidInput, match="use force=True"):
         demo_job(DemoOptions(out=tmp_path))
 
 

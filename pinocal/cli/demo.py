@@ -21,8 +21,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run_demo(args: argparse.Namespace) -> int:
     """Run both cases, write the folder, print the summary and the table."""
+    from pinocal.io import check_output_dir
     from pinocal.jobs.demo import demo_job
 
+    check_output_dir(args.out, args.force)  # in the command's words, before the work
     demo = demo_job(DemoOptions(**values(args, DemoOptions)))
     demo.write(args.out, args.force)
     if not args.quiet:

@@ -29,9 +29,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 def run_detect(args: argparse.Namespace) -> int:
     """Detect (:func:`pinocal.jobs.detect.detect_job`), write the outputs, print a one-line
     summary."""
-    from pinocal.jobs.detect import detect_job
+    from pinocal.io import check_outputs
+    from pinocal.jobs.detect import detect_job, outputs
 
-    found = detect_job(DetectOptions(**values(args, DetectOptions)))
+    options = DetectOptions(**values(args, DetectOptions))
+    check_outputs(outputs(options), args.force)  # in the command's words, before the images
+    found = detect_job(options)
     found.write(args.force)
     failed = found.failed
     if not args.quiet:

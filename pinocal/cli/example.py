@@ -37,9 +37,12 @@ def add_parser(sub: argparse._SubParsersAction, calibrate: Calibrate) -> None:
 def run_example(args: argparse.Namespace, calibrate: Calibrate) -> int:
     """``pinocal example NAME``: run it (:func:`pinocal.jobs.example.example_job`, each of its
     calibrations by ``calibrate``), print its report (unless --quiet)."""
+    from pinocal.io import check_output_dir
     from pinocal.jobs.example import example_job
 
-    done = example_job(ExampleOptions(**values(args, ExampleOptions)), calibrate)
+    options = ExampleOptions(**values(args, ExampleOptions))
+    check_output_dir(options.out.absolute(), args.force)  # in the command's words, as the job
+    done = example_job(options, calibrate)
     if not args.quiet:
         print(done.report, end="")
         print(f"wrote {args.out}/talos_example.md, data/ and the folders of the calibrations")

@@ -23,9 +23,12 @@ def run_plan(args: argparse.Namespace) -> int:
     """``pinocal plan``: the job (:func:`pinocal.jobs.plan.plan_job`) on the options of the flags;
     writes plan.csv (pose + joint columns, in visiting order), plan.json and (calibration plans)
     the report, and prints the summary."""
-    from pinocal.jobs.plan import plan_job
+    from pinocal.io import check_outputs
+    from pinocal.jobs.plan import outputs, plan_job
 
-    plan = plan_job(PlanOptions(**values(args, PlanOptions)))
+    options = PlanOptions(**values(args, PlanOptions))
+    check_outputs(outputs(options), args.force)  # in the command's words, before the work
+    plan = plan_job(options)
     plan.write(args.force)
     if not args.quiet:
         print(plan.summary)

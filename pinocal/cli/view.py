@@ -27,9 +27,13 @@ def run_view(args: argparse.Namespace) -> int:
     import signal
     import time
 
+    from pinocal.io import check_outputs
     from pinocal.jobs.view import view_job
 
-    view = view_job(ViewOptions(**values(args, ViewOptions)))
+    options = ViewOptions(**values(args, ViewOptions))
+    if options.static is not None:  # in the command's words, before the scene is built
+        check_outputs([options.static], args.force)
+    view = view_job(options)
     if args.static is not None:
         path = view.write(args.static, args.force)
         if not args.quiet:

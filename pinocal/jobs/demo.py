@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar
 
+from pinocal.io import speaks_python
 from pinocal.jobs import option_table as text
 from pinocal.jobs.base_options import OutputOptions
 from pinocal.jobs.declare import option
@@ -63,6 +64,7 @@ class Demo:
             for case in self.results["cases"]
         ]
 
+    @speaks_python
     def write(self, out: str | Path, force: bool = False) -> Path:
         """Write results.json, table.txt, the plots, scene.html and report.html into the folder
         ``out``, all at once; a non-empty folder is replaced only with ``force``."""
@@ -84,6 +86,7 @@ class Demo:
         return Path(out)
 
 
+@speaks_python
 def demo_job(args: DemoOptions) -> Demo:
     """``pinocal demo``: both cases of the paper (``args``: its options); write nothing."""
     from pinocal.io import check_output_dir

@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, ClassVar
 
 from pinocal.exceptions import InvalidInput
+from pinocal.io import speaks_python
 from pinocal.jobs.base_options import OutputOptions
 from pinocal.jobs.declare import option
 from pinocal.jobs.keywords import normalise
@@ -113,6 +114,7 @@ class Detections:
         """How many images the target was detected in."""
         return len(self.detections) - len(self.failed)
 
+    @speaks_python
     def write(self, force: bool = False) -> Path:
         """Write the pixels CSV, its report, the contact sheet (and a bag's camera_info); an
         existing file is replaced only with ``force``. Returns the CSV's path."""
@@ -147,6 +149,13 @@ def output_paths(out: Path, camera_info: bool) -> list[Path]:
     return paths + ([camera_info_path(out)] if camera_info else [])
 
 
+def outputs(args: DetectOptions) -> list[Path]:
+    """Every file the detection of ``args`` may write (a bag's camera_info without
+    ``intrinsics``)."""
+    return output_paths(args.out, args.bag is not None and args.intrinsics is None)
+
+
+@speaks_python
 def detect_job(args: DetectOptions) -> Detections:
     """``pinocal detect``: detect the target in every image (``args``: its options); write
     nothing."""
@@ -155,8 +164,7 @@ def detect_job(args: DetectOptions) -> Detections:
     from pinocal.vision.intrinsics import read_intrinsics
     from pinocal.vision.targets import read_target
 
-    bag_camera = args.bag is not None and args.intrinsics is None
-    check_outputs(output_paths(args.out, bag_camera), args.force)  # before the images are read
+    check_outputs(outputs(args), args.force)  # before the images are read
     target = read_target(args.target)
     intrinsics = read_intrinsics(args.intrinsics) if args.intrinsics else None
     camera_info = None

@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, ClassVar
 
 from pinocal.exceptions import InvalidName
+from pinocal.io import speaks_python
 from pinocal.jobs import option_table as text
 from pinocal.jobs.base_options import OutputOptions
 from pinocal.jobs.declare import option
@@ -79,6 +80,7 @@ class ExampleRun:
         return 0 if all(run.exit_code == 0 for run in expected) else 1
 
 
+@speaks_python
 def example_job(args: ExampleOptions, calibrate: Calibrate) -> ExampleRun:
     """``pinocal example NAME``: run it into ``args.out`` with ``calibrate`` running each
     ``pinocal calibrate``.

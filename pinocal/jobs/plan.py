@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from pinocal.exceptions import InvalidInput
+from pinocal.io import speaks_python
 from pinocal.jobs.plan_options import CRITERIA, ERROR_MODELS, KIND_CHOICES, PURPOSES, PlanOptions
 
 __all__ = [
@@ -24,6 +25,7 @@ __all__ = [
     "PlannedConfigurations",
     "json_path",
     "output_paths",
+    "outputs",
     "plan_job",
     "summary",
 ]
@@ -63,6 +65,7 @@ class PlannedConfigurations:
         """Where :meth:`write` puts the report ``<stem>.html`` (None for a check set)."""
         return self.out.with_name(self.out.stem + ".html") if self.purpose != "check" else None
 
+    @speaks_python
     def write(self, force: bool = False) -> Path:
         """Write the plan CSV, its record and (calibration plans) its report; an existing file
         is replaced only with ``force``. Returns the plan CSV's path."""
@@ -71,7 +74,7 @@ class PlannedConfigurations:
 
         curve = "error_curve" in self.record
         paths = [self.out, self.record_path] if self.purpose == "check" else None
-        check_outputs(paths or output_paths(self.out, curve), force)
+        check_outputs(paths or output_paths(self.out, curve), force)  # --force's spelling
         self.out.parent.mkdir(parents=True, exist_ok=True)
         write_plan(self.out, self.robot, self.qs)
         write_json_atomic(self.record_path, self.record)
@@ -93,6 +96,14 @@ def output_paths(out: Path, error_curve: bool = False) -> list[Path]:
     return paths + ([out.with_name(out.stem + "_error_curve.png")] if error_curve else [])
 
 
+def outputs(args: PlanOptions) -> list[Path]:
+    """Every file the plan of ``args`` writes (a check set: no report)."""
+    if args.purpose == "check":
+        return [args.out, json_path(args.out)]
+    return output_paths(args.out, args.error_curve)
+
+
+@speaks_python
 def plan_job(args: PlanOptions) -> PlannedConfigurations:
     """``pinocal plan``: plan the configurations (``args``: its options); write nothing."""
     import numpy as np
@@ -103,9 +114,9 @@ def plan_job(args: PlanOptions) -> PlannedConfigurations:
     from pinocal.plan.plan import plan_calibration, plan_record
     from pinocal.plan.planfile import read_plan
 
+    check_outputs(outputs(args), args.force)  # before the work
     if args.purpose == "check":
         return _check_plan(args)
-    check_outputs(output_paths(args.out, args.error_curve), args.force)  # before the work
     robot = load_robot(
         _source(args),
         args.camera_frame,
@@ -150,10 +161,9 @@ def _check_plan(args: PlanOptions) -> PlannedConfigurations:
     import numpy as np
 
     from pinocal.check.plan import plan_check_set
-    from pinocal.io import check_outputs, labelled_pose
+    from pinocal.io import labelled_pose
     from pinocal.model.robot import load_robot
 
-    check_outputs([args.out, json_path(args.out)], args.force)
     robot = load_robot(_source(args), args.camera_frame, args.camera_offset)
     rng = np.random.default_rng(args.seed)
     setup = _setup(args, robot, rng)

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar
 
+from pinocal.io import speaks_python
 from pinocal.jobs.base_options import OutputOptions
 from pinocal.jobs.declare import option
 from pinocal.jobs.keywords import normalise
@@ -64,6 +65,7 @@ class View:
     scene: Any
     drawing: Any
 
+    @speaks_python
     def write(self, path: str | Path, force: bool = False) -> Path:
         """Write the scene as a self-contained HTML page ``path`` (replaced only with ``force``)."""
         from pinocal.io import check_outputs
@@ -86,6 +88,7 @@ class View:
         viewer.stop(visualizer)
 
 
+@speaks_python
 def view_job(args: ViewOptions) -> View:
     """``pinocal view``: load the folder's scene (``args``: its options); write nothing."""
     from pinocal.io import check_outputs
