@@ -63,6 +63,9 @@ GROSS = 81.0
 PASSES = 1
 #: Rounds of the near-gauge guard.
 GUARD_ROUNDS = 4
+#: A stand-in's new direction below this fraction of the largest scaled column is no direction
+#: (the algebraic analysis's rank tolerance).
+RANK_TOL = 1e-6
 #: How :func:`chosen_subset` chooses: ``path`` (this module) or ``cap`` (the fixed cap of
 #: :func:`~pinocal.fit.precision.precise_set`, the former default; for studies that compare).
 METHODS = ("path", "cap")
@@ -70,12 +73,16 @@ METHOD = "path"
 
 
 def chosen_subset(
-    problem: Problem, free: Sequence[int], noise: NoiseModel, tolerance: Tolerance = Tolerance()
+    problem: Problem,
+    free: Sequence[int],
+    noise: NoiseModel,
+    tolerance: Tolerance = Tolerance(),
+    pool: Sequence[int] = (),
 ) -> Precision:
     """The parameters to estimate: :func:`data_subset` (or the cap, :data:`METHOD`)."""
     if METHOD == "cap":
         return precise_set(problem, free, noise, tolerance)
-    return data_subset(problem, free, noise, tolerance)
+    return data_subset(problem, free, noise, tolerance, pool)
 
 
 def reach(problem: Problem) -> float:
@@ -105,9 +112,13 @@ def data_subset(
     free: Sequence[int],
     noise: NoiseModel,
     tolerance: Tolerance = Tolerance(),
+    pool: Sequence[int] = (),
 ) -> Precision:
     """The parameters of ``free`` the data choose (module docstring), as a
     :class:`~pinocal.fit.precision.Precision`.
+
+    ``pool``: the parameters that may stand in for a near-gauge one of ``free`` (the level's
+    columns in its directions; :func:`_stand_ins`); empty for none.
 
     A problem with a prior, a relative formulation, or error rows not grouped one block per
     configuration keeps the fixed cap of :func:`~pinocal.fit.precision.precise_set`.
@@ -117,14 +128,23 @@ def data_subset(
     candidates = sorted(int(i) for i in free)
     floor = precise_set(problem, candidates, noise, tolerance).free
     reasons: dict[str, str] = {}
+    excluded: set[int] = set()
     for _ in range(GUARD_ROUNDS):
         chosen, order, press, estimate = _path_pick(problem, candidates, tolerance, floor)
         gauge = _near_gauge(problem, chosen, estimate, noise, tolerance)
         if not gauge:
             break
         reasons.update(gauge)
-        candidates = [i for i in candidates if problem.error_model.names[i] not in gauge]
-        floor = tuple(i for i in floor if i in candidates)
+        names = problem.error_model.names
+        excluded |= {i for i in candidates if names[i] in gauge}
+        kept = [i for i in candidates if i not in excluded]
+        extra = _stand_ins(problem, kept, pool, excluded, tolerance)
+        candidates = sorted(kept + extra)
+        floor = (
+            tuple(i for i in floor if i in candidates)
+            if not extra
+            else precise_set(problem, candidates, noise, tolerance).free
+        )
     names = problem.error_model.names
     k = len(chosen)
     left = [i for i in candidates if i not in chosen]
@@ -141,6 +161,49 @@ def data_subset(
         )
     dropped = tuple(i for i in free if i not in chosen)
     return Precision(tuple(sorted(chosen)), dropped, reasons)
+
+
+def _stand_ins(
+    problem: Problem,
+    kept: list[int],
+    pool: Sequence[int],
+    excluded: set[int],
+    tolerance: Tolerance,
+) -> list[int]:
+    """Parameters of ``pool`` that give back the directions the near-gauge ``excluded`` ones
+    took with them: the algebraic analysis (:func:`~pinocal.fit.identifiability.analyse`) picks
+    one column of each redundant combination by unit-norm pivoting, which can be a near-gauge
+    one (a shoulder's ``tx`` that moves the measured frame as the fixed frame does) where
+    another column of the same combination is well determined (so101: the generic level lost a
+    direction that ``dh`` estimates). QR with column pivoting of the pool's physically scaled
+    columns (zero residual, nuisance and ``kept`` projected out) picks the best determined, one
+    per direction lost (a pivot above :data:`RANK_TOL` of the largest column: the pool spans
+    no direction the analysis did not keep); the guard then judges them as any other."""
+    import scipy.linalg  # here, not at import: scipy.linalg alone costs ~0.3 s to load
+
+    units = problem.error_model.units
+    others = [
+        int(i)
+        for i in sorted(set(pool) - set(kept) - excluded)
+        if units[i] in ("m", "rad")  # geometry: a compliance stands in for no direction
+    ]
+    if not others:
+        return []
+    free = sorted(kept) + others
+    sub = consistent_problem(problem).with_free(free)
+    _, J = sub.residuals_and_jacobian(sub.x0())
+    n = len(free)
+    A, N = J[:, :n] * physical_scale(sub, tolerance)[free], J[:, n:]
+    K = np.hstack([N, A[:, : len(kept)]])
+    if K.shape[1]:
+        Q, _ = np.linalg.qr(K)
+        B = A[:, len(kept) :] - Q @ (Q.T @ A[:, len(kept) :])
+    else:
+        B = A[:, len(kept) :]
+    _, R, perm = scipy.linalg.qr(B, mode="economic", pivoting=True)
+    pivots = np.abs(np.diag(R))
+    largest = float(np.max(np.linalg.norm(A, axis=0)))
+    return [others[int(j)] for j, p in zip(perm, pivots, strict=False) if p > RANK_TOL * largest]
 
 
 def _ordinal(k: int) -> str:

@@ -213,7 +213,8 @@ def fit(
     full = Problem(model, measurements, formulation, None, k_w, p0, observation, None, prior)
     identified = analyse(consistent_problem(full)).free
     free = restricted(model, free_with_prior(identified, prior), candidate.directions)
-    kept = chosen_subset(full, free, noise, tolerance).free
+    pool = restricted(model, range(model.size), candidate.directions)
+    kept = chosen_subset(full, free, noise, tolerance, pool).free
     fitted, _ = physical_fit(full, kept, noise, robust)  # compliance seen, >= 0, 2 SE
     return fitted.problem, fitted.result.x
 

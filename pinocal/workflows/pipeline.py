@@ -286,7 +286,8 @@ def run_calibration(
         noise = estimate.noise
         full = renoised(full, noise)
     free = restricted(model, free_with_prior(ident.free, full.prior), directions)
-    precision = chosen_subset(full, free, noise, tolerance)
+    pool = restricted(model, range(model.size), directions)  # stand-ins for near-gauge ones
+    precision = chosen_subset(full, free, noise, tolerance, pool)
     unseen = physical.visible(full, precision.free, noise)[1]  # compliances the data cannot see
     precision = physical.dropping(precision, full, unseen)
     rounds = 0
