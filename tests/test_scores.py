@@ -14,10 +14,12 @@ def _scores(squared: np.ndarray) -> Scores:
     return Scores(np.asarray(squared, float), index, index)
 
 
-def _row(label: str, squared: np.ndarray, compliance: bool = False) -> Row:
+def _row(label: str, squared: np.ndarray, compliance: bool = False, n: int | None = None) -> Row:
+    """A row of ``n`` parameters estimated (by default as so101's levels: dh 20, generic 30)."""
     scores = _scores(squared)
     score, se = score_and_se(scores)
-    return Row(Candidate(label, compliance=compliance), 1, score, None, score, {}, se, scores)
+    n = {"dh": 20, "generic": 30}.get(label, 1) if n is None else n
+    return Row(Candidate(label, compliance=compliance), n, score, None, score, {}, se, scores)
 
 
 def test_standard_errors_of_one_entry_per_configuration_are_the_textbook_ones():
@@ -58,3 +60,19 @@ def test_the_rule_takes_a_larger_model_only_beyond_its_noise():
     strong = _row("dh", base * 0.7, compliance=True)
     chosen, reason = pick([small, strong])
     assert chosen == 1 and "taken" in reason
+
+
+def test_of_two_models_as_large_the_rule_takes_the_lower_score():
+    """dh and the generic level's data-chosen subset of as many parameters (so101, 18 poses at
+    1 mm): neither is the simpler, so the lower score wins however small the margin; the
+    earlier rung took it before, 6.3 mm from the truth against 3.1 mm (seed 7)."""
+    rng = np.random.default_rng(3)
+    base = rng.chisquare(6, 18)
+    dh = _row("dh", base, n=19)
+    generic = _row("generic", np.abs(base * 0.99 + 1.0 * rng.normal(0, 1, 18)), n=19)
+    d, se = paired(dh.scores, generic.scores)
+    assert -se < d < 0  # lower, but within its paired SE (the precondition)
+    chosen, reason = pick([dh, generic])
+    assert chosen == 1 and reason.startswith("generic") and "the lowest" in reason
+    larger = _row("generic", generic.scores.squared, n=25)  # the same score from more
+    assert pick([dh, larger])[0] == 0  # within its paired SE: the simpler

@@ -23,9 +23,10 @@ ONE_SE = 1.0
 COMPLIANCE_Z = 2.0
 #: The rule, in words (calibration.json's ``model_selection.rule``).
 RULE = (
-    f"one-standard-error rule on paired differences: the simplest geometric model within "
-    f"{ONE_SE:g} paired SE of the lowest score; compliance only where it beats that pick by more "
-    f"than {COMPLIANCE_Z:g} paired SE"
+    f"one-standard-error rule on paired differences: the simplest geometric model (fewest "
+    f"parameters estimated; of as many, the lowest score) within {ONE_SE:g} paired SE of the "
+    f"lowest score; compliance only where it beats that pick by more than {COMPLIANCE_Z:g} "
+    f"paired SE"
 )
 #: Kept for callers of the former fixed tie margin (no longer used by :func:`pick`).
 TIE_TOLERANCE = 0.02
@@ -51,8 +52,9 @@ def pick(
 ) -> tuple[int, str]:
     """The row the rule (:mod:`pinocal.workflows.crossval`) picks, and why (scores in ``unit``).
 
-    Among the geometric rows, the first (smallest model) whose paired difference to the lowest
-    is within :data:`ONE_SE` of its standard error; then the best compliance row, only where it
+    Among the geometric rows whose paired difference to the lowest is within :data:`ONE_SE` of
+    its standard error, the one with the fewest parameters estimated (of as many, the lowest
+    score: :func:`_one_se`); then the best compliance row, only where it
     beats that pick by more than :data:`COMPLIANCE_Z` paired standard errors. Rows without
     per-entry scores are compared by their scores alone (within ``tolerance`` of the lowest).
     """
@@ -79,13 +81,28 @@ def _difference(a: Row, b: Row, tolerance: float) -> tuple[float, float]:
 
 
 def _one_se(rows: Sequence[Row], index: Sequence[int], tolerance: float) -> int:
-    """The first of ``index`` within :data:`ONE_SE` paired standard error of the lowest."""
+    """The simplest of ``index`` within :data:`ONE_SE` paired standard error of the lowest.
+
+    Simplest is fewest parameters estimated (:func:`_complexity`), as ESL's rule orders the
+    candidates by their complexity; among the equally simple, the lowest score (the rule's
+    guard against the flexible candidate's optimism has nothing to guard there: ``dh`` and the
+    generic level's data-chosen subset of as many parameters are two models of the same size,
+    and the earlier rung won the tie however much worse it predicted; so101)."""
     best = min(index, key=lambda i: (rows[i].score_mm, i))
-    for i in index:
-        d, se = _difference(rows[best], rows[i], tolerance)
-        if i == best or d <= ONE_SE * se:
-            return i
-    return best
+    within = [i for i in index if i == best or _ties(rows[best], rows[i], tolerance)]
+    return min(within, key=lambda i: (*_complexity(rows[i]), rows[i].score_mm, i))
+
+
+def _ties(best: Row, row: Row, tolerance: float) -> bool:
+    """Whether ``row`` is within :data:`ONE_SE` paired standard error of ``best``."""
+    d, se = _difference(best, row, tolerance)
+    return d <= ONE_SE * se
+
+
+def _complexity(row: Row) -> tuple[int, int]:
+    """How complex a candidate is: parameters estimated, then whether under a prior (a prior
+    rung estimates every parameter, shrunk; it counts as the larger)."""
+    return row.n_estimated, int(row.candidate.prior is not None)
 
 
 def _quoted(row: Row, unit: str) -> str:
@@ -112,8 +129,8 @@ def _geometric_words(rows: Sequence[Row], index: Sequence[int], chosen: int, uni
             "model does not predict new data better by more than the scores' noise"
         )
     worse = []
-    for i in index:
-        if i >= chosen:
+    for i in sorted(index, key=lambda i: (*_complexity(rows[i]), i)):
+        if _complexity(rows[i]) >= _complexity(row):
             break
         d, se = _difference(rows[best], rows[i], TIE_TOLERANCE)
         worse.append(f"{rows[i].candidate.label} {d:+.4f} ± {se:.4f} {unit}")
