@@ -32,7 +32,12 @@ every data set (issue 26). Here the subset comes from the data:
    (:class:`pinocal.fit.precision.Tolerance`, what it could plausibly be off by), or whose
    standard error is beyond :data:`pinocal.fit.precision.BOUND_FACTOR` tolerances, is never kept:
    it is dropped from the path and the path is made again (the 254 m link offset of the weak-data
-   cases).
+   cases). The algebraic analysis keeps one column of each redundant combination, picked by
+   unit-norm pivoting, and that one can be the near-gauge one where another column of the same
+   combination is well determined; so the column of the level (``pool``) that best gives back
+   the direction it took with it, in physical units, stands in for it and is judged in turn
+   (:func:`_stand_ins`; so101: the generic level lost a direction ``dh`` estimates, and was 1.9 mm
+   from the truth where ``dh`` was 1.0 mm).
 
 The cost is one Jacobian and one QR (at the start) and one small batched solve per prefix; no
 refit. The PRESS of the linearised fit about the start agreed with the refitted models' exact

@@ -19,11 +19,14 @@ held-out entries (:mod:`pinocal.fit.scores`).
 
 The rule (:func:`pick`) is the **one-standard-error rule** (Hastie, Tibshirani & Friedman, ESL
 §7.10) on paired differences: the simplest geometric candidate whose score is within
-:data:`ONE_SE` paired standard error of the lowest. Why this and not the minimum: the minimum
-of nine noisy scores favours the most flexible candidate (the winner's curse), and on 16-56
-configurations a score's own standard error is 10-20 % of it, several times any fixed tie
-margin. Why paired: the candidates predict the same configurations, so most of a score's noise
-(which configurations happen to be hard) is common to all and cancels in the difference.
+:data:`ONE_SE` paired standard error of the lowest, simplest meaning fewest parameters estimated
+(ESL orders candidates by complexity; of as many, the lower score: a level estimating as many
+parameters as another is not the simpler for coming first in the ladder). Why this and not the
+minimum: the minimum of nine noisy scores favours the most flexible candidate (the winner's
+curse), and on 16-56 configurations a score's own standard error is 10-20 % of it, several times
+any fixed tie margin. Why paired: the candidates predict the same configurations, so most of a
+score's noise (which configurations happen to be hard) is common to all and cancels in the
+difference.
 
 Joint compliance under gravity (:mod:`pinocal.model.error_models.compliance`) is a rung on top
 of the geometry: with ``compliance`` ``auto`` (:class:`ComplianceOptions`), the geometric pick is
