@@ -99,10 +99,13 @@ def _ties(best: Row, row: Row, tolerance: float) -> bool:
     return d <= ONE_SE * se
 
 
-def _complexity(row: Row) -> tuple[int, int]:
-    """How complex a candidate is: parameters estimated, then whether under a prior (a prior
-    rung estimates every parameter, shrunk; it counts as the larger)."""
-    return row.n_estimated, int(row.candidate.prior is not None)
+def _complexity(row: Row) -> tuple[int, int, float]:
+    """How complex a candidate is: parameters estimated; of as many, one under a prior is the
+    simpler (shrunk toward nominal: fewer effective parameters), and the tighter prior the
+    simpler still."""
+    prior = row.candidate.prior
+    scale = 0.0 if prior is None or prior.sigma_length is None else prior.sigma_length
+    return row.n_estimated, int(prior is None), scale
 
 
 def _quoted(row: Row, unit: str) -> str:
