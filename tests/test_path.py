@@ -64,3 +64,36 @@ def test_a_determined_parameter_is_kept_whatever_its_standard_error():
     cap = precise_set(problem, free, noise)
     assert elbow not in cap.free and "beyond the tolerance" in cap.reasons["elbow_joint.offset"]
     assert elbow in data_subset(problem, free, noise).free
+
+
+def test_a_near_gauge_pick_is_replaced_by_a_column_that_gives_its_direction_back(tmp_path):
+    """so101, 40 postures x 3: the algebraic analysis keeps the generic level's shoulder tx (a
+    near-gauge column, 100 m standard error with the fixed frame); the guard drops it, and
+    without a stand-in the generic level estimates one direction fewer than ``dh`` (19 of the
+    20 the configurations identify). With the level's columns as the pool, another column of
+    the same combination gives the direction back, well determined."""
+    from pinocal.cli import main
+    from pinocal.fit.uncertainty import covariance
+    from pinocal.observations.datafile import read_measurements
+
+    data = tmp_path / "so101.csv"
+    argv = ["simulate", "--robot", "so101", "--n-poses", "40", "--repetitions", "3"]
+    assert main([*argv, "--seed", "0", "--out", str(data), "-q"]) == 0
+    robot = load_robot("so101")
+    kind, noise = "target-in-camera", NoiseModel()
+    m = read_measurements(data, robot, kind)
+    model = make_error_model(robot, "generic")
+    p0 = start_parameters(model, m, kind, "hand-eye")
+    problem = Problem(model, m, "plate", None, default_kw(noise), p0, kind, None, None)
+    free = analyse(consistent_problem(problem)).free
+    alone = data_subset(problem, free, noise)
+    assert "shoulder_lift.tx" in alone.reasons and "near-gauge" in alone.reasons["shoulder_lift.tx"]
+    assert len(alone.free) == len(free) - 1
+    pooled = data_subset(problem, free, noise, pool=range(model.size))
+    assert len(pooled.free) == len(free)
+    assert model.names.index("shoulder_lift.tx") not in pooled.free
+    (extra,) = set(pooled.free) - set(free)
+    sub = consistent_problem(problem).with_free(sorted(pooled.free))
+    se = np.sqrt(np.diag(covariance(sub, sub.x0(), noise).covariance))
+    tolerance = 5e-3 if model.units[extra] == "m" else np.deg2rad(0.5)
+    assert se[sorted(pooled.free).index(extra)] < tolerance
