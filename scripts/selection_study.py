@@ -7,7 +7,9 @@ each single rung (``--error-model frames|offsets|dh|generic --compliance off``).
 position errors against the truth at the reference configurations [mm]: ``relative`` (between
 pairs of reference configurations, no gauge at all: what the calibration predicts) and ``aligned``
 (the unidentifiable gauge taken from the truth; it penalises a model that leaves out an
-identifiable parameter which the others absorb, so it can disagree with the relative view).
+identifiable parameter which the others absorb, so it can disagree with the relative view), and
+``base-aligned`` (after the best constant base change: no gauge, and comparable between a fit
+under a prior and one without, which the aligned view is not; :func:`_base_aligned_mm`).
 
 The targets (issue 26): compliance taken in at most 1 run of 50; where taken, the truth error not
 more than 5 % above ``--compliance off``'s; and per robot, the default's mean truth error within 5 %
@@ -92,6 +94,39 @@ def _truth_mm(record: dict | None, view: str | None = None) -> float:
     return float(errors[view or VIEW["view"]]["position_rms_mm"])
 
 
+def _base_aligned_mm(record: dict | None, common: list[str]) -> float:
+    """The position error against the truth after the best constant base change [mm]: the
+    aligned view's question (the calibration's own error, no gauge) without its equivalent
+    truth, which a fit under a prior does not share (every parameter estimated, the near-gauge
+    ones held at nominal by the prior, where the equivalent truth of the noise-free fit puts
+    them elsewhere: a constant base misalignment the aligned view then counts)."""
+    from pinocal.model.error_models.by_name import make_error_model
+    from pinocal.model.kinematics import Kinematics
+    from pinocal.model.robot import load_robot
+    from pinocal.report.truth import in_truth_model
+    from pinocal.report.validation import base_aligned_errors
+
+    if record is None or "truth_comparison" not in record:
+        return float("nan")
+    if (record.get("model_selection") or {}).get("chosen_compliance"):  # not a geometry alone
+        return float("nan")
+    source = common[common.index("--robot" if "--robot" in common else "--urdf") + 1]
+    frame = common[common.index("--frame") + 1] if "--frame" in common else None
+    robot = load_robot(source, frame)
+    model = make_error_model(robot, record["error_model"])
+    generic, estimate, _ = in_truth_model(model, record["parameters"], record["identified"])
+    qs = np.array(record["truth_comparison"]["reference"]["qs"])
+    kinematics = Kinematics(generic)
+    true = kinematics.poses(generic.vector(_known(generic, record["true_parameters"])), qs)
+    fitted = kinematics.poses(generic.vector(_known(generic, estimate)), qs)
+    position, _, _ = base_aligned_errors(list(true), list(fitted))
+    return 1e3 * float(np.sqrt(np.mean(position**2)))
+
+
+def _known(model, values: dict) -> dict:  # noqa: ANN001
+    return {k: v for k, v in values.items() if k in model.names}
+
+
 def run(name: str, seed: int, folder: Path) -> dict:
     """One robot and seed: the default's pick and truth error, and every single rung's."""
     robot, observation = ROBOTS[name]
@@ -110,6 +145,7 @@ def run(name: str, seed: int, folder: Path) -> dict:
         "default_mm": _truth_mm(default),
         "off_mm": float("nan"),
         "aligned": {"default": _truth_mm(default, "aligned")},
+        "base_aligned": {"default": _base_aligned_mm(default, common)},
     }
     if taken:
         row["off_mm"] = _truth_mm(_calibrate(common, data, folder / "off", ["--compliance", "off"]))
@@ -118,6 +154,7 @@ def run(name: str, seed: int, folder: Path) -> dict:
         record = _calibrate(common, data, folder / rung, flags)
         row[rung] = _truth_mm(record)
         row["aligned"][rung] = _truth_mm(record, "aligned")
+        row["base_aligned"][rung] = _base_aligned_mm(record, common)
     return row
 
 
@@ -125,7 +162,7 @@ def summarise(rows: list[dict], markdown: bool) -> list[str]:
     """Per robot: the default's mean truth error, each rung's, the ratio to the best; then the
     compliance counts."""
     head = ["robot", "runs", "default [mm]", *[f"{r} [mm]" for r in RUNGS], "best", "ratio", "met"]
-    head += ["aligned: default / best rung [mm]"]
+    head += ["aligned: default / best rung [mm]", "base-aligned: default / best rung [mm]"]
     lines = []
     if markdown:
         lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
@@ -141,9 +178,14 @@ def summarise(rows: list[dict], markdown: bool) -> list[str]:
             k: float(np.nanmean([r["aligned"][k] for r in mine])) for k in ("default", *RUNGS)
         }
         best_aligned = min(aligned[r] for r in RUNGS)
+        based = {
+            k: float(np.nanmean([r["base_aligned"][k] for r in mine]))
+            for k in ("default", *RUNGS)
+        }
         cells = [name, str(len(mine)), f"{default:.3f}", *[f"{means[r]:.3f}" for r in RUNGS]]
         cells += [best, f"{ratio:.3f}", "yes" if ratio <= 1.05 else "NO"]
         cells += [f"{aligned['default']:.3f} / {best_aligned:.3f}"]
+        cells += [f"{based['default']:.3f} / {min(based[r] for r in RUNGS):.3f}"]
         lines.append(("| " + " | ".join(cells) + " |") if markdown else "  ".join(cells))
     taken = [r for r in rows if r["compliance"]]
     target = max(1, len(rows) // 50)
