@@ -90,7 +90,7 @@ def _one_se(rows: Sequence[Row], index: Sequence[int], tolerance: float) -> int:
     and the earlier rung won the tie however much worse it predicted; so101)."""
     best = min(index, key=lambda i: (rows[i].score_mm, i))
     within = [i for i in index if i == best or _ties(rows[best], rows[i], tolerance)]
-    return min(within, key=lambda i: (*_complexity(rows[i]), rows[i].score_mm, i))
+    return min(within, key=lambda i: (*_complexity(rows, i), rows[i].score_mm, i))
 
 
 def _ties(best: Row, row: Row, tolerance: float) -> bool:
@@ -99,13 +99,23 @@ def _ties(best: Row, row: Row, tolerance: float) -> bool:
     return d <= ONE_SE * se
 
 
-def _complexity(row: Row) -> tuple[int, int, float]:
-    """How complex a candidate is: parameters estimated; of as many, one under a prior is the
-    simpler (shrunk toward nominal: fewer effective parameters), and the tighter prior the
-    simpler still."""
+def _complexity(rows: Sequence[Row], i: int) -> tuple[int, int, float]:
+    """How complex candidate ``i`` is: parameters estimated; of as many, one under a prior is
+    the simpler (shrunk toward nominal: fewer effective parameters), and the tighter prior the
+    simpler still. The prior rungs of a level count as its largest (a looser prior may estimate
+    one parameter fewer, the cap under it dropping one, and is not the simpler for that)."""
+    row = rows[i]
     prior = row.candidate.prior
-    scale = 0.0 if prior is None or prior.sigma_length is None else prior.sigma_length
-    return row.n_estimated, int(prior is None), scale
+    if prior is None:
+        return row.n_estimated, 1, 0.0
+    level = row.candidate.level, row.candidate.directions, row.candidate.compliance
+    n = max(
+        r.n_estimated
+        for r in rows
+        if r.candidate.prior is not None
+        and (r.candidate.level, r.candidate.directions, r.candidate.compliance) == level
+    )
+    return n, 0, 0.0 if prior.sigma_length is None else prior.sigma_length
 
 
 def _quoted(row: Row, unit: str) -> str:
@@ -132,8 +142,8 @@ def _geometric_words(rows: Sequence[Row], index: Sequence[int], chosen: int, uni
             "model does not predict new data better by more than the scores' noise"
         )
     worse = []
-    for i in sorted(index, key=lambda i: (*_complexity(rows[i]), i)):
-        if _complexity(rows[i]) >= _complexity(row):
+    for i in sorted(index, key=lambda i: (*_complexity(rows, i), i)):
+        if _complexity(rows, i) >= _complexity(rows, chosen):
             break
         d, se = _difference(rows[best], rows[i], TIE_TOLERANCE)
         worse.append(f"{rows[i].candidate.label} {d:+.4f} ± {se:.4f} {unit}")
