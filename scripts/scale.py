@@ -271,7 +271,7 @@ def stage_profile(data: Path, out: Path) -> tuple[float, dict[str, tuple[float, 
 def stages_table(args: argparse.Namespace) -> int:
     """``--stages``: the module docstring's table, printed as markdown."""
     with tempfile.TemporaryDirectory() as tmp:
-        data = args.data
+        data = None if args.data is None else args.data.resolve()  # the processes run elsewhere
         if data is None:
             data = Path(tmp) / "ur5.csv"
             make_data(data, args.n[0])

@@ -7,8 +7,11 @@ correction (``oMf = oMf_nominal X``) and Z the fixed frame:
 - ``target-in-camera``: ``oMf(q_k) tMc_k = oMt``, so ``B_k = tMc_k^-1`` and ``Z = oMt``;
 - ``tool-in-tracker``: ``oMf(q_k) = oMw wMf_k``, so ``B_k = wMf_k`` and ``Z = oMw``.
 
-OpenCV's ``calibrateRobotWorldHandEye`` (Shah 2013, closed form) solves it. Point kinds need no
-mount guess: the marker positions absorb the mount, and
+Shah's closed form (M. Shah, "Solving the robot-world/hand-eye calibration problem using the
+Kronecker product", J. Mechanisms Robotics 5, 031007, 2013) solves it, in numpy: the method of
+OpenCV's ``calibrateRobotWorldHandEye(..., CALIB_ROBOT_WORLD_HAND_EYE_SHAH)``, to ~1e-12 on the
+same data (a test compares them), without OpenCV's import (~0.1 s) in every ``calibrate``. Point
+kinds need no mount guess: the marker positions absorb the mount, and
 :func:`pinocal.observations.point_in_tracker.register_points` finds them linearly.
 """
 
@@ -33,7 +36,12 @@ def hand_eye_B(observation: str, measurements: Measurements) -> list[pin.SE3]:
 
 
 def solve_hand_eye(A: Sequence[pin.SE3], B: Sequence[pin.SE3]) -> tuple[pin.SE3, pin.SE3]:
-    """X and Z of ``A_k X = Z B_k`` in closed form (Shah's method, OpenCV).
+    """X and Z of ``A_k X = Z B_k`` in closed form (Shah's method).
+
+    The rotations: Z^-1's and X^-1's rotation vectors, vec(R_z) and vec(R_x) (column-stacked), are
+    the leading left and right singular vectors of sum_k R_Ak^-1 (x) R_Bk^-1 (Kronecker products),
+    each scaled to a unit determinant and projected on SO(3); then the translations by linear
+    least squares.
 
     Args:
         A: Poses of the measured frame with its nominal mount, oMf_nominal(q_k).
@@ -45,24 +53,43 @@ def solve_hand_eye(A: Sequence[pin.SE3], B: Sequence[pin.SE3]) -> tuple[pin.SE3,
     Raises:
         NotIdentifiable: Fewer than 3 configurations, or motions too poor to solve it.
     """
-    import cv2
-
     if len(A) < 3:
         raise NotIdentifiable(f"the hand-eye start needs at least 3 configurations, got {len(A)}")
-    # calibrateRobotWorldHandEye(world2cam = B, base2gripper = A) returns X^-1, then Z^-1.
-    try:
-        R_x, t_x, R_z, t_z = cv2.calibrateRobotWorldHandEye(
-            [T.rotation for T in B],
-            [T.translation.reshape(3, 1) for T in B],
-            [T.rotation for T in A],
-            [T.translation.reshape(3, 1) for T in A],
-            method=cv2.CALIB_ROBOT_WORLD_HAND_EYE_SHAH,
-        )
-    except cv2.error as exc:  # degenerate motions (e.g. one joint only): no unique solution
-        raise NotIdentifiable(f"the hand-eye equations are degenerate ({exc.err})") from exc
-    X = pin.SE3(_orthonormal(R_x), np.ravel(t_x)).inverse()
-    Z = pin.SE3(_orthonormal(R_z), np.ravel(t_z)).inverse()
+    # A_k X = Z B_k is B_k X^-1 = Z^-1 A_k (B_k, A_k as OpenCV's world2cam, base2gripper): the
+    # unknowns are X' = X^-1 and Z' = Z^-1, R_B R_X' = R_Z' R_A and t_B + R_B t_X' = t_Z' + R_Z' t_A
+    H_A, H_B = _stack(A), _stack(B)
+    RA, tA, RB, tB = H_A[:, :3, :3], H_A[:, :3, 3], H_B[:, :3, :3], H_B[:, :3, 3]
+    K = np.einsum("kij,kab->iajb", RA, RB).reshape(9, 9)  # sum_k kron(R_A, R_B)
+    U, _, Vt = np.linalg.svd(K)
+    R_x = _unit_rotation(Vt[0].reshape(3, 3).T)  # vec^-1 of the column-stacked vectors
+    R_z = _unit_rotation(U[:, 0].reshape(3, 3).T)
+    n = len(A)
+    M = np.zeros((3 * n, 6))
+    M[:, :3] = -RB.reshape(3 * n, 3)
+    M[:, 3:] = np.tile(np.eye(3), (n, 1))
+    b = (tB - tA @ R_z.T).reshape(3 * n)
+    t = np.linalg.lstsq(M, b, rcond=None)[0]
+    X = pin.SE3(_orthonormal(R_x), t[:3]).inverse()
+    Z = pin.SE3(_orthonormal(R_z), t[3:]).inverse()
     return X, Z
+
+
+def _unit_rotation(R: np.ndarray) -> np.ndarray:
+    """The rotation nearest to R scaled to determinant 1 (R is a rotation up to scale and sign).
+
+    Raises:
+        NotIdentifiable: det(R) ~ 0 (degenerate motions, e.g. one joint only).
+    """
+    det = float(np.linalg.det(R))
+    if abs(det) < np.finfo(np.float32).eps:
+        raise NotIdentifiable(
+            "the hand-eye equations are degenerate (the rotation's determinant is null)"
+        )
+    R = np.cbrt(np.copysign(1.0, det) / abs(det)) * R
+    U, _, Vt = np.linalg.svd(R)
+    if np.linalg.det(U @ Vt) < 0:  # a reflection
+        return U @ np.diag([1.0, 1.0, -1.0]) @ Vt
+    return U @ Vt
 
 
 def _orthonormal(R: np.ndarray) -> np.ndarray:
