@@ -310,10 +310,12 @@ def calibrate_job(args: CalibrateOptions) -> FileCalibration:
                 robot, measurements, kind, args.formulation, np.random.default_rng(args.seed)
             )
         source, noise = options.noise_source(args, measurements), options.noise_of(args)
-        if source == "estimated":  # once, for the model selection too (the fit refines it)
+        estimate = None
+        if source == "estimated":  # once: for the model selection and the fit of its pick
             from pinocal.workflows.pipeline import estimate_noise
 
-            noise = estimate_noise(robot, measurements, kind, args.formulation, robust, noise).noise
+            estimate = estimate_noise(robot, measurements, kind, args.formulation, robust, noise)
+            noise = estimate.noise
         tolerance = options.tolerance_of(args)
         spec = options.prior_spec(args, noise.sigma_position)
         candidate, selection = choose(
@@ -357,6 +359,7 @@ def calibrate_job(args: CalibrateOptions) -> FileCalibration:
             candidate.directions,
             repair,
             signed_compliance=args.compliance == "signed",
+            noise_estimate=estimate,
         )
         return Fitted(candidate, selection, model, prior, truth, cal)
 

@@ -232,6 +232,7 @@ def run_calibration(
     directions: str | None = None,
     repair_flips: bool = False,
     signed_compliance: bool = False,
+    noise_estimate: NoiseEstimate | None = None,
 ) -> Calibration:
     """Identify, fit, and assess a calibration from measurements.
 
@@ -264,6 +265,9 @@ def run_calibration(
         signed_compliance: Allow a negative joint compliance (``--compliance signed``); by
             default a compliance is estimated only where the data see it, is >= 0, and is held
             at 0 under 2 standard errors (:mod:`pinocal.fit.compliance`).
+        noise_estimate: With ``noise_source="estimated"``, the estimate already made of these
+            data (:func:`~pinocal.workflows.noise_estimate.estimate_noise`, for the model
+            selection): the fit is weighted by it, not estimated again. None: estimated here.
 
     Raises:
         NotIdentifiable: The configurations identify fewer parameters than the arm allows.
@@ -282,7 +286,9 @@ def run_calibration(
         pso = PSOOptions(max_iterations=max_iterations)
     estimate = NoiseEstimate(noise, noise_source)
     if noise_source == "estimated":
-        estimate = fit_noise(full.with_free(free_with_prior(ident.free, prior)), robust, noise, lm)
+        estimate = noise_estimate or fit_noise(
+            full.with_free(free_with_prior(ident.free, prior)), robust, noise, lm
+        )
         noise = estimate.noise
         full = renoised(full, noise)
     free = restricted(model, free_with_prior(ident.free, full.prior), directions)
