@@ -8,6 +8,8 @@ largest are dropped: each is either without effect on the residuals or a combina
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
 from dataclasses import dataclass
 
 import numpy as np
@@ -58,9 +60,16 @@ def parameter_jacobian(problem: Problem) -> np.ndarray:
 
 def _parameter_jacobians(problem: Problem) -> tuple[np.ndarray, np.ndarray]:
     """The projected parameter Jacobian, and each column's norm before the projection."""
+    return _projected(_jacobian(problem), problem.error_model.size)
+
+
+def _jacobian(problem: Problem) -> np.ndarray:
+    """The residual Jacobian at x0 w.r.t. every error-model parameter, then the nuisance."""
     full = problem.with_free(range(problem.error_model.size))
-    _, J = full.residuals_and_jacobian(full.x0())
-    n = problem.error_model.size
+    return full.residuals_and_jacobian(full.x0())[1]
+
+
+def _projected(J: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
     A, N = J[:, :n], J[:, n:]
     raw = np.linalg.norm(A, axis=0)
     if N.shape[1]:
@@ -76,9 +85,42 @@ def analyse(problem: Problem, tol: float = 1e-6) -> Identifiability:
     norm before the nuisance projection (the nuisance absorbs it: e.g. every column of a
     frames-only model of marker data, where the largest is itself rounding noise).
     """
+    J = _jacobian(problem)
+    key = _digest(problem, J, tol)
+    found = _ANALYSED.get(key)
+    if found is None:
+        found = _analysed(problem, J, tol)
+        _ANALYSED[key] = found
+        while len(_ANALYSED) > _KEEP:  # the oldest first
+            del _ANALYSED[next(iter(_ANALYSED))]
+    # copies of what a caller could change: the cached result stays as computed
+    return dataclasses.replace(
+        found, reasons=dict(found.reasons), singular_values=found.singular_values.copy()
+    )
+
+
+#: Analyses already made in this process, by :func:`_digest`: the model ladder's candidates of
+#: one level (with and without priors, and the fit of the pick) analyse the same consistent
+#: problem, whose Jacobian is all :func:`analyse` reads (the result is the same, bit for bit).
+_ANALYSED: dict[bytes, Identifiability] = {}
+_KEEP = 16
+
+
+def _digest(problem: Problem, J: np.ndarray, tol: float) -> bytes:
+    """What :func:`analyse`'s result depends on: the Jacobian's bytes, the model's names and
+    class, its robot (two chains: the branch reasons), and the tolerance."""
+    model = problem.error_model
+    h = hashlib.blake2b(np.ascontiguousarray(J).tobytes(), digest_size=32)
+    h.update(repr((type(model).__qualname__, model.names, model.size, J.shape, tol)).encode())
+    h.update(repr((id(model.robot), model.robot.target_frame)).encode())
+    return h.digest()
+
+
+def _analysed(problem: Problem, J: np.ndarray, tol: float) -> Identifiability:
+    """:func:`analyse` of the problem whose Jacobian at x0 is ``J``."""
     import scipy.linalg  # here, not at import: scipy.linalg alone costs ~0.3 s to load
 
-    A, raw = _parameter_jacobians(problem)
+    A, raw = _projected(J, problem.error_model.size)
     names = problem.error_model.names
     norms = np.linalg.norm(A, axis=0)
     zero = (norms <= tol * norms.max()) | (norms <= tol * raw)
