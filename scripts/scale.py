@@ -167,7 +167,7 @@ STEPS = (
     ("pinocal.workflows.pipeline", "frame_clusters"),
     ("pinocal.workflows.errors", "predicted_errors"),
 )
-LABELS = {"choose": "the ladder (choose)", "fit": "ladder fits (crossval.fit)"}
+LABELS = {"choose": "the ladder (choose)", "fit": "ladder fits (ladder.fit)"}
 
 
 def cpu_children() -> float:
@@ -232,7 +232,7 @@ def stage_profile(data: Path, out: Path) -> tuple[float, dict[str, tuple[float, 
 
     from pinocal.cli import main
 
-    for module in {m for m, _ in STEPS} | {"pinocal.cli.api", "pinocal.cli.calibrate"}:
+    for module in {m for m, _ in STEPS} | {"pinocal.jobs.calibrate", "pinocal.cli.calibrate"}:
         importlib.import_module(module)
     totals: dict[str, list[float]] = {}
 

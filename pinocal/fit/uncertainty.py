@@ -193,7 +193,9 @@ def predicted_pose_rms(
     _, J = kin.poses_and_jacobians(problem.parameters(x), qs)
     J = J[:, :, list(problem.free)]
     Cp = C[:n_free, :n_free]
-    cov = np.einsum("kij,jl,kml->kim", J, Cp, J)
-    position = float(np.sqrt(np.mean(np.trace(cov[:, :3, :3], axis1=1, axis2=2))))
-    orientation = float(np.sqrt(np.mean(np.trace(cov[:, 3:, 3:], axis1=1, axis2=2))))
+    # the diagonal of each J_k Cp J_k^T only (the traces need no more): O(N n^2) by matrix
+    # products, not the (N, 6, 6) covariances by a three-operand einsum's loop (1.5 s at N = 9000)
+    variances = np.sum((J @ Cp) * J, axis=2)  # (N, 6)
+    position = float(np.sqrt(np.mean(np.sum(variances[:, :3], axis=1))))
+    orientation = float(np.sqrt(np.mean(np.sum(variances[:, 3:], axis=1))))
     return position, orientation
