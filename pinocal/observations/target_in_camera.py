@@ -179,6 +179,20 @@ def action_matrix(T: np.ndarray) -> np.ndarray:
     return out
 
 
+def _act_inv(T: np.ndarray, oMc: pin.SE3) -> np.ndarray:
+    """``T_k^-1 oMc`` of each pose of T (N, 4, 4), as ``pin.SE3.actInv`` computes it: the same
+    products summed in the same order (bit for bit), on the stack instead of N SE3 objects."""
+    R, d = T[:, :3, :3], oMc.translation - T[:, :3, 3]
+    Rc = oMc.rotation
+    out = np.zeros_like(T)
+    out[:, 3, 3] = 1.0
+    for i in range(3):  # R^T Rc and R^T (t_c - t), each element as Eigen sums it
+        for j in range(3):
+            out[:, i, j] = R[:, 0, i] * Rc[0, j] + R[:, 1, i] * Rc[1, j] + R[:, 2, i] * Rc[2, j]
+        out[:, i, 3] = R[:, 0, i] * d[:, 0] + R[:, 1, i] * d[:, 1] + R[:, 2, i] * d[:, 2]
+    return out
+
+
 @dataclass(frozen=True)
 class TargetInCamera(ObservationKind):
     """Target poses ``tMc`` seen by a camera on the arm (CSV ``x y z qx qy qz qw``).
@@ -293,7 +307,7 @@ class TargetInCamera(ObservationKind):
         self, qs: np.ndarray | None, poses: Sequence[pin.SE3], nuisance: Nuisance
     ) -> Measurements:
         oMc = nuisance.frame if nuisance.frame is not None else pin.SE3.Identity()
-        tMc = np.array([T.actInv(oMc).homogeneous for T in poses])
+        tMc = _act_inv(PoseStack.of(poses).homogeneous, oMc)  # each T.actInv(oMc)
         qs = self.qs if qs is None else np.asarray(qs, dtype=float)
         return Measurements(qs, tMc, np.ones(len(tMc), dtype=int), self.measurements.joint_names)
 
