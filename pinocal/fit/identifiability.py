@@ -110,7 +110,7 @@ def _digest(problem: Problem, J: np.ndarray, tol: float) -> bytes:
     """What :func:`analyse`'s result depends on: the Jacobian's bytes, the model's names and
     class, its robot (two chains: the branch reasons), and the tolerance."""
     model = problem.error_model
-    h = hashlib.blake2b(np.ascontiguousarray(J).tobytes(), digest_size=32)
+    h = hashlib.sha256(np.ascontiguousarray(J).data)  # the buffer, no copy (~15 ms at 9,000)
     h.update(repr((type(model).__qualname__, model.names, model.size, J.shape, tol)).encode())
     h.update(repr((id(model.robot), model.robot.target_frame)).encode())
     return h.digest()
