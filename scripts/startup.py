@@ -5,7 +5,9 @@ Rows (median of ``--runs``, default 5): ``python -c pass`` (the interpreter's fl
 ``python -c "import pinocal"``, ``pinocal --help``, and ``pinocal calibrate`` on ur5 40 x 10
 (simulated once first) with and without ``--no-report``; then the ratio of ``calibrate`` to the
 libraries' import, as pairs of processes run one after the other (median of the pair ratios: a
-machine busy in one pair is busy for both of its runs; issue 20 asks for ≤ 2.5 with the report).
+machine busy in one pair is busy for both of its runs; issue 26 asks for ≤ 2.0 with the report),
+and the same pairs' CPU-time ratios (user + system: on a loaded machine the wall times measure
+the machine more than pinocal).
 The breakdown of ``calibrate`` comes from
 the stage wall times it writes in ``timing.json`` (robot, read, fit, urdf, report); "start-up" is
 the rest (interpreter and imports). One ``python -X importtime`` run lists the heavy libraries it
@@ -25,6 +27,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -45,7 +48,7 @@ HEAVY = (
     "scipy.optimize",
     "matplotlib",
 )
-HEAVY += ("matplotlib.pyplot", "yourdfpy", "trimesh", "numba", "tqdm", "example_robot_data")
+HEAVY += ("matplotlib.pyplot", "yourdfpy", "trimesh", "numba", "tqdm", "example_robot_data", "cv2")
 
 
 PYCACHE = str(Path(tempfile.gettempdir()) / "pinocal-startup-pycache")  # reused: it is a cache
@@ -106,6 +109,21 @@ def calibrate_runs(data: Path, out: Path, runs: int, no_report: bool) -> tuple[l
     return times, breakdown
 
 
+def cpu(cmd: list[str]) -> float:
+    """CPU time (user + system) of one process [s]: less of the machine's load than its wall."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=ENV)
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime
+
+
+def cpu_ratio_pairs(cmd: list[str], baseline: list[str], pairs: int) -> list[float]:
+    """CPU-time ratios cmd / baseline of ``pairs`` pairs of processes (after one untimed run of
+    each), each pair run back to back."""
+    cpu(cmd), cpu(baseline)
+    return [cpu(cmd) / cpu(baseline) for _ in range(pairs)]
+
+
 def ratio_pairs(cmd: list[str], baseline: list[str], pairs: int) -> list[float]:
     """Wall-time ratios cmd / baseline of ``pairs`` pairs of processes (after one untimed run
     of each), each pair run back to back."""
@@ -151,7 +169,7 @@ def main() -> int:
             "",
         ),
     ]
-    ratios = {}
+    ratios, cpu_ratios = {}, {}
     with tempfile.TemporaryDirectory() as tmp:
         data = Path(tmp) / "ur5.csv"
         subprocess.run(simulate_command(data), check=True, stdout=subprocess.DEVNULL, env=ENV)
@@ -164,6 +182,7 @@ def main() -> int:
             label = "pinocal calibrate ur5 40 x 10" + (" --no-report" if no_report else "")
             cmd = calibrate_command(data, Path(tmp) / "cal", no_report)
             ratios[label] = ratio_pairs(cmd, LIBRARIES, args.runs)
+            cpu_ratios[label] = cpu_ratio_pairs(cmd, LIBRARIES, args.runs)
         heavy = heavy_imports(calibrate_command(data, Path(tmp) / "cal", no_report=True))
     lines = [f"median of {args.runs} runs, as processes ({sys.platform}, {PYTHON})", ""]
     lines += ["| command | wall [s] | target [s] |", "|---|---:|---:|"]
@@ -172,12 +191,13 @@ def main() -> int:
         lines += ["", f"breakdown of `{label}` [s]: "]
         lines += ["| " + " | ".join(breakdown) + " |", "|" + "---:|" * len(breakdown)]
         lines += ["| " + " | ".join(f"{v:.3f}" for v in breakdown.values()) + " |"]
-    lines += ["", f"ratio to the libraries' import, median of {args.runs} pairs of processes:"]
-    lines += ["| command | ratio | pairs | target |", "|---|---:|---|---:|"]
-    for label, r in ratios.items():
-        pairs = ", ".join(f"{v:.2f}" for v in r)
-        target = "" if "no-report" in label else "≤ 2.5"
-        lines.append(f"| `{label}` | {statistics.median(r):.2f} | {pairs} | {target} |")
+    for kind, found in (("wall", ratios), ("CPU", cpu_ratios)):
+        lines += ["", f"{kind}-time ratio to the libraries' import, median of {args.runs} pairs:"]
+        lines += ["| command | ratio | pairs | target |", "|---|---:|---|---:|"]
+        for label, r in found.items():
+            pairs = ", ".join(f"{v:.2f}" for v in r)
+            target = "" if "no-report" in label else "≤ 2.0"
+            lines.append(f"| `{label}` | {statistics.median(r):.2f} | {pairs} | {target} |")
     lines += ["", "heavy libraries loaded by `calibrate --no-report` (cumulative import time [s]):"]
     lines += [", ".join(f"{name} {t:.3f}" for name, t in heavy.items())]
     table = "\n".join(lines)

@@ -53,3 +53,20 @@ def test_hand_eye_refuses_fewer_than_three_configurations():
     _, _, A, B = _equations(np.random.default_rng(1), 2, 0.0)
     with pytest.raises(NotIdentifiable, match="at least 3 configurations"):
         solve_hand_eye(A, B)
+
+
+def test_calibrate_of_a_pose_kind_does_not_import_opencv(tmp_path):
+    import subprocess
+    import sys
+
+    data, out = tmp_path / "data.csv", tmp_path / "cal"
+    code = (
+        "import sys\nfrom pinocal.cli import main\n"
+        f"main(['simulate', '--robot', 'ur5', '--n-poses', '12', '--out', {str(data)!r}, '-q'])\n"
+        f"main(['calibrate', '--robot', 'ur5', '--data', {str(data)!r}, '--out', {str(out)!r},"
+        " '--error-model', 'generic', '--no-report', '-q'])\n"
+        "print('cv2' in sys.modules)"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert (out / "calibration.json").exists()
+    assert done.stdout.split()[-1] == "False"
