@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pinocal.fit.problem import Problem
-from pinocal.fit.uncertainty import row_covariances
+from pinocal.fit.uncertainty import noise_blocks, row_covariances
 from pinocal.observations.noise import NoiseModel
 
 #: The largest noise a calibration sensor plausibly has (10 mm, 2 deg per axis): beyond it the
@@ -152,7 +152,8 @@ def residual_noise(
     e = unweighted.errors(x)
     keep = np.arange(len(e)) if rows is None else np.asarray(rows)
     angular = np.asarray(problem.kind.angular, dtype=bool)
-    S_p = row_covariances(unweighted, x, NoiseModel(1.0, 0.0))[keep]
+    blocks = noise_blocks(unweighted, x)  # the same for both unit noises: computed once
+    S_p = row_covariances(unweighted, x, NoiseModel(1.0, 0.0), blocks)[keep]
     e = e[keep]
     m = e.size
     dof = max(m - problem.size, 1) / m
@@ -161,7 +162,7 @@ def residual_noise(
         position = max(float(np.sqrt(sp2)), FLOOR.sigma_position)
         angle = position / np.sqrt(problem.k_w)  # unused by these kinds: keeps their k_w
         return NoiseEstimate(NoiseModel(position, float(angle)), "estimated", len(keep))
-    S_t = row_covariances(unweighted, x, NoiseModel(0.0, 1.0))[keep]
+    S_t = row_covariances(unweighted, x, NoiseModel(0.0, 1.0), blocks)[keep]
     lin, ang = ~angular, angular
     A = np.array(
         [

@@ -75,12 +75,15 @@ def noise_covariance(problem: Problem, noise: NoiseModel) -> np.ndarray:
     return np.diag(problem.kind.noise_variances(noise.sigma_position, noise.sigma_angle))
 
 
-def whitened_noise_blocks(problem: Problem, x: npt.ArrayLike, noise: NoiseModel) -> NoiseBlocks:
+def whitened_noise_blocks(
+    problem: Problem, x: npt.ArrayLike, noise: NoiseModel, blocks: NoiseBlocks | None = None
+) -> NoiseBlocks:
     """Blocks of ``W D Sigma_n^(1/2)``: the weighted errors' response to unit noise.
 
     ``S = W D Sigma_n D^T W`` is then ``B B^T`` with B these blocks, never formed densely.
+    ``blocks``: :func:`noise_blocks` of the problem at x, if already computed (for two noises).
     """
-    blocks = noise_blocks(problem, x)
+    blocks = noise_blocks(problem, x) if blocks is None else blocks
     n_rows, _, dim, g = blocks.blocks.shape
     sigma = np.sqrt(problem.kind.noise_variances(noise.sigma_position, noise.sigma_angle))
     sigma = sigma.reshape(blocks.n_groups, g)[blocks.columns]  # (n_rows, b, g)
@@ -88,13 +91,16 @@ def whitened_noise_blocks(problem: Problem, x: npt.ArrayLike, noise: NoiseModel)
     return NoiseBlocks(blocks.blocks * w * sigma[:, :, None, :], blocks.columns, blocks.n_groups)
 
 
-def row_covariances(problem: Problem, x: npt.ArrayLike, noise: NoiseModel) -> np.ndarray:
+def row_covariances(
+    problem: Problem, x: npt.ArrayLike, noise: NoiseModel, blocks: NoiseBlocks | None = None
+) -> np.ndarray:
     """Covariance of each unweighted error row from the noise, shape (n_rows, dim, dim).
 
     Each row alone (the adjacent formulation's neighbouring rows are also correlated).
+    ``blocks``: :func:`noise_blocks` of the problem at x, if already computed.
     """
     unweighted = problem.with_row_weights(None)
-    B = whitened_noise_blocks(unweighted, x, noise).blocks
+    B = whitened_noise_blocks(unweighted, x, noise, blocks).blocks
     w = unweighted._weights(len(B)).reshape(len(B), -1)  # noqa: SLF001
     S = np.einsum("rbig,rbjg->rij", B, B)
     return S / (w[:, :, None] * w[:, None, :])
