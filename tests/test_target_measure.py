@@ -1,4 +1,4 @@
-"""The target kind's synthetic measurements on the pose stack equal pinocchio's actInv, bit for bit."""
+"""The target kind's synthetic measurements on the pose stack: pinocchio's actInv, bit for bit."""
 
 from __future__ import annotations
 
