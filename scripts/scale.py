@@ -167,7 +167,7 @@ STEPS = (
     ("pinocal.workflows.pipeline", "frame_clusters"),
     ("pinocal.workflows.errors", "predicted_errors"),
 )
-LABELS = {"choose": "the ladder (choose)", "fit": "ladder fits (crossval.fit)"}
+LABELS = {"choose": "the ladder (choose)", "fit": "ladder fits (ladder.fit)"}
 
 
 def cpu_children() -> float:
@@ -232,7 +232,7 @@ def stage_profile(data: Path, out: Path) -> tuple[float, dict[str, tuple[float, 
 
     from pinocal.cli import main
 
-    for module in {m for m, _ in STEPS} | {"pinocal.cli.api", "pinocal.cli.calibrate"}:
+    for module in {m for m, _ in STEPS} | {"pinocal.jobs.calibrate", "pinocal.cli.calibrate"}:
         importlib.import_module(module)
     totals: dict[str, list[float]] = {}
 
@@ -271,7 +271,7 @@ def stage_profile(data: Path, out: Path) -> tuple[float, dict[str, tuple[float, 
 def stages_table(args: argparse.Namespace) -> int:
     """``--stages``: the module docstring's table, printed as markdown."""
     with tempfile.TemporaryDirectory() as tmp:
-        data = args.data
+        data = None if args.data is None else args.data.resolve()  # the processes run elsewhere
         if data is None:
             data = Path(tmp) / "ur5.csv"
             make_data(data, args.n[0])
