@@ -85,7 +85,7 @@ def test_a_near_gauge_pick_is_replaced_by_a_column_that_gives_its_direction_back
     model = make_error_model(robot, "generic")
     p0 = start_parameters(model, m, kind, "hand-eye")
     problem = Problem(model, m, "plate", None, default_kw(noise), p0, kind, None, None)
-    free = analyse(consistent_problem(problem)).free
+    free = _represented_by(consistent_problem(problem), "shoulder_lift.tx")
     alone = data_subset(problem, free, noise)
     assert "shoulder_lift.tx" in alone.reasons and "near-gauge" in alone.reasons["shoulder_lift.tx"]
     assert len(alone.free) == len(free) - 1
@@ -97,3 +97,35 @@ def test_a_near_gauge_pick_is_replaced_by_a_column_that_gives_its_direction_back
     se = np.sqrt(np.diag(covariance(sub, sub.x0(), noise).covariance))
     tolerance = 5e-3 if model.units[extra] == "m" else np.deg2rad(0.5)
     assert se[sorted(pooled.free).index(extra)] < tolerance
+
+
+def test_a_restricted_candidate_represents_each_group_within_its_directions():
+    """``analyse(..., columns=)`` picks each redundant group's representative among the allowed
+    columns: the rank of the allowed columns is kept, where restricting the full analysis's pick
+    afterwards loses a direction whenever that pick lies outside (here: forced, by removing one
+    representative that has a partner)."""
+    problem = consistent_problem(_problem("generic", {}, 20, NoiseModel()))
+    full = analyse(problem)
+    names = problem.error_model.names
+    partner = next(n for n in full.dropped if "combination" in full.reasons[n])
+    rep = full.reasons[partner].split("·")[1].split()[0].rstrip(",)")  # its first partner
+    allowed = [i for i in range(len(names)) if names[i] != rep]
+    within = analyse(problem, columns=allowed)
+    assert set(within.free) <= set(allowed)
+    assert len(within.free) == len(full.free)  # the group is represented by another column
+    assert len(set(full.free) & set(allowed)) == len(full.free) - 1  # the old way loses one
+    assert within.reasons[rep] == "not among the candidate's directions (held at nominal)"
+
+
+def _represented_by(problem: Problem, name: str) -> tuple[int, ...]:
+    """The identified set with ``name`` the representative of its redundant group (the group's
+    other columns left out of the analysis; the same rank)."""
+    full = analyse(problem)
+    names = problem.error_model.names
+    if name in full.identified:
+        return full.free
+    partner = full.reasons[name].split("·")[1].split()[0].rstrip(",)")
+    allowed = [i for i in range(len(names)) if names[i] != partner]
+    within = analyse(problem, columns=allowed)
+    assert name in within.identified and len(within.free) == len(full.free)
+    return within.free

@@ -211,9 +211,10 @@ def fit(
     p0 = start_parameters(model, measurements, observation, "hand-eye")
     k_w = default_kw(noise)
     full = Problem(model, measurements, formulation, None, k_w, p0, observation, None, prior)
-    identified = analyse(consistent_problem(full)).free
-    free = restricted(model, free_with_prior(identified, prior), candidate.directions)
     pool = restricted(model, range(model.size), candidate.directions)
+    within = None if candidate.directions is None else pool  # each group represented within
+    identified = analyse(consistent_problem(full), columns=within).free
+    free = restricted(model, free_with_prior(identified, prior), candidate.directions)
     kept = chosen_subset(full, free, noise, tolerance, pool).free
     fitted, _ = physical_fit(full, kept, noise, robust)  # compliance seen, >= 0, 2 SE
     return fitted.problem, fitted.result.x
