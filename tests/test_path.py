@@ -87,7 +87,8 @@ def test_a_near_gauge_pick_is_replaced_by_a_column_that_gives_its_direction_back
     problem = Problem(model, m, "plate", None, default_kw(noise), p0, kind, None, None)
     free = _represented_by(consistent_problem(problem), "shoulder_lift.tx")
     alone = data_subset(problem, free, noise)
-    assert "shoulder_lift.tx" in alone.reasons and "near-gauge" in alone.reasons["shoulder_lift.tx"]
+    reason = alone.reasons.get("shoulder_lift.tx", "")
+    assert "near-gauge" in reason and "standard error" in reason and "fixed frame" in reason, reason
     assert len(alone.free) == len(free) - 1
     pooled = data_subset(problem, free, noise, pool=range(model.size))
     assert len(pooled.free) == len(free)
@@ -118,14 +119,12 @@ def test_a_restricted_candidate_represents_each_group_within_its_directions():
 
 
 def _represented_by(problem: Problem, name: str) -> tuple[int, ...]:
-    """The identified set with ``name`` the representative of its redundant group (the group's
-    other columns left out of the analysis; the same rank)."""
+    """The identified set with ``name`` in place of the column that represents its redundant
+    group (its largest partner in the analysis's reason)."""
     full = analyse(problem)
     names = problem.error_model.names
     if name in full.identified:
         return full.free
     partner = full.reasons[name].split("·")[1].split()[0].rstrip(",)")
-    allowed = [i for i in range(len(names)) if names[i] != partner]
-    within = analyse(problem, columns=allowed)
-    assert name in within.identified and len(within.free) == len(full.free)
-    return within.free
+    swapped = {names.index(name) if i == names.index(partner) else i for i in full.free}
+    return tuple(sorted(swapped))

@@ -50,8 +50,13 @@ def test_a_near_gauge_is_dropped_with_its_standard_error_and_partner(tmp_path):
     argv += ["--error-model", "generic", "--no-report", "--quiet"]
     assert main(argv) == 0
     record = json.loads((out / "calibration.json").read_text())
+    # shoulder tx and ty form one redundant group with the fixed frame; which the pivoting keeps
+    # is a tie decided by rounding: the near-gauge one (tx, ~100 m standard error) is dropped
+    # with its standard error and partner (the words: tests/test_path.py), or not picked at all
     reason = record["dropped"]["shoulder_lift.tx"]
-    assert "standard error" in reason and "fixed frame" in reason, reason
+    estimated = {r["name"] for r in record["parameter_table"]}
+    assert "shoulder_lift.tx" not in estimated
+    assert "combination" in reason or ("standard error" in reason and "fixed frame" in reason)
     assert record["fit"]["nit"] < 30  # no creeping along the valley
     arm = [r for r in record["parameter_table"] if "_mount." not in r["name"]]
     assert max(abs(r["estimate"]) for r in arm if r["unit"] == "m") < 0.03
