@@ -108,6 +108,7 @@ def test_physical_fit_holds_a_compliance_at_zero_where_the_truth_is_rigid():
 
     free = analyse(consistent_problem(problem)).free
     fitted, reasons = physical.physical_fit(problem, free, TRACKER, RobustOptions("off"))
+    assert fitted is not None  # rigid (the default): a fit whatever is held
     values = fitted.problem.parameters(fitted.result.x)
     unc = covariance(fitted.problem, fitted.result.x, TRACKER)
     for k, i in enumerate(fitted.problem.free):

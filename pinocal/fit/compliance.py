@@ -225,14 +225,19 @@ def physical_fit(
     noise: NoiseModel,
     robust: RobustOptions,
     signed: bool = False,
-) -> tuple[RobustFit, dict[str, str]]:
+    rigid: bool = True,
+) -> tuple[RobustFit | None, dict[str, str]]:
     """The LM fit of ``problem`` on ``free`` under the three rules (the model ladder's fits, as
     ``calibrate`` makes them): the compliances not seen dropped, then fitted again while any
-    estimate is negative or under 2 SE. Returns the fit and {held name: why}."""
+    estimate is negative or under 2 SE. Returns the fit and {held name: why}; the fit is None
+    (not made) when ``rigid`` is False and no compliance is left to estimate."""
     kept, reasons = visible(problem, free, noise)
+    compliant = isinstance(problem.error_model, CompliantErrorModel)
     while True:
+        if compliant and not rigid and not _estimates_compliance(problem, kept):
+            return None, reasons
         fitted = robust_calibrate(problem.with_free(kept), noise, robust, "lm")
-        if not isinstance(problem.error_model, CompliantErrorModel):
+        if not compliant:
             return fitted, reasons
         x = fitted.result.x
         hold = held(fitted.problem, x, covariance(fitted.problem, x, noise), signed)
@@ -241,6 +246,11 @@ def physical_fit(
         reasons.update(hold)
         names = problem.error_model.names
         kept = tuple(i for i in kept if names[i] not in hold)
+
+
+def _estimates_compliance(problem: Problem, free: Sequence[int]) -> bool:
+    columns = set(problem.error_model.compliance_columns)  # type: ignore[attr-defined]
+    return any(i in columns for i in free)
 
 
 def urdf_alone(problem: Problem, x: np.ndarray) -> dict | None:

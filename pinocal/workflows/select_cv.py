@@ -16,7 +16,15 @@ from pinocal.fit.robust import RobustOptions
 from pinocal.model.error_models.compliance import CompliantErrorModel, Payload
 from pinocal.model.robot import Robot
 from pinocal.simulation.camera import NoiseModel
-from pinocal.workflows.ladder import Candidate, ComplianceOptions, Data, Row, Selection, fit
+from pinocal.workflows.ladder import (
+    Candidate,
+    ComplianceOptions,
+    Data,
+    Row,
+    Selection,
+    fit,
+    fit_compliant,
+)
 from pinocal.workflows.ladder_rule import compliance_rungs, pick
 from pinocal.workflows.scoring import _pooled, held_out_entries
 
@@ -124,7 +132,7 @@ def select(
     def row(candidate: Candidate) -> Row | None:
         per_session: dict[str, dict] = {}
         pooled: tuple[list[np.ndarray], list[np.ndarray], list[np.ndarray]] = ([], [], [])
-        problem, x = fit(
+        fitted = (fit_compliant if candidate.compliance else fit)(
             robot,
             candidate,
             measurements,
@@ -135,6 +143,9 @@ def select(
             robust,
             payload,
         )
+        if fitted is None:
+            return None  # no joint compliance estimated: the same row as without
+        problem, x = fitted
         if candidate.prior is not None and not _constrains(problem):
             return None  # the prior has no tolerance for this level: the same row as without
         if candidate.compliance and not _complies(problem):
