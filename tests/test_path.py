@@ -100,24 +100,6 @@ def test_a_near_gauge_pick_is_replaced_by_a_column_that_gives_its_direction_back
     assert se[sorted(pooled.free).index(extra)] < tolerance
 
 
-def test_a_restricted_candidate_represents_each_group_within_its_directions():
-    """``analyse(..., columns=)`` picks each redundant group's representative among the allowed
-    columns: the rank of the allowed columns is kept, where restricting the full analysis's pick
-    afterwards loses a direction whenever that pick lies outside (here: forced, by removing one
-    representative that has a partner)."""
-    problem = consistent_problem(_problem("generic", {}, 20, NoiseModel()))
-    full = analyse(problem)
-    names = problem.error_model.names
-    partner = next(n for n in full.dropped if "combination" in full.reasons[n])
-    rep = full.reasons[partner].split("·")[1].split()[0].rstrip(",)")  # its first partner
-    allowed = [i for i in range(len(names)) if names[i] != rep]
-    within = analyse(problem, columns=allowed)
-    assert set(within.free) <= set(allowed)
-    assert len(within.free) == len(full.free)  # the group is represented by another column
-    assert len(set(full.free) & set(allowed)) == len(full.free) - 1  # the old way loses one
-    assert within.reasons[rep] == "not among the candidate's directions (held at nominal)"
-
-
 def _represented_by(problem: Problem, name: str) -> tuple[int, ...]:
     """The identified set with ``name`` in place of the column that represents its redundant
     group (its largest partner in the analysis's reason)."""

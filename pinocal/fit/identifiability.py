@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
-from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -79,27 +78,18 @@ def _projected(J: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
     return A, raw
 
 
-def analyse(
-    problem: Problem, tol: float = 1e-6, columns: Sequence[int] | None = None
-) -> Identifiability:
+def analyse(problem: Problem, tol: float = 1e-6) -> Identifiability:
     """Identifiable parameters of ``problem`` at its starting point p0.
 
     A column is without effect if it is below ``tol`` of the largest, or below ``tol`` of its own
     norm before the nuisance projection (the nuisance absorbs it: e.g. every column of a
     frames-only model of marker data, where the largest is itself rounding noise).
-
-    ``columns``: the parameters a candidate may estimate (a subset of directions); the others
-    are held at nominal and the representative of each redundant group is chosen among these.
-    Restricting *after* the analysis instead would drop a whole identifiable direction whenever
-    the pivoting happened to represent its group by a column outside the subset (a tie decided
-    by rounding).
     """
     J = _jacobian(problem)
-    within = None if columns is None else tuple(sorted(int(i) for i in columns))
-    key = _digest(problem, J, (tol, within))
+    key = _digest(problem, J, tol)
     found = _ANALYSED.get(key)
     if found is None:
-        found = _analysed(problem, J, tol, within)
+        found = _analysed(problem, J, tol)
         _ANALYSED[key] = found
         while len(_ANALYSED) > _KEEP:  # the oldest first
             del _ANALYSED[next(iter(_ANALYSED))]
@@ -113,12 +103,10 @@ def analyse(
 #: one level (with and without priors, and the fit of the pick) analyse the same consistent
 #: problem, whose Jacobian is all :func:`analyse` reads (the result is the same, bit for bit).
 _ANALYSED: dict[bytes, Identifiability] = {}
-#: The reason of a parameter outside the candidate's ``columns``.
-OUTSIDE = "not among the candidate's directions (held at nominal)"
 _KEEP = 16
 
 
-def _digest(problem: Problem, J: np.ndarray, tol: object) -> bytes:
+def _digest(problem: Problem, J: np.ndarray, tol: float) -> bytes:
     """What :func:`analyse`'s result depends on: the Jacobian's bytes, the model's names and
     class, its robot (two chains: the branch reasons), and the tolerance."""
     model = problem.error_model
@@ -128,24 +116,17 @@ def _digest(problem: Problem, J: np.ndarray, tol: object) -> bytes:
     return h.digest()
 
 
-def _analysed(
-    problem: Problem, J: np.ndarray, tol: float, within: tuple[int, ...] | None = None
-) -> Identifiability:
-    """:func:`analyse` of the problem whose Jacobian at x0 is ``J`` (``within``: the columns
-    allowed, None for all)."""
+def _analysed(problem: Problem, J: np.ndarray, tol: float) -> Identifiability:
+    """:func:`analyse` of the problem whose Jacobian at x0 is ``J``."""
     import scipy.linalg  # here, not at import: scipy.linalg alone costs ~0.3 s to load
 
     A, raw = _projected(J, problem.error_model.size)
     names = problem.error_model.names
     norms = np.linalg.norm(A, axis=0)
-    outside = np.zeros(len(names), dtype=bool)
-    if within is not None:
-        outside[:] = True
-        outside[list(within)] = False
     zero = (norms <= tol * norms.max()) | (norms <= tol * raw)
-    scale = np.where(zero | outside, 1.0, norms)
+    scale = np.where(zero, 1.0, norms)
     An = A / scale
-    An[:, zero | outside] = 0.0
+    An[:, zero] = 0.0
     _, R, perm = scipy.linalg.qr(An, mode="economic", pivoting=True)
     pivots = np.abs(np.diag(R))
     rank = int(np.sum(pivots > tol * pivots[0]))
@@ -154,10 +135,7 @@ def _analysed(
     # An = Q · compact with Q orthonormal: the same least squares and singular values as An,
     # from an n x n matrix instead of one row per residual (O(N) once, not per parameter).
     compact = R[:, np.argsort(perm)]
-    reasons = {
-        names[i]: OUTSIDE if outside[i] else _reason(compact, i, free, names, bool(zero[i]))
-        for i in dropped
-    }
+    reasons = {names[i]: _reason(compact, i, free, names, bool(zero[i])) for i in dropped}
     if problem.error_model.robot.target_frame is not None:  # two chains: say which branch
         absorbed = zero & (raw > tol * raw.max())
         reasons.update(branch_reasons(problem.error_model, dropped, absorbed))

@@ -247,10 +247,9 @@ def _fit(
     p0 = start_parameters(model, measurements, observation, "hand-eye")
     k_w = default_kw(noise)
     full = Problem(model, measurements, formulation, None, k_w, p0, observation, None, prior)
-    pool = restricted(model, range(model.size), candidate.directions)
-    within = None if candidate.directions is None else pool  # each group represented within
-    identified = analyse(consistent_problem(full), columns=within).free
+    identified = analyse(consistent_problem(full)).free
     free = restricted(model, free_with_prior(identified, prior), candidate.directions)
+    pool = restricted(model, range(model.size), candidate.directions)
     kept = chosen_subset(full, free, noise, tolerance, pool).free
     fitted, _ = physical_fit(full, kept, noise, robust, rigid=rigid)  # seen, >= 0, 2 SE
     return None if fitted is None else (fitted.problem, fitted.result.x)
