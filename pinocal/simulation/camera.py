@@ -10,7 +10,7 @@ import numpy.typing as npt
 import pinocchio as pin
 
 from pinocal.exceptions import InvalidInput
-from pinocal.model.robot import Robot, camera_pose
+from pinocal.model.robot import Robot, camera_pose, configuration_from_angles
 from pinocal.model.sampling import (  # noqa: F401 (re-exported: simulation's own names)
     random_configuration,
     random_configurations,
@@ -123,8 +123,9 @@ def sample_calibration_configurations(
     """
     data = robot.model.createData()
     found: list[np.ndarray] = []
+    low, high = sampling_limits(robot)  # random_configuration's draw, its limits found once
     for _ in range(max_tries):
-        q = random_configuration(robot, rng)
+        q = configuration_from_angles(robot, rng.uniform(low, high))
         oMc = camera_pose(robot, data, q)
         if (
             sees_plate(oMc, plate, visibility)

@@ -18,7 +18,7 @@ import pinocchio as pin
 
 from pinocal.exceptions import InvalidInput
 from pinocal.model.robot import Robot, camera_pose
-from pinocal.simulation.camera import Plate, Visibility, count_views, random_configuration
+from pinocal.simulation.camera import Plate, Visibility, count_views, random_configurations
 
 log = logging.getLogger(__name__)
 
@@ -49,7 +49,7 @@ def place_target(
     if robot.target_frame is None:
         raise InvalidInput("the robot has no target frame: its target is fixed in the world")
     data = robot.model.createData()
-    qs = [random_configuration(robot, rng) for _ in range(samples)]
+    qs = random_configurations(robot, rng, samples)
     lMcs = np.array([camera_pose(robot, data, q).homogeneous for q in qs])
     in_view = np.flatnonzero(_origin_in_view(lMcs, visibility))
     normals = [*np.eye(3), *-np.eye(3)]

@@ -10,7 +10,7 @@ import pinocchio as pin
 
 from pinocal.exceptions import InvalidInput
 from pinocal.model.robot import Robot, camera_pose
-from pinocal.simulation.camera import Plate, Visibility, count_views, random_configuration
+from pinocal.simulation.camera import Plate, Visibility, count_views, random_configurations
 from pinocal.simulation.hand_target import place_target
 
 log = logging.getLogger(__name__)
@@ -28,7 +28,7 @@ def place_plate(robot: Robot, rng: np.random.Generator, samples: int = 20000) ->
     if robot.target_frame is not None:
         return place_target(robot, rng)
     data = robot.model.createData()
-    poses = [camera_pose(robot, data, random_configuration(robot, rng)) for _ in range(samples)]
+    poses = [camera_pose(robot, data, q) for q in random_configurations(robot, rng, samples)]
     oMts = np.array([T.homogeneous for T in poses])
     reach = float(np.max(np.linalg.norm(oMts[:, :2, 3], axis=1)))
     fractions = (0.3, 0.4, 0.5, 0.6, 0.7)

@@ -15,7 +15,7 @@ import pinocchio as pin
 
 from pinocal.exceptions import InvalidInput, InvalidName
 from pinocal.model.robot import Robot, camera_pose
-from pinocal.simulation.camera import NoiseModel, noisy, random_configuration
+from pinocal.simulation.camera import NoiseModel, noisy, random_configurations
 
 KINDS = ("target-in-camera", "tool-in-tracker", "point-in-tracker")
 
@@ -23,7 +23,7 @@ KINDS = ("target-in-camera", "tool-in-tracker", "point-in-tracker")
 def default_tracker(robot: Robot, rng: np.random.Generator, samples: int = 2000) -> pin.SE3:
     """A tracker in front of the arm, 1.5 reach away at mid height, its z axis towards the base."""
     data = robot.model.createData()
-    poses = [camera_pose(robot, data, random_configuration(robot, rng)) for _ in range(samples)]
+    poses = [camera_pose(robot, data, q) for q in random_configurations(robot, rng, samples)]
     reach = max(np.linalg.norm(T.translation) for T in poses)
     position = np.array([1.5 * reach + 0.5, 0.0, 0.5 * reach])
     z = -position / np.linalg.norm(position)
