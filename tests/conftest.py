@@ -33,6 +33,17 @@ def noise_free(scenario, space_qs):
     )
 
 
+@pytest.fixture(scope="session")
+def demo_folder(tmp_path_factory):
+    """The folder of one ``pinocal demo --seed 5 --quiet`` run (a demo costs several seconds:
+    test_cli_demo.py reads it, test_bad_inputs.py compares a second run with it)."""
+    from pinocal.cli import main
+
+    out = tmp_path_factory.mktemp("demo") / "demo"
+    assert main(["demo", "--out", str(out), "--seed", "5", "--quiet"]) == 0
+    return out
+
+
 @pytest.fixture
 def check_example_counts(record_property):
     """Check and record that every hypothesis test of a module that ran reached max_examples.

@@ -3,6 +3,7 @@
 import json
 import logging
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -14,11 +15,22 @@ import pytest
 from pinocal.cli import main
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
-from bad_inputs import CASES, run  # noqa: E402
+from bad_inputs import CASES, _good, run  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def good_files(tmp_path_factory):
+    """The cases' good data file (good.csv and its truth), simulated once: _good makes it only
+    where it is missing, so each case's copy is the file it would have simulated itself."""
+    folder = tmp_path_factory.mktemp("good")
+    _good(folder)
+    return sorted(folder.iterdir())
 
 
 @pytest.mark.parametrize("case", CASES, ids=[c.name for c in CASES])
-def test_bad_input(tmp_path, case):
+def test_bad_input(tmp_path, case, good_files):
+    for path in good_files:
+        shutil.copy(path, tmp_path / path.name)
     code, text = run(case, tmp_path)
     assert code == case.code, text
     message = text.splitlines()[-1]
@@ -112,16 +124,16 @@ def test_same_seed_gives_identical_files(tmp_path):
     assert runs[0] == runs[1]
 
 
-def test_demo_is_deterministic_apart_from_timings(tmp_path):
-    for out in ("a", "b"):
-        assert main(["demo", "--out", str(tmp_path / out), "--seed", "5", "--quiet"]) == 0
+def test_demo_is_deterministic_apart_from_timings(tmp_path, demo_folder):
+    # the first run is the session's (conftest.demo_folder, also read by test_cli_demo.py)
+    assert main(["demo", "--out", str(tmp_path / "b"), "--seed", "5", "--quiet"]) == 0
 
     def strip(obj):
         if isinstance(obj, dict):
             return {k: strip(v) for k, v in obj.items() if k not in ("time_s", "warm_up_s")}
         return [strip(v) for v in obj] if isinstance(obj, list) else obj
 
-    a, b = (json.loads((tmp_path / o / "results.json").read_text()) for o in ("a", "b"))
+    a, b = (json.loads((o / "results.json").read_text()) for o in (demo_folder, tmp_path / "b"))
     assert strip(a) == strip(b)
 
 

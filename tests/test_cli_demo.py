@@ -5,9 +5,8 @@ import json
 from pinocal.cli import main
 
 
-def test_demo_writes_results(tmp_path, capsys):
-    out = tmp_path / "demo"
-    assert main(["demo", "--out", str(out), "--seed", "3", "--quiet"]) == 0
+def test_demo_writes_results(demo_folder):
+    out = demo_folder  # `pinocal demo --seed 5 --quiet`, run once a session (conftest.py)
     results = json.loads((out / "results.json").read_text())
     assert results["robot"] == "space_arm"
     case1, case2 = results["cases"]
