@@ -7,6 +7,7 @@ every test takes seconds.
 import json
 
 import pytest
+from conftest import PIXEL_TARGET
 
 from pinocal.cli import main
 from pinocal.cli.calibrate import summary
@@ -40,9 +41,18 @@ def _pixel_args(kind, camera):
     return camera if kind == "pixels" else []
 
 
+@pytest.fixture
+def small_board(camera, tmp_path):
+    """conftest's camera with a 5 x 6 chessboard (30 points a view, not 54): the words do not
+    depend on the board, and the pixels ladder's cost grows with the points (9.4 -> 4.8 s CPU)."""
+    target = tmp_path / "small_target.json"
+    target.write_text(json.dumps({**PIXEL_TARGET, "inner_corners": [5, 6]}))
+    return ["--target", str(target), *camera[2:]]
+
+
 @pytest.mark.parametrize("kind", sorted(WORDS))
-def test_summary_speaks_the_kind(tmp_path, capsys, camera, kind):
-    pixels = _pixel_args(kind, camera)
+def test_summary_speaks_the_kind(tmp_path, capsys, small_board, kind):
+    pixels = _pixel_args(kind, small_board)
     data = _simulate(tmp_path, kind, pixels)
     code, record = _calibrate(tmp_path, kind, data, pixels, ["--error-model", "generic"])
     assert code == 0
