@@ -58,14 +58,30 @@ def _held_out_mm(model, measurements, validation, loss):
     return errors["calibrated"]["position_rms_mm"], fit
 
 
+@pytest.fixture(scope="module")
+def plain_fits(files, model):
+    """held-out RMS [mm] of the plain (loss off) fit, by corruption (None: the clean data);
+    each computed once for the module, as the four loss x corruption cases share them."""
+    clean, validation = (read_measurements(path, model.robot) for path in files)
+    done: dict = {}
+
+    def held_out(how):
+        if how not in done:
+            data = clean if how is None else _corrupt(clean, how)
+            done[how] = _held_out_mm(model, data, validation, "off")[0]
+        return done[how]
+
+    return held_out
+
+
 @pytest.mark.parametrize("how", ["flips", "neighbours"])
 @pytest.mark.parametrize("loss", ["huber", "cauchy"])
-def test_five_percent_gross_errors_keep_the_held_out_error(files, model, how, loss):
+def test_five_percent_gross_errors_keep_the_held_out_error(files, model, plain_fits, how, loss):
     robot = model.robot
     clean, validation = (read_measurements(path, robot) for path in files)
-    reference, _ = _held_out_mm(model, clean, validation, "off")
+    reference = plain_fits(None)
     corrupted = _corrupt(clean, how)
-    plain, _ = _held_out_mm(model, corrupted, validation, "off")
+    plain = plain_fits(how)
     robust, fit = _held_out_mm(model, corrupted, validation, loss)
     assert plain > 5 * reference  # the gross errors matter without the robust loss
     assert robust < 1.2 * reference
