@@ -16,6 +16,10 @@ Example counts are deterministic (``derandomize=True``) and fixed by ``max_examp
 test's settings (see MAX_EXAMPLES); every test counts its examples in :data:`EXAMPLES`, and
 :func:`test_example_counts` (last in the file) checks and records them. Run with
 ``pytest --hypothesis-show-statistics`` to see hypothesis's own count.
+
+The three fuzz campaigns (5000 examples, ~14 s CPU) and the count check are in the ``slow``
+tier (``pytest -m slow``, which .ci/run runs after the default run); the two example-based
+tests stay in the default run.
 """
 
 from __future__ import annotations
@@ -101,6 +105,7 @@ def _read_bytes(folder: Path, content: bytes) -> str:
     return outcome(lambda: read_measurements(path, ROBOT))
 
 
+@pytest.mark.slow  # 1000-3000 examples: a study (pytest -m slow)
 @_settings("random_bytes")
 @given(content=st.binary(max_size=3000), bom=st.booleans())
 def test_random_bytes(folder, content, bom):
@@ -109,6 +114,7 @@ def test_random_bytes(folder, content, bom):
     _read_bytes(folder, (b"\xef\xbb\xbf" if bom else b"") + content)
 
 
+@pytest.mark.slow  # 1000-3000 examples: a study (pytest -m slow)
 @_settings("corrupted_bytes")
 @given(
     edits=st.lists(
@@ -235,6 +241,7 @@ EDIT = st.tuples(
 
 
 @pytest.mark.filterwarnings("ignore:overflow encountered:RuntimeWarning")  # norm of 1e308s
+@pytest.mark.slow  # 1000-3000 examples: a study (pytest -m slow)
 @_settings("corrupted_text")
 @given(edits=st.lists(EDIT, min_size=1, max_size=4))
 def test_corrupted_text(edits):
@@ -271,6 +278,7 @@ def test_parsed_measurements_are_finite():
     assert np.isfinite(data.qs).all() and np.isfinite(data.tMc).all()
 
 
+@pytest.mark.slow  # with the fuzz tests it counts (they run in the slow tier)
 def test_example_counts(check_example_counts):
     """Each fuzz test that ran in this session ran exactly its max_examples examples."""
     print(f"outcomes: {dict(OUTCOMES)}")
