@@ -255,7 +255,7 @@ def test_interrupt_then_resume_has_every_pose_once(ur5, free_qs, simulated, tmp_
     argv = [sys.executable, "-m", "pinocal.cli", "ros", "capture", "--plan", str(plan), "--out",
             str(out), "--robot", "ur5", *FAST, "--no-collision-check"]  # fmt: skip
     slow = [*argv, "--dwell", "0.25"]  # time to interrupt before the last pose
-    child = subprocess.Popen(slow, stderr=subprocess.PIPE, text=True)
+    child = subprocess.Popen(slow, stderr=subprocess.PIPE, text=True, preexec_fn=_sigint_default)
     start = time.monotonic()
     while len(set(_pose_ids(out) if out.exists() else [])) < 2:
         assert child.poll() is None and time.monotonic() - start < 60, "no pose written"
@@ -298,7 +298,9 @@ def test_description_command_serves_until_interrupted(calibrated):
 
     t, _ = calibrated
     argv = [sys.executable, "-m", "pinocal.cli", "ros", "description", str(t / "cal")]
-    child = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    child = subprocess.Popen(
+        argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=_sigint_default
+    )
     got = []
     try:
         assert child.stdout is not None and "transient local" in child.stdout.readline()
@@ -318,3 +320,9 @@ def test_description_command_serves_until_interrupted(calibrated):
         code = child.wait(20)
     assert got and got[0].data == (t / "cal" / "ur5_calibrated.urdf").read_text()
     assert code == 130
+
+
+def _sigint_default() -> None:
+    """The child's SIGINT as a terminal's: a pytest started in the background (``nohup``, ``&``)
+    passes SIGINT on as ignored, and the Ctrl-C under test would never arrive."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
