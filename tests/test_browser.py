@@ -35,9 +35,13 @@ def _screenshots_module():
 
 
 shots = _screenshots_module()
-pytestmark = pytest.mark.skipif(
-    shots.chromium() is None, reason="chromium is not installed (apt-get install chromium)"
-)
+# In the slow tier (.ci/run runs it): a headless chromium per page, ~20 s of mostly waiting
+pytestmark = [
+    pytest.mark.slow,
+    pytest.mark.skipif(
+        shots.chromium() is None, reason="chromium is not installed (apt-get install chromium)"
+    ),
+]
 
 
 def project(points: np.ndarray, scene: viewer.CalibrationScene) -> np.ndarray:
