@@ -24,6 +24,9 @@ os.environ["ROS_DOMAIN_ID"] = str(1 + os.getpid() % 100)
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 pytest.importorskip("rclpy", reason="the ros extra is not installed: pip install -e '.[ros]'")
 
+# In the slow tier (.ci/run runs it): live nodes on a loopback domain, ~35 s of processes and waits
+pytestmark = pytest.mark.slow
+
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 
 from pinocal.cli import main  # noqa: E402
