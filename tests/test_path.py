@@ -71,7 +71,9 @@ def test_a_near_gauge_pick_is_replaced_by_a_column_that_gives_its_direction_back
     near-gauge column, 100 m standard error with the fixed frame); the guard drops it, and
     without a stand-in the generic level estimates one direction fewer than ``dh`` (19 of the
     20 the configurations identify). With the level's columns as the pool, another column of
-    the same combination gives the direction back, well determined."""
+    the same combination gives the direction back, well determined. (Shoulder tx and ty are the
+    same column up to sign: which of them the pivoting keeps is a tie decided by rounding, so
+    the test puts tx in ty's place.)"""
     from pinocal.cli import main
     from pinocal.fit.uncertainty import covariance
     from pinocal.observations.datafile import read_measurements
@@ -85,7 +87,7 @@ def test_a_near_gauge_pick_is_replaced_by_a_column_that_gives_its_direction_back
     model = make_error_model(robot, "generic")
     p0 = start_parameters(model, m, kind, "hand-eye")
     problem = Problem(model, m, "plate", None, default_kw(noise), p0, kind, None, None)
-    free = _represented_by(consistent_problem(problem), "shoulder_lift.tx")
+    free = _represented_by(consistent_problem(problem), "shoulder_lift.tx", "shoulder_lift.ty")
     alone = data_subset(problem, free, noise)
     reason = alone.reasons.get("shoulder_lift.tx", "")
     assert "near-gauge" in reason and "standard error" in reason and "fixed frame" in reason, reason
@@ -100,13 +102,10 @@ def test_a_near_gauge_pick_is_replaced_by_a_column_that_gives_its_direction_back
     assert se[sorted(pooled.free).index(extra)] < tolerance
 
 
-def _represented_by(problem: Problem, name: str) -> tuple[int, ...]:
-    """The identified set with ``name`` in place of the column that represents its redundant
-    group (its largest partner in the analysis's reason)."""
-    full = analyse(problem)
+def _represented_by(problem: Problem, name: str, partner: str) -> tuple[int, ...]:
+    """The identified set with ``name`` representing the redundant group it shares with
+    ``partner`` (in the partner's place, if the pivoting kept the partner)."""
+    free = analyse(problem).free
     names = problem.error_model.names
-    if name in full.identified:
-        return full.free
-    partner = full.reasons[name].split("·")[1].split()[0].rstrip(",)")
-    swapped = {names.index(name) if i == names.index(partner) else i for i in full.free}
-    return tuple(sorted(swapped))
+    i, j = names.index(name), names.index(partner)
+    return free if i in free else tuple(sorted(i if k == j else k for k in free))

@@ -202,46 +202,14 @@ def fit(
     tolerance: Tolerance = Tolerance(),
     robust: RobustOptions = RobustOptions(),
     payload: Payload | None = None,
-) -> tuple[Problem, np.ndarray]:
+    rigid: bool = True,
+) -> tuple[Problem, np.ndarray] | None:
     """The fit of a candidate as ``calibrate`` makes it: hand-eye start, the set identifiable at
     the noise (plus the prior's), the robust loss; the problem with its row weights (``payload``:
-    on the measured frame, for a candidate with compliance)."""
-    found = _fit(robot, candidate, measurements, observation, formulation, noise, tolerance,
-                 robust, payload, rigid=True)  # fmt: skip
-    assert found is not None  # rigid: a fit whatever is held
-    return found
-
-
-def fit_compliant(
-    robot: Robot,
-    candidate: Candidate,
-    measurements: Data,
-    observation: str,
-    formulation: str,
-    noise: NoiseModel,
-    tolerance: Tolerance = Tolerance(),
-    robust: RobustOptions = RobustOptions(),
-    payload: Payload | None = None,
-) -> tuple[Problem, np.ndarray] | None:
-    """:func:`fit`, or None where no joint compliance is estimated (none seen above the noise,
-    or every one held): the ladder's compliance rung on all the data is then the geometric
-    rung's row, which it has, so the rigid refit is not made."""
-    return _fit(robot, candidate, measurements, observation, formulation, noise, tolerance,
-                robust, payload, rigid=False)  # fmt: skip
-
-
-def _fit(
-    robot: Robot,
-    candidate: Candidate,
-    measurements: Data,
-    observation: str,
-    formulation: str,
-    noise: NoiseModel,
-    tolerance: Tolerance,
-    robust: RobustOptions,
-    payload: Payload | None,
-    rigid: bool,
-) -> tuple[Problem, np.ndarray] | None:
+    on the measured frame, for a candidate with compliance). None (never with ``rigid``) for a
+    candidate with compliance that estimates none (none seen above the noise, or every one
+    held): the ladder's row on all the data is then the geometric rung's, which it has, so the
+    rigid refit is not made."""
     model = make_error_model(robot, candidate.level, candidate.compliance, payload)
     prior = None if candidate.prior is None else candidate.prior.build(model, _reps(measurements))
     p0 = start_parameters(model, measurements, observation, "hand-eye")

@@ -13,18 +13,10 @@ from pinocal.exceptions import InvalidInput
 from pinocal.fit.precision import Tolerance
 from pinocal.fit.problem import Problem, default_kw
 from pinocal.fit.robust import RobustOptions
-from pinocal.model.error_models.compliance import CompliantErrorModel, Payload
+from pinocal.model.error_models.compliance import Payload
 from pinocal.model.robot import Robot
 from pinocal.simulation.camera import NoiseModel
-from pinocal.workflows.ladder import (
-    Candidate,
-    ComplianceOptions,
-    Data,
-    Row,
-    Selection,
-    fit,
-    fit_compliant,
-)
+from pinocal.workflows.ladder import Candidate, ComplianceOptions, Data, Row, Selection, fit
 from pinocal.workflows.ladder_rule import compliance_rungs, pick
 from pinocal.workflows.scoring import _pooled, held_out_entries
 
@@ -61,7 +53,7 @@ def cross_validated(
     n = len(measurements)
     for test in folds:
         train = np.setdiff1d(np.arange(n), test)
-        problem, x = fit(
+        fitted = fit(
             robot,
             candidate,
             measurements.subset(train),
@@ -72,6 +64,8 @@ def cross_validated(
             robust,
             payload,
         )
+        assert fitted is not None  # rigid: a fit whatever is held
+        problem, x = fitted
         p, o, g = held_out_entries(problem, x, measurements.subset(test))
         positions.append(p)
         orientations.append(o)
@@ -132,7 +126,7 @@ def select(
     def row(candidate: Candidate) -> Row | None:
         per_session: dict[str, dict] = {}
         pooled: tuple[list[np.ndarray], list[np.ndarray], list[np.ndarray]] = ([], [], [])
-        fitted = (fit_compliant if candidate.compliance else fit)(
+        fitted = fit(
             robot,
             candidate,
             measurements,
@@ -142,14 +136,13 @@ def select(
             tolerance,
             robust,
             payload,
+            rigid=False,
         )
         if fitted is None:
             return None  # no joint compliance estimated: the same row as without
         problem, x = fitted
         if candidate.prior is not None and not _constrains(problem):
             return None  # the prior has no tolerance for this level: the same row as without
-        if candidate.compliance and not _complies(problem):
-            return None  # no joint compliance identifiable: the same row as without
         offset = 0
         for label, data in sessions:
             p, o, g = held_out_entries(problem, x, data)
@@ -216,10 +209,3 @@ def _constrains(problem: Problem) -> bool:
     """Whether the problem's prior gives any estimated parameter a tolerance."""
     prior = problem.prior
     return prior is not None and bool(np.any(np.isfinite(prior.sigmas[list(problem.free)])))
-
-
-def _complies(problem: Problem) -> bool:
-    """Whether the problem estimates any joint compliance."""
-    model = problem.error_model
-    columns = model.compliance_columns if isinstance(model, CompliantErrorModel) else range(0)
-    return any(i in columns for i in problem.free)

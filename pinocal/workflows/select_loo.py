@@ -17,18 +17,10 @@ from pinocal.fit.problem import Problem, default_kw
 from pinocal.fit.robust import KEEP, RobustOptions, configuration_weights
 from pinocal.model.robot import Robot
 from pinocal.simulation.camera import NoiseModel
-from pinocal.workflows.ladder import (
-    Candidate,
-    ComplianceOptions,
-    Data,
-    Row,
-    Selection,
-    fit,
-    fit_compliant,
-)
+from pinocal.workflows.ladder import Candidate, ComplianceOptions, Data, Row, Selection, fit
 from pinocal.workflows.ladder_rule import pick
 from pinocal.workflows.scoring import _pooled, held_out_entries
-from pinocal.workflows.select_cv import _complies, _constrains, _ladder_rows
+from pinocal.workflows.select_cv import _constrains, _ladder_rows
 
 log = logging.getLogger(__name__)
 
@@ -77,7 +69,7 @@ def select_loo(
     k_w = default_kw(noise)
 
     def row(candidate: Candidate) -> Row | None:
-        fitted = (fit_compliant if candidate.compliance else fit)(
+        fitted = fit(
             robot,
             candidate,
             measurements,
@@ -87,13 +79,12 @@ def select_loo(
             tolerance,
             robust,
             compliance.payload,
+            rigid=False,
         )
         if fitted is None:
             return None  # no joint compliance estimated: the same row as without
         problem, x = fitted
         if candidate.prior is not None and not _constrains(problem):
-            return None
-        if candidate.compliance and not _complies(problem):
             return None
         found = loo_row(candidate, problem, x)
         if found is not None:
