@@ -65,7 +65,7 @@ def robot_of(args: Robotic):  # noqa: ANN202
     from pinocal.model.robot import load_robot
 
     return load_robot(
-        _source(args),
+        robot_source(args),
         args.camera_frame,
         args.camera_offset,
         getattr(args, "target_frame", None),
@@ -103,16 +103,16 @@ def target_record(args: Options) -> dict:
 
 def by_name(args: Options) -> bool:
     """Whether the robot is a packaged one, named (not a URDF file)."""
-    name = str(_source(args))
+    name = str(robot_source(args))
     return args.urdf is None and not (Path(name).suffix or "/" in name)
 
 
 def urdf_path(args: Options) -> Path:
     """The URDF file the arguments name (``--urdf``, or ``--robot`` given a path)."""
-    return Path(_source(args))
+    return Path(robot_source(args))
 
 
-def _source(args: Robotic) -> str | Path:
+def robot_source(args: RobotOptions) -> str | Path:
     """``--robot`` or ``--urdf``, whichever was given (:func:`check_robot`: one of them)."""
     source = args.robot or args.urdf
     if source is None:

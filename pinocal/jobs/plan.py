@@ -12,8 +12,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from pinocal.exceptions import InvalidInput
 from pinocal.io import speaks_python
+from pinocal.jobs.options import robot_source
 from pinocal.jobs.plan_options import CRITERIA, ERROR_MODELS, KIND_CHOICES, PURPOSES, PlanOptions
 
 __all__ = [
@@ -118,7 +118,7 @@ def plan_job(args: PlanOptions) -> PlannedConfigurations:
     if args.purpose == "check":
         return _check_plan(args)
     robot = load_robot(
-        _source(args),
+        robot_source(args),
         args.camera_frame,
         args.camera_offset,
         args.target_frame,
@@ -164,7 +164,7 @@ def _check_plan(args: PlanOptions) -> PlannedConfigurations:
     from pinocal.io import labelled_pose
     from pinocal.model.robot import load_robot
 
-    robot = load_robot(_source(args), args.camera_frame, args.camera_offset)
+    robot = load_robot(robot_source(args), args.camera_frame, args.camera_offset)
     rng = np.random.default_rng(args.seed)
     setup = _setup(args, robot, rng)
     noise = _noise(args)
@@ -179,14 +179,6 @@ def _check_plan(args: PlanOptions) -> PlannedConfigurations:
         "seed": args.seed,
     }
     return PlannedConfigurations(args.out, plan.qs, record, plan.words(), robot, "check")
-
-
-def _source(args: PlanOptions) -> str | Path:
-    """``robot`` or ``urdf``, whichever was given (one of them: :class:`PlanOptions`)."""
-    source = args.robot or args.urdf
-    if source is None:
-        raise InvalidInput("give one of robot= (a name) or urdf= (a path)")
-    return source
 
 
 def _noise(args: PlanOptions):  # noqa: ANN202
