@@ -15,6 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from pinocal.fit.branches import branch_reasons
+from pinocal.fit.memo import key
+from pinocal.fit.prior import Prior
 from pinocal.fit.problem import Problem
 from pinocal.model.sampling import random_configurations
 
@@ -185,7 +187,20 @@ def consistent_problem(
         qs: Configurations of the synthetic measurements; None for the data's own.
         prior: Keep the problem's prior (its standard errors are then the posterior's); without
             it, as the algebraic analysis needs (prior rows would give every column rank).
+
+    With the data's own configurations it depends on what a problem shares with those made from
+    it by :meth:`Problem.with_free` or re-weighting, and its k_w: it is made once for them
+    (:attr:`Problem.memo`), and the prior added to it.
     """
+    if qs is not None:
+        return _consistent(problem, qs, problem.prior if prior else None)
+    found = problem.memo.consistent.get(
+        key("consistent", np.array([problem.k_w])), lambda: _consistent(problem, None, None)
+    )
+    return found.with_prior(problem.prior) if prior and problem.prior is not None else found
+
+
+def _consistent(problem: Problem, qs: np.ndarray | None, prior: Prior | None) -> Problem:
     reference = problem.nuisance(problem.x0())
     at = problem.measurements.qs if qs is None else qs
     poses = problem.kinematics.poses(problem.p0, at)
@@ -198,7 +213,7 @@ def consistent_problem(
         problem.k_w,
         problem.p0,
         problem.observation,
-        prior=problem.prior if prior else None,
+        prior=prior,
         engine=problem.engine,
     )
 

@@ -22,9 +22,10 @@ import pinocchio as pin
 
 from pinocal.exceptions import InvalidInput, InvalidName
 from pinocal.fit.batch_cost import BatchCost
+from pinocal.fit.memo import Evaluations, key
 from pinocal.fit.prior import Prior, prior_jacobian, prior_residuals
 from pinocal.model.error_models.base import ErrorModel
-from pinocal.model.kinematics import Kinematics
+from pinocal.model.kinematics import Kinematics, PoseStack
 from pinocal.observations import (
     DEFAULT_KIND,
     KINDS,
@@ -114,6 +115,7 @@ class Problem:
     _reference: Nuisance = field(init=False, repr=False, compare=False)
     _w: np.ndarray = field(init=False, repr=False, compare=False)
     _free_index: np.ndarray = field(init=False, repr=False, compare=False)
+    _memo: Evaluations = field(init=False, repr=False, compare=False)
 
     def __init__(
         self,
@@ -165,12 +167,20 @@ class Problem:
             _reference=kind.reference(poses),
             _w=_component_weights(kind, k_w_checked, row_weights_checked, rows),
             _free_index=np.array(free_checked, dtype=np.int64),
+            _memo=Evaluations(),
         )
+        self._memo.poses.get(key("poses", p0_checked), lambda: poses)  # the start is asked again
 
     def _init(self, **values: object) -> None:
         # The one place a frozen instance is written: once, by __init__, with checked values.
         for name, value in values.items():
             object.__setattr__(self, name, value)
+
+    @property
+    def memo(self) -> Evaluations:
+        """The evaluations kept for this problem and those made from it
+        (:mod:`pinocal.fit.memo`)."""
+        return self._memo
 
     @property
     def _oMc0(self) -> pin.SE3 | None:
@@ -220,11 +230,23 @@ class Problem:
             return self._w
         return _component_weights(self.kind, self.k_w, self.row_weights, rows)
 
+    def poses(self, x: npt.ArrayLike) -> PoseStack:
+        """Poses of the measured frame at the configurations, for unknowns x (read-only: the
+        last few are kept, :mod:`pinocal.fit.memo`)."""
+        p = self.parameters(x)
+        found = self._memo.poses.get(
+            key("poses", p), lambda: self.kinematics.poses(p, self.measurements.qs)
+        )
+        return found
+
     def errors(self, x: npt.ArrayLike) -> np.ndarray:
         """Unweighted errors (lengths [m], then angles [rad]), shape (n_errors, kind.dim)."""
         p = self.parameters(x)
-        poses = self.kinematics.poses(p, self.measurements.qs)
-        return self.kind.errors(poses, self.nuisance(x))
+        xi = np.asarray(x, dtype=float)[len(self.free) :]
+        found = self._memo.errors.get(
+            key("errors", p, xi), lambda: self.kind.errors(self.poses(x), self.nuisance(x))
+        )
+        return found.copy(order="K")  # a copy (callers may write to it), in the same layout
 
     def residuals(self, x: npt.ArrayLike) -> np.ndarray:
         """Weighted residual vector r with cost H = r @ r, shape (6 n_errors,)."""
@@ -258,10 +280,15 @@ class Problem:
     def residuals_and_jacobian(self, x: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """r and dr/dx (analytic, from Pinocchio's kinematic regressor), shape (m,), (m, size)."""
         p = self.parameters(x)
-        qs = self.measurements.qs
-        poses, J = self.kinematics.poses_and_jacobians(p, qs, self.free)  # free columns only
         xi = np.asarray(x, dtype=float)[len(self.free) :]
-        e, dp, dxi = self.kind.linearise(poses, J, xi, self._reference)
+
+        def linearised() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+            qs = self.measurements.qs
+            poses, J = self.kinematics.poses_and_jacobians(p, qs, self.free)  # free columns
+            return self.kind.linearise(poses, J, xi, self._reference)
+
+        found = self._memo.linearised.get(key("linearised", p, xi, self.free), linearised)
+        e, dp, dxi = found  # unweighted: the weights are this problem's own
         w = self._weights(len(e))
         D = np.concatenate([dp, dxi], axis=2).reshape(-1, self.size)
         D *= w[:, None]  # in place: one pass less than a weighted copy
@@ -275,6 +302,10 @@ class Problem:
     def with_free(self, free: npt.ArrayLike) -> Problem:
         """The same problem estimating only the parameters ``free``."""
         return self._with(free=_check_free(self.error_model, free))
+
+    def with_prior(self, prior: Prior | None) -> Problem:
+        """The same problem with the prior ``prior`` (None for none)."""
+        return self._with(prior=prior)
 
     def with_engine(self, engine: str) -> Problem:
         """The same problem evaluated by ``engine`` (:mod:`pinocal.model.engine`)."""
@@ -326,6 +357,7 @@ class Problem:
             _reference=self._reference,
             _w=_component_weights(self.kind, k_w, row_weights, len(self._w) // self.kind.dim),
             _free_index=np.array(free, dtype=np.int64),
+            _memo=self._memo,  # the same kinematics, kind and reference: the same evaluations
         )
         return out
 

@@ -99,7 +99,7 @@ def residual_transforms(problem: Problem, x: np.ndarray) -> list[pin.SE3]:
 
 def residual_stack(problem: Problem, x: np.ndarray) -> np.ndarray:
     """:func:`residual_transforms` as one array, shape (N, 4, 4) (the kind's own prediction)."""
-    poses = problem.kinematics.poses(problem.parameters(x), problem.measurements.qs)
+    poses = problem.poses(x)
     predicted = problem.kind.measure(None, poses, problem.nuisance(x))
     measured = problem.measurements
     return np.linalg.inv(predicted.tMc) @ measured.tMc  # type: ignore[union-attr]

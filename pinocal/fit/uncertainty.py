@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from pinocal.fit.memo import key
 from pinocal.fit.problem import Problem
 from pinocal.model.kinematics import Kinematics
 from pinocal.observations.base import NoiseBlocks
@@ -60,14 +61,18 @@ def noise_jacobian(problem: Problem, x: npt.ArrayLike) -> np.ndarray:
     The noise is the sensor's own (x, y, z, roll, pitch, yaw) of each pose, or (x, y, z) of each
     marker position, in its own frame (see :meth:`ObservationKind.noise_jacobian`).
     """
-    poses = problem.kinematics.poses(problem.parameters(x), problem.measurements.qs)
+    poses = problem.poses(x)
     return problem.kind.noise_jacobian(poses, problem.nuisance(x))
 
 
 def noise_blocks(problem: Problem, x: npt.ArrayLike) -> NoiseBlocks:
-    """:func:`noise_jacobian` in block-sparse form (O(N) storage)."""
-    poses = problem.kinematics.poses(problem.parameters(x), problem.measurements.qs)
-    return problem.kind.noise_blocks(poses, problem.nuisance(x))
+    """:func:`noise_jacobian` in block-sparse form (O(N) storage; read-only, the last few kept)."""
+    p = problem.parameters(x)
+    xi = np.asarray(x, dtype=float)[len(problem.free) :]
+    return problem.memo.noise_blocks.get(
+        key("noise blocks", p, xi),
+        lambda: problem.kind.noise_blocks(problem.poses(x), problem.nuisance(x)),
+    )
 
 
 def noise_covariance(problem: Problem, noise: NoiseModel) -> np.ndarray:
