@@ -148,7 +148,7 @@ def log6_jlog6(R: np.ndarray, p: np.ndarray, jacobian: bool = True) -> tuple[np.
     Returns:
         Twists (v [m], w [rad]), (K, 6), and if ``jacobian`` Jlog6, (K, 6, 6).
     """
-    Rc = np.ascontiguousarray(np.moveaxis(R, 0, -1))
+    Rc = np.ascontiguousarray(R.transpose(1, 2, 0))  # (3, 3, K); as np.moveaxis, faster
     pc = np.ascontiguousarray(p.T)
     w, theta = _log3(Rc)
     twist = _log6_from(Rc, pc, w, theta).T
@@ -156,7 +156,7 @@ def log6_jlog6(R: np.ndarray, p: np.ndarray, jacobian: bool = True) -> tuple[np.
         return (twist,)
     A, B = _jlog6_blocks(pc, w, theta)
     J = np.zeros((len(p), 6, 6))
-    At, Bt = np.moveaxis(A, -1, 0), np.moveaxis(B, -1, 0)
+    At, Bt = A.transpose(2, 0, 1), B.transpose(2, 0, 1)
     J[:, :3, :3], J[:, :3, 3:], J[:, 3:, 3:] = At, Bt, At
     return twist, J
 
