@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pinocal.fit.branches import branch_reasons
+from pinocal.fit.lapack import pivoted_qr
 from pinocal.fit.memo import key
 from pinocal.fit.prior import Prior
 from pinocal.fit.problem import Problem
@@ -120,8 +121,6 @@ def _digest(problem: Problem, J: np.ndarray, tol: float) -> bytes:
 
 def _analysed(problem: Problem, J: np.ndarray, tol: float) -> Identifiability:
     """:func:`analyse` of the problem whose Jacobian at x0 is ``J``."""
-    import scipy.linalg  # here, not at import: scipy.linalg alone costs ~0.3 s to load
-
     A, raw = _projected(J, problem.error_model.size)
     names = problem.error_model.names
     norms = np.linalg.norm(A, axis=0)
@@ -129,7 +128,7 @@ def _analysed(problem: Problem, J: np.ndarray, tol: float) -> Identifiability:
     scale = np.where(zero, 1.0, norms)
     An = A / scale
     An[:, zero] = 0.0
-    _, R, perm = scipy.linalg.qr(An, mode="economic", pivoting=True)
+    R, perm = pivoted_qr(An)
     pivots = np.abs(np.diag(R))
     rank = int(np.sum(pivots > tol * pivots[0]))
     free = tuple(sorted(int(i) for i in perm[:rank]))

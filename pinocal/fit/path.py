@@ -54,6 +54,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from pinocal.fit.identifiability import consistent_problem
+from pinocal.fit.lapack import pivoted_qr
 from pinocal.fit.precision import BOUND_FACTOR, Precision, Tolerance, limits, precise_set
 from pinocal.fit.problem import Problem
 from pinocal.fit.uncertainty import covariance
@@ -184,8 +185,6 @@ def _stand_ins(
     columns (zero residual, nuisance and ``kept`` projected out) picks the best determined, one
     per direction lost (a pivot above :data:`RANK_TOL` of the largest column: the pool spans
     no direction the analysis did not keep); the guard then judges them as any other."""
-    import scipy.linalg  # here, not at import: scipy.linalg alone costs ~0.3 s to load
-
     units = problem.error_model.units
     others = [
         int(i)
@@ -205,7 +204,7 @@ def _stand_ins(
         B = A[:, len(kept) :] - Q @ (Q.T @ A[:, len(kept) :])
     else:
         B = A[:, len(kept) :]
-    _, R, perm = scipy.linalg.qr(B, mode="economic", pivoting=True)
+    R, perm = pivoted_qr(B)
     pivots = np.abs(np.diag(R))
     largest = float(np.max(np.linalg.norm(A, axis=0)))
     return [others[int(j)] for j, p in zip(perm, pivots, strict=False) if p > RANK_TOL * largest]
@@ -282,15 +281,13 @@ def _path_pick(
 def _order(sub: Problem, J: np.ndarray, free: list[int], tolerance: Tolerance) -> list[int]:
     """``free`` ordered by QR with column pivoting of the physically scaled parameter columns,
     nuisance projected out."""
-    import scipy.linalg  # here, not at import: scipy.linalg alone costs ~0.3 s to load
-
     n = len(free)
     A, N = J[:, :n], J[:, n:]
     if N.shape[1]:
         Q, _ = np.linalg.qr(N)
         A = A - Q @ (Q.T @ A)
     A = A * physical_scale(sub, tolerance)[free]
-    _, _, perm = scipy.linalg.qr(A, mode="economic", pivoting=True)
+    _, perm = pivoted_qr(A)
     return [free[int(j)] for j in perm]
 
 

@@ -9,6 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from pinocal.fit.lapack import cholesky_solve
 from pinocal.fit.problem import Problem
 from pinocal.fit.solvers.result import CalibrationResult
 from pinocal.progress import Progress
@@ -120,11 +121,9 @@ def _damped_step(A: np.ndarray, g: np.ndarray, lam: float) -> np.ndarray:
     identifiable, and it costs a few microseconds where ``numpy.linalg.solve`` costs ~20); by LU
     when it is not (then singular matrices raise as numpy does).
     """
-    from scipy.linalg.lapack import dposv  # scipy.linalg is loaded already by identifiability
-
     damped = A.copy()
     damped.flat[:: len(A) + 1] += lam * np.maximum(np.diag(A), 1e-300)
-    _, dx, info = dposv(damped, g, lower=True)  # damped is kept for the LU fallback
+    dx, info = cholesky_solve(damped, g)  # damped is kept for the LU fallback
     if info != 0:
         dx = np.linalg.solve(damped, g)
     return -dx
