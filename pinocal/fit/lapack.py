@@ -31,10 +31,11 @@ def flapack() -> ModuleType:
 
         return scipy.linalg.lapack
     try:
-        import scipy  # the package alone is light (~15 ms); scipy.linalg is not
-
+        found = importlib.util.find_spec("scipy")  # where it is, without importing it (~15 ms)
+        assert found is not None and found.submodule_search_locations
+        folder = Path(next(iter(found.submodule_search_locations))) / "linalg"
         name = "scipy.linalg._flapack"
-        path = str(next((Path(scipy.__file__).parent / "linalg").glob("_flapack.*")))
+        path = str(next(folder.glob("_flapack.*")))
         loader = importlib.machinery.ExtensionFileLoader(name, path)
         spec = importlib.util.spec_from_file_location(name, path, loader=loader)
         assert spec is not None
