@@ -3,6 +3,11 @@
 from __future__ import annotations
 
 import json
+import os
+
+# One BLAS thread, as the CLI runs (pinocal.cli._single_threaded_blas), set before numpy loads:
+# the tests' matrices are small, and OpenBLAS's spinning threads slow them on a busy machine.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np
 import pinocchio as pin
