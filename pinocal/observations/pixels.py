@@ -19,6 +19,7 @@ is computed with ``NoiseModel(sigma_position=sigma_px)``.
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from typing import ClassVar
@@ -44,6 +45,12 @@ from pinocal.vision.pixelfile import PixelMeasurements
 from pinocal.vision.projection import project, project_with_jacobians
 
 MIN_DEPTH = 1e-3  # [m] a point closer to the camera plane is not seen
+# PnP's points must stand off one line by this fraction of their extent: SQPnP raised on ~25% of
+# 5-point rows bent by 1e-3 of their length (0.3 px noise) and on none bent by 3e-3; a row of up
+# to 20 corners and one corner of the next row stand off by 0.03 or more
+MIN_PLANARITY = 1e-2
+
+log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
@@ -235,22 +242,41 @@ def in_image(intrinsics: Intrinsics, uv: np.ndarray) -> np.ndarray:
     return finite & inside
 
 
+def spans_a_plane(points: npt.ArrayLike) -> bool:
+    """Whether target points (P, 3) [m] stand off one line by enough for a PnP pose.
+
+    Points on one line (one row of a board, the rest outside the image) leave the rotation about
+    that line free: OpenCV's SQPnP then fails an internal assertion (``cv2.error``) instead of
+    reporting failure. Their second principal extent must be at least :data:`MIN_PLANARITY` of
+    the first.
+    """
+    centred = np.asarray(points, dtype=float)
+    centred = centred - centred.mean(axis=0)
+    extent = np.linalg.svd(centred, compute_uv=False)  # principal extents [m], largest first
+    return bool(extent[0] > 0 and extent[1] >= MIN_PLANARITY * extent[0])
+
+
 def solve_pnp(points: np.ndarray, uv: np.ndarray, intrinsics: Intrinsics) -> pin.SE3 | None:
     """The target pose in the camera ``cMt`` from points (P, 3) [m] seen at uv (P, 2) [px].
 
-    OpenCV's SQPnP, refined by Levenberg-Marquardt; None with fewer than 4 points or on failure.
+    OpenCV's SQPnP, refined by Levenberg-Marquardt; None with fewer than 4 points, points on one
+    line (:func:`spans_a_plane`) or on failure.
     """
     import cv2
 
-    if len(points) < 4:
+    if len(points) < 4 or not spans_a_plane(points):
         return None
     obj = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 1, 3)
     img = np.ascontiguousarray(uv, dtype=np.float64).reshape(-1, 1, 2)
     K, d = intrinsics.K, intrinsics.dist
-    ok, rvec, tvec = cv2.solvePnP(obj, img, K, d, flags=cv2.SOLVEPNP_SQPNP)
-    if not ok:
+    try:
+        ok, rvec, tvec = cv2.solvePnP(obj, img, K, d, flags=cv2.SOLVEPNP_SQPNP)
+        if not ok:
+            return None
+        rvec, tvec = cv2.solvePnPRefineLM(obj, img, K, d, rvec, tvec)
+    except cv2.error as exc:  # a degenerate set the test above lets through: not solvable
+        log.debug("PnP of %d points failed: %s", len(points), exc)
         return None
-    rvec, tvec = cv2.solvePnPRefineLM(obj, img, K, d, rvec, tvec)
     return pin.SE3(cv2.Rodrigues(rvec)[0], tvec.ravel())
 
 
@@ -258,7 +284,7 @@ def pnp_poses(m: PixelMeasurements) -> dict[int, pin.SE3]:
     """The target pose in the camera ``cMt`` of each configuration PnP can solve.
 
     Raises:
-        NotIdentifiable: No configuration sees 4 points or more.
+        NotIdentifiable: No configuration sees 4 points or more off one line.
     """
     out = {}
     for k in range(len(m)):
@@ -268,6 +294,7 @@ def pnp_poses(m: PixelMeasurements) -> dict[int, pin.SE3]:
             out[k] = cMt
     if not out:
         raise NotIdentifiable(
-            "no configuration sees 4 target points or more: the target pose cannot be found"
+            "no configuration sees 4 target points or more that are not all on one line (points "
+            "of two rows or columns of a board): the target pose cannot be found"
         )
     return out

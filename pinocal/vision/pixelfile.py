@@ -30,6 +30,11 @@ from pinocal.vision.intrinsics import Intrinsics
 from pinocal.vision.targets import Target
 
 PIXEL_COLUMNS = ("point", "u", "v")
+# A detection lies in the image, give or take its noise: one farther out than this is not one of
+# this camera (a wrong column, or intrinsics of another resolution); without the image's size,
+# no image is this many pixels across
+OUTSIDE_PX = 100.0  # [px]
+UNBOUNDED_PX = 1e6  # [px]
 
 
 @dataclass(frozen=True)
@@ -133,6 +138,22 @@ def _row(row: list[str], columns: dict[str, int], line: int, source: str) -> dic
     return out
 
 
+def _check_in_image(uv: np.ndarray, intrinsics: Intrinsics, line: int, source: str) -> None:
+    """A detection (u, v) [px] lies in the image (within :data:`OUTSIDE_PX`)."""
+    width, height = intrinsics.width, intrinsics.height
+    if width > 0 and height > 0:
+        low, high = -0.5 - OUTSIDE_PX, np.array([width, height]) - 0.5 + OUTSIDE_PX
+        valid = f"within {OUTSIDE_PX:g} px of the {width}x{height} px image of the intrinsics"
+    else:
+        low, high = -UNBOUNDED_PX, np.array([UNBOUNDED_PX, UNBOUNDED_PX])
+        valid = f"within +-{UNBOUNDED_PX:g} px (the intrinsics give no image size)"
+    if np.any(uv < low) or np.any(uv > high):
+        raise InvalidInput(
+            f"{source}: line {line}: pixel (u, v) = ({uv[0]:g}, {uv[1]:g}) px is not a detection "
+            f"in this camera's image; valid: {valid}"
+        )
+
+
 def parse_pixels(
     text: str, robot: Robot, target: Target, intrinsics: Intrinsics, source: str = "<text>"
 ) -> PixelMeasurements:
@@ -158,7 +179,9 @@ def parse_pixels(
         if pose in configs and np.abs(configs[pose] - q).max() > 1e-9:
             raise InvalidInput(f"{source}: pose {pose}: repeated rows have different joint values")
         configs.setdefault(pose, q)
-        entries.setdefault((pose, int(v["point"])), []).append(np.array([v["u"], v["v"]]))
+        uv = np.array([v["u"], v["v"]])
+        _check_in_image(uv, intrinsics, line, source)
+        entries.setdefault((pose, int(v["point"])), []).append(uv)
     index = {pose: k for k, pose in enumerate(configs)}
     keys = list(entries)
     return PixelMeasurements(
