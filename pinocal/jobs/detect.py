@@ -64,7 +64,9 @@ class DetectOptions(OutputOptions):
         "--min-still", default=0.5, unit="s", help="shortest still stretch [s] (default 0.5)"
     )
     out: Path = option(
-        "--out", help="pixels CSV to write; <stem>_report.json and <stem>_sheet.png go beside it"
+        "--out",
+        help="pixels CSV to write (missing folders are made); <stem>_report.json and "
+        "<stem>_sheet.png go beside it",
     )
     help_order: ClassVar[tuple[str, ...]] = (
         "images", "bag", "joints", "target", "intrinsics", "image_topic", "joints_topic",
@@ -123,6 +125,7 @@ class Detections:
         from pinocal.vision.intrinsics import write_intrinsics
 
         check_outputs(output_paths(self.out, self.camera_info is not None), force)
+        self.out.parent.mkdir(parents=True, exist_ok=True)  # as simulate's and calibrate's --out
         if self.camera_info is not None:
             write_intrinsics(camera_info_path(self.out), self.camera_info)
         vision.write_outputs(
@@ -165,7 +168,7 @@ def detect_job(args: DetectOptions) -> Detections:
     from pinocal.vision.targets import read_target
 
     check_outputs(outputs(args), args.force)  # before the images are read
-    target = read_target(args.target)
+    target = vision.check_detectable(read_target(args.target))  # before the images are read
     intrinsics = read_intrinsics(args.intrinsics) if args.intrinsics else None
     camera_info = None
     if args.images is not None:

@@ -130,22 +130,42 @@ def detect_circles(image: np.ndarray, target: Target) -> Detection:
     return Detection(np.arange(rows * cols), grid.reshape(-1, 2))
 
 
+DETECTORS = {
+    "chessboard": detect_chessboard,
+    "charuco": detect_charuco,
+    "circles": detect_circles,
+}
+MIN_CHESSBOARD = 3  # inner corners each way: findChessboardCornersSB raises on fewer
+
+
+def check_detectable(target: Target) -> Target:
+    """The target, if OpenCV can find it in images.
+
+    Raises:
+        InvalidInput: A target of explicit points, or a chessboard with fewer than
+            :data:`MIN_CHESSBOARD` inner corners one way (a calibration from detections made
+            elsewhere can still use it).
+    """
+    if target.type not in DETECTORS:
+        raise InvalidInput(
+            f"cannot detect a {target.type!r} target in images; valid: {', '.join(DETECTORS)}"
+        )
+    cols, rows = target.grid
+    if target.type == "chessboard" and min(cols, rows) < MIN_CHESSBOARD:
+        raise InvalidInput(
+            f"cannot detect a {cols}x{rows} chessboard in images: OpenCV's detector needs at "
+            f"least {MIN_CHESSBOARD} inner corners each way (e.g. 9x6)"
+        )
+    return target
+
+
 def detect(image: np.ndarray, target: Target) -> Detection:
     """The target's points in ``image`` (grey or BGR).
 
     Raises:
-        InvalidInput: A target of explicit points (nothing OpenCV can detect).
+        InvalidInput: A target OpenCV cannot detect (:func:`check_detectable`).
     """
-    detectors = {
-        "chessboard": detect_chessboard,
-        "charuco": detect_charuco,
-        "circles": detect_circles,
-    }
-    if target.type not in detectors:
-        raise InvalidInput(
-            f"cannot detect a {target.type!r} target in images; valid: {', '.join(detectors)}"
-        )
-    return detectors[target.type](image, target)
+    return DETECTORS[check_detectable(target).type](image, target)
 
 
 @dataclass(frozen=True)
@@ -243,7 +263,7 @@ def write_outputs(
     """
     import cv2
 
-    from pinocal.io import write_json_atomic, write_text_atomic
+    from pinocal.io import write_bytes_atomic, write_json_atomic, write_text_atomic
     from pinocal.vision.pixelfile import format_pixels
 
     out = Path(out)
@@ -267,7 +287,10 @@ def write_outputs(
     write_json_atomic(out.with_name(out.stem + "_report.json"), summary)
     if images:
         sheet = contact_sheet(images, detections, names)
-        cv2.imwrite(str(out.with_name(out.stem + "_sheet.png")), sheet)
+        ok_png, png = cv2.imencode(".png", sheet)
+        if not ok_png:
+            raise InvalidInput(f"cannot encode the contact sheet of {out}")
+        write_bytes_atomic(out.with_name(out.stem + "_sheet.png"), png.tobytes())
     for r in reports:
         if r.message:
             log.warning("%s: %s", r.image, r.message)
@@ -297,4 +320,3 @@ def detect_folder(
         images.append(image)
         detections.append(detect(image, target))
     return joint_names, joints, poses, names, images, detections
-
