@@ -1,8 +1,10 @@
-"""``pinocal detect --out``: a missing folder is made (as simulate's and calibrate's --out), an
-existing file replaced only with --force; a target OpenCV cannot find is refused up front."""
+"""``pinocal detect``'s odd inputs: ``--out`` in a missing folder (made, as simulate's and
+calibrate's --out; an existing file replaced only with --force), a target OpenCV cannot find
+(refused up front), missing, unreadable or wrongly sized images."""
 
 import csv
 import json
+import shutil
 
 import numpy as np
 import pinocchio as pin
@@ -78,3 +80,35 @@ def test_a_chessboard_of_2_corners_one_way_is_refused_before_the_images(folder, 
     err = capsys.readouterr().err
     assert "cannot detect a 2x5 chessboard" in err and "at least 3 inner corners each way" in err
     assert not out.parent.exists()
+
+
+def _copy(folder, tmp_path):
+    shutil.copytree(folder, tmp_path / "copy")
+    return tmp_path / "copy"
+
+
+def test_a_missing_first_image_is_listed_not_mistaken_for_a_size(folder, tmp_path, capsys):
+    """The blank placeholder of a missing first image was size-checked: "images are 64x48 px"."""
+    copy = _copy(folder, tmp_path)
+    (copy / "images" / "0.png").unlink()
+    out = tmp_path / "px.csv"
+    assert _detect(copy, out) == 0
+    report = json.loads((tmp_path / "px_report.json").read_text())
+    assert report["failed"] == ["0.png"] and report["detected"] == 1
+    assert report["per_image"][0]["message"] == "no such image file"
+
+
+def test_an_image_of_another_size_is_refused_by_name(folder, tmp_path, capsys):
+    copy = _copy(folder, tmp_path)
+    cv2.imwrite(str(copy / "images" / "1.png"), np.zeros((240, 320), np.uint8))
+    assert _detect(copy, tmp_path / "px.csv") == 2
+    assert "1.png: the image is 320x240 px but the intrinsics are for 640x480" in (
+        capsys.readouterr().err
+    )
+
+
+def test_a_missing_image_folder_is_refused(folder, tmp_path, capsys):
+    args = ["detect", "--images", str(tmp_path / "nowhere"), "--joints", str(folder / "joints.csv")]
+    args += ["--target", str(folder / "target.json"), "--out", str(tmp_path / "px.csv")]
+    assert main(args) == 2
+    assert "nowhere: no such folder of images" in capsys.readouterr().err

@@ -189,7 +189,7 @@ def detect_job(args: DetectOptions) -> Detections:
         if intrinsics is None:
             camera_info = session.intrinsics
         intrinsics = intrinsics or session.intrinsics
-    _check_size(intrinsics, images)
+    _check_size(intrinsics, list(names), list(images), list(detections))
     return Detections(
         args.out,
         tuple(joint_names),
@@ -202,12 +202,17 @@ def detect_job(args: DetectOptions) -> Detections:
     )
 
 
-def _check_size(intrinsics, images: list) -> None:  # noqa: ANN001
-    """The images are of the size the intrinsics are for (when they say one)."""
-    if intrinsics is not None and intrinsics.width and images:
-        h, w = images[0].shape[:2]
-        if (w, h) != (intrinsics.width, intrinsics.height):
+def _check_size(intrinsics, names: list[str], images: list, detections: list) -> None:  # noqa: ANN001
+    """Every image read is of the size the intrinsics are for (when they say one); the blank
+    placeholder of a missing or unreadable image is not checked."""
+    from pinocal.vision.detect import NOT_READ
+
+    if intrinsics is None or not intrinsics.width:
+        return
+    for name, image, found in zip(names, images, detections, strict=True):
+        h, w = image.shape[:2]
+        if found.message not in NOT_READ and (w, h) != (intrinsics.width, intrinsics.height):
             raise InvalidInput(
-                f"images are {w}x{h} px but the intrinsics are for "
+                f"{name}: the image is {w}x{h} px but the intrinsics are for "
                 f"{intrinsics.width}x{intrinsics.height}"
             )

@@ -23,6 +23,8 @@ from pinocal.vision.targets import Target, charuco_board
 
 log = logging.getLogger(__name__)
 MIN_POINTS = 4  # fewer detected points carry no pose
+MISSING, UNREADABLE = "no such image file", "cannot read the image"
+NOT_READ = (MISSING, UNREADABLE)  # the messages of an image not read (a blank placeholder)
 
 
 @dataclass(frozen=True)
@@ -303,19 +305,25 @@ def detect_folder(
     """Detect the target in every image the joints file lists.
 
     Returns:
-        Joint names, joint values (N, n), pose ids, image names, images, detections (an unreadable
-        image is a failed detection).
+        Joint names, joint values (N, n), pose ids, image names, images, detections (a missing or
+        unreadable image is a failed detection, its image a blank placeholder).
+
+    Raises:
+        InvalidInput: No folder ``folder``; an unreadable joints file.
     """
     import cv2
 
+    if not Path(folder).is_dir():
+        raise InvalidInput(f"{folder}: no such folder of images")
     names, poses, joint_names, joints = read_joints(joints_file)
     images: list[np.ndarray] = []
     detections: list[Detection] = []
     for name in names:
-        image = cv2.imread(str(Path(folder) / name), cv2.IMREAD_GRAYSCALE)
+        path = Path(folder) / name
+        image = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE) if path.is_file() else None
         if image is None:
             images.append(np.zeros((48, 64), np.uint8))
-            detections.append(failed("cannot read the image"))
+            detections.append(failed(UNREADABLE if path.is_file() else MISSING))
             continue
         images.append(image)
         detections.append(detect(image, target))
