@@ -252,7 +252,7 @@ def spans_a_plane(points: npt.ArrayLike) -> bool:
     """
     centred = np.asarray(points, dtype=float)
     centred = centred - centred.mean(axis=0)
-    extent = np.linalg.svd(centred, compute_uv=False)  # principal extents [m], largest first
+    extent = np.linalg.svd(centred, compute_uv=False)  # singular values [m], largest first
     return bool(extent[0] > 0 and extent[1] >= MIN_PLANARITY * extent[0])
 
 

@@ -31,7 +31,7 @@ from pinocal.vision.targets import Target
 
 PIXEL_COLUMNS = ("point", "u", "v")
 # A detection lies in the image, give or take its noise: one farther out than this is not one of
-# this camera (a wrong column, or intrinsics of another resolution); without the image's size,
+# this camera (a wrong column, intrinsics of a smaller resolution); without the image's size,
 # no image is this many pixels across
 OUTSIDE_PX = 100.0  # [px]
 UNBOUNDED_PX = 1e6  # [px]
