@@ -64,7 +64,9 @@ class DetectOptions(OutputOptions):
         "--min-still", default=0.5, unit="s", help="shortest still stretch [s] (default 0.5)"
     )
     out: Path = option(
-        "--out", help="pixels CSV to write; <stem>_report.json and <stem>_sheet.png go beside it"
+        "--out",
+        help="pixels CSV to write (missing folders are made); <stem>_report.json and "
+        "<stem>_sheet.png go beside it",
     )
     help_order: ClassVar[tuple[str, ...]] = (
         "images", "bag", "joints", "target", "intrinsics", "image_topic", "joints_topic",
@@ -123,6 +125,7 @@ class Detections:
         from pinocal.vision.intrinsics import write_intrinsics
 
         check_outputs(output_paths(self.out, self.camera_info is not None), force)
+        self.out.parent.mkdir(parents=True, exist_ok=True)  # as simulate's and calibrate's --out
         if self.camera_info is not None:
             write_intrinsics(camera_info_path(self.out), self.camera_info)
         vision.write_outputs(
@@ -165,7 +168,7 @@ def detect_job(args: DetectOptions) -> Detections:
     from pinocal.vision.targets import read_target
 
     check_outputs(outputs(args), args.force)  # before the images are read
-    target = read_target(args.target)
+    target = vision.check_detectable(read_target(args.target))  # before the images are read
     intrinsics = read_intrinsics(args.intrinsics) if args.intrinsics else None
     camera_info = None
     if args.images is not None:
@@ -186,7 +189,7 @@ def detect_job(args: DetectOptions) -> Detections:
         if intrinsics is None:
             camera_info = session.intrinsics
         intrinsics = intrinsics or session.intrinsics
-    _check_size(intrinsics, images)
+    _check_size(intrinsics, list(names), list(images), list(detections))
     return Detections(
         args.out,
         tuple(joint_names),
@@ -199,12 +202,17 @@ def detect_job(args: DetectOptions) -> Detections:
     )
 
 
-def _check_size(intrinsics, images: list) -> None:  # noqa: ANN001
-    """The images are of the size the intrinsics are for (when they say one)."""
-    if intrinsics is not None and intrinsics.width and images:
-        h, w = images[0].shape[:2]
-        if (w, h) != (intrinsics.width, intrinsics.height):
+def _check_size(intrinsics, names: list[str], images: list, detections: list) -> None:  # noqa: ANN001
+    """Every image read is of the size the intrinsics are for (when they say one); the blank
+    placeholder of a missing or unreadable image is not checked."""
+    from pinocal.vision.detect import NOT_READ
+
+    if intrinsics is None or not intrinsics.width:
+        return
+    for name, image, found in zip(names, images, detections, strict=True):
+        h, w = image.shape[:2]
+        if found.message not in NOT_READ and (w, h) != (intrinsics.width, intrinsics.height):
             raise InvalidInput(
-                f"images are {w}x{h} px but the intrinsics are for "
+                f"{name}: the image is {w}x{h} px but the intrinsics are for "
                 f"{intrinsics.width}x{intrinsics.height}"
             )
