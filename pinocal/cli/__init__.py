@@ -9,13 +9,15 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import importlib
 import io
 import logging
 import os
 import sys
-from collections.abc import Iterator, Sequence
+from collections.abc import Collection, Iterator, Sequence
 
 from pinocal.cli.arguments import Parser, subcommands
+from pinocal.cli.commands import COMMANDS, command_in
 from pinocal.exceptions import PinocalError
 
 log = logging.getLogger("pinocal")
@@ -42,8 +44,15 @@ class _VersionAction(argparse.Action):
         parser.exit()
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of every subcommand."""
+def build_parser(full: Collection[str] | None = None) -> argparse.ArgumentParser:
+    """The argument parser of every subcommand.
+
+    Args:
+        full: The subcommands built in full (their flags, description and job; None: all). The
+            others get their name and help line only (:data:`pinocal.cli.commands.COMMANDS`),
+            which is all that ``pinocal --help`` and argparse's errors of the top level show, and
+            import none of their modules.
+    """
     parser = Parser(
         prog="pinocal",
         description="Geometric calibration of URDF robot arms from hand-eye camera measurements.",
@@ -53,31 +62,15 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("-v", "--verbose", action="store_true", help="log progress details")
     parser.add_argument("--version", action=_VersionAction)
     sub = parser.add_subparsers(dest="command", required=True)
-    from pinocal.cli import demo, view
-
-    demo.add_parser(sub)
-    view.add_parser(sub)
-    from pinocal.cli import calibrate
-
-    calibrate.add_parsers(sub)
-    from pinocal.cli import plan
-
-    plan.add_parser(sub)
-    from pinocal.cli import detect
-
-    detect.add_parser(sub)
-    from pinocal.cli import compensate
-
-    compensate.add_parser(sub)
-    from pinocal.cli import ros
-
-    ros.add_parser(sub)
-    from pinocal.cli import example
-
-    example.add_parser(sub, calibrate_in_process)
-    from pinocal.cli import check
-
-    check.add_parser(sub)
+    for name, (module, register, line) in COMMANDS.items():
+        if full is not None and name not in full:
+            sub.add_parser(name, help=line)
+            continue
+        add = getattr(importlib.import_module(f"pinocal.cli.{module}"), register)
+        if name == "example":  # its calibrations run in this process, by this module's function
+            add(sub, calibrate_in_process)
+        else:
+            add(sub)
     return parser
 
 
@@ -101,8 +94,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI; returns the exit code (130 for Ctrl-C, during start-up too)."""
     try:
         _single_threaded_blas()
-        parser = build_parser()
-        args = parse_args(parser, argv)
+        given = list(sys.argv[1:] if argv is None else argv)
+        command = command_in(given)
+        parser = build_parser(full=() if command is None else (command,))  # its modules only
+        args = parse_args(parser, given)
     except KeyboardInterrupt:
         print("pinocal: interrupted; nothing was written", file=sys.stderr)
         return 130

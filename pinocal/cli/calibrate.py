@@ -6,6 +6,8 @@ import argparse
 import logging
 import sys
 
+from pinocal.cli.commands import help_of
+
 log = logging.getLogger("pinocal")
 
 
@@ -29,17 +31,23 @@ def run_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
-def add_parsers(sub: argparse._SubParsersAction) -> None:
-    """Register ``simulate`` and ``calibrate``, their options from the fields of their options
-    dataclasses (:mod:`pinocal.jobs.declare`)."""
+def add_simulate_parser(sub: argparse._SubParsersAction) -> None:
+    """Register ``simulate``, its options from the fields of its options dataclass
+    (:mod:`pinocal.jobs.declare`)."""
     from pinocal.cli.table import add_options
-    from pinocal.jobs.calibrate_options import CalibrateOptions
     from pinocal.jobs.simulate_options import SimulateOptions
 
-    sim = sub.add_parser("simulate", help="write a simulated measurement file (and its truth)")
+    sim = sub.add_parser("simulate", help=help_of("simulate"))
     add_options(sim, SimulateOptions)
     sim.set_defaults(run=run_simulate)
-    cal = sub.add_parser("calibrate", help="identify the geometric errors from a measurement file")
+
+
+def add_calibrate_parser(sub: argparse._SubParsersAction) -> None:
+    """Register ``calibrate``, its options from the fields of its options dataclass."""
+    from pinocal.cli.table import add_options
+    from pinocal.jobs.calibrate_options import CalibrateOptions
+
+    cal = sub.add_parser("calibrate", help=help_of("calibrate"))
     add_options(cal, CalibrateOptions)
     cal.set_defaults(run=run_calibrate)
 

@@ -11,13 +11,14 @@ import argparse
 from pathlib import Path
 
 from pinocal.cli.arguments import add_force, add_out, add_quiet, check_outputs
+from pinocal.cli.commands import help_of
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register ``check``."""
     p = sub.add_parser(
         "check",
-        help="check a calibration against new measurements: still valid, or drifted (and where)",
+        help=help_of("check"),
         description="Re-fit only the fixed frame (tracker or target pose) of new measurements "
         "with the calibrated robot of DIR held fixed, compare each pose's error with the band "
         "the calibration predicts (its covariance plus the sensor noise), and test: exit 0 "

@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from pinocal.cli.commands import help_of
 from pinocal.cli.table import add_options, values
 from pinocal.jobs.compensate_options import CompensateOptions
 
@@ -21,7 +22,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register ``compensate``, its options from the fields of its options dataclass."""
     p = sub.add_parser(
         "compensate",
-        help="compensate joint commands for the calibrated joint compliance under gravity",
+        help=help_of("compensate"),
         description="Read joint targets (CSV: a header with the robot's joint names [rad or m]; "
         "other columns are copied), write the commands that reach them once the joints twist "
         "under gravity as the calibration's compliance block says.",

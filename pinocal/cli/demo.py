@@ -8,13 +8,14 @@ from __future__ import annotations
 
 import argparse
 
+from pinocal.cli.commands import help_of
 from pinocal.cli.table import add_options, values
 from pinocal.jobs.demo import DemoOptions
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register ``demo``, its options from the fields of its options dataclass."""
-    demo = sub.add_parser("demo", help="reproduce the paper on the embedded space arm")
+    demo = sub.add_parser("demo", help=help_of("demo"))
     add_options(demo, DemoOptions)
     demo.set_defaults(run=run_demo)
 

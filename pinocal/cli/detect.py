@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 
+from pinocal.cli.commands import help_of
 from pinocal.cli.table import add_options, values
 from pinocal.jobs.detect import DetectOptions
 
@@ -16,7 +17,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register ``detect``, its options from the fields of its options dataclass."""
     det = sub.add_parser(
         "detect",
-        help="detect the target in images and write a pixels measurement file",
+        help=help_of("detect"),
         description="Detect a chessboard, ChArUco board or circle grid in every image (a folder "
         "with a joints file, or the still configurations of a ROS bag) and write the pixels file "
         "(pose, <joints>, point, u, v), OUT_report.json and a contact sheet OUT_sheet.png. Images "

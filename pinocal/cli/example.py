@@ -10,6 +10,7 @@ import argparse
 import functools
 from typing import TYPE_CHECKING
 
+from pinocal.cli.commands import help_of
 from pinocal.cli.table import add_options, values
 from pinocal.jobs.example import ExampleOptions
 
@@ -23,7 +24,7 @@ def add_parser(sub: argparse._SubParsersAction, calibrate: Calibrate) -> None:
     does not import)."""
     parser = sub.add_parser(
         "example",
-        help="run an example on real data shipped with pinocal (talos)",
+        help=help_of("example"),
         description="Run an example on real data shipped with pinocal, writing its data, each "
         "calibration and a Markdown report into --out.",
         epilog="Exit codes: 0 the example ran (some of its calibrations end in exit 1 on "

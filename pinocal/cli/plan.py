@@ -8,13 +8,14 @@ from __future__ import annotations
 
 import argparse
 
+from pinocal.cli.commands import help_of
 from pinocal.cli.table import add_options, values
 from pinocal.jobs.plan_options import PlanOptions
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register ``plan``, its options from the fields of its options dataclass."""
-    p = sub.add_parser("plan", help="plan the calibration configurations: safe and informative")
+    p = sub.add_parser("plan", help=help_of("plan"))
     add_options(p, PlanOptions)
     p.set_defaults(run=run_plan)
 

@@ -15,6 +15,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from pinocal.cli.arguments import add_force, add_out, add_quiet, add_robot_arguments, add_seed
+from pinocal.cli.commands import help_of
 from pinocal.ros import COMMAND_TOPIC
 
 KINDS = ("target-in-camera", "tool-in-tracker", "point-in-tracker", "pixels")
@@ -24,7 +25,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register ``ros`` and its subcommands."""
     ros = sub.add_parser(
         "ros",
-        help="ROS 2 on a live arm: capture a plan, compensate commands, publish the URDF",
+        help=help_of("ros"),
         description="ROS 2 Jazzy nodes (install with: pip install 'pinocal[ros]').",
     )
     actions = ros.add_subparsers(dest="ros_command", required=True)

@@ -11,13 +11,14 @@ from __future__ import annotations
 import argparse
 import sys
 
+from pinocal.cli.commands import help_of
 from pinocal.cli.table import add_options, values
 from pinocal.jobs.view import ViewOptions
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register ``view``, its options from the fields of its options dataclass."""
-    view = sub.add_parser("view", help="Meshcat view of a demo or calibrate output folder")
+    view = sub.add_parser("view", help=help_of("view"))
     add_options(view, ViewOptions)
     view.set_defaults(run=run_view)
 
