@@ -14,14 +14,28 @@ The modules: ``pieces`` (tables, figures, the page, the views in words, units), 
 ``calibration`` and its ``sections`` (one per block of calibration.json), ``plan``; the package
 holds the front doors (the three reports) and the texts a reader may quote, the rest stays in its
 module.
+
+The names below are imported on first use (module ``__getattr__``): ``calibrate`` loads the
+calibration report's modules, not the demo's and the plan's.
 """
 
 from __future__ import annotations
 
-from pinocal.report.html.calibration import calibration_report, write_calibration_report
-from pinocal.report.html.demo import demo_report, write_demo_report
-from pinocal.report.html.pieces import RELATIVE_TEXT, VIEWS_TEXT, table
-from pinocal.report.html.plan import plan_report, write_plan_report
+import importlib
+from typing import TYPE_CHECKING, Any
+
+# public name -> the module that defines it
+_SOURCES = {
+    "calibration_report": "pinocal.report.html.calibration",
+    "write_calibration_report": "pinocal.report.html.calibration",
+    "demo_report": "pinocal.report.html.demo",
+    "write_demo_report": "pinocal.report.html.demo",
+    "RELATIVE_TEXT": "pinocal.report.html.pieces",
+    "VIEWS_TEXT": "pinocal.report.html.pieces",
+    "table": "pinocal.report.html.pieces",
+    "plan_report": "pinocal.report.html.plan",
+    "write_plan_report": "pinocal.report.html.plan",
+}
 
 __all__ = [
     "RELATIVE_TEXT",
@@ -34,3 +48,22 @@ __all__ = [
     "write_demo_report",
     "write_plan_report",
 ]
+
+if TYPE_CHECKING:  # for type checkers and IDEs; at run time the names come from __getattr__
+    from pinocal.report.html.calibration import calibration_report, write_calibration_report
+    from pinocal.report.html.demo import demo_report, write_demo_report
+    from pinocal.report.html.pieces import RELATIVE_TEXT, VIEWS_TEXT, table
+    from pinocal.report.html.plan import plan_report, write_plan_report
+
+
+def __getattr__(name: str) -> Any:  # noqa: ANN401 - any public object
+    source = _SOURCES.get(name)
+    if source is None:
+        raise AttributeError(f"module 'pinocal.report.html' has no attribute {name!r}")
+    value = getattr(importlib.import_module(source), name)
+    globals()[name] = value  # later look-ups skip __getattr__
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

@@ -278,7 +278,7 @@ def resolved(record: dict, folder: Path) -> dict:
 
 def write_calibration_report(out: str | Path) -> Path:
     """Write ``report.html`` of a ``pinocal calibrate`` folder: one file, its figures inline."""
-    from pinocal.report.viewer.loading import error_model_of
+    from pinocal.report.record_model import error_model_of
 
     out = Path(out)
     record = json.loads((out / "calibration.json").read_text())

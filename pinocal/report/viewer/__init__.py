@@ -38,38 +38,46 @@ The modules: ``scene`` (the options and the scene), ``loading`` (a scene from an
 ``geometry`` (shapes, meshes, poses, errors), ``drawing`` (into a meshcat window), ``page``
 (the static page, the legend, the live server); the package holds what a caller uses, the rest
 stays in its module.
+
+The names below are imported on first use (module ``__getattr__``): ``calibrate``'s report
+reads a calibration's error model from :mod:`~pinocal.report.viewer.loading` without the
+drawing and page modules.
 """
 
 from __future__ import annotations
 
-from pinocal.report.viewer.drawing import build_scene, camera_eye, scene_bounds
-from pinocal.report.viewer.geometry import (
-    arrow_transform,
-    board_poses,
-    error_vectors,
-    frustum_points,
-    joint_poses,
-    mesh_parts,
-    plate_mesh,
-    tool_poses,
-    visual_model,
-)
-from pinocal.report.viewer.loading import (
-    load_scene,
-    scene_from_calibration,
-    scene_from_demo,
-    scene_from_plan,
-)
-from pinocal.report.viewer.page import (
-    export_static,
-    legend,
-    recording_visualizer,
-    serve,
-    static_html,
-    stop,
-)
-from pinocal.report.viewer.scene import CAMERA_FOV_DEG, CalibrationScene, ViewOptions
-from pinocal.simulation.camera import Plate
+import importlib
+from typing import TYPE_CHECKING, Any
+
+# public name -> the module that defines it
+_SOURCES = {
+    "build_scene": "pinocal.report.viewer.drawing",
+    "camera_eye": "pinocal.report.viewer.drawing",
+    "scene_bounds": "pinocal.report.viewer.drawing",
+    "arrow_transform": "pinocal.report.viewer.geometry",
+    "board_poses": "pinocal.report.viewer.geometry",
+    "error_vectors": "pinocal.report.viewer.geometry",
+    "frustum_points": "pinocal.report.viewer.geometry",
+    "joint_poses": "pinocal.report.viewer.geometry",
+    "mesh_parts": "pinocal.report.viewer.geometry",
+    "plate_mesh": "pinocal.report.viewer.geometry",
+    "tool_poses": "pinocal.report.viewer.geometry",
+    "visual_model": "pinocal.report.viewer.geometry",
+    "load_scene": "pinocal.report.viewer.loading",
+    "scene_from_calibration": "pinocal.report.viewer.loading",
+    "scene_from_demo": "pinocal.report.viewer.loading",
+    "scene_from_plan": "pinocal.report.viewer.loading",
+    "export_static": "pinocal.report.viewer.page",
+    "legend": "pinocal.report.viewer.page",
+    "recording_visualizer": "pinocal.report.viewer.page",
+    "serve": "pinocal.report.viewer.page",
+    "static_html": "pinocal.report.viewer.page",
+    "stop": "pinocal.report.viewer.page",
+    "CAMERA_FOV_DEG": "pinocal.report.viewer.scene",
+    "CalibrationScene": "pinocal.report.viewer.scene",
+    "ViewOptions": "pinocal.report.viewer.scene",
+    "Plate": "pinocal.simulation.camera",
+}
 
 __all__ = [
     "CAMERA_FOV_DEG",
@@ -99,3 +107,46 @@ __all__ = [
     "tool_poses",
     "visual_model",
 ]
+
+if TYPE_CHECKING:  # for type checkers and IDEs; at run time the names come from __getattr__
+    from pinocal.report.viewer.drawing import build_scene, camera_eye, scene_bounds
+    from pinocal.report.viewer.geometry import (
+        arrow_transform,
+        board_poses,
+        error_vectors,
+        frustum_points,
+        joint_poses,
+        mesh_parts,
+        plate_mesh,
+        tool_poses,
+        visual_model,
+    )
+    from pinocal.report.viewer.loading import (
+        load_scene,
+        scene_from_calibration,
+        scene_from_demo,
+        scene_from_plan,
+    )
+    from pinocal.report.viewer.page import (
+        export_static,
+        legend,
+        recording_visualizer,
+        serve,
+        static_html,
+        stop,
+    )
+    from pinocal.report.viewer.scene import CAMERA_FOV_DEG, CalibrationScene, ViewOptions
+    from pinocal.simulation.camera import Plate
+
+
+def __getattr__(name: str) -> Any:  # noqa: ANN401 - any public object
+    source = _SOURCES.get(name)
+    if source is None:
+        raise AttributeError(f"module 'pinocal.report.viewer' has no attribute {name!r}")
+    value = getattr(importlib.import_module(source), name)
+    globals()[name] = value  # later look-ups skip __getattr__
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

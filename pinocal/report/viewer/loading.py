@@ -15,6 +15,7 @@ from pinocal.exceptions import InvalidInput, InvalidName
 from pinocal.io import pose_from_record
 from pinocal.model.robot import Robot, camera_pose, load_robot
 from pinocal.observations.words import words
+from pinocal.report.record_model import error_model_of
 from pinocal.report.truth import truth_model as generic_of
 from pinocal.report.viewer.geometry import tool_positions
 from pinocal.report.viewer.scene import TRACKER_KINDS, VIEWS, CalibrationScene
@@ -154,25 +155,6 @@ def scene_from_demo(
 
 def _stack(qs: np.ndarray, reference: np.ndarray) -> np.ndarray:
     return np.vstack([qs, reference]) if len(reference) else qs
-
-
-def error_model_of(calibration: dict):
-    """The error model named in a calibration.json record, on its robot."""
-    spec = calibration["robot"]
-    robot = load_robot(
-        spec.get("urdf") or spec["name"],
-        spec.get("camera_frame"),
-        spec.get("camera_offset"),
-        spec.get("target_frame"),  # a target that rides on the robot (two chains)
-        spec.get("target_offset"),
-    )
-    from pinocal.compliance import read_compliance_record
-    from pinocal.model.error_models.by_name import make_error_model
-
-    level, block = calibration.get("error_model", "generic"), calibration.get("compliance")
-    if not block:
-        return make_error_model(robot, level)
-    return make_error_model(robot, level, True, read_compliance_record(block).payload)
 
 
 def scene_from_calibration(calibration: dict, view: str = "aligned") -> CalibrationScene:
