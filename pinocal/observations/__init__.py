@@ -51,6 +51,9 @@ class _Kinds(MutableMapping[str, type[ObservationKind]]):
     def __delitem__(self, name: str) -> None:
         del self._entries[name]
 
+    def __contains__(self, name: object) -> bool:  # Mapping's would look the kind up
+        return name in self._entries
+
     def __iter__(self) -> Iterator[str]:
         return iter(self._entries)
 
