@@ -8,6 +8,10 @@ libraries' import, as pairs of processes run one after the other (median of the 
 machine busy in one pair is busy for both of its runs; issue 26 asks for ≤ 2.0 with the report),
 and the same pairs' CPU-time ratios (user + system: on a loaded machine the wall times measure
 the machine more than pinocal).
+The row "+ pinocal's modules of calibrate" imports, after the libraries, every pinocal module a
+``calibrate`` run with its report loads (listed by one run, in the order it loaded them); its
+differences from the libraries' import, wall and CPU time, in pairs of processes, are the import
+cost of pinocal's own modules.
 The breakdown of ``calibrate`` comes from
 the stage wall times it writes in ``timing.json`` (robot, read, fit, urdf, report); "start-up" is
 the rest (interpreter and imports). One ``python -X importtime`` run lists the heavy libraries it
@@ -33,6 +37,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 PYTHON = sys.executable
@@ -109,6 +114,23 @@ def calibrate_runs(data: Path, out: Path, runs: int, no_report: bool) -> tuple[l
     return times, breakdown
 
 
+def loaded_modules(data: Path, out: Path) -> list[str]:
+    """pinocal's modules that ``pinocal calibrate`` (with its report) loads, in the order it
+    loaded them (one run, in a process of its own)."""
+    argv = calibrate_command(data, out, no_report=False)[3:]
+    code = (
+        f"import sys\nfrom pinocal.cli import main\nassert main({argv!r}) == 0\n"
+        "print(' '.join(m for m in sys.modules if m.split('.')[0] == 'pinocal'))"
+    )
+    proc = subprocess.run([PYTHON, "-c", code], capture_output=True, text=True, check=True, env=ENV)
+    return proc.stdout.split()
+
+
+def modules_command(modules: list[str]) -> list[str]:
+    """The libraries' import, then ``modules``."""
+    return [*LIBRARIES[:2], f"{LIBRARIES[2]}\nimport {', '.join(modules)}"]
+
+
 def cpu(cmd: list[str]) -> float:
     """CPU time (user + system) of one process [s]: less of the machine's load than its wall."""
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -122,6 +144,15 @@ def cpu_ratio_pairs(cmd: list[str], baseline: list[str], pairs: int) -> list[flo
     each), each pair run back to back."""
     cpu(cmd), cpu(baseline)
     return [cpu(cmd) / cpu(baseline) for _ in range(pairs)]
+
+
+def difference_pairs(
+    measure: Callable[[list[str]], float], cmd: list[str], baseline: list[str], pairs: int
+) -> list[float]:
+    """``measure(cmd) - measure(baseline)`` [s] of ``pairs`` pairs of processes run back to back
+    (``measure``: :func:`wall` or :func:`cpu`), after one untimed run of each."""
+    measure(cmd), measure(baseline)
+    return [measure(cmd) - measure(baseline) for _ in range(pairs)]
 
 
 def ratio_pairs(cmd: list[str], baseline: list[str], pairs: int) -> list[float]:
@@ -173,6 +204,18 @@ def main() -> int:
     with tempfile.TemporaryDirectory() as tmp:
         data = Path(tmp) / "ur5.csv"
         subprocess.run(simulate_command(data), check=True, stdout=subprocess.DEVNULL, env=ENV)
+        modules = loaded_modules(data, Path(tmp) / "cal")
+        rows.append(
+            (
+                f"+ pinocal's {len(modules)} modules of calibrate",
+                median_wall(modules_command(modules), args.runs),
+                "",
+            )
+        )
+        own = {
+            f: difference_pairs(f, modules_command(modules), LIBRARIES, args.runs)
+            for f in (wall, cpu)
+        }
         breakdowns = {}
         for no_report in (False, True):
             label = "pinocal calibrate ur5 40 x 10" + (" --no-report" if no_report else "")
@@ -198,6 +241,12 @@ def main() -> int:
             pairs = ", ".join(f"{v:.2f}" for v in r)
             target = "" if "no-report" in label else "≤ 2.0"
             lines.append(f"| `{label}` | {statistics.median(r):.2f} | {pairs} | {target} |")
+    lines += [
+        "",
+        f"import of pinocal's {len(modules)} modules of calibrate after the libraries, median of "
+        f"{args.runs} pairs: +{statistics.median(own[wall]) * 1e3:.0f} ms wall, "
+        f"+{statistics.median(own[cpu]) * 1e3:.0f} ms CPU",
+    ]
     lines += ["", "heavy libraries loaded by `calibrate --no-report` (cumulative import time [s]):"]
     lines += [", ".join(f"{name} {t:.3f}" for name, t in heavy.items())]
     table = "\n".join(lines)
