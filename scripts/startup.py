@@ -18,7 +18,10 @@ the rest (interpreter and imports). One ``python -X importtime`` run lists the h
 loads, with their cumulative import times. ``scripts/benchmark.py`` times its end-to-end CLI rows
 with the same helpers (:func:`walls`, :func:`calibrate_runs` and the ``*_command`` builders).
 
-    python scripts/startup.py [--runs 5] [--out startup.md]
+    python scripts/startup.py [--runs 5] [--out startup.md] [--against CHECKOUT]
+
+``--against`` times, in pairs, this pinocal's calibrate imports and calibrate against another
+checkout's (``git worktree add /tmp/main main``): the ms a change saves, on the same machine load.
 
 Processes run as on a user's machine: with Python's bytecode cache (an installed package has its
 ``.pyc`` files; ``PYTHONDONTWRITEBYTECODE``, set in some sandboxes and CI images, would make every
@@ -61,10 +64,16 @@ ENV = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
 ENV["PYTHONPYCACHEPREFIX"] = PYCACHE
 
 
-def wall(cmd: list[str]) -> float:
+def env_of(root: Path | None) -> dict[str, str]:
+    """:data:`ENV`, with the pinocal of the checkout ``root`` first on the path (None: as
+    installed)."""
+    return ENV if root is None else {**ENV, "PYTHONPATH": str(root.resolve())}
+
+
+def wall(cmd: list[str], env: dict[str, str] = ENV) -> float:
     """Wall time of one process [s]; fails loudly if the command fails."""
     start = time.perf_counter()
-    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=ENV)
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
     return time.perf_counter() - start
 
 
@@ -114,7 +123,7 @@ def calibrate_runs(data: Path, out: Path, runs: int, no_report: bool) -> tuple[l
     return times, breakdown
 
 
-def loaded_modules(data: Path, out: Path) -> list[str]:
+def loaded_modules(data: Path, out: Path, env: dict[str, str] = ENV) -> list[str]:
     """pinocal's modules that ``pinocal calibrate`` (with its report) loads, in the order it
     loaded them (one run, in a process of its own)."""
     argv = calibrate_command(data, out, no_report=False)[3:]
@@ -122,7 +131,7 @@ def loaded_modules(data: Path, out: Path) -> list[str]:
         f"import sys\nfrom pinocal.cli import main\nassert main({argv!r}) == 0\n"
         "print(' '.join(m for m in sys.modules if m.split('.')[0] == 'pinocal'))"
     )
-    proc = subprocess.run([PYTHON, "-c", code], capture_output=True, text=True, check=True, env=ENV)
+    proc = subprocess.run([PYTHON, "-c", code], capture_output=True, text=True, check=True, env=env)
     return proc.stdout.split()
 
 
@@ -131,10 +140,10 @@ def modules_command(modules: list[str]) -> list[str]:
     return [*LIBRARIES[:2], f"{LIBRARIES[2]}\nimport {', '.join(modules)}"]
 
 
-def cpu(cmd: list[str]) -> float:
+def cpu(cmd: list[str], env: dict[str, str] = ENV) -> float:
     """CPU time (user + system) of one process [s]: less of the machine's load than its wall."""
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
-    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=ENV)
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     return after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime
 
@@ -181,10 +190,44 @@ def heavy_imports(cmd: list[str]) -> dict[str, float]:
     return found
 
 
+def against_lines(root: Path, data: Path, out: Path, runs: int) -> list[str]:
+    """This pinocal against the checkout ``root``'s (e.g. a worktree of main): the import of the
+    modules each one's ``calibrate`` loads, and ``calibrate`` with its report, in ``runs`` pairs
+    of processes run back to back (this one first), wall and CPU time."""
+    envs = (ENV, env_of(root))
+    modules = [loaded_modules(data, out, env) for env in envs]
+    rows = {
+        "import of calibrate's modules": [modules_command(m) for m in modules],
+        "pinocal calibrate ur5 40 x 10": [calibrate_command(data, out, no_report=False)] * 2,
+    }
+    lines = [
+        "",
+        f"this checkout against {root} ({len(modules[0])} against {len(modules[1])} pinocal "
+        f"modules), median of {runs} pairs [ms]:",
+        "| command | time | this | against | this - against |",
+        "|---|---|---:|---:|---:|",
+    ]
+    for label, (this, that) in rows.items():
+        for name, measure in (("wall", wall), ("CPU", cpu)):
+            measure(this), measure(that, envs[1])
+            pairs = [(measure(this), measure(that, envs[1])) for _ in range(runs)]
+            a, b = (statistics.median(v) * 1e3 for v in zip(*pairs, strict=True))
+            d = statistics.median(x - y for x, y in pairs) * 1e3
+            lines.append(f"| `{label}` | {name} | {a:.0f} | {b:.0f} | {d:+.0f} |")
+    return lines
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--runs", type=int, default=5, help="runs per row (median; default 5)")
     parser.add_argument("--out", type=Path, help="also write the table to this file")
+    parser.add_argument(
+        "--against",
+        type=Path,
+        metavar="CHECKOUT",
+        help="also time calibrate's imports and calibrate against the pinocal of this checkout "
+        "(a source tree, e.g. a worktree of main), in pairs",
+    )
     args = parser.parse_args()
     rows = [
         ("python -c pass", median_wall([PYTHON, "-c", "pass"], args.runs), ""),
@@ -227,6 +270,11 @@ def main() -> int:
             ratios[label] = ratio_pairs(cmd, LIBRARIES, args.runs)
             cpu_ratios[label] = cpu_ratio_pairs(cmd, LIBRARIES, args.runs)
         heavy = heavy_imports(calibrate_command(data, Path(tmp) / "cal", no_report=True))
+        against = (
+            []
+            if args.against is None
+            else against_lines(args.against, data, Path(tmp) / "cal", args.runs)
+        )
     lines = [f"median of {args.runs} runs, as processes ({sys.platform}, {PYTHON})", ""]
     lines += ["| command | wall [s] | target [s] |", "|---|---:|---:|"]
     lines += [f"| `{name}` | {t:.3f} | {target} |" for name, t, target in rows]
@@ -249,6 +297,7 @@ def main() -> int:
     ]
     lines += ["", "heavy libraries loaded by `calibrate --no-report` (cumulative import time [s]):"]
     lines += [", ".join(f"{name} {t:.3f}" for name, t in heavy.items())]
+    lines += against
     table = "\n".join(lines)
     print(table)
     if args.out:
