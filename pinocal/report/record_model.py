@@ -17,10 +17,11 @@ def error_model_of(calibration: dict):
         spec.get("target_frame"),  # a target that rides on the robot (two chains)
         spec.get("target_offset"),
     )
-    from pinocal.compliance import read_compliance_record
     from pinocal.model.error_models.by_name import make_error_model
 
     level, block = calibration.get("error_model", "generic"), calibration.get("compliance")
     if not block:
         return make_error_model(robot, level)
+    from pinocal.compliance import read_compliance_record  # and its joint table: only here
+
     return make_error_model(robot, level, True, read_compliance_record(block).payload)
