@@ -18,10 +18,11 @@ the rest (interpreter and imports). One ``python -X importtime`` run lists the h
 loads, with their cumulative import times. ``scripts/benchmark.py`` times its end-to-end CLI rows
 with the same helpers (:func:`walls`, :func:`calibrate_runs` and the ``*_command`` builders).
 
-    python scripts/startup.py [--runs 5] [--out startup.md] [--against CHECKOUT]
+    python scripts/startup.py [--runs 5] [--out startup.md] [--compare DIR]
 
-``--against`` times, in pairs, this pinocal's calibrate imports and calibrate against another
-checkout's (``git worktree add /tmp/main main``): the ms a change saves, on the same machine load.
+``--compare`` times, in pairs, this pinocal's calibrate imports and calibrate against another
+source tree's (``mkdir /tmp/main && git archive main | tar -x -C /tmp/main``): the ms a change
+saves, on the same machine load.
 
 Processes run as on a user's machine: with Python's bytecode cache (an installed package has its
 ``.pyc`` files; ``PYTHONDONTWRITEBYTECODE``, set in some sandboxes and CI images, would make every
@@ -32,6 +33,7 @@ temporary directory) so that the source tree is not written.
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import os
 import resource
@@ -140,6 +142,25 @@ def modules_command(modules: list[str]) -> list[str]:
     return [*LIBRARIES[:2], f"{LIBRARIES[2]}\nimport {', '.join(modules)}"]
 
 
+def in_process_command(modules: list[str]) -> list[str]:
+    """The libraries' import, then (timed in the process, printed on stderr: wall and CPU [s])
+    ``modules`` and ``pinocal calibrate --help``'s parser: pinocal's own start-up, without the
+    interpreter's and the libraries' noise."""
+    code = (
+        f"{LIBRARIES[2]}\nimport sys, time\nwall, cpu = time.perf_counter(), time.process_time()\n"
+        f"import {', '.join(modules)}\nfrom pinocal.cli import main\n"
+        "try:\n    main(['calibrate', '--help'])\nexcept SystemExit:\n    pass\n"
+        "print(time.perf_counter() - wall, time.process_time() - cpu, file=sys.stderr)"
+    )
+    return [*LIBRARIES[:2], code]
+
+
+def in_process(cmd: list[str], env: dict[str, str] = ENV, which: int = 1) -> float:
+    """The time [s] an :func:`in_process_command` prints (``which``: 0 wall, 1 CPU)."""
+    proc = subprocess.run(cmd, check=True, capture_output=True, text=True, env=env)
+    return float(proc.stderr.split()[which])
+
+
 def cpu(cmd: list[str], env: dict[str, str] = ENV) -> float:
     """CPU time (user + system) of one process [s]: less of the machine's load than its wall."""
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -190,27 +211,43 @@ def heavy_imports(cmd: list[str]) -> dict[str, float]:
     return found
 
 
-def against_lines(root: Path, data: Path, out: Path, runs: int) -> list[str]:
-    """This pinocal against the checkout ``root``'s (e.g. a worktree of main): the import of the
-    modules each one's ``calibrate`` loads, and ``calibrate`` with its report, in ``runs`` pairs
-    of processes run back to back (this one first), wall and CPU time."""
+def _pair(
+    measure: Callable[..., float], this: list[str], that: tuple[list[str], dict], swap: bool
+) -> tuple[float, float]:
+    """``measure`` of ``this`` and of ``that`` (a command and its environment), one after the
+    other; ``swap``: ``that`` first (alternate pairs: neither goes first always)."""
+    if swap:
+        second = measure(*that)
+        return measure(this), second
+    first = measure(this)
+    return first, measure(*that)
+
+
+def compare_lines(root: Path, data: Path, out: Path, runs: int) -> list[str]:
+    """This pinocal against the source tree ``root``'s (e.g. ``git archive`` of main): the import
+    of the modules each one's ``calibrate`` loads, and ``calibrate`` with its report, in ``runs``
+    pairs of processes run back to back (each first in every other pair), wall and CPU time."""
     envs = (ENV, env_of(root))
     modules = [loaded_modules(data, out, env) for env in envs]
     rows = {
         "import of calibrate's modules": [modules_command(m) for m in modules],
+        "the same and the parser, in process": [in_process_command(m) for m in modules],
         "pinocal calibrate ur5 40 x 10": [calibrate_command(data, out, no_report=False)] * 2,
     }
     lines = [
         "",
-        f"this checkout against {root} ({len(modules[0])} against {len(modules[1])} pinocal "
-        f"modules), median of {runs} pairs [ms]:",
-        "| command | time | this | against | this - against |",
+        f"this tree against --compare {root} ({len(modules[0])} against {len(modules[1])} "
+        f"pinocal modules), median of {runs} pairs [ms]:",
+        "| command | time | this | --compare | this - --compare |",
         "|---|---|---:|---:|---:|",
     ]
     for label, (this, that) in rows.items():
-        for name, measure in (("wall", wall), ("CPU", cpu)):
+        measures = (("wall", wall), ("CPU", cpu))
+        if "in process" in label:
+            measures = (("wall", functools.partial(in_process, which=0)), ("CPU", in_process))
+        for name, measure in measures:
             measure(this), measure(that, envs[1])
-            pairs = [(measure(this), measure(that, envs[1])) for _ in range(runs)]
+            pairs = [_pair(measure, this, (that, envs[1]), k % 2 == 1) for k in range(runs)]
             a, b = (statistics.median(v) * 1e3 for v in zip(*pairs, strict=True))
             d = statistics.median(x - y for x, y in pairs) * 1e3
             lines.append(f"| `{label}` | {name} | {a:.0f} | {b:.0f} | {d:+.0f} |")
@@ -222,11 +259,11 @@ def main() -> int:
     parser.add_argument("--runs", type=int, default=5, help="runs per row (median; default 5)")
     parser.add_argument("--out", type=Path, help="also write the table to this file")
     parser.add_argument(
-        "--against",
+        "--compare",
         type=Path,
-        metavar="CHECKOUT",
-        help="also time calibrate's imports and calibrate against the pinocal of this checkout "
-        "(a source tree, e.g. a worktree of main), in pairs",
+        metavar="DIR",
+        help="also time calibrate's imports and calibrate against the pinocal of this source "
+        "tree (e.g. main's), in pairs",
     )
     args = parser.parse_args()
     rows = [
@@ -270,10 +307,10 @@ def main() -> int:
             ratios[label] = ratio_pairs(cmd, LIBRARIES, args.runs)
             cpu_ratios[label] = cpu_ratio_pairs(cmd, LIBRARIES, args.runs)
         heavy = heavy_imports(calibrate_command(data, Path(tmp) / "cal", no_report=True))
-        against = (
+        compared = (
             []
-            if args.against is None
-            else against_lines(args.against, data, Path(tmp) / "cal", args.runs)
+            if args.compare is None
+            else compare_lines(args.compare, data, Path(tmp) / "cal", args.runs)
         )
     lines = [f"median of {args.runs} runs, as processes ({sys.platform}, {PYTHON})", ""]
     lines += ["| command | wall [s] | target [s] |", "|---|---:|---:|"]
@@ -297,7 +334,7 @@ def main() -> int:
     ]
     lines += ["", "heavy libraries loaded by `calibrate --no-report` (cumulative import time [s]):"]
     lines += [", ".join(f"{name} {t:.3f}" for name, t in heavy.items())]
-    lines += against
+    lines += compared
     table = "\n".join(lines)
     print(table)
     if args.out:
