@@ -144,6 +144,8 @@ def simulate_job(args: SimulateOptions) -> SimulatedFiles:
         free = SelfCollision(robot, rng).free
 
     def dataset(n: int, qs=None):  # noqa: ANN001, ANN202
+        if qs is None and kind == "target-in-camera" and n >= 2:  # the search, with its bar
+            qs = _visible_configurations(model.apply(p_true), plate, n, rng, free, args.quiet)
         return simulate_dataset(
             model, p_true, plate, n, args.repetitions, noise, rng, kind, markers, qs, free
         )
@@ -194,6 +196,16 @@ def simulate_job(args: SimulateOptions) -> SimulatedFiles:
     return SimulatedFiles(
         args.out, truth, kept, n_poses, args.repetitions, args.holdout, rendered
     )
+
+
+def _visible_configurations(true, plate, n: int, rng, free, quiet: bool):  # noqa: ANN001, ANN202
+    """The n configurations :func:`~pinocal.workflows.pipeline.simulate_dataset` would sample
+    (the same draws), with a progress bar: thousands of them take seconds."""
+    from pinocal.progress import Progress
+    from pinocal.simulation.camera import sample_calibration_configurations
+
+    with Progress(n, "configurations that see the target", not quiet) as bar:
+        return sample_calibration_configurations(true, plate, n, rng, free=free, progress=bar)
 
 
 def _with_compliance(args: SimulateOptions, model, p_true: np.ndarray, rng):  # noqa: ANN001, ANN202

@@ -77,6 +77,14 @@ class Robot:
         """Names of the actuated joints, in configuration order."""
         return tuple(self.model.names[1:])
 
+    @cached_property
+    def joint_columns(self) -> tuple[tuple[int, int, bool], ...]:
+        """Per actuated joint: the index of its value (``idx_v``), of its first configuration
+        entry (``idx_q``), and whether it is continuous (q = (cos, sin)); read once, as Pinocchio
+        copies a joint model on every access."""
+        joints = self.model.joints[1:]
+        return tuple((int(j.idx_v), int(j.idx_q), is_unbounded(j)) for j in joints)
+
     def with_model(self, model: pin.Model) -> Robot:
         """The same robot with another model of identical structure."""
         return Robot(model, self.camera_frame, self.name, self.urdf, self.locked, self.target_frame)
@@ -353,12 +361,12 @@ def configuration_from_angles(robot: Robot, values: npt.ArrayLike) -> np.ndarray
             f"expected {model.nv} joint values per configuration, got {values.shape}"
         )
     qs = np.empty((*values.shape[:-1], model.nq))
-    for jmodel in model.joints[1:]:
-        angle = values[..., jmodel.idx_v]
-        if is_unbounded(jmodel):
-            qs[..., jmodel.idx_q], qs[..., jmodel.idx_q + 1] = np.cos(angle), np.sin(angle)
+    for v, q, unbounded in robot.joint_columns:
+        angle = values[..., v]
+        if unbounded:
+            qs[..., q], qs[..., q + 1] = np.cos(angle), np.sin(angle)
         else:
-            qs[..., jmodel.idx_q] = angle
+            qs[..., q] = angle
     return qs
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 import numpy.typing as npt
@@ -12,6 +13,7 @@ import pinocchio as pin
 from pinocal.exceptions import InvalidInput
 from pinocal.model.robot import Robot, camera_pose, configuration_from_angles
 from pinocal.model.sampling import (  # noqa: F401 (re-exported: simulation's own names)
+    AngleBatch,
     random_configuration,
     random_configurations,
     sampling_limits,
@@ -19,6 +21,12 @@ from pinocal.model.sampling import (  # noqa: F401 (re-exported: simulation's ow
 from pinocal.model.two_chains import relative_jacobian
 from pinocal.observations.measurements import Measurements, average_poses
 from pinocal.observations.noise import NoiseModel
+
+if TYPE_CHECKING:
+    from pinocal.progress import Progress
+
+#: Configurations drawn at a time by the samplers (:class:`AngleBatch`).
+DRAWS = 4096
 
 
 def _holes() -> np.ndarray:
@@ -103,6 +111,7 @@ def sample_calibration_configurations(
     max_tries: int = 2_000_000,
     accept: Callable[[pin.SE3], bool] | None = None,
     free: Callable[[np.ndarray], bool] | None = None,
+    progress: Progress | None = None,
 ) -> np.ndarray:
     """n random configurations from which the camera sees the plate, shape (n, nq).
 
@@ -117,28 +126,57 @@ def sample_calibration_configurations(
             image, :func:`pinocal.simulation.pixels.board_in_image`).
         free: A test of the configuration q (nq,), e.g. free of self-collision
             (:class:`pinocal.plan.self_collision.SelfCollision`); None accepts all.
+        progress: A bar of n steps, advanced as configurations are found.
 
     Raises:
         InvalidInput: If fewer than n were found in ``max_tries`` samples.
     """
+    from pinocal.simulation.screen import ViewScreen  # the batched kinematics, when used
+
     data = robot.model.createData()
     found: list[np.ndarray] = []
     low, high = sampling_limits(robot)  # random_configuration's draw, its limits found once
-    for _ in range(max_tries):
-        q = configuration_from_angles(robot, rng.uniform(low, high))
-        oMc = camera_pose(robot, data, q)
-        if (
-            sees_plate(oMc, plate, visibility)
-            and far_from_singular(robot, data, q, visibility.min_singular_value)
-            and (accept is None or accept(oMc))
-            and (free is None or free(q))
-        ):
-            found.append(q)
-            if len(found) == n:
-                return np.array(found)
+    screen = ViewScreen.of(robot)
+    tries = 0
+    while tries < max_tries:
+        batch, before = AngleBatch.draw(rng, low, high, min(DRAWS, max_tries - tries)), len(found)
+        candidates = np.arange(len(batch.angles))  # every draw, or the few the screen passes
+        if screen is not None:
+            qs = configuration_from_angles(robot, batch.angles)
+            candidates = np.flatnonzero(screen.may_see(qs, plate, visibility))
+        for k in candidates:
+            q = configuration_from_angles(robot, batch.angles[k])
+            if _usable(robot, data, q, plate, visibility, accept, free):
+                found.append(q)
+                if len(found) == n:
+                    batch.keep(rng, k + 1)
+                    return np.array(found)
+        tries += len(batch.angles)
+        if progress is not None:
+            progress.update(len(found) - before)
     raise InvalidInput(
         f"found only {len(found)} of {n} configurations that see the plate in {max_tries} tries; "
         "move the plate or relax the visibility limits"
+    )
+
+
+def _usable(
+    robot: Robot,
+    data: pin.Data,
+    q: np.ndarray,
+    plate: Plate,
+    visibility: Visibility,
+    accept: Callable[[pin.SE3], bool] | None,
+    free: Callable[[np.ndarray], bool] | None,
+) -> bool:
+    """Whether the camera sees the plate from q, far from a singularity, and q passes ``accept``
+    and ``free`` (:func:`sample_calibration_configurations`'s tests, in that order)."""
+    oMc = camera_pose(robot, data, q)
+    return (
+        sees_plate(oMc, plate, visibility)
+        and far_from_singular(robot, data, q, visibility.min_singular_value)
+        and (accept is None or accept(oMc))
+        and (free is None or free(q))
     )
 
 
@@ -148,10 +186,16 @@ def sample_reference_configurations(
     """n random non-singular configurations over the whole joint range, shape (n, nq)."""
     data = robot.model.createData()
     found: list[np.ndarray] = []
+    low, high = sampling_limits(robot)
     while len(found) < n:
-        q = random_configuration(robot, rng)
-        if far_from_singular(robot, data, q, min_singular_value):
-            found.append(q)
+        batch = AngleBatch.draw(rng, low, high, DRAWS)
+        for k, angles in enumerate(batch.angles):
+            q = configuration_from_angles(robot, angles)
+            if far_from_singular(robot, data, q, min_singular_value):
+                found.append(q)
+                if len(found) == n:
+                    batch.keep(rng, k + 1)
+                    break
     return np.array(found)
 
 
