@@ -64,30 +64,30 @@ class ViewScreen:
         oMts = camera_poses_batch(self.chain, self.joints, self.camera, motions)[0]
         R, t = oMts[:, :, :3], oMts[:, :, 3]
         centre = np.einsum("sji,sj->si", R, plate.oMc.translation - t)  # R^T (t_c - t)
-        distance = np.linalg.norm(centre, axis=1)
+        distance = np.sqrt(np.einsum("si,si->s", centre, centre))
         near = (distance >= visibility.min_distance - SLACK) & (
             distance <= visibility.max_distance + SLACK
         )
-        cos_view = centre[:, 2] / np.where(distance > 0, distance, 1.0)
+        # the angles' limits as cosines (arccos decreases): view <= max <=> cos view >= cos max
+        view = centre[:, 2] >= distance * np.cos(min(visibility.max_view_angle + SLACK, np.pi))
         cos_tilt = -(R[:, :, 2] @ plate.oMc.rotation[:, 2])  # plate normal vs -z_t
-        view = np.arccos(np.clip(cos_view, -1, 1)) <= visibility.max_view_angle + SLACK
-        tilt = np.arccos(np.clip(cos_tilt, -1, 1)) <= visibility.max_tilt + SLACK
+        tilt = cos_tilt >= np.cos(min(visibility.max_tilt + SLACK, np.pi))
         return near & view & tilt
 
 
 def _motions(chain: Chain, qs: np.ndarray) -> Motions:
-    """:meth:`Motions.of` with the sines and cosines taken once per configuration, not per row of
-    its pose (three times fewer), and no complex temporaries."""
-    values = []
-    kinds = zip(chain.q_index, chain.revolute, chain.unbounded, strict=True)
-    for column, revolute, unbounded in kinds:
-        if not revolute:
-            values.append(np.repeat(qs[:, column], 3))
-            continue
-        turn = np.empty(len(qs), dtype=complex)  # cos q - i sin q
-        if unbounded:
-            turn.real, turn.imag = qs[:, column], -qs[:, column + 1]
-        else:
-            turn.real, turn.imag = np.cos(qs[:, column]), -np.sin(qs[:, column])
-        values.append(np.repeat(turn, 3))
-    return Motions(len(qs), tuple(values))
+    """:meth:`Motions.of`, with the cosines and sines of all joints taken in one call each, once
+    per configuration (not once per row of its pose), and no complex temporaries."""
+    columns = list(chain.q_index)
+    angles = qs[:, columns].T  # (joints, N): q [rad or m], a continuous joint's cos
+    cos, sin = np.cos(angles), np.sin(angles)
+    if any(chain.unbounded):  # q = (cos, sin) already
+        unbounded = np.array(chain.unbounded)[:, None]
+        cos = np.where(unbounded, angles, cos)
+        sines = [c + 1 if u else c for c, u in zip(columns, chain.unbounded, strict=True)]
+        sin = np.where(unbounded, qs[:, sines].T, sin)
+    turns = np.empty(angles.shape, dtype=complex)  # cos q - i sin q
+    turns.real, turns.imag = cos, -sin
+    turns, slides = np.repeat(turns, 3, axis=1), np.repeat(angles, 3, axis=1)
+    kinds = zip(turns, slides, chain.revolute, strict=True)
+    return Motions(len(qs), tuple(turn if revolute else q for turn, q, revolute in kinds))
