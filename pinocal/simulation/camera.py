@@ -201,8 +201,24 @@ def sample_reference_configurations(
 
 def noisy(tMc: pin.SE3, noise: NoiseModel, rng: np.random.Generator) -> pin.SE3:
     """tMc with Gaussian noise added to its (x, y, z, roll, pitch, yaw)."""
-    xyz = tMc.translation + rng.normal(0.0, noise.sigma_position, 3)
-    rpy = pin.rpy.matrixToRpy(tMc.rotation) + rng.normal(0.0, noise.sigma_angle, 3)
+    return shifted(tMc, pose_noise(noise, rng))
+
+
+def pose_noise(
+    noise: NoiseModel, rng: np.random.Generator, shape: tuple[int, ...] = ()
+) -> np.ndarray:
+    """The noise of as many calls of :func:`noisy` as ``shape`` holds (e.g. (N, repetitions)),
+    the same numbers in the same order: each one's position noise [m], then its rpy noise [rad];
+    shape (*shape, 2, 3)."""
+    scale = np.array([[noise.sigma_position], [noise.sigma_angle]])
+    return rng.normal(0.0, scale, size=(*shape, 2, 3))
+
+
+def shifted(tMc: pin.SE3, shock: np.ndarray) -> pin.SE3:
+    """tMc with ``shock`` (2, 3) added: to its (x, y, z) [m], and to its (roll, pitch, yaw)
+    [rad]."""
+    xyz = tMc.translation + shock[0]
+    rpy = pin.rpy.matrixToRpy(tMc.rotation) + shock[1]
     return pin.SE3(pin.rpy.rpyToMatrix(*rpy), xyz)
 
 
@@ -218,10 +234,12 @@ def simulate_raw(
     if repetitions < 1:
         raise InvalidInput(f"repetitions must be at least 1, got {repetitions}")
     data = true_robot.model.createData()
+    qs = np.asarray(qs, dtype=float)
+    shocks = pose_noise(noise, rng, (len(qs), repetitions))  # all drawn at once, in order
     out = []
-    for q in np.asarray(qs, dtype=float):
+    for q, shock in zip(qs, shocks, strict=True):
         tMc = camera_pose(true_robot, data, q).actInv(plate.oMc)
-        out.append([noisy(tMc, noise, rng) for _ in range(repetitions)])
+        out.append([shifted(tMc, s) for s in shock])
     return out
 
 

@@ -15,7 +15,7 @@ import pinocchio as pin
 
 from pinocal.exceptions import InvalidInput, InvalidName
 from pinocal.model.robot import Robot, camera_pose
-from pinocal.simulation.camera import NoiseModel, noisy, random_configurations
+from pinocal.simulation.camera import NoiseModel, pose_noise, random_configurations, shifted
 
 KINDS = ("target-in-camera", "tool-in-tracker", "point-in-tracker")
 
@@ -69,20 +69,23 @@ def simulate_sensor(
     if repetitions < 1:
         raise InvalidInput(f"repetitions must be at least 1, got {repetitions}")
     data = true_robot.model.createData()
+    qs = np.asarray(qs, dtype=float)
+    if observation == "point-in-tracker":
+        points = np.asarray(markers)
+        shocks = rng.normal(0.0, noise.sigma_position, (len(qs), repetitions, len(points), 3))
+        return [_points(camera_pose(true_robot, data, q), frame, points, shock)
+                for q, shock in zip(qs, shocks, strict=True)]  # fmt: skip
+    shocks = pose_noise(noise, rng, (len(qs), repetitions))  # all drawn at once, in order
     out = []
-    for q in np.asarray(qs, dtype=float):
+    for q, shock in zip(qs, shocks, strict=True):
         T = camera_pose(true_robot, data, q)
-        if observation == "target-in-camera":
-            out.append([noisy(T.actInv(frame), noise, rng) for _ in range(repetitions)])
-        elif observation == "tool-in-tracker":
-            out.append([noisy(frame.actInv(T), noise, rng) for _ in range(repetitions)])
-        else:
-            exact = [frame.actInv(T.act(p)) for p in np.asarray(markers)]
-            out.append(
-                [
-                    (i, x + rng.normal(0.0, noise.sigma_position, 3))
-                    for _ in range(repetitions)
-                    for i, x in enumerate(exact)
-                ]
-            )
+        measured = T.actInv(frame) if observation == "target-in-camera" else frame.actInv(T)
+        out.append([shifted(measured, s) for s in shock])
     return out
+
+
+def _points(oMf: pin.SE3, frame: pin.SE3, markers: np.ndarray, shock: np.ndarray) -> list:
+    """The (marker id, xyz) rows of one configuration: each marker's position in the tracker
+    [m] plus its noise, shock[r, i] (repetitions, K, 3) [m], repetition by repetition."""
+    exact = [frame.actInv(oMf.act(p)) for p in markers]
+    return [(i, x + shock[r, i]) for r in range(len(shock)) for i, x in enumerate(exact)]
