@@ -45,12 +45,14 @@ class ViewScreen:
     @classmethod
     def of(cls, robot: Robot) -> ViewScreen | None:
         """The screen of ``robot``; None where the batched kinematics do not apply (a camera
-        posed in a target frame on the robot, a joint other than a 1-DoF one)."""
+        posed in a target frame on the robot, a joint other than a 1-DoF one, no joint)."""
         if robot.target_frame is not None:
             return None
         try:
             chain = Chain.of(robot)
         except InvalidInput:
+            return None
+        if not chain.joints:  # a camera on the base: nothing to screen
             return None
         model = robot.model
         joints = np.array([M.homogeneous for M in model.jointPlacements[1:]])
