@@ -9,7 +9,12 @@ import pytest
 
 from pinocal.exceptions import InvalidInput
 from pinocal.model.robot import camera_pose, configuration_from_angles, load_robot
-from pinocal.model.sampling import AngleBatch, random_configuration, sampling_limits
+from pinocal.model.sampling import (
+    AngleBatch,
+    random_configuration,
+    random_configurations,
+    sampling_limits,
+)
 from pinocal.simulation.camera import (
     Visibility,
     far_from_singular,
@@ -124,3 +129,12 @@ def test_the_screen_passes_every_configuration_that_sees_the_plate(name):
 def test_no_screen_for_a_camera_posed_in_a_target_on_the_robot():
     robot = load_robot("tiago", "xtion_rgb_optical_frame", target_frame="arm_tool_link")
     assert ViewScreen.of(robot) is None
+
+
+@pytest.mark.parametrize("name", ("ur5", "kinova"))
+def test_many_configurations_are_as_many_single_ones(name):
+    robot = load_robot(name)
+    batched, single = _rngs(9)
+    qs = random_configurations(robot, batched, 300)
+    assert np.array_equal(qs, np.array([random_configuration(robot, single) for _ in range(300)]))
+    assert random_configurations(robot, batched, 0).shape == (0, robot.model.nq)

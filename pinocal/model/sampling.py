@@ -31,7 +31,12 @@ def random_configuration(robot: Robot, rng: np.random.Generator) -> np.ndarray:
 def random_configurations(robot: Robot, rng: np.random.Generator, n: int) -> np.ndarray:
     """n configurations as n calls of :func:`random_configuration` give them, shape (n, nq)."""
     angles = rng.uniform(*sampling_limits(robot), size=(n, robot.model.nv))
-    return np.array([configuration_from_angles(robot, a) for a in angles]).reshape(n, -1)
+    if not any(unbounded for _, _, unbounded in robot.joint_columns):  # q is the angles, copied
+        return configuration_from_angles(robot, angles)
+    # a continuous joint's cos and sin one configuration at a time, as random_configuration
+    return np.array([configuration_from_angles(robot, a) for a in angles]).reshape(
+        n, robot.model.nq
+    )
 
 
 def sampling_limits(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
