@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 import numpy.typing as npt
@@ -12,6 +13,7 @@ import pinocchio as pin
 from pinocal.exceptions import InvalidInput
 from pinocal.model.robot import Robot, camera_pose, configuration_from_angles
 from pinocal.model.sampling import (  # noqa: F401 (re-exported: simulation's own names)
+    AngleBatch,
     random_configuration,
     random_configurations,
     sampling_limits,
@@ -19,6 +21,12 @@ from pinocal.model.sampling import (  # noqa: F401 (re-exported: simulation's ow
 from pinocal.model.two_chains import relative_jacobian
 from pinocal.observations.measurements import Measurements, average_poses
 from pinocal.observations.noise import NoiseModel
+
+if TYPE_CHECKING:
+    from pinocal.progress import Progress
+
+#: Configurations drawn at a time by the samplers (:class:`AngleBatch`).
+DRAWS = 4096
 
 
 def _holes() -> np.ndarray:
@@ -103,6 +111,7 @@ def sample_calibration_configurations(
     max_tries: int = 2_000_000,
     accept: Callable[[pin.SE3], bool] | None = None,
     free: Callable[[np.ndarray], bool] | None = None,
+    progress: Progress | None = None,
 ) -> np.ndarray:
     """n random configurations from which the camera sees the plate, shape (n, nq).
 
@@ -117,28 +126,57 @@ def sample_calibration_configurations(
             image, :func:`pinocal.simulation.pixels.board_in_image`).
         free: A test of the configuration q (nq,), e.g. free of self-collision
             (:class:`pinocal.plan.self_collision.SelfCollision`); None accepts all.
+        progress: A bar of n steps, advanced as configurations are found.
 
     Raises:
         InvalidInput: If fewer than n were found in ``max_tries`` samples.
     """
+    from pinocal.simulation.screen import ViewScreen  # the batched kinematics, when used
+
     data = robot.model.createData()
     found: list[np.ndarray] = []
     low, high = sampling_limits(robot)  # random_configuration's draw, its limits found once
-    for _ in range(max_tries):
-        q = configuration_from_angles(robot, rng.uniform(low, high))
-        oMc = camera_pose(robot, data, q)
-        if (
-            sees_plate(oMc, plate, visibility)
-            and far_from_singular(robot, data, q, visibility.min_singular_value)
-            and (accept is None or accept(oMc))
-            and (free is None or free(q))
-        ):
-            found.append(q)
-            if len(found) == n:
-                return np.array(found)
+    screen = ViewScreen.of(robot)
+    tries = 0
+    while tries < max_tries:
+        batch, before = AngleBatch.draw(rng, low, high, min(DRAWS, max_tries - tries)), len(found)
+        candidates = np.arange(len(batch.angles))  # every draw, or the few the screen passes
+        if screen is not None:
+            qs = configuration_from_angles(robot, batch.angles)
+            candidates = np.flatnonzero(screen.may_see(qs, plate, visibility))
+        for k in candidates:
+            q = configuration_from_angles(robot, batch.angles[k])
+            if _usable(robot, data, q, plate, visibility, accept, free):
+                found.append(q)
+                if len(found) == n:
+                    batch.keep(rng, k + 1)
+                    return np.array(found)
+        tries += len(batch.angles)
+        if progress is not None:
+            progress.update(len(found) - before)
     raise InvalidInput(
         f"found only {len(found)} of {n} configurations that see the plate in {max_tries} tries; "
         "move the plate or relax the visibility limits"
+    )
+
+
+def _usable(
+    robot: Robot,
+    data: pin.Data,
+    q: np.ndarray,
+    plate: Plate,
+    visibility: Visibility,
+    accept: Callable[[pin.SE3], bool] | None,
+    free: Callable[[np.ndarray], bool] | None,
+) -> bool:
+    """Whether the camera sees the plate from q, far from a singularity, and q passes ``accept``
+    and ``free`` (:func:`sample_calibration_configurations`'s tests, in that order)."""
+    oMc = camera_pose(robot, data, q)
+    return (
+        sees_plate(oMc, plate, visibility)
+        and far_from_singular(robot, data, q, visibility.min_singular_value)
+        and (accept is None or accept(oMc))
+        and (free is None or free(q))
     )
 
 
@@ -148,17 +186,39 @@ def sample_reference_configurations(
     """n random non-singular configurations over the whole joint range, shape (n, nq)."""
     data = robot.model.createData()
     found: list[np.ndarray] = []
+    low, high = sampling_limits(robot)
     while len(found) < n:
-        q = random_configuration(robot, rng)
-        if far_from_singular(robot, data, q, min_singular_value):
-            found.append(q)
+        batch = AngleBatch.draw(rng, low, high, DRAWS)
+        for k, angles in enumerate(batch.angles):
+            q = configuration_from_angles(robot, angles)
+            if far_from_singular(robot, data, q, min_singular_value):
+                found.append(q)
+                if len(found) == n:
+                    batch.keep(rng, k + 1)
+                    break
     return np.array(found)
 
 
 def noisy(tMc: pin.SE3, noise: NoiseModel, rng: np.random.Generator) -> pin.SE3:
     """tMc with Gaussian noise added to its (x, y, z, roll, pitch, yaw)."""
-    xyz = tMc.translation + rng.normal(0.0, noise.sigma_position, 3)
-    rpy = pin.rpy.matrixToRpy(tMc.rotation) + rng.normal(0.0, noise.sigma_angle, 3)
+    return shifted(tMc, pose_noise(noise, rng))
+
+
+def pose_noise(
+    noise: NoiseModel, rng: np.random.Generator, shape: tuple[int, ...] = ()
+) -> np.ndarray:
+    """The noise of as many calls of :func:`noisy` as ``shape`` holds (e.g. (N, repetitions)),
+    the same numbers in the same order: each one's position noise [m], then its rpy noise [rad];
+    shape (*shape, 2, 3)."""
+    scale = np.array([[noise.sigma_position], [noise.sigma_angle]])
+    return rng.normal(0.0, scale, size=(*shape, 2, 3))
+
+
+def shifted(tMc: pin.SE3, shock: np.ndarray) -> pin.SE3:
+    """tMc with ``shock`` (2, 3) added: to its (x, y, z) [m], and to its (roll, pitch, yaw)
+    [rad]."""
+    xyz = tMc.translation + shock[0]
+    rpy = pin.rpy.matrixToRpy(tMc.rotation) + shock[1]
     return pin.SE3(pin.rpy.rpyToMatrix(*rpy), xyz)
 
 
@@ -174,10 +234,12 @@ def simulate_raw(
     if repetitions < 1:
         raise InvalidInput(f"repetitions must be at least 1, got {repetitions}")
     data = true_robot.model.createData()
+    qs = np.asarray(qs, dtype=float)
+    shocks = pose_noise(noise, rng, (len(qs), repetitions))  # all drawn at once, in order
     out = []
-    for q in np.asarray(qs, dtype=float):
+    for q, shock in zip(qs, shocks, strict=True):
         tMc = camera_pose(true_robot, data, q).actInv(plate.oMc)
-        out.append([noisy(tMc, noise, rng) for _ in range(repetitions)])
+        out.append([shifted(tMc, s) for s in shock])
     return out
 
 
