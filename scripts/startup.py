@@ -329,8 +329,8 @@ def main() -> int:
     lines += [
         "",
         f"import of pinocal's {len(modules)} modules of calibrate after the libraries, median of "
-        f"{args.runs} pairs: +{statistics.median(own[wall]) * 1e3:.0f} ms wall, "
-        f"+{statistics.median(own[cpu]) * 1e3:.0f} ms CPU",
+        f"{args.runs} pairs: {statistics.median(own[wall]) * 1e3:+.0f} ms wall, "
+        f"{statistics.median(own[cpu]) * 1e3:+.0f} ms CPU",
     ]
     lines += ["", "heavy libraries loaded by `calibrate --no-report` (cumulative import time [s]):"]
     lines += [", ".join(f"{name} {t:.3f}" for name, t in heavy.items())]
