@@ -14,8 +14,9 @@ pinocchio when it runs.
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from pinocal.lazy import lazy_names
 
 # public name -> the module of this package that defines it
 _SOURCES = {
@@ -71,14 +72,4 @@ if TYPE_CHECKING:  # for type checkers and IDEs; at run time the names come from
     from pinocal.jobs.view import ViewOptions, view_job
 
 
-def __getattr__(name: str) -> Any:  # noqa: ANN401 - a job or its options
-    source = _SOURCES.get(name)
-    if source is None:
-        raise AttributeError(f"module 'pinocal.jobs' has no attribute {name!r}")
-    value = getattr(importlib.import_module(f"pinocal.jobs.{source}"), name)
-    globals()[name] = value  # later look-ups skip __getattr__
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
+__getattr__, __dir__ = lazy_names(__name__, _SOURCES, globals(), __all__, "pinocal.jobs.")

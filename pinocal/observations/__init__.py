@@ -9,10 +9,10 @@ The kinds' modules are imported on first use (:data:`KINDS` on look-up, the clas
 
 from __future__ import annotations
 
-import importlib
 from collections.abc import Iterator, MutableMapping
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
+from pinocal.lazy import lazy_names
 from pinocal.observations.base import Nuisance, ObservationKind
 
 if TYPE_CHECKING:  # for type checkers and IDEs; at run time the names come from __getattr__
@@ -93,14 +93,4 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str) -> Any:  # noqa: ANN401 - a kind class or a function
-    source = _SOURCES.get(name)
-    if source is None:
-        raise AttributeError(f"module 'pinocal.observations' has no attribute {name!r}")
-    value = getattr(importlib.import_module(f"pinocal.observations.{source}"), name)
-    globals()[name] = value  # later look-ups skip __getattr__
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
+__getattr__, __dir__ = lazy_names(__name__, _SOURCES, globals(), __all__, "pinocal.observations.")

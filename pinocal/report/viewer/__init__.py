@@ -46,8 +46,9 @@ drawing and page modules.
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from pinocal.lazy import lazy_names
 
 # public name -> the module that defines it
 _SOURCES = {
@@ -139,14 +140,4 @@ if TYPE_CHECKING:  # for type checkers and IDEs; at run time the names come from
     from pinocal.simulation.camera import Plate
 
 
-def __getattr__(name: str) -> Any:  # noqa: ANN401 - any public object
-    source = _SOURCES.get(name)
-    if source is None:
-        raise AttributeError(f"module 'pinocal.report.viewer' has no attribute {name!r}")
-    value = getattr(importlib.import_module(source), name)
-    globals()[name] = value  # later look-ups skip __getattr__
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(__all__))
+__getattr__, __dir__ = lazy_names(__name__, _SOURCES, globals(), __all__)
