@@ -43,6 +43,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # before numpy: see the docstring
@@ -228,11 +229,22 @@ def solve_baseline(data: Path) -> float:
 def stage_profile(data: Path, out: Path) -> tuple[float, dict[str, tuple[float, int]]]:
     """CPU time [s] of one ``calibrate`` in this process, and each of :data:`STEPS`' inclusive
     CPU time [s] and calls (CPU, not wall: a loaded machine's waits are not pinocal's)."""
-    import importlib
-
     from pinocal.cli import main
 
-    for module in {m for m, _ in STEPS} | {"pinocal.jobs.calibrate", "pinocal.cli.calibrate"}:
+    argv = ["calibrate", "--robot", "ur5", "--data", str(data), "--out", str(out), "--force"]
+    modules = ("pinocal.jobs.calibrate", "pinocal.cli.calibrate")
+    return profiled(STEPS, modules, lambda: main([*argv, "-q"]))
+
+
+def profiled(
+    steps: tuple[tuple[str, str], ...], modules: tuple[str, ...], run: Callable[[], object]
+) -> tuple[float, dict[str, tuple[float, int]]]:
+    """CPU time [s] of ``run()`` in this process, and each step's (``(module, function)``)
+    inclusive CPU time [s] and calls, every pinocal module's reference to it timed (``modules``:
+    imported first, so that their references exist). scripts/simulate_scale.py uses it too."""
+    import importlib
+
+    for module in {m for m, _ in steps} | set(modules):
         importlib.import_module(module)
     totals: dict[str, list[float]] = {}
 
@@ -250,17 +262,16 @@ def stage_profile(data: Path, out: Path) -> tuple[float, dict[str, tuple[float, 
         return wrapper
 
     patched = []
-    for module_name, name in STEPS:
+    for module_name, name in steps:
         original = getattr(sys.modules[module_name], name)
         wrapper = timed(name, original)
         for module in [m for k, m in sys.modules.items() if k.startswith("pinocal")]:
             if getattr(module, name, None) is original:
                 patched.append((module, name, original))
                 setattr(module, name, wrapper)
-    argv = ["calibrate", "--robot", "ur5", "--data", str(data), "--out", str(out), "--force"]
     start = time.process_time()
     try:
-        main([*argv, "-q"])
+        run()
     finally:
         for module, name, original in patched:
             setattr(module, name, original)

@@ -29,7 +29,6 @@ written are identical, and the two trees' wall times. BLAS runs one thread
 from __future__ import annotations
 
 import argparse
-import functools
 import hashlib
 import json
 import os
@@ -160,44 +159,14 @@ def work_baseline(data: Path) -> float:
 
 def step_profile(n: int, out: Path) -> tuple[float, dict[str, tuple[float, int]]]:
     """CPU time [s] of one simulate of n in this process, and each of :data:`STEPS`' inclusive
-    CPU time [s] and calls."""
-    import importlib
+    CPU time [s] and calls (scripts/scale.py's profiler)."""
+    from scale import profiled
 
     from pinocal.cli import main
 
-    for module in {m for m, _ in STEPS} | {"pinocal.jobs.simulate"}:
-        importlib.import_module(module)
-    totals: dict[str, list[float]] = {}
-
-    def timed(name: str, function):  # noqa: ANN001, ANN202
-        @functools.wraps(function)
-        def wrapper(*args, **kwargs):  # noqa: ANN002, ANN003, ANN202
-            start = time.process_time()
-            try:
-                return function(*args, **kwargs)
-            finally:
-                entry = totals.setdefault(name, [0.0, 0])
-                entry[0] += time.process_time() - start
-                entry[1] += 1
-
-        return wrapper
-
-    patched = []
-    for module_name, name in STEPS:
-        original = getattr(sys.modules[module_name], name)
-        for module in [m for k, m in sys.modules.items() if k.startswith("pinocal")]:
-            if getattr(module, name, None) is original:
-                patched.append((module, name, original))
-                setattr(module, name, timed(name, original))
     out.mkdir(parents=True, exist_ok=True)
-    start = time.process_time()
-    try:
-        main([*simulate_args(n, out)[len(PINOCAL) :], "--force"])
-    finally:
-        for module, name, original in patched:
-            setattr(module, name, original)
-    cpu = time.process_time() - start
-    return cpu, {name: (t, int(k)) for name, (t, k) in totals.items()}
+    argv = [*simulate_args(n, out)[len(PINOCAL) :], "--force"]
+    return profiled(tuple(STEPS), ("pinocal.jobs.simulate",), lambda: main(argv))
 
 
 def scale_table(args: argparse.Namespace, tmp: Path) -> list[str]:
