@@ -66,6 +66,15 @@ def test_pixels_need_a_target_and_intrinsics(tmp_path, capsys):
     assert "needs --target and --intrinsics" in capsys.readouterr().err
 
 
+def test_quiet_simulate_of_images_prints_nothing(tmp_path, camera, capsys):
+    images = tmp_path / "images"
+    argv = ["simulate", "--robot", "ur5", "--observation", "pixels", *camera, "--n-poses", "4"]
+    argv += ["--seed", "6", "--images", str(images), "--out", str(tmp_path / "px.csv"), "-q"]
+    assert main(argv) == 0
+    assert capsys.readouterr().out == ""
+    assert (images / "joints.csv").is_file()
+
+
 @pytest.mark.slow
 def test_rendered_images_detected_and_calibrated(tmp_path, camera, capsys):
     """simulate --images -> detect -> calibrate: the image chain end to end, every image found."""

@@ -18,7 +18,7 @@ def run_simulate(args: argparse.Namespace) -> int:
     from pinocal.jobs.simulate import SimulateOptions, simulate_job
 
     files = simulate_job(SimulateOptions(**values(args, SimulateOptions)))
-    if files.images is not None:
+    if files.images is not None and not args.quiet:
         print(
             f"rendered {files.n_poses} x {files.repetitions} images ({files.images} files) and "
             f"joints.csv into {args.images}"
