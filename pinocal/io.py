@@ -110,7 +110,7 @@ def staged_output_dir(
     """
     path = Path(path)
     check_output_dir(path, force)
-    path.parent.mkdir(parents=True, exist_ok=True)
+    make_folders(path.parent, path)
     staging = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".partial", dir=path.parent))
     staging.chmod(0o777 & ~_umask())  # mkdtemp makes 0700
     try:
@@ -163,11 +163,35 @@ def _umask() -> int:
     return mask
 
 
+def make_folders(folder: str | Path, made_for: str | Path | None = None) -> Path:
+    """Make ``folder`` and its missing parents (as ``mkdir -p``), for the file or folder
+    ``made_for`` (named in the message; ``folder`` itself if None).
+
+    Raises:
+        InvalidInput: A file stands where one of the folders should be (it is named).
+    """
+    folder = Path(folder)
+    _check_ancestors(folder, Path(made_for) if made_for is not None else folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    return folder
+
+
+def _check_ancestors(folder: Path, made_for: Path) -> None:
+    """Raise if a file stands at ``folder`` or one of its parents, where a folder must go."""
+    for ancestor in (folder, *folder.parents):
+        if ancestor.exists() and not ancestor.is_dir():
+            raise InvalidInput(
+                f"{ancestor}: exists and is not a folder, so {made_for} cannot be written "
+                "there; give another path"
+            )
+
+
 def check_output_dir(path: str | Path, force: bool = False) -> Path:
     """Raise unless ``path`` is absent, an empty folder, or ``force`` is given for a folder."""
     path = Path(path)
     if path.exists() and not path.is_dir():
         raise InvalidInput(f"{path}: exists and is not a folder")
+    _check_ancestors(path.parent, path)
     if path.is_dir() and any(path.iterdir()) and not force:
         raise InvalidInput(
             f"{path}: output folder exists and is not empty; use {force_option()} to overwrite"

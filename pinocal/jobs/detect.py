@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, ClassVar
 
 from pinocal.exceptions import InvalidInput
-from pinocal.io import speaks_python
+from pinocal.io import make_folders, speaks_python
 from pinocal.jobs.base_options import OutputOptions
 from pinocal.jobs.declare import option
 from pinocal.jobs.keywords import normalise
@@ -125,7 +125,7 @@ class Detections:
         from pinocal.vision.intrinsics import write_intrinsics
 
         check_outputs(output_paths(self.out, self.camera_info is not None), force)
-        self.out.parent.mkdir(parents=True, exist_ok=True)  # as simulate's and calibrate's --out
+        make_folders(self.out.parent, self.out)  # as simulate's and calibrate's --out
         if self.camera_info is not None:
             write_intrinsics(camera_info_path(self.out), self.camera_info)
         vision.write_outputs(

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from pinocal.io import speaks_python
+from pinocal.io import make_folders, speaks_python
 from pinocal.jobs.options import robot_source
 from pinocal.jobs.plan_options import CRITERIA, ERROR_MODELS, KIND_CHOICES, PURPOSES, PlanOptions
 
@@ -75,7 +75,7 @@ class PlannedConfigurations:
         curve = "error_curve" in self.record
         paths = [self.out, self.record_path] if self.purpose == "check" else None
         check_outputs(paths or output_paths(self.out, curve), force)  # --force's spelling
-        self.out.parent.mkdir(parents=True, exist_ok=True)
+        make_folders(self.out.parent, self.out)
         write_plan(self.out, self.robot, self.qs)
         write_json_atomic(self.record_path, self.record)
         if self.purpose != "check":

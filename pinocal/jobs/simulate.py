@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from pinocal.exceptions import InvalidInput
-from pinocal.io import speaks_python
+from pinocal.io import make_folders, speaks_python
 from pinocal.jobs.keywords import options_from_keywords, robot_values
 from pinocal.jobs.options import noise_of as _noise
 from pinocal.jobs.options import payload_of
@@ -155,7 +155,7 @@ def simulate_job(args: SimulateOptions) -> SimulatedFiles:
             return format_points(data.qs, data.raw, robot)
         return format_measurements(data.qs, data.raw, robot)
 
-    args.out.parent.mkdir(parents=True, exist_ok=True)
+    make_folders(args.out.parent, args.out)
     camera_extra: dict = {}
     if kind == "pixels":  # samples its own configurations: the whole board in the image
         true = model.apply(p_true)
