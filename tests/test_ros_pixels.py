@@ -85,6 +85,13 @@ def _options(t, **extra):
                           intrinsics=t / "cam.yaml", **extra)  # fmt: skip
 
 
+def test_a_target_opencv_cannot_find_is_refused_before_anything_moves():
+    from pinocal.vision.targets import chessboard
+
+    with pytest.raises(InvalidInput, match="2x5 chessboard"):
+        ImageDetector(chessboard((2, 5), 0.03), CAMERA)
+
+
 def test_an_image_gives_a_row_per_target_point_or_is_refused_with_its_topic_and_stamp(scene):
     arm = _arm(scene)
     image = arm.measure()[0][1]

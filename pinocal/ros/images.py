@@ -35,6 +35,12 @@ class ImageDetector:
     target: Target
     intrinsics: Intrinsics | None = None
 
+    def __post_init__(self) -> None:
+        """Refuse a target OpenCV cannot find before the arm moves, not at the first image."""
+        from pinocal.vision.detect import check_detectable
+
+        check_detectable(self.target)
+
     def __call__(self, m: Measurement) -> list[tuple[int | None, np.ndarray]] | Refusal:
         """One image's rows: (target point id, u v [px]) per detected point, or why it is refused.
 
