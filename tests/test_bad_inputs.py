@@ -145,18 +145,17 @@ def test_ctrl_c_stops_cleanly_and_writes_nothing(tmp_path):
     argv = [sys.executable, "-m", "pinocal.cli", "-v", "demo", "--out", str(out)]
     proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env,
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
-    # the demo takes several seconds; -v logs "case case2: ..." on stderr when its second case
-    # starts: interrupt it then (a fixed sleep raced the start-up on a loaded machine). Not in
-    # case 1 while numba loads its kernels: a SIGINT then gave the message and exit 130, and then
-    # a second KeyboardInterrupt ended the process by the signal itself (returncode -2, 1 run in
-    # ~5 at 0.5 s after "case case1", none later); LLVM's own SIGINT handler, which re-raises,
-    # is the likely cause. A shell reports either as 130.
+    # -v logs "case case2: ..." on stderr as the demo's second case starts its work (a fixed
+    # sleep from the start raced the start-up on a loaded machine): interrupt it at once. Not
+    # later: the case's work now takes about a second, and a SIGINT in the writing that follows
+    # (matplotlib's import, a C++ extension's initialisation) ended the process by the signal
+    # (-2) or by abort (-6) in 1 run of ~8; nor in case 1, while numba loads its kernels (-2).
     seen = b""
     while b"case case2" not in seen:
         line = proc.stderr.readline()
         assert line, f"the demo ended before its work started: {seen!r}"
         seen += line
-    time.sleep(0.5)
+    time.sleep(0.05)
     assert proc.poll() is None, "the demo ended before it could be interrupted"
     proc.send_signal(signal.SIGINT)
     _, rest = proc.communicate(timeout=60)  # stderr
