@@ -149,7 +149,7 @@ def test_ctrl_c_stops_cleanly_and_writes_nothing(tmp_path):
     # sleep from the start raced the start-up on a loaded machine): interrupt it at once. Not
     # later: the case's work now takes about a second, and a SIGINT in the writing that follows
     # (matplotlib's import, a C++ extension's initialisation) ended the process by the signal
-    # (-2) or by abort (-6) in 1 run of ~8; nor in case 1, while numba loads its kernels (-2).
+    # (-2) or by abort (-6) in 2 runs of 18; nor in case 1, while numba loads its kernels (-2).
     seen = b""
     while b"case case2" not in seen:
         line = proc.stderr.readline()
