@@ -31,23 +31,35 @@ def flapack() -> ModuleType:
 
         return scipy.linalg.lapack
     try:
-        found = importlib.util.find_spec("scipy")  # where it is, without importing it (~15 ms)
-        assert found is not None and found.submodule_search_locations
-        folder = Path(next(iter(found.submodule_search_locations))) / "linalg"
-        name = "scipy.linalg._flapack"
-        path = str(next(folder.glob("_flapack.*")))
-        loader = importlib.machinery.ExtensionFileLoader(name, path)
-        spec = importlib.util.spec_from_file_location(name, path, loader=loader)
-        assert spec is not None
-        module = importlib.util.module_from_spec(spec)
-        loader.exec_module(module)
-        if not hasattr(module, "dgeqp3") or not hasattr(module, "dposv"):
-            raise ImportError(f"{path} has no dgeqp3 or dposv")
-        return module
-    except (ImportError, OSError, StopIteration, AssertionError):
+        return _flapack_alone()
+    except (ImportError, OSError, StopIteration):
         import scipy.linalg.lapack
 
         return scipy.linalg.lapack
+
+
+def _flapack_alone() -> ModuleType:
+    """``scipy.linalg._flapack`` loaded from its file, neither scipy nor scipy.linalg imported.
+
+    Raises:
+        ImportError: scipy is not where its spec says, or its wrappers lack the routines.
+        StopIteration: No ``_flapack`` file in scipy's ``linalg`` folder.
+    """
+    found = importlib.util.find_spec("scipy")  # where it is, without importing it (~15 ms)
+    if found is None or not found.submodule_search_locations:
+        raise ImportError("scipy is not a package on the path")
+    folder = Path(next(iter(found.submodule_search_locations))) / "linalg"
+    name = "scipy.linalg._flapack"
+    path = str(next(folder.glob("_flapack.*")))
+    loader = importlib.machinery.ExtensionFileLoader(name, path)
+    spec = importlib.util.spec_from_file_location(name, path, loader=loader)
+    if spec is None:
+        raise ImportError(f"{path}: no module spec")
+    module = importlib.util.module_from_spec(spec)
+    loader.exec_module(module)
+    if not hasattr(module, "dgeqp3") or not hasattr(module, "dposv"):
+        raise ImportError(f"{path} has no dgeqp3 or dposv")
+    return module
 
 
 def pivoted_qr(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -33,6 +33,7 @@ from pinocal.observations import (
     ObservationKind,
     check_formulation,
 )
+from pinocal.observations.base import NoiseBlocks
 from pinocal.observations.measurements import Measurements, PointMeasurements
 from pinocal.observations.noise import NoiseModel
 
@@ -230,23 +231,33 @@ class Problem:
             return self._w
         return _component_weights(self.kind, self.k_w, self.row_weights, rows)
 
+    def _split(self, x: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+        """The error-model vector p and the nuisance corrections xi of unknowns x."""
+        return self.parameters(x), np.asarray(x, dtype=float)[len(self.free) :]
+
     def poses(self, x: npt.ArrayLike) -> PoseStack:
         """Poses of the measured frame at the configurations, for unknowns x (read-only: the
         last few are kept, :mod:`pinocal.fit.memo`)."""
         p = self.parameters(x)
-        found = self._memo.poses.get(
+        return self._memo.poses.get(
             key("poses", p), lambda: self.kinematics.poses(p, self.measurements.qs)
         )
-        return found
 
     def errors(self, x: npt.ArrayLike) -> np.ndarray:
         """Unweighted errors (lengths [m], then angles [rad]), shape (n_errors, kind.dim)."""
-        p = self.parameters(x)
-        xi = np.asarray(x, dtype=float)[len(self.free) :]
         found = self._memo.errors.get(
-            key("errors", p, xi), lambda: self.kind.errors(self.poses(x), self.nuisance(x))
+            key("errors", *self._split(x)),
+            lambda: self.kind.errors(self.poses(x), self.nuisance(x)),
         )
         return found.copy(order="K")  # a copy (callers may write to it), in the same layout
+
+    def noise_blocks(self, x: npt.ArrayLike) -> NoiseBlocks:
+        """The errors' response to the sensor noise at unknowns x, block-sparse
+        (:meth:`ObservationKind.noise_blocks`; read-only, the last few kept)."""
+        return self._memo.noise_blocks.get(
+            key("noise blocks", *self._split(x)),
+            lambda: self.kind.noise_blocks(self.poses(x), self.nuisance(x)),
+        )
 
     def residuals(self, x: npt.ArrayLike) -> np.ndarray:
         """Weighted residual vector r with cost H = r @ r, shape (6 n_errors,)."""
@@ -279,8 +290,7 @@ class Problem:
 
     def residuals_and_jacobian(self, x: npt.ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         """r and dr/dx (analytic, from Pinocchio's kinematic regressor), shape (m,), (m, size)."""
-        p = self.parameters(x)
-        xi = np.asarray(x, dtype=float)[len(self.free) :]
+        p, xi = self._split(x)
 
         def linearised() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
             qs = self.measurements.qs

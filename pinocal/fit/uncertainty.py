@@ -19,7 +19,6 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from pinocal.fit.memo import key
 from pinocal.fit.problem import Problem
 from pinocal.model.kinematics import Kinematics
 from pinocal.observations.base import NoiseBlocks
@@ -66,13 +65,9 @@ def noise_jacobian(problem: Problem, x: npt.ArrayLike) -> np.ndarray:
 
 
 def noise_blocks(problem: Problem, x: npt.ArrayLike) -> NoiseBlocks:
-    """:func:`noise_jacobian` in block-sparse form (O(N) storage; read-only, the last few kept)."""
-    p = problem.parameters(x)
-    xi = np.asarray(x, dtype=float)[len(problem.free) :]
-    return problem.memo.noise_blocks.get(
-        key("noise blocks", p, xi),
-        lambda: problem.kind.noise_blocks(problem.poses(x), problem.nuisance(x)),
-    )
+    """:func:`noise_jacobian` in block-sparse form (O(N) storage; read-only, the last few kept:
+    :meth:`Problem.noise_blocks`)."""
+    return problem.noise_blocks(x)
 
 
 def noise_covariance(problem: Problem, noise: NoiseModel) -> np.ndarray:
